@@ -1,0 +1,1 @@
+"""Wire contract of the golf swing tracking suite."""
