@@ -1,0 +1,264 @@
+"""BVH (Biovision hierarchy) reader.
+
+Reads the hierarchy (joint names, parents, offsets, channel lists, End Sites) and the motion block
+(one row of channel values per frame) of a BVH file, accepting CRLF or LF line endings and any
+indentation. Values are returned exactly as stored (file units, degrees); mapping a rig onto the
+canonical skeleton (units, axes, rest pose) is :mod:`golf_tracking.core.skeleton`'s job.
+
+Rotation convention: a joint with rotation channels ``Zrotation Xrotation Yrotation`` has the local
+rotation ``R = Rz(z) @ Rx(x) @ Ry(y)`` (intrinsic axes in channel order), and maps child offsets from
+the child's frame into the parent's: ``p_child = p_joint + W_joint @ offset_child``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+FloatArray = NDArray[np.float64]
+
+_ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
+_POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
+
+
+@dataclass
+class _Pending:
+    name: str
+    parent: int
+    end: bool
+    offset: list[float] | None = None
+    channels: tuple[str, ...] = ()
+
+
+class BvhError(ValueError):
+    """A BVH file is malformed; the message names the file, line and what was wrong."""
+
+
+@dataclass(frozen=True)
+class BvhJoint:
+    """One node of the hierarchy.
+
+    name: joint name (End Sites are named ``<parent>_end``).
+    parent: index of the parent joint, -1 for the root.
+    offset: (3,) float64, file units, in the parent's frame.
+    channels: channel names in file order (empty for End Sites).
+    is_end_site: True for End Site leaves.
+    """
+
+    name: str
+    parent: int
+    offset: FloatArray
+    channels: tuple[str, ...]
+    is_end_site: bool = False
+
+
+@dataclass(frozen=True)
+class BvhMotion:
+    """A parsed BVH file.
+
+    joints: hierarchy in file (depth-first) order; parents precede children.
+    frame_time: seconds per frame.
+    values: (F, C) float64 channel values, file units / degrees, channels in hierarchy order.
+    channel_start: (J,) int, column of each joint's first channel in ``values`` (-1 if none).
+    source: file path or a label.
+    """
+
+    joints: tuple[BvhJoint, ...]
+    frame_time: float
+    values: FloatArray
+    channel_start: NDArray[np.int64]
+    source: str = ""
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.values.shape[0])
+
+    @property
+    def frame_rate(self) -> float:
+        """Frames per second."""
+        return 1.0 / self.frame_time
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    def index(self, name: str) -> int:
+        """Index of a joint by name; raises KeyError naming the joint and the file."""
+        for i, j in enumerate(self.joints):
+            if j.name == name:
+                return i
+        raise KeyError(f"joint {name!r} not in BVH {self.source!r}")
+
+    def channel_values(self, joint: int) -> dict[str, FloatArray]:
+        """Channel name -> (F,) values of one joint."""
+        j = self.joints[joint]
+        start = int(self.channel_start[joint])
+        return {c: self.values[:, start + k] for k, c in enumerate(j.channels)}
+
+    def local_rotations(self) -> FloatArray:
+        """(F, J, 3, 3) float64 local rotation matrices in the file's axes (identity without channels)."""
+        f = self.num_frames
+        out = np.tile(np.eye(3), (f, len(self.joints), 1, 1))
+        for i, j in enumerate(self.joints):
+            rot = [c for c in j.channels if c in _ROTATION_CHANNELS]
+            if not rot:
+                continue
+            start = int(self.channel_start[i])
+            cols = [start + j.channels.index(c) for c in rot]
+            seq = "".join(c[0] for c in rot)  # upper case = intrinsic, matches BVH semantics
+            out[:, i] = Rotation.from_euler(seq, self.values[:, cols], degrees=True).as_matrix()
+        return out
+
+    def root_positions(self) -> FloatArray:
+        """(F, 3) float64 root translation channels, file units (root offset added)."""
+        root = self.joints[0]
+        ch = self.channel_values(0)
+        pos = np.tile(root.offset, (self.num_frames, 1))
+        for axis, c in enumerate(_POSITION_CHANNELS):
+            if c in ch:
+                pos[:, axis] += ch[c]
+        return pos
+
+
+def read_bvh(path: str | Path) -> BvhMotion:
+    """Read a BVH file from disk (CRLF or LF); raises BvhError / FileNotFoundError."""
+    p = Path(path)
+    text = p.read_text(encoding="ascii", errors="replace")
+    return parse_bvh(text, source=str(p))
+
+
+def parse_bvh(text: str, source: str = "<string>") -> BvhMotion:
+    """Parse BVH text. See :class:`BvhMotion`."""
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    joints: list[BvhJoint] = []
+    starts: list[int] = []
+    n_channels = 0
+    stack: list[int] = []
+    pending: _Pending | None = None
+    i = 0
+
+    def err(msg: str) -> BvhError:
+        return BvhError(f"{source}:{i + 1}: {msg}")
+
+    def flush() -> None:
+        nonlocal pending, n_channels
+        if pending is None:
+            return
+        if pending.offset is None:
+            raise err(f"joint {pending.name!r} has no OFFSET")
+        chans = pending.channels
+        joints.append(
+            BvhJoint(
+                name=pending.name,
+                parent=pending.parent,
+                offset=np.asarray(pending.offset, dtype=np.float64),
+                channels=chans,
+                is_end_site=pending.end,
+            )
+        )
+        starts.append(n_channels if chans else -1)
+        n_channels += len(chans)
+        stack.append(len(joints) - 1)
+        pending = None
+
+    while i < len(lines) and not lines[i].strip():
+        i += 1
+    if i >= len(lines) or lines[i].strip() != "HIERARCHY":
+        raise err("expected 'HIERARCHY'")
+    i += 1
+    while i < len(lines):
+        tok = lines[i].split()
+        if not tok:
+            i += 1
+            continue
+        key = tok[0]
+        if key in ("ROOT", "JOINT"):
+            if key == "ROOT" and (joints or stack or pending):
+                raise err("more than one ROOT")
+            if len(tok) < 2:
+                raise err(f"{key} without a name")
+            flush()
+            parent = stack[-1] if stack else -1
+            pending = _Pending(" ".join(tok[1:]), parent, False)
+        elif key == "End":
+            flush()
+            if not stack:
+                raise err("End Site outside a joint")
+            parent = stack[-1]
+            pending = _Pending(joints[parent].name + "_end", parent, True)
+        elif key == "{":
+            if pending is None:
+                raise err("'{' without a joint")
+        elif key == "}":
+            flush()
+            if not stack:
+                raise err("unbalanced '}'")
+            stack.pop()
+        elif key == "OFFSET":
+            if pending is None or len(tok) != 4:
+                raise err("OFFSET needs 3 numbers inside a joint")
+            try:
+                pending.offset = [float(v) for v in tok[1:]]
+            except ValueError:
+                raise err(f"bad OFFSET {' '.join(tok[1:])!r}") from None
+        elif key == "CHANNELS":
+            if pending is None or pending.end:
+                raise err("CHANNELS outside a joint")
+            try:
+                n = int(tok[1])
+            except (IndexError, ValueError):
+                raise err("CHANNELS needs a count") from None
+            chans = tok[2:]
+            if len(chans) != n:
+                raise err(f"CHANNELS says {n} but lists {len(chans)}")
+            for c in chans:
+                if c not in _ROTATION_CHANNELS + _POSITION_CHANNELS:
+                    raise err(f"unknown channel {c!r}")
+            pending.channels = tuple(chans)
+        elif key == "MOTION":
+            if stack or pending is not None:
+                raise err("MOTION before the hierarchy was closed")
+            break
+        else:
+            raise err(f"unexpected {key!r} in HIERARCHY")
+        i += 1
+    else:
+        raise err("no MOTION section")
+    if not joints:
+        raise err("empty hierarchy")
+    i += 1
+    frames_line = lines[i].split() if i < len(lines) else []
+    if len(frames_line) != 2 or frames_line[0] != "Frames:":
+        raise err("expected 'Frames: N'")
+    n_frames = int(frames_line[1])
+    i += 1
+    ft = lines[i].split() if i < len(lines) else []
+    if len(ft) != 3 or ft[:2] != ["Frame", "Time:"]:
+        raise err("expected 'Frame Time: T'")
+    frame_time = float(ft[2])
+    if not frame_time > 0:
+        raise err(f"frame time must be > 0, got {frame_time}")
+    i += 1
+    rows = [ln for ln in lines[i:] if ln.strip()]
+    if len(rows) != n_frames:
+        raise BvhError(f"{source}: header says {n_frames} frames but {len(rows)} motion lines follow")
+    try:
+        values = np.array([r.split() for r in rows], dtype=np.float64)
+    except ValueError as e:
+        raise BvhError(f"{source}: motion data is not a rectangular table of numbers ({e})") from None
+    if n_frames == 0:
+        values = np.zeros((0, n_channels))
+    if values.ndim != 2 or values.shape[1] != n_channels:
+        raise BvhError(f"{source}: motion rows have {values.shape[-1]} values, hierarchy has "
+                       f"{n_channels} channels")
+    return BvhMotion(
+        joints=tuple(joints),
+        frame_time=frame_time,
+        values=values,
+        channel_start=np.asarray(starts, dtype=np.int64),
+        source=source,
+    )

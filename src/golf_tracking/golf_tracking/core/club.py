@@ -1,0 +1,657 @@
+"""Club-shaft tracking in monocular video, after Lepetit, Shahrokhni & Fua (CVPR 2003).
+
+Two stages, as in the paper:
+
+1. **Per-frame shaft hypotheses** (:func:`detect_shaft_candidates`): line segments from OpenCV's LSD on
+   the grey image restricted to the (dilated) foreground, paired when they are close, nearly parallel
+   and of opposite gradient polarity (the two edges of a thin bright or dark bar), then merged when
+   collinear. Each hypothesis is a midline segment with a score (its supported length).
+2. **A robust 2-D motion model over several frames** (:class:`ClubTracker`): a fixed-lag smoother. To
+   finalise frame ``t`` it looks ``lookahead`` frames ahead and picks, by dynamic programming over
+   frames ``t .. t + lookahead``, the sequence of hypotheses (or misses) most consistent with a
+   constant-angular-velocity shaft whose hands point moves smoothly; hypotheses off that path are
+   false alarms. Frames with no hypothesis on the path (the shaft is a motion blur near impact) are
+   bridged by cubic Hermite interpolation of the shaft angle and hands point between the
+   neighbouring detections. The track starts by itself on the first three frames whose hypotheses
+   form a smooth triple (the static club at address, usually); no manual initialisation.
+
+Conventions: pixels ``(u, v)``, u right, v down; the shaft *direction angle* is
+``atan2(v_head - v_hands, u_head - u_hands)`` in radians, unwrapped over time (so a full swing spans
+several radians continuously); segments are ``(4,) float64 [u1, v1, u2, v2]`` px.
+
+Latency contract: a frame's estimate is final (and returned by :meth:`ClubTracker.push`) once
+``lookahead`` newer frames have been pushed, or on :meth:`ClubTracker.flush`. Every pushed frame is
+returned exactly once, in order.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ClubConfig:
+    """Parameters of the shaft detector and tracker. Pixel sizes are for a 480-px-high image and scale
+    linearly with the image height."""
+
+    roi_margin_px: float = 14.0  # dilation of the foreground mask that bounds the search
+    min_segment_px: float = 10.0  # shortest LSD segment considered
+    max_pair_angle_deg: float = 5.0  # two edges of one shaft are parallel within this
+    max_pair_width_px: float = 9.0  # widest shaft (incl. mild blur) whose edges are paired
+    min_pair_overlap: float = 0.4  # overlap along the shaft / shorter edge length
+    single_min_px: float = 30.0  # an unpaired segment this long is a (weaker) hypothesis; 0 = off
+    merge_angle_deg: float = 3.0
+    merge_offset_px: float = 3.0
+    max_candidates: int = 12  # per frame, best-scored kept
+    lookahead: int = 3  # frames; latency of the final estimate
+    angle_sigma_deg: float = 4.0  # residual scale of the constant-velocity angle prediction
+    angle_gate_deg: float = 25.0  # + 0.5 |predicted angular step|
+    position_sigma_px: float = 8.0  # residual scale of the hands prediction (+ 0.5 |hands step|)
+    position_gate_px: float = 40.0
+    miss_cost: float = 9.0  # DP cost of declaring a frame a miss (vs. squared normalised residuals)
+    max_gap: int = 10  # frames bridged before the track is declared lost
+    grip_extension: float = 0.04  # hands point = visible near end + this * shaft length, outward
+    init_angle_deg: float = 4.0  # smooth-triple tolerance (second difference) for initialisation
+    init_offset_px: float = 6.0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "roi_margin_px", "min_segment_px", "max_pair_angle_deg", "max_pair_width_px",
+            "merge_angle_deg", "merge_offset_px", "angle_sigma_deg", "angle_gate_deg",
+            "position_sigma_px", "position_gate_px", "miss_cost", "init_angle_deg", "init_offset_px",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ValueError(f"ClubConfig.{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.min_pair_overlap <= 1.0:
+            raise ValueError(f"min_pair_overlap must be in [0, 1], got {self.min_pair_overlap}")
+        if self.single_min_px < 0 or self.grip_extension < 0:
+            raise ValueError("single_min_px and grip_extension must be >= 0")
+        if self.max_candidates < 1 or self.lookahead < 0 or self.max_gap < 1:
+            raise ValueError("max_candidates >= 1, lookahead >= 0 and max_gap >= 1 are required")
+
+
+@dataclass(frozen=True, eq=False)
+class Candidates:
+    """Shaft hypotheses of one frame: ``segments`` (K, 4) float64 px ``[u1, v1, u2, v2]``, ``scores``
+    (K,) float64 (supported length, px)."""
+
+    segments: FloatArray
+    scores: FloatArray
+
+    def __len__(self) -> int:
+        return int(self.segments.shape[0])
+
+    @staticmethod
+    def empty() -> Candidates:
+        return Candidates(np.zeros((0, 4)), np.zeros(0))
+
+
+@dataclass(frozen=True, eq=False)
+class ClubEstimate:
+    """Final club estimate of one frame. ``hands`` / ``head`` (2,) float64 px (NaN when unknown),
+    ``angle`` rad (shaft direction, unwrapped; NaN when unknown), ``confidence`` in [0, 1],
+    ``detected``: True when a shaft hypothesis of this frame was used (False when bridged/lost)."""
+
+    index: int
+    stamp_ns: int
+    hands: FloatArray
+    head: FloatArray
+    angle: float
+    confidence: float
+    detected: bool
+
+    @property
+    def valid(self) -> bool:
+        return bool(np.isfinite(self.angle))
+
+
+def _scale(height: int) -> float:
+    return height / 480.0
+
+
+def _lsd() -> cv2.LineSegmentDetector:
+    return cv2.createLineSegmentDetector(cv2.LSD_REFINE_STD)
+
+
+def detect_shaft_candidates(
+    gray: NDArray[np.uint8],
+    mask: NDArray[np.uint8] | None,
+    config: ClubConfig | None = None,
+    lsd: cv2.LineSegmentDetector | None = None,
+) -> Candidates:
+    """Shaft hypotheses in one frame.
+
+    ``gray`` (H, W) uint8; ``mask`` (H, W) uint8 foreground (nonzero = foreground) or None for the
+    whole image. Returns :class:`Candidates` sorted by decreasing score.
+    """
+    cfg = config or ClubConfig()
+    if gray.ndim != 2 or gray.dtype != np.uint8:
+        raise ValueError(f"gray must be (H, W) uint8, got {gray.shape} {gray.dtype}")
+    h, w = gray.shape
+    s = _scale(h)
+    x0, y0, x1, y1 = 0, 0, w, h
+    roi: NDArray[np.uint8] | None = None
+    if mask is not None:
+        if mask.shape != gray.shape:
+            raise ValueError(f"mask shape {mask.shape} does not match the image {gray.shape}")
+        if not np.any(mask):
+            return Candidates.empty()
+        r = max(1, int(round(cfg.roi_margin_px * s)))
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        roi = cv2.dilate((mask > 0).astype(np.uint8), k)
+        ys, xs = np.nonzero(roi)
+        x0, x1 = int(xs.min()), int(xs.max()) + 1
+        y0, y1 = int(ys.min()), int(ys.max()) + 1
+    crop = np.ascontiguousarray(gray[y0:y1, x0:x1])
+    if roi is not None:
+        rc = roi[y0:y1, x0:x1]
+        # Outside the ROI the image is flattened to the ROI's mean, which removes background texture
+        # (and LSD's time on it); segments along the artificial border are rejected below.
+        fill = int(cv2.mean(crop, rc)[0])
+        crop = np.where(rc > 0, crop, np.uint8(fill)).astype(np.uint8)
+    if crop.shape[0] < 8 or crop.shape[1] < 8:
+        return Candidates.empty()
+    det = lsd if lsd is not None else _lsd()
+    lines = det.detect(crop)[0]
+    if lines is None or len(lines) == 0:
+        return Candidates.empty()
+    seg = lines.reshape(-1, 4).astype(np.float64)
+    seg[:, [0, 2]] += x0
+    seg[:, [1, 3]] += y0
+    d = seg[:, 2:] - seg[:, :2]
+    length = np.hypot(d[:, 0], d[:, 1])
+    keep = length >= cfg.min_segment_px * s
+    if roi is not None:
+        # Reject segments on the flattened border: their midpoint is within 2 px of the outside.
+        inner = cv2.erode(roi, np.ones((5, 5), np.uint8))
+        mid = np.round((seg[:, :2] + seg[:, 2:]) * 0.5).astype(np.int64)
+        mid[:, 0] = np.clip(mid[:, 0], 0, w - 1)
+        mid[:, 1] = np.clip(mid[:, 1], 0, h - 1)
+        keep &= inner[mid[:, 1], mid[:, 0]] > 0
+    seg, d, length = seg[keep], d[keep], length[keep]
+    if len(seg) == 0:
+        return Candidates.empty()
+    return _pair_segments(seg, d, length, cfg, s)
+
+
+def _pair_segments(seg: FloatArray, d: FloatArray, length: FloatArray, cfg: ClubConfig, s: float) -> Candidates:
+    n = len(seg)
+    dirs = d / length[:, None]
+    mids = (seg[:, :2] + seg[:, 2:]) * 0.5
+    normals = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
+    cos_ij = dirs @ dirs.T  # LSD orients segments by gradient: the two edges of a bar are antiparallel
+    parallel = cos_ij < -math.cos(math.radians(cfg.max_pair_angle_deg))
+    rel = mids[None, :, :] - mids[:, None, :]  # rel[i, j] = mid_j - mid_i
+    perp = np.abs(np.einsum("ijk,ik->ij", rel, normals))
+    close = (perp <= cfg.max_pair_width_px * s) & (perp >= 0.3)
+    # overlap of j's projection onto i's axis with i's extent
+    t_j1 = np.einsum("ijk,ik->ij", seg[None, :, :2] - seg[:, None, :2], dirs)
+    t_j2 = np.einsum("ijk,ik->ij", seg[None, :, 2:] - seg[:, None, :2], dirs)
+    lo = np.maximum(np.minimum(t_j1, t_j2), 0.0)
+    hi = np.minimum(np.maximum(t_j1, t_j2), length[:, None])
+    overlap = hi - lo
+    shorter = np.minimum(length[:, None], length[None, :])
+    ok = parallel & close & (overlap >= cfg.min_pair_overlap * shorter)
+    ok = np.triu(ok, 1)
+    ii, jj = np.nonzero(ok)
+    out_seg: list[FloatArray] = []
+    out_score: list[float] = []
+    paired = np.zeros(n, dtype=bool)
+    for i, j in zip(ii.tolist(), jj.tolist(), strict=True):
+        # midline: direction of i, through the mean of the two midpoints; extent = union of both edges
+        u = dirs[i]
+        c = (mids[i] + mids[j]) * 0.5
+        ts = np.array([(seg[i, :2] - c) @ u, (seg[i, 2:] - c) @ u, (seg[j, :2] - c) @ u, (seg[j, 2:] - c) @ u])
+        out_seg.append(np.concatenate([c + ts.min() * u, c + ts.max() * u]))
+        out_score.append(float(overlap[i, j]) * 2.0)
+        paired[i] = paired[j] = True
+    if cfg.single_min_px > 0:
+        for i in np.nonzero(~paired & (length >= cfg.single_min_px * s))[0].tolist():
+            out_seg.append(seg[i].copy())
+            out_score.append(float(length[i]) * 0.5)
+    if not out_seg:
+        return Candidates.empty()
+    segs = np.asarray(out_seg)
+    scores = np.asarray(out_score)
+    segs, scores = _merge_collinear(segs, scores, cfg, s)
+    order = np.argsort(-scores)[: cfg.max_candidates]
+    return Candidates(segs[order], scores[order])
+
+
+def _merge_collinear(segs: FloatArray, scores: FloatArray, cfg: ClubConfig, s: float) -> tuple[FloatArray, FloatArray]:
+    """Greedy merge (best score first) of hypotheses on one line: pieces of a partly occluded shaft."""
+    order = np.argsort(-scores)
+    segs, scores = segs[order], scores[order]
+    used = np.zeros(len(segs), dtype=bool)
+    out_s: list[FloatArray] = []
+    out_c: list[float] = []
+    cos_tol = math.cos(math.radians(cfg.merge_angle_deg))
+    for i in range(len(segs)):
+        if used[i]:
+            continue
+        a, b = segs[i, :2], segs[i, 2:]
+        u = (b - a) / max(float(np.hypot(*(b - a))), 1e-9)
+        nrm = np.array([-u[1], u[0]])
+        ts = [0.0, float((b - a) @ u)]
+        score = scores[i]
+        for j in range(i + 1, len(segs)):
+            if used[j]:
+                continue
+            p, q = segs[j, :2], segs[j, 2:]
+            v = (q - p) / max(float(np.hypot(*(q - p))), 1e-9)
+            if abs(float(u @ v)) < cos_tol:
+                continue
+            if abs(float((p - a) @ nrm)) > cfg.merge_offset_px * s or abs(float((q - a) @ nrm)) > cfg.merge_offset_px * s:
+                continue
+            used[j] = True
+            ts += [float((p - a) @ u), float((q - a) @ u)]
+            score += scores[j]
+        out_s.append(np.concatenate([a + min(ts) * u, a + max(ts) * u]))
+        out_c.append(float(score))
+    return np.asarray(out_s), np.asarray(out_c)
+
+
+def _wrap(a: FloatArray | float) -> FloatArray:
+    """Wrap to [-pi, pi)."""
+    return np.asarray((np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+def _oriented(seg: FloatArray, ref_angle: float) -> tuple[FloatArray, FloatArray, float]:
+    """(near end, far end, direction angle) of a segment, oriented so its direction is closest to
+    ``ref_angle`` (unwrapped to be within pi of it)."""
+    a, b = seg[:2], seg[2:]
+    ang = math.atan2(b[1] - a[1], b[0] - a[0])
+    diff = float(_wrap(ang - ref_angle))
+    if abs(diff) > math.pi / 2:
+        a, b = b, a
+        diff = float(_wrap(diff + math.pi))
+    return a, b, ref_angle + diff
+
+
+@dataclass
+class _Frame:
+    index: int
+    stamp_ns: int
+    cands: Candidates
+    centroid: FloatArray | None  # foreground centroid (2,) px, used to orient a fresh track
+    mask: NDArray[np.uint8] | None = None
+
+
+@dataclass
+class _State:
+    """Last final estimate that came from a detection (the anchor of the prediction)."""
+
+    index: int
+    angle: float
+    omega: float  # rad / frame
+    hands: FloatArray
+    hands_vel: FloatArray  # px / frame
+    length: float  # visible shaft length, px (smoothed)
+
+
+@dataclass
+class _Det:
+    index: int
+    hands: FloatArray  # visible near end (no grip extension)
+    head: FloatArray
+    angle: float
+    cand: int
+
+
+@dataclass
+class _DPNode:
+    cost: float
+    angle: float
+    omega: float
+    hands: FloatArray
+    hands_vel: FloatArray
+    cand: int  # -1 = miss
+    back: int
+    gap: int  # frames since the last detection on this path
+    index: int  # frame index of this node
+    length: float  # visible shaft length, px
+    head: FloatArray | None = None
+
+
+class ClubTracker:
+    """Streaming club tracker (see the module docstring). ``push`` one frame at a time."""
+
+    def __init__(self, config: ClubConfig | None = None):
+        self.config = config or ClubConfig()
+        self._lsd = _lsd()
+        self._pending: deque[_Frame] = deque()
+        self._state: _State | None = None
+        self._last_det: _Det | None = None
+        self._gap = 0
+        self._scale = 1.0
+        self.frames_detected = 0
+        self.frames_total = 0
+
+    # ---- public API ---------------------------------------------------------------------------
+    def push(
+        self, index: int, stamp_ns: int, gray: NDArray[np.uint8] | None, mask: NDArray[np.uint8] | None
+    ) -> list[ClubEstimate]:
+        """Add a frame (``gray`` None = unusable frame: no hypotheses). Returns the estimates that
+        became final, in frame order (at most one per call once the look-ahead is full)."""
+        if gray is not None:
+            self._scale = _scale(gray.shape[0])
+            cands = detect_shaft_candidates(gray, mask, self.config, self._lsd)
+        else:
+            cands = Candidates.empty()
+        centroid = None
+        if mask is not None and gray is not None and np.any(mask):
+            m = cv2.moments((mask > 0).astype(np.uint8), binaryImage=True)
+            if m["m00"] > 0:
+                centroid = np.array([m["m10"] / m["m00"], m["m01"] / m["m00"]])
+        return self.push_candidates(index, stamp_ns, cands, centroid, mask)
+
+    def push_candidates(
+        self, index: int, stamp_ns: int, cands: Candidates, centroid: FloatArray | None = None,
+        mask: NDArray[np.uint8] | None = None,
+    ) -> list[ClubEstimate]:
+        """Like :meth:`push` with precomputed hypotheses (tests, offline analysis)."""
+        self._pending.append(_Frame(index, stamp_ns, cands, centroid, mask))
+        out: list[ClubEstimate] = []
+        while len(self._pending) > self.config.lookahead:
+            out.append(self._finalise_next())
+        return out
+
+    def flush(self) -> list[ClubEstimate]:
+        """Finalise every pending frame (end of stream)."""
+        out: list[ClubEstimate] = []
+        while self._pending:
+            out.append(self._finalise_next())
+        return out
+
+    @property
+    def pending(self) -> int:
+        """Frames pushed but not yet final."""
+        return len(self._pending)
+
+    @property
+    def detection_rate(self) -> float:
+        """Fraction of finalised frames whose estimate came from a detection in that frame."""
+        return self.frames_detected / self.frames_total if self.frames_total else 0.0
+
+    # ---- internals ----------------------------------------------------------------------------
+    def _finalise_next(self) -> ClubEstimate:
+        frame = self._pending[0]
+        if self._state is None:
+            self._try_init()
+        path: list[_DPNode] = []
+        if self._state is not None:
+            path = self._dp_path()
+        self._pending.popleft()
+        self.frames_total += 1
+        if self._state is None:
+            return self._lost(frame)
+        if path and path[0].cand >= 0:
+            det = self._measure(frame, path[0])
+            self._update_state(det)
+            return self._emit_det(frame, det)
+        self._gap += 1
+        if self._gap > self.config.max_gap:
+            self._state = None
+            self._last_det = None
+            self._gap = 0
+            return self._lost(frame)
+        return self._bridge(frame, path)
+
+    def _lost(self, frame: _Frame) -> ClubEstimate:
+        nan2 = np.full(2, np.nan)
+        return ClubEstimate(frame.index, frame.stamp_ns, nan2, nan2.copy(), float("nan"), 0.0, False)
+
+    def _hands_point(self, near: FloatArray, far: FloatArray) -> FloatArray:
+        return near - (far - near) * self.config.grip_extension
+
+    def _emit_det(self, frame: _Frame, det: _Det) -> ClubEstimate:
+        self.frames_detected += 1
+        score = float(frame.cands.scores[det.cand]) if det.cand < len(frame.cands) else 0.0
+        length = max(float(np.hypot(*(det.head - det.hands))), 1.0)
+        conf = float(min(1.0, 0.5 + 0.5 * score / (2.0 * length)))
+        return ClubEstimate(
+            frame.index, frame.stamp_ns, self._hands_point(det.hands, det.head), det.head.copy(),
+            det.angle, conf, True,
+        )
+
+    def _bridge(self, frame: _Frame, path: list[_DPNode]) -> ClubEstimate:
+        """Estimate for a frame without a detection: cubic Hermite interpolation between the last
+        detection and the next one on the look-ahead path, else constant-velocity extrapolation."""
+        st, last = self._state, self._last_det
+        if st is None or last is None:
+            return self._lost(frame)
+        nxt = next((n for n in path[1:] if n.cand >= 0), None)
+        length = float(np.hypot(*(last.head - last.hands)))
+        if nxt is not None:
+            span = float(nxt.index - last.index)
+            s = (frame.index - last.index) / span
+            h00 = 2 * s**3 - 3 * s**2 + 1
+            h10 = s**3 - 2 * s**2 + s
+            h01 = -2 * s**3 + 3 * s**2
+            h11 = s**3 - s**2
+            ang = h00 * last.angle + h10 * span * st.omega + h01 * nxt.angle + h11 * span * nxt.omega
+            hands = h00 * last.hands + h10 * span * st.hands_vel + h01 * nxt.hands + h11 * span * nxt.hands_vel
+            length = (1 - s) * length + s * nxt.length
+            conf = 0.5
+        else:
+            dt = frame.index - last.index
+            ang = last.angle + st.omega * dt
+            hands = last.hands + st.hands_vel * dt
+            conf = max(0.1, 0.45 - 0.05 * dt)
+        head = hands + length * np.array([math.cos(ang), math.sin(ang)])
+        return ClubEstimate(frame.index, frame.stamp_ns, self._hands_point(hands, head), head, float(ang), conf, False)
+
+    def _measure(self, frame: _Frame, node: _DPNode) -> _Det:
+        assert node.head is not None
+        return _Det(frame.index, node.hands.copy(), node.head.copy(), node.angle, node.cand)
+
+    def _update_state(self, det: _Det) -> None:
+        st = self._state
+        length = float(np.hypot(*(det.head - det.hands)))
+        if st is None or self._last_det is None:
+            omega, hv, length_s = 0.0, np.zeros(2), length
+        else:
+            dt = max(det.index - st.index, 1)
+            omega = 0.7 * (det.angle - st.angle) / dt + 0.3 * st.omega
+            hv = 0.7 * (det.hands - st.hands) / dt + 0.3 * st.hands_vel
+            length_s = 0.7 * st.length + 0.3 * length
+        self._state = _State(det.index, det.angle, omega, det.hands, hv, length_s)
+        self._last_det = det
+        self._gap = 0
+
+    def _dp_path(self) -> list[_DPNode]:
+        """Best path of hypotheses/misses over pending[0 .. lookahead] from the current state (one
+        node per layer)."""
+        cfg = self.config
+        st = self._state
+        assert st is not None
+        s = self._scale
+        sig_a = math.radians(cfg.angle_sigma_deg)
+        layers: list[list[_DPNode]] = []
+        root = _DPNode(
+            0.0, st.angle, st.omega, st.hands, st.hands_vel, -1, -1, self._gap, st.index, st.length
+        )
+        prev_layer = [root]
+        for fr in list(self._pending)[: cfg.lookahead + 1]:
+            layer: list[_DPNode] = []
+            best = min(range(len(prev_layer)), key=lambda k: prev_layer[k].cost)
+            pb = prev_layer[best]
+            dtb = fr.index - pb.index
+            layer.append(
+                _DPNode(
+                    pb.cost + cfg.miss_cost, pb.angle + pb.omega * dtb, pb.omega,
+                    pb.hands + pb.hands_vel * dtb, pb.hands_vel, -1, best, pb.gap + 1, fr.index, pb.length,
+                )
+            )
+            segs = fr.cands.segments
+            for c in range(len(segs)):
+                best_node: _DPNode | None = None
+                for k, p in enumerate(prev_layer):
+                    dt = fr.index - p.index
+                    pred_a = p.angle + p.omega * dt
+                    step_a = abs(p.omega * dt)
+                    near, far, ang = _oriented(segs[c], pred_a)
+                    ra = ang - pred_a
+                    if abs(ra) > math.radians(cfg.angle_gate_deg) * (1 + 0.25 * p.gap) + 0.5 * step_a:
+                        continue
+                    pred_h = p.hands + p.hands_vel * dt
+                    # hands prediction vs. the hypothesis: distance to its line, plus the along-line
+                    # offset of its near end (counted less: that end may be occluded by the hands)
+                    u = (far - near) / max(float(np.hypot(*(far - near))), 1e-9)
+                    off = pred_h - near
+                    perp = abs(float(off[0] * u[1] - off[1] * u[0]))
+                    along = float(off @ u)
+                    step_h = float(np.hypot(*(p.hands_vel * dt)))
+                    gate_p = cfg.position_gate_px * s * (1 + 0.25 * p.gap) + step_h
+                    if perp > gate_p or abs(along) > 2 * gate_p:
+                        continue
+                    sig_p = cfg.position_sigma_px * s + 0.5 * step_h
+                    sig_ang = sig_a * (1.0 + 0.5 * p.gap) + 0.25 * step_a
+                    cost = p.cost + (ra / sig_ang) ** 2 + (perp / sig_p) ** 2 + 0.25 * (along / sig_p) ** 2
+                    cost -= 0.5 * math.log1p(fr.cands.scores[c] / (20.0 * s))
+                    if best_node is None or cost < best_node.cost:
+                        hands, head, length, measured = _hands_head(near, far, u, pred_h, p.length, fr.mask)
+                        omega = 0.7 * (ang - p.angle) / dt + 0.3 * p.omega
+                        # a hands point placed from the prediction must not feed its own velocity
+                        hv = 0.7 * (hands - p.hands) / dt + 0.3 * p.hands_vel if measured else 0.5 * p.hands_vel
+                        best_node = _DPNode(cost, ang, omega, hands, hv, c, k, 0, fr.index, length, head)
+                if best_node is not None:
+                    layer.append(best_node)
+            layers.append(layer)
+            prev_layer = layer
+        k = min(range(len(prev_layer)), key=lambda i: prev_layer[i].cost)
+        path: list[_DPNode] = []
+        for li in range(len(layers) - 1, -1, -1):
+            node = layers[li][k]
+            path.append(node)
+            k = node.back
+        path.reverse()
+        return path
+
+    def _try_init(self) -> None:
+        """Start a track on the first frames of the pending window whose hypotheses form a smooth
+        triple (constant angular velocity, consistent line position)."""
+        cfg = self.config
+        frames = list(self._pending)
+        if len(frames) < 3:
+            return
+        s = self._scale
+        f0, f1, f2 = frames[0], frames[1], frames[2]
+        if not (len(f0.cands) and len(f1.cands) and len(f2.cands)):
+            return
+        tol = math.radians(cfg.init_angle_deg)
+        best: tuple[float, int] | None = None
+        for a in range(len(f0.cands)):
+            sa = f0.cands.segments[a]
+            ang0 = math.atan2(sa[3] - sa[1], sa[2] - sa[0])
+            for b in range(len(f1.cands)):
+                sb = f1.cands.segments[b]
+                _, _, ang1 = _oriented(sb, ang0)
+                if abs(ang1 - ang0) > math.radians(40):
+                    continue
+                if not _line_consistent(sa, sb, cfg.init_offset_px * s * 2):
+                    continue
+                for c in range(len(f2.cands)):
+                    sc = f2.cands.segments[c]
+                    _, _, ang2 = _oriented(sc, 2 * ang1 - ang0)
+                    if abs(ang2 - 2 * ang1 + ang0) > tol:
+                        continue
+                    if not _line_consistent(sb, sc, cfg.init_offset_px * s * 2):
+                        continue
+                    score = f0.cands.scores[a] + f1.cands.scores[b] + f2.cands.scores[c]
+                    if best is None or score > best[0]:
+                        best = (float(score), a)
+        if best is None:
+            return
+        seg = f0.cands.segments[best[1]]
+        a, b = seg[:2], seg[2:]
+        # Orientation of a fresh track: the hands are the end nearer the golfer's silhouette centroid
+        # (the upper end when there is no mask: the club hangs down at address).
+        if f0.centroid is not None:
+            near_first = np.hypot(*(a - f0.centroid)) <= np.hypot(*(b - f0.centroid))
+        else:
+            near_first = a[1] <= b[1]
+        if not near_first:
+            a, b = b, a
+        ang = math.atan2(b[1] - a[1], b[0] - a[0])
+        # Anchored one frame before f0 so that the DP's first layer measures f0 itself.
+        self._state = _State(f0.index - 1, ang, 0.0, a.copy(), np.zeros(2), float(np.hypot(*(b - a))))
+        self._last_det = None
+        self._gap = 0
+
+
+def _hands_head(
+    near: FloatArray, far: FloatArray, u: FloatArray, pred_hands: FloatArray, length: float,
+    mask: NDArray[np.uint8] | None,
+) -> tuple[FloatArray, FloatArray, float, bool]:
+    """Hands point (visible near end, no grip extension), head, updated shaft length and whether the
+    hands were measured (False: placed from the prediction), from an oriented hypothesis.
+
+    A hypothesis much shorter than the shaft is a piece of it (motion blur fades the head end first):
+    the hands are then where its line, followed back from the near end, enters the foreground (the
+    golfer's hands and arms), else at the predicted hands' projection on the line."""
+    seg_len = float(np.hypot(*(far - near)))
+    if seg_len >= 0.75 * length:
+        new_len = 0.7 * length + 0.3 * seg_len if seg_len <= 1.5 * length else seg_len
+        return near.copy(), far.copy(), new_len, True
+    if mask is not None:
+        reach = length - seg_len
+        ks = np.arange(0.0, reach + 1.0)
+        pts = np.rint(near[None, :] - ks[:, None] * u[None, :]).astype(np.int64)
+        h, w = mask.shape
+        ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
+        hit = np.zeros(len(ks), dtype=bool)
+        hit[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+        if np.any(hit):
+            hands = near - u * ks[int(np.argmax(hit))]
+            return hands, hands + u * length, length, True
+    hands = near + u * float((pred_hands - near) @ u)
+    return hands, hands + u * length, length, False
+
+
+def _line_consistent(s1: FloatArray, s2: FloatArray, tol: float) -> bool:
+    """Midpoint of each segment within ``tol`` px of the other's line."""
+    for p, q in ((s1, s2), (s2, s1)):
+        a, b = q[:2], q[2:]
+        u = (b - a) / max(float(np.hypot(*(b - a))), 1e-9)
+        m = (p[:2] + p[2:]) * 0.5 - a
+        if abs(float(m[0] * u[1] - m[1] * u[0])) > tol:
+            return False
+    return True
+
+
+@dataclass
+class ClubTrack:
+    """All estimates of a run, in frame order (offline helper for evaluation and phases)."""
+
+    estimates: list[ClubEstimate] = field(default_factory=list)
+
+    def angles(self) -> FloatArray:
+        return np.array([e.angle for e in self.estimates])
+
+    def hands(self) -> FloatArray:
+        return np.array([e.hands for e in self.estimates]).reshape(-1, 2)
+
+
+def track_frames(
+    frames: list[NDArray[np.uint8]], masks: list[NDArray[np.uint8] | None] | None = None,
+    config: ClubConfig | None = None, stamps_ns: list[int] | None = None,
+) -> list[ClubEstimate]:
+    """Run a :class:`ClubTracker` over a whole sequence of grey or BGR frames (offline convenience)."""
+    tr = ClubTracker(config)
+    out: list[ClubEstimate] = []
+    for i, f in enumerate(frames):
+        g = cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) if f.ndim == 3 else f
+        m = masks[i] if masks is not None else None
+        out += tr.push(i, stamps_ns[i] if stamps_ns else i, g, m)
+    out += tr.flush()
+    return out

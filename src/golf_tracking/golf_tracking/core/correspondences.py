@@ -1,0 +1,116 @@
+"""Point correspondences between consecutive frames for the motion fit (objective term (c)).
+
+Textured points of the golfer's silhouette in frame t-1 are back-projected onto the fitted body of
+frame t-1 (the nearest ellipsoid hit along the line of sight, kept in that ellipsoid's own frame, so the
+point rides on the limb) and matched into frame t by normalised cross-correlation in a search window.
+The objective then asks the body of frame t to reproject each attached point onto its match.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from golf_tracking.core.camera import PinholeCamera
+from golf_tracking.core.objective import ray_ellipsoid_hits
+from golf_tracking.core.window import Correspondences
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MatchConfig:
+    """max_points: most correspondences per frame pair; patch: template side, px (odd);
+    search: search radius around the previous position, px; min_score: lowest accepted NCC peak;
+    min_distance: spacing of the feature points, px; quality: cv2.goodFeaturesToTrack quality level."""
+
+    max_points: int = 40
+    patch: int = 11
+    search: int = 14
+    min_score: float = 0.85
+    min_distance: int = 9
+    quality: float = 0.02
+
+    def __post_init__(self) -> None:
+        if self.max_points < 0 or self.patch < 3 or self.patch % 2 == 0 or self.search < 1:
+            raise ValueError(f"MatchConfig: need max_points >= 0, odd patch >= 3, search >= 1; got {self}")
+        if not 0.0 < self.min_score <= 1.0:
+            raise ValueError(f"MatchConfig.min_score must be in (0, 1], got {self.min_score}")
+
+
+def to_gray(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    """(H, W) or (H, W, 3) BGR uint8 -> (H, W) uint8."""
+    if image.ndim == 2:
+        return image
+    if image.ndim == 3 and image.shape[2] == 3:
+        return np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))
+    raise ValueError(f"image must be (H, W) or (H, W, 3), got {image.shape}")
+
+
+def match_points(
+    prev_gray: NDArray[np.uint8],
+    gray: NDArray[np.uint8],
+    prev_mask: NDArray[np.bool_],
+    camera: PinholeCamera,
+    centers: Array,
+    rotations: Array,
+    radii: Array,
+    config: MatchConfig,
+) -> Correspondences:
+    """Correspondences from frame t-1 (image, mask, fitted ellipsoids (K, 3)/(K, 3, 3)/(K, 3) in the
+    camera frame, with the camera of that fit) into frame t."""
+    if config.max_points == 0 or not prev_mask.any():
+        return Correspondences.empty()
+    if prev_gray.shape != gray.shape or prev_mask.shape != gray.shape:
+        raise ValueError(f"match_points: image sizes differ: {prev_gray.shape}, {gray.shape}, {prev_mask.shape}")
+    h, w = gray.shape
+    half = config.patch // 2
+    margin = half + config.search + 1
+    # Features only inside the silhouette's bounding box (the corner detector costs per pixel).
+    vv, uu = np.nonzero(prev_mask[::4, ::4])
+    u0, u1 = max(int(uu.min()) * 4 - 4, margin), min(int(uu.max()) * 4 + 5, w - margin)
+    v0, v1 = max(int(vv.min()) * 4 - 4, margin), min(int(vv.max()) * 4 + 5, h - margin)
+    if u1 - u0 < config.patch or v1 - v0 < config.patch:
+        return Correspondences.empty()
+    sel = prev_mask[v0:v1, u0:u1].astype(np.uint8)
+    feats = cv2.goodFeaturesToTrack(np.ascontiguousarray(prev_gray[v0:v1, u0:u1]), config.max_points,
+                                    config.quality, config.min_distance, mask=sel, blockSize=5)
+    if feats is None:
+        return Correspondences.empty()
+    pts = feats.reshape(-1, 2).astype(np.float64) + np.array([u0, v0], dtype=np.float64)
+    rays = camera.rays(pts)
+    part, _, local = ray_ellipsoid_hits(rays, centers, rotations, radii)
+    keep = part >= 0
+    pts, part, local = pts[keep], part[keep], local[keep]
+    targets = np.zeros_like(pts)
+    scores = np.zeros(len(pts))
+    for i, (u, v) in enumerate(pts):
+        ui, vi = int(round(u)), int(round(v))
+        tmpl = prev_gray[vi - half : vi + half + 1, ui - half : ui + half + 1]
+        win = gray[vi - half - config.search : vi + half + config.search + 1,
+                   ui - half - config.search : ui + half + config.search + 1]
+        if tmpl.std() < 2.0:
+            continue
+        res = cv2.matchTemplate(win, tmpl, cv2.TM_CCOEFF_NORMED)
+        _, peak, _, loc = cv2.minMaxLoc(res)
+        x, y = loc
+        dx = dy = 0.0
+        # sub-pixel peak by a parabola through the neighbours
+        if 0 < x < res.shape[1] - 1:
+            l, c, r = res[y, x - 1], res[y, x], res[y, x + 1]
+            den = l - 2 * c + r
+            dx = 0.5 * (l - r) / den if den < 0 else 0.0
+        if 0 < y < res.shape[0] - 1:
+            l, c, r = res[y - 1, x], res[y, x], res[y + 1, x]
+            den = l - 2 * c + r
+            dy = 0.5 * (l - r) / den if den < 0 else 0.0
+        targets[i] = (ui - config.search + x + dx + (u - ui), vi - config.search + y + dy + (v - vi))
+        scores[i] = peak
+    good = scores >= config.min_score
+    if not good.any():
+        return Correspondences.empty()
+    wgt = (scores[good] - config.min_score) / max(1.0 - config.min_score, 1e-6)
+    return Correspondences(part[good].astype(np.int64), local[good], targets[good], np.clip(0.25 + 0.75 * wgt, 0, 1))

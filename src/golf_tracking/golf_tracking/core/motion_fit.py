@@ -1,0 +1,402 @@
+"""The sliding-window motion fit: frame in, fitted pose out (core of the motion_optimizer node).
+
+For each new frame t the window holds frames t-f+1..t. The window state (see
+:mod:`golf_tracking.core.window`) is warm-started from the previous fits (the new frame by constant-velocity
+extrapolation, mu_t from the club tracker's mu_init when there is one), the objective of
+:mod:`golf_tracking.core.objective` is built and minimised (:mod:`golf_tracking.core.solver`), and the
+newest frame's fit is returned; older frames of the window are refined too, which improves the warm start
+and the priors of the next window (their published results are not revised).
+
+Initialisation without clicks: alpha = 0, mu from mu_init (else ``default_mu``), the root distance from
+the silhouette's height and the camera focal length, its image position from the silhouette's centre,
+and its orientation chosen among ``init_yaws`` candidates about the vertical by the lowest fitted cost of
+the first frame. ``root_override`` replaces the silhouette guess (and the yaw search) when given.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from golf_tracking.core.camera import PinholeCamera
+from golf_tracking.core.correspondences import MatchConfig, match_points, to_gray
+from golf_tracking.core.objective import (
+    TERMS,
+    BodyBatch,
+    ObjectiveWeights,
+    ObservationTable,
+    Poser,
+    PriorContext,
+    WindowObjective,
+)
+from golf_tracking.core.solver import SolverConfig, solve
+from golf_tracking.core.window import (
+    FrameEstimate,
+    FrameObservation,
+    History,
+    StateLayout,
+    matrix_to_rotvec,
+    rotvec_to_matrix,
+)
+
+Array = NDArray[np.float64]
+
+#: Camera-from-golfer rotation of a level camera looking along golfer +y (face-on, before yaw).
+_LEVEL_FACE_ON = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def _rot_z(yaw: float) -> Array:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Motion fit settings.
+
+    window: frames per window (f). silhouette_samples: foreground samples per frame (S).
+    sample_stride: stride (px) of the grid the samples are drawn from. club_exclusion_px: foreground
+    pixels closer than this to the observed club shaft are not silhouette samples (the body model has
+    no club). refine_scale / refine_focal: estimate a global body scale / focal factor over the first
+    ``refine_windows`` windows, then freeze them. scale_guess: body size relative to the model skeleton.
+    init_yaws: number of root orientations tried about the vertical at initialisation.
+    default_mu: mu used when no mu_init arrived for the first frame.
+    root_override: (6,) root pose (translation m, rotation vector rad, camera frame) to start from
+    instead of the silhouette guess, or None. x scales: typical per-iteration changes used for
+    finite-difference steps and trust-region scaling.
+    """
+
+    window: int = 3
+    silhouette_samples: int = 80
+    silhouette_candidates: int = 3
+    outside_step: int = 2
+    sample_stride: int = 4
+    club_exclusion_px: float = 8.0
+    refine_scale: bool = True
+    refine_focal: bool = False
+    refine_windows: int = 12
+    scale_guess: float = 1.0
+    init_yaws: int = 8
+    default_mu: float = 0.0
+    root_override: tuple[float, ...] | None = None
+    alpha_bound: float = 4.0
+    weights: ObjectiveWeights = field(default_factory=ObjectiveWeights)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    init_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_nfev=25))
+    matching: MatchConfig = field(default_factory=MatchConfig)
+    xscale_alpha: float = 0.3
+    xscale_mu: float = 0.02
+    xscale_trans_m: float = 0.03
+    xscale_rot_rad: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.window < 1:
+            raise ValueError(f"FitConfig.window must be >= 1, got {self.window}")
+        if self.silhouette_samples < 0 or self.sample_stride < 1:
+            raise ValueError("FitConfig: silhouette_samples must be >= 0 and sample_stride >= 1")
+        if self.init_yaws < 1 or self.refine_windows < 0:
+            raise ValueError("FitConfig: init_yaws must be >= 1 and refine_windows >= 0")
+        if not (0.3 < self.scale_guess < 3.0):
+            raise ValueError(f"FitConfig.scale_guess must be in (0.3, 3), got {self.scale_guess}")
+        if not (0.0 <= self.default_mu <= 1.0):
+            raise ValueError(f"FitConfig.default_mu must be in [0, 1], got {self.default_mu}")
+        if self.root_override is not None and len(self.root_override) != 6:
+            raise ValueError(f"FitConfig.root_override must have 6 values, got {len(self.root_override)}")
+
+
+@dataclass(frozen=True, eq=False)
+class FrameInput:
+    """One synchronised frame as arrays.
+
+    stamp_ns: image stamp, ns. image: (H, W, 3) BGR or (H, W) uint8, or None. mask: (H, W) bool
+    foreground, or None. joint_uv: (Q, 2) px in the observation table's order (NaN = not observed);
+    joint_conf: (Q,). club_px: (2, 2) px hands and club head (NaN if unknown), or None. mu_init: float
+    (NaN if none).
+    """
+
+    stamp_ns: int
+    image: NDArray[np.uint8] | None
+    mask: NDArray[np.bool_] | None
+    joint_uv: Array
+    joint_conf: Array
+    club_px: Array | None = None
+    mu_init: float = float("nan")
+
+
+@dataclass(frozen=True, eq=False)
+class FrameResult:
+    """The fit of one frame (camera_optical frame, m).
+
+    joints: (J, 3) joint positions; joint_frames: (J, 3, 3) bone frames; root_position (3,),
+    root_rotation (3, 3); alpha (m,); mu; scale (body size factor); focal_px (fitted fx);
+    body: the posed ellipsoids (leading dims ()); terms: weighted residual norm per term of the window;
+    cost: 0.5 |r|^2 of the window; nfev: residual evaluations; cpu_s: process CPU time of the fit;
+    initialised: True when this frame (re)started the track.
+    """
+
+    stamp_ns: int
+    joints: Array
+    root_position: Array
+    root_rotation: Array
+    alpha: Array
+    mu: float
+    scale: float
+    focal_px: float
+    body: BodyBatch
+    terms: dict[str, float]
+    cost: float
+    nfev: int
+    cpu_s: float
+    initialised: bool
+
+
+class MotionFitter:
+    """Sequential sliding-window fitter; feed frames in stamp order with :meth:`process`."""
+
+    def __init__(self, poser: Poser, camera: PinholeCamera, table: ObservationTable, config: FitConfig) -> None:
+        self.poser = poser
+        self.camera = camera
+        self.table = table
+        self.config = config
+        self.history = History(keep=config.window + 2)
+        self._obs: list[FrameObservation] = []  # observations of the history frames still in a window
+        self._prev_gray: NDArray[np.uint8] | None = None
+        self._prev_mask: NDArray[np.bool_] | None = None
+        self._windows = 0
+        self.log_scale = float(np.log(config.scale_guess))
+        self.log_focal = 0.0
+        self._last_body: BodyBatch | None = None
+
+    def reset(self) -> None:
+        """Forget the track (the next frame re-initialises)."""
+        self.history.clear()
+        self._obs.clear()
+        self._prev_gray = None
+        self._prev_mask = None
+        self._windows = 0
+
+    # -- observations -----------------------------------------------------------------------------
+    def _silhouette_samples(self, mask: NDArray[np.bool_], club_px: Array | None) -> Array:
+        c = self.config
+        st = c.sample_stride
+        vv, uu = np.nonzero(mask[::st, ::st])
+        px = np.stack([uu * st, vv * st], axis=-1).astype(np.float64)
+        if club_px is not None and np.isfinite(club_px).all() and len(px):
+            a, b = club_px[0], club_px[1]
+            ab = b - a
+            den = float(ab @ ab)
+            if den > 1.0:
+                s = np.clip((px - a) @ ab / den, 0.0, 1.3)  # past the head too: motion blur
+                dist = np.linalg.norm(px - (a + s[:, None] * ab), axis=1)
+                px = px[(dist > c.club_exclusion_px) | (s <= 0.0)]
+        if len(px) > c.silhouette_samples:
+            idx = np.linspace(0, len(px) - 1, c.silhouette_samples).round().astype(np.int64)
+            px = px[idx]
+        return px
+
+    def _observation(self, fin: FrameInput, corr_body: BodyBatch | None) -> FrameObservation:
+        sil = np.zeros((0, 2))
+        outside = None
+        if fin.mask is not None and fin.mask.any():
+            mask = fin.mask.astype(bool)
+            sil = self._silhouette_samples(mask, fin.club_px)
+            st = self.config.outside_step
+            small = mask[::st, ::st]
+            outside = cv2.distanceTransform((~small).astype(np.uint8), cv2.DIST_L2, 3)
+        corr = None
+        gray = to_gray(fin.image) if fin.image is not None else None
+        if (corr_body is not None and gray is not None and self._prev_gray is not None
+                and self._prev_mask is not None and self.config.weights.correspondences > 0):
+            corr = match_points(self._prev_gray, gray, self._prev_mask, self._camera(self.log_focal),
+                                corr_body.centers, corr_body.rotations, corr_body.radii, self.config.matching)
+        self._prev_gray = gray
+        self._prev_mask = fin.mask.astype(bool) if fin.mask is not None else None
+        kwargs = {} if corr is None else {"corr": corr}
+        return FrameObservation(fin.stamp_ns, fin.joint_uv, fin.joint_conf, sil, outside,
+                                self.config.outside_step, mu_init=float(fin.mu_init), **kwargs)
+
+    def _camera(self, log_focal: float) -> PinholeCamera:
+        return self.camera.scaled_focal(float(np.exp(log_focal)))
+
+    # -- main entry -------------------------------------------------------------------------------
+    def process(self, fin: FrameInput) -> FrameResult:
+        """Fit the window ending at this frame; returns this frame's result."""
+        t0 = time.process_time()
+        if len(self.history) and fin.stamp_ns <= self.history.frames[-1].stamp_ns:
+            raise ValueError(f"MotionFitter.process: stamp {fin.stamp_ns} is not after the previous "
+                             f"frame's {self.history.frames[-1].stamp_ns}")
+        prev_body = self._last_body if len(self.history) else None
+        obs = self._observation(fin, prev_body)
+        initialised = not len(self.history)
+        if initialised:
+            est, result = self._initialise(obs)
+        else:
+            est, result = self._fit_window(obs)
+        return FrameResult(**{**result, "cpu_s": time.process_time() - t0, "initialised": initialised})
+
+    # -- window fit -------------------------------------------------------------------------------
+    def _globals_free(self) -> tuple[bool, bool]:
+        c = self.config
+        live = self._windows < c.refine_windows
+        return c.refine_scale and live, c.refine_focal and live
+
+    def _x_scale(self, layout: StateLayout) -> Array:
+        c = self.config
+        xs = np.empty(layout.n)
+        xs[layout.alpha] = c.xscale_alpha
+        xs[layout.mu] = c.xscale_mu
+        for t in range(layout.n_frames):
+            g = layout.g(t)
+            xs[g.start : g.start + 3] = c.xscale_trans_m
+            xs[g.start + 3 : g.stop] = c.xscale_rot_rad
+        if layout.scale_index is not None:
+            xs[layout.scale_index] = 0.02
+        if layout.focal_index is not None:
+            xs[layout.focal_index] = 0.02
+        return xs
+
+    def _bounds(self, layout: StateLayout) -> tuple[Array, Array]:
+        lo = np.full(layout.n, -np.inf)
+        hi = np.full(layout.n, np.inf)
+        lo[layout.alpha], hi[layout.alpha] = -self.config.alpha_bound, self.config.alpha_bound
+        lo[layout.mu], hi[layout.mu] = 0.0, 1.0
+        for t in range(layout.n_frames):
+            g = layout.g(t)
+            lo[g.start + 2] = 0.3  # in front of the camera
+            lo[g.start + 3 : g.stop], hi[g.start + 3 : g.stop] = -1.0, 1.0  # local rotation stays local
+        if layout.scale_index is not None:
+            lo[layout.scale_index], hi[layout.scale_index] = np.log(0.6), np.log(1.6)
+        if layout.focal_index is not None:
+            lo[layout.focal_index], hi[layout.focal_index] = np.log(0.5), np.log(2.0)
+        return lo, hi
+
+    def _solve(self, obs: list[FrameObservation], alpha0: Array, mu0: Array, pos0: Array, rot0: Array,
+               r_ref: Array, hist: list[FrameEstimate], alpha_prev: Array | None,
+               solver: SolverConfig) -> tuple[Array, WindowObjective, float, Array, int]:
+        f = len(obs)
+        free_s, free_f = self._globals_free()
+        layout = StateLayout(self.poser.n_alpha, f, free_s, free_f)
+        w_ref = matrix_to_rotvec(rot0 @ r_ref.T)
+        g0 = np.concatenate([pos0, w_ref], axis=-1)
+        mu_h = np.array([h.mu for h in hist])
+        g_h = np.array([np.concatenate([h.root_position, matrix_to_rotvec(h.root_rotation @ r_ref.T)])
+                        for h in hist]).reshape(-1, 6)
+        priors = PriorContext(alpha_prev, mu_h, g_h, log_scale_prior=float(np.log(self.config.scale_guess)),
+                              log_focal_prior=0.0)
+        x0 = layout.pack(alpha0, mu0, g0, self.log_scale, self.log_focal)
+        objective = WindowObjective(self.poser, self.camera, self.table, self.config.weights, layout, obs, r_ref,
+                                    priors, self.log_scale, self.log_focal, x0=x0,
+                                    candidates=self.config.silhouette_candidates)
+        lo, hi = self._bounds(layout)
+        res = solve(objective.problem(self._x_scale(layout), lo, hi), x0, solver)
+        return res.x, objective, res.cost, res.residuals, res.nfev
+
+    def _commit(self, x: Array, objective: WindowObjective, cost: float, r: Array, nfev: int,
+                n_new: int) -> tuple[FrameEstimate, dict[str, object]]:
+        """Store the window's estimates in the history and build the newest frame's result."""
+        lay = objective.layout
+        alpha, mu, g, ls, lf = lay.unpack(x[None], self.log_scale, self.log_focal)
+        self.log_scale, self.log_focal = float(ls[0]), float(lf[0])
+        rot = objective.root_rotations(g[0])
+        ests = [FrameEstimate(o.stamp_ns, alpha[0].copy(), float(mu[0, t]), g[0, t, :3].copy(), rot[t],
+                              self.log_scale, self.log_focal) for t, o in enumerate(objective.frames)]
+        refined = len(ests) - n_new
+        if refined:
+            self.history.replace_tail(ests[:refined])
+        for e in ests[refined:]:
+            self.history.push(e)
+        self._obs = (self._obs + list(objective.frames[refined:]))[-(self.config.window - 1):] \
+            if self.config.window > 1 else []
+        self._windows += 1
+        body, _ = objective.body(x[None])
+        last = BodyBatch(body.joints[0, -1], body.centers[0, -1], body.rotations[0, -1], body.radii[0, -1])
+        self._last_body = last
+        terms = objective.term_norms(r)
+        e = ests[-1]
+        return e, {
+            "stamp_ns": e.stamp_ns, "joints": last.joints, "root_position": e.root_position,
+            "root_rotation": e.root_rotation, "alpha": e.alpha, "mu": e.mu,
+            "scale": float(np.exp(self.log_scale)), "focal_px": float(self.camera.fx * np.exp(self.log_focal)),
+            "body": last, "terms": {k: terms.get(k, 0.0) for k in TERMS + ("total",)}, "cost": cost, "nfev": nfev,
+        }
+
+    def _fit_window(self, obs: FrameObservation) -> tuple[FrameEstimate, dict[str, object]]:
+        c = self.config
+        n_keep = min(c.window - 1, len(self._obs), len(self.history))
+        win_hist = self.history.frames[len(self.history) - n_keep :] if n_keep else []
+        before = self.history.frames[: len(self.history) - n_keep][-2:]
+        last = self.history.frames[-1]
+        prev = self.history.frames[-2] if len(self.history) >= 2 else last
+        # Constant-velocity extrapolation of the new frame.
+        pos_new = 2 * last.root_position - prev.root_position
+        w = matrix_to_rotvec(last.root_rotation @ prev.root_rotation.T)
+        rot_new = rotvec_to_matrix(w) @ last.root_rotation
+        mu_new = obs.mu_init if np.isfinite(obs.mu_init) else float(np.clip(2 * last.mu - prev.mu, 0.0, 1.0))
+        frames = win_hist + []
+        mu0 = np.array([h.mu for h in frames] + [mu_new])
+        pos0 = np.array([h.root_position for h in frames] + [pos_new])
+        rot0 = np.array([h.root_rotation for h in frames] + [rot_new])
+        r_ref = last.root_rotation
+        x, objective, cost, r, nfev = self._solve(
+            self._obs[len(self._obs) - n_keep :] + [obs], last.alpha, mu0, pos0, rot0, r_ref, before,
+            last.alpha, c.solver)
+        return self._commit(x, objective, cost, r, nfev, 1)
+
+    # -- initialisation ---------------------------------------------------------------------------
+    def _root_guesses(self, obs: FrameObservation, mu: float) -> list[tuple[Array, Array]]:
+        c = self.config
+        if c.root_override is not None:
+            g = np.asarray(c.root_override, dtype=np.float64)
+            return [(g[:3], rotvec_to_matrix(g[3:]))]
+        out = []
+        cam = self.camera
+        for k in range(c.init_yaws):
+            rot = _LEVEL_FACE_ON @ _rot_z(2 * np.pi * k / c.init_yaws - np.pi / 2)
+            out.append((self._place_root(obs, mu, rot, cam), rot))
+        return out
+
+    def _place_root(self, obs: FrameObservation, mu: float, rot: Array, cam: PinholeCamera) -> Array:
+        """Root position that puts the model's image over the silhouette (or the joints) at this yaw."""
+        body = self.poser(np.zeros((1, self.poser.n_alpha)), np.array([mu]), np.zeros((1, 3)), rot[None],
+                          np.array([np.exp(self.log_scale)]))
+        rel = body.joints[0]  # relative to the root, camera axes
+        if obs.sil_px.shape[0] >= 10:
+            pts = obs.sil_px
+        elif (obs.joint_conf > 0).sum() >= 2:
+            pts = obs.joint_uv[obs.joint_conf > 0]
+        else:
+            pts = np.array([[cam.cx, cam.cy - 0.3 * cam.height], [cam.cx, cam.cy + 0.3 * cam.height]])
+        v_lo, v_hi = np.percentile(pts[:, 1], [1, 99])
+        u_mid = float(np.median(pts[:, 0]))
+        h_px = max(v_hi - v_lo, 10.0)
+        h_m = float(rel[:, 1].max() - rel[:, 1].min())
+        z = cam.fy * h_m / h_px
+        for _ in range(3):  # perspective: re-centre at the current depth
+            p = rel + np.array([0.0, 0.0, z])
+            uv = cam.project(p)
+            dv = 0.5 * (v_lo + v_hi) - 0.5 * (uv[:, 1].max() + uv[:, 1].min())
+            du = u_mid - 0.5 * (uv[:, 0].max() + uv[:, 0].min())
+            x0 = du * z / cam.fx
+            y0 = dv * z / cam.fy
+            rel = rel + np.array([x0, y0, 0.0])
+            hh = np.ptp(cam.project(rel + np.array([0.0, 0.0, z]))[:, 1])
+            z *= hh / h_px
+        return np.array([rel[0, 0], rel[0, 1], z])
+
+    def _initialise(self, obs: FrameObservation) -> tuple[FrameEstimate, dict[str, object]]:
+        c = self.config
+        mu = obs.mu_init if np.isfinite(obs.mu_init) else c.default_mu
+        alpha0 = np.zeros(self.poser.n_alpha)
+        best = None
+        for pos, rot in self._root_guesses(obs, mu):
+            sol = self._solve([obs], alpha0, np.array([mu]), pos[None], rot[None], rot, [], None, c.init_solver)
+            if best is None or sol[2] < best[2]:
+                best = sol
+        assert best is not None
+        x, objective, cost, r, nfev = best
+        self._windows = 0
+        return self._commit(x, objective, cost, r, nfev, 1)

@@ -1,0 +1,199 @@
+"""Damped least squares over a window: scipy's trust-region / Levenberg-Marquardt with a cheap Jacobian.
+
+The objective is split in two parts (see :class:`LeastSquaresProblem`):
+
+* a non-linear part evaluated on a *batch* of states at once, ``(B, n) -> (B, r)``, with a declared
+  sparsity pattern ``(r, n)`` bool. Its Jacobian is computed by forward differences in which columns whose
+  rows do not overlap are perturbed together (Curtis-Powell-Reid column grouping). In a window each
+  frame's data residuals depend on the shared alpha and on that frame's own mu_t and G_t only, so the
+  ``7 f`` per-frame columns collapse to 7 groups, and all groups go through the model in ONE batched
+  evaluation;
+* a linear part ``A x - b`` (the priors) whose Jacobian ``A`` is exact and free.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+Array = NDArray[np.float64]
+BatchFn = Callable[[Array], Array]
+
+
+def group_columns(sparsity: NDArray[np.bool_]) -> list[NDArray[np.intp]]:
+    """Partition columns into groups with pairwise disjoint row supports (greedy colouring).
+
+    ``sparsity``: (r, n) bool, True where residual i may depend on parameter j. Columns are visited densest
+    first, which keeps the shared (dense) columns alone and packs the block-diagonal ones.
+    """
+    sp = np.asarray(sparsity, dtype=bool)
+    if sp.ndim != 2:
+        raise ValueError(f"sparsity must be (r, n) bool, got shape {sp.shape}")
+    order = np.argsort(-sp.sum(axis=0), kind="stable")
+    groups: list[list[int]] = []
+    used: list[NDArray[np.bool_]] = []
+    for j in order:
+        col = sp[:, j]
+        for g, u in zip(groups, used):
+            if not (u & col).any():
+                g.append(int(j))
+                u |= col
+                break
+        else:
+            groups.append([int(j)])
+            used.append(col.copy())
+    return [np.array(sorted(g), dtype=np.intp) for g in groups]
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    """Solver settings.
+
+    method: 'trf' (trust region, supports robust losses) or 'lm' (MINPACK Levenberg-Marquardt).
+    max_nfev: most residual evaluations per window (Jacobians not counted).
+    ftol, xtol, gtol: scipy's termination tolerances.
+    fd_step: forward-difference step, in units of each parameter's x_scale.
+    loss, f_scale: scipy robust loss on the non-linear rows ('linear' for 'lm').
+    """
+
+    method: str = "trf"
+    max_nfev: int = 12
+    ftol: float = 1e-4
+    xtol: float = 1e-4
+    gtol: float = 1e-6
+    fd_step: float = 1e-3
+    loss: str = "linear"
+    f_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.method not in ("trf", "lm"):
+            raise ValueError(f"SolverConfig.method must be 'trf' or 'lm', got {self.method!r}")
+        if self.loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
+            raise ValueError(f"SolverConfig.loss {self.loss!r} is not a scipy least_squares loss")
+        if self.method == "lm" and self.loss != "linear":
+            raise ValueError("SolverConfig: method 'lm' supports only loss='linear'")
+        if self.max_nfev < 1:
+            raise ValueError(f"SolverConfig.max_nfev must be >= 1, got {self.max_nfev}")
+        for name in ("ftol", "xtol", "gtol", "fd_step", "f_scale"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"SolverConfig.{name} must be positive and finite, got {v}")
+
+
+@dataclass
+class LeastSquaresProblem:
+    """``r(x) = [fun(x); A x - b]`` for a state x ``(n,)``.
+
+    fun: batched non-linear residuals ``(B, n) -> (B, r)`` float64 (already weighted).
+    sparsity: (r, n) bool dependency pattern of ``fun``.
+    x_scale: (n,) typical change of each parameter (rad, m, ...), used for steps and scaling.
+    lin_a, lin_b: (p, n) and (p,) linear residual rows (priors); may have p = 0.
+    lower, upper: (n,) bounds (only used by 'trf'); +-inf for none.
+    """
+
+    fun: BatchFn
+    sparsity: NDArray[np.bool_]
+    x_scale: Array
+    lin_a: Array
+    lin_b: Array
+    lower: Array | None = None
+    upper: Array | None = None
+    groups: list[NDArray[np.intp]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        n = self.x_scale.shape[0]
+        if self.sparsity.ndim != 2 or self.sparsity.shape[1] != n:
+            raise ValueError(f"sparsity must be (r, {n}), got {self.sparsity.shape}")
+        if self.lin_a.shape != (self.lin_b.shape[0], n):
+            raise ValueError(f"lin_a must be ({self.lin_b.shape[0]}, {n}), got {self.lin_a.shape}")
+        if not self.groups:
+            self.groups = group_columns(self.sparsity)
+
+    @property
+    def n(self) -> int:
+        return int(self.x_scale.shape[0])
+
+    def residuals(self, x: Array) -> Array:
+        """Full residual vector (r + p,) at x (n,)."""
+        f = self.fun(x[None])[0]
+        return np.concatenate([f, self.lin_a @ x - self.lin_b])
+
+    def jacobian(self, x: Array, f0: Array | None, step: float) -> Array:
+        """(r + p, n) Jacobian by grouped forward differences plus the exact linear rows."""
+        n = self.n
+        h = step * self.x_scale
+        xs = np.repeat(x[None], len(self.groups) + (1 if f0 is None else 0), axis=0)
+        for gi, g in enumerate(self.groups):
+            xs[gi, g] += h[g]
+        fs = self.fun(xs)
+        base = fs[-1] if f0 is None else f0
+        jac = np.zeros((fs.shape[1], n))
+        for gi, g in enumerate(self.groups):
+            d = fs[gi] - base
+            for j in g:
+                rows = self.sparsity[:, j]
+                jac[rows, j] = d[rows] / h[j]
+        return np.vstack([jac, self.lin_a])
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """Outcome of one window fit."""
+
+    x: Array
+    cost: float  # 0.5 * sum of squared residuals at x
+    residuals: Array
+    nfev: int
+    njev: int
+    success: bool
+    message: str
+    seconds: float
+
+
+def solve(problem: LeastSquaresProblem, x0: Array, config: SolverConfig) -> SolveResult:
+    """Minimise ``0.5 |r(x)|^2`` from ``x0`` (warm start) with scipy.optimize.least_squares."""
+    x0 = np.asarray(x0, dtype=np.float64).copy()
+    if x0.shape != (problem.n,):
+        raise ValueError(f"x0 must have shape ({problem.n},), got {x0.shape}")
+    if not np.isfinite(x0).all():
+        raise ValueError("x0 has non-finite entries")
+    t0 = time.process_time()
+    n_fun = problem.sparsity.shape[0]
+    cache: dict[str, Array] = {}
+
+    def fun(x: Array) -> Array:
+        r = problem.residuals(x)
+        cache["x"], cache["r"] = x.copy(), r
+        return r
+
+    def jac(x: Array, *_: object) -> Array:
+        f0 = cache["r"][:n_fun] if "x" in cache and np.array_equal(cache["x"], x) else None
+        return problem.jacobian(x, f0, config.fd_step)
+
+    lo = problem.lower if problem.lower is not None else np.full(problem.n, -np.inf)
+    hi = problem.upper if problem.upper is not None else np.full(problem.n, np.inf)
+    if config.method == "trf":
+        # Strictly inside the bounds, as scipy requires.
+        eps = 1e-9 * np.maximum(1.0, np.abs(x0))
+        x0 = np.minimum(np.maximum(x0, lo + eps), hi - eps)
+        res = least_squares(
+            fun, x0, jac=jac, method="trf", x_scale=problem.x_scale, bounds=(lo, hi),
+            ftol=config.ftol, xtol=config.xtol, gtol=config.gtol, max_nfev=config.max_nfev,
+            loss=config.loss, f_scale=config.f_scale, tr_solver="exact",
+        )
+    else:
+        res = least_squares(
+            fun, x0, jac=jac, method="lm", x_scale=problem.x_scale,
+            ftol=config.ftol, xtol=config.xtol, gtol=config.gtol, max_nfev=config.max_nfev,
+        )
+    r = res.fun
+    return SolveResult(
+        x=np.asarray(res.x), cost=0.5 * float(r @ r), residuals=np.asarray(r), nfev=int(res.nfev),
+        njev=int(res.njev or 0), success=bool(res.status > 0), message=str(res.message),
+        seconds=time.process_time() - t0,
+    )

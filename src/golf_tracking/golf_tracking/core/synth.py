@@ -1,0 +1,389 @@
+"""Synthetic golf swing videos with exact ground truth, from any supported mocap file.
+
+A mocap swing (:func:`golf_tracking.core.mocap.load_swing`, golfer frame) is cropped around the swing
+(address - ``margin`` to finish + ``margin`` by default), resampled to the video rate (root position
+linearly, rotations by slerp), scaled to the requested body size, dressed in ellipsoids with a club in the
+hands (:mod:`golf_tracking.core.body`), and rendered through a pinhole camera
+(:mod:`golf_tracking.core.render`) over a seeded outdoor scene (:mod:`golf_tracking.core.scene`).
+
+What the tracker is told and what it is not: the camera's *true* focal length goes to the ground truth;
+the nominal intrinsics (:attr:`Synthesizer.nominal_camera`, written to ``/camera/camera_info``) carry a
+focal length off by ``focal_error`` (default +5 %), and the body scale is never written outside the
+ground truth.
+
+Frames, units: 3-D ground truth in ``camera_optical`` (m), joint angles in the ``golfer`` frame (rad),
+pixels with the pixel-centre origin, stamps int ns from :data:`STAMP_BASE_NS`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from golf_tracking.core.body import ClubModel, body_model, club_points, ellipsoids
+from golf_tracking.core.camera import CameraPose, PinholeCamera, standard_view, view_azimuth
+from golf_tracking.core.keyposes import KEY_POSTURES
+from golf_tracking.core.mocap import Swing, load_swing
+from golf_tracking.core.render import Appearance, ClubPose, Ellipsoids, Lighting, Renderer
+from golf_tracking.core.scene import SUN_DIRECTION, Scene, SceneConfig
+from golf_tracking.core.skeleton import JOINT_NAMES, MotionClip, forward_kinematics
+
+FloatArray = NDArray[np.float64]
+
+#: Stamp of the first video frame, ns (a fixed date so that bags are reproducible byte for byte).
+STAMP_BASE_NS = 1_700_000_000_000_000_000
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """Everything that defines a synthetic video (all validated).
+
+    view: 'face-on', 'down-the-line' or an azimuth in degrees (see :mod:`golf_tracking.core.camera`).
+    fps: video rate, Hz. width, height: px. focal: TRUE focal length, px (None: 0.94 * width).
+    focal_error: relative error of the nominal focal written to CameraInfo (true * (1 + focal_error)).
+    body_scale: golfer size relative to the mocap performer (skeleton, body and club scale together).
+    seed: scene, texture and noise seed. noise: sensor noise std, grey levels.
+    distance: camera distance from the aim point, m (horizontal). camera_height: m.
+    aim_height: height of the aim point above the ground, m.
+    margin: s of video before address and after finish (default crop).
+    frames_range: (start, stop) mocap frames to render instead of the default crop.
+    shutter: exposure as a fraction of the frame interval (motion blur of the club).
+    max_subframes: cap on club sub-frame samples per frame.
+    """
+
+    view: str | float = "face-on"
+    fps: float = 30.0
+    width: int = 640
+    height: int = 480
+    focal: float | None = None
+    focal_error: float = 0.05
+    body_scale: float = 1.0
+    seed: int = 0
+    noise: float = 2.0
+    distance: float = 3.6
+    camera_height: float = 1.0
+    aim_height: float = 1.05
+    margin: float = 0.3
+    frames_range: tuple[int, int] | None = None
+    shutter: float = 0.5
+    max_subframes: int = 15
+    drift: float = 0.04
+    distractors: bool = True
+
+    def __post_init__(self) -> None:
+        view_azimuth(self.view)  # raises for unknown views
+        if not (math.isfinite(self.fps) and 1.0 <= self.fps <= 1000.0):
+            raise ValueError(f"fps must be in [1, 1000], got {self.fps}")
+        if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
+            raise ValueError(f"image size must be between 16 and 8192 px per side, got {self.width}x{self.height}")
+        if self.focal is not None and not (math.isfinite(self.focal) and self.focal > 0):
+            raise ValueError(f"focal length must be positive, got {self.focal}")
+        if not (math.isfinite(self.focal_error) and -0.5 < self.focal_error < 0.5):
+            raise ValueError(f"focal_error must be in (-0.5, 0.5), got {self.focal_error}")
+        if not (math.isfinite(self.body_scale) and 0.5 <= self.body_scale <= 1.5):
+            raise ValueError(f"body scale must be in [0.5, 1.5], got {self.body_scale}")
+        if not (self.distance > 0.5 and math.isfinite(self.distance)):
+            raise ValueError(f"camera distance must be > 0.5 m, got {self.distance}")
+        if not (0.0 <= self.margin <= 5.0):
+            raise ValueError(f"margin must be in [0, 5] s, got {self.margin}")
+        if self.frames_range is not None:
+            a, b = self.frames_range
+            if not (0 <= a < b):
+                raise ValueError(f"frames range must be 0 <= start < stop, got {a}:{b}")
+        if not (0.0 <= self.shutter <= 1.0):
+            raise ValueError(f"shutter must be in [0, 1], got {self.shutter}")
+        if not (1 <= self.max_subframes <= 101):
+            raise ValueError(f"max_subframes must be in [1, 101], got {self.max_subframes}")
+        SceneConfig(seed=self.seed, noise=self.noise, drift=self.drift)  # validates noise / drift
+
+    @property
+    def true_focal(self) -> float:
+        return float(self.focal) if self.focal is not None else 0.94 * self.width
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'WxH' -> (W, H); raises ValueError naming the bad string."""
+    parts = text.lower().split("x")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        w, h = int(parts[0]), int(parts[1])
+    except ValueError:
+        raise ValueError(f"bad size {text!r}: expected WIDTHxHEIGHT, e.g. 640x480") from None
+    if w < 16 or h < 16 or w > 8192 or h > 8192:
+        raise ValueError(f"bad size {text!r}: each side must be 16..8192 px")
+    return w, h
+
+
+def parse_range(text: str) -> tuple[int, int]:
+    """'START:STOP' (mocap frames, stop exclusive) -> (start, stop); raises ValueError."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        a, b = int(parts[0]), int(parts[1])
+    except ValueError:
+        raise ValueError(f"bad frames range {text!r}: expected START:STOP mocap frames, e.g. 60:320") from None
+    if not 0 <= a < b:
+        raise ValueError(f"bad frames range {text!r}: need 0 <= START < STOP")
+    return a, b
+
+
+# -- motion resampling ---------------------------------------------------------------------------
+
+
+def sample_clip(clip: MotionClip, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Pose at arbitrary times (s from the clip's first frame; clamped to the clip).
+
+    Returns root positions (N, 3) m (linear interpolation), root rotations (N, 3, 3) and joint rotations
+    (N, J, 3, 3) (slerp between the two nearest mocap frames).
+    """
+    t = np.asarray(times, dtype=np.float64).reshape(-1)
+    f = np.clip(t * clip.frame_rate, 0.0, clip.num_frames - 1.0)
+    i0 = np.minimum(np.floor(f).astype(np.int64), max(clip.num_frames - 2, 0))
+    i1 = np.minimum(i0 + 1, clip.num_frames - 1)
+    a = f - i0
+    pos = clip.root_positions[i0] * (1 - a)[:, None] + clip.root_positions[i1] * a[:, None]
+
+    def slerp(r0: FloatArray, r1: FloatArray, w: FloatArray) -> FloatArray:
+        shape = r0.shape
+        q0 = Rotation.from_matrix(r0.reshape(-1, 3, 3))
+        q1 = Rotation.from_matrix(r1.reshape(-1, 3, 3))
+        step = (q0.inv() * q1).as_rotvec()
+        ww = np.broadcast_to(w.reshape(w.shape + (1,) * (len(shape) - 3)), shape[:-2]).reshape(-1)
+        return np.asarray((q0 * Rotation.from_rotvec(step * ww[:, None])).as_matrix().reshape(shape))
+
+    root = slerp(clip.root_rotations[i0], clip.root_rotations[i1], a)
+    joints = slerp(clip.joint_rotations[i0], clip.joint_rotations[i1], a)
+    return pos, root, joints
+
+
+# -- body and appearance ---------------------------------------------------------------------------
+
+# BGR colours per body region; textures give the WSL tracker something to hold on to
+_REGION_STYLE: dict[str, tuple[tuple[float, float, float], float, float]] = {
+    "skin": ((120.0, 155.0, 205.0), 0.03, 0.0),
+    "shirt": ((170.0, 95.0, 45.0), 0.10, 9.0),
+    "trousers": ((70.0, 70.0, 80.0), 0.10, 0.0),
+    "shoe": ((235.0, 235.0, 235.0), 0.05, 0.0),
+    "cap": ((40.0, 40.0, 40.0), 0.05, 0.0),
+}
+
+
+def _region(name: str) -> str:
+    n = name.lower()
+    if "head" in n or "neck" in n or "hand" in n or "wrist" in n or "forearm" in n or "elbow" in n:
+        return "cap" if "top" in n else "skin"
+    if "toe" in n or "foot" in n or "ankle" in n:
+        return "shoe"
+    if "knee" in n or "hip" in n or "thigh" in n or "shin" in n or "pelvis" in n or "leg" in n:
+        return "trousers"
+    return "shirt"
+
+
+def golfer_appearance(part_names: tuple[str, ...], seed: int) -> Appearance:
+    """Appearance for named body parts (colour by region, seeded slight colour jitter)."""
+    rng = np.random.default_rng([seed, 5])
+    jitter = rng.uniform(0.85, 1.15, 3)
+    colors, tex, stripes = [], [], []
+    for n in part_names:
+        c, t, s = _REGION_STYLE[_region(n)]
+        colors.append(np.asarray(c) * (jitter if _region(n) in ("shirt", "trousers") else 1.0))
+        tex.append(t)
+        stripes.append(s)
+    return Appearance(np.clip(np.array(colors), 0, 255), np.array(tex), np.array(stripes), seed=seed)
+
+
+# -- ground truth containers ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SynthFrame:
+    """One rendered frame and its ground truth.
+
+    index: frame number; stamp_ns: int ns; time: s since the first frame.
+    image: (H, W, 3) uint8 BGR. mask: (H, W) bool silhouette (golfer + club).
+    joints_cam: (J, 3) m camera frame; joint_frames_cam: (J, 3, 3) bone frames (columns = axes) in the
+    camera frame; joints_px: (J, 2) px (NaN behind the camera); joints_visible: (J,) bool in front.
+    joint_rotations: (J, 3, 3) local joint rotations (golfer-frame skeleton, row 0 identity).
+    root_rotation_world: (3, 3) pelvis orientation in the golfer frame; root_position_world (3,) m.
+    club_cam: (2, 3) m (grip = 'hands', head = 'club_head') camera frame; club_px: (2, 2) px.
+    mu: normalised swing time in [0, 1] (piecewise linear between the key postures' model times).
+    """
+
+    index: int
+    stamp_ns: int
+    time: float
+    image: NDArray[np.uint8]
+    mask: NDArray[np.bool_]
+    joints_cam: FloatArray
+    joint_frames_cam: FloatArray
+    joints_px: FloatArray
+    joints_visible: NDArray[np.bool_]
+    joint_rotations: FloatArray
+    root_position_world: FloatArray
+    root_rotation_world: FloatArray
+    club_cam: FloatArray
+    club_px: FloatArray
+    mu: float
+
+
+@dataclass(frozen=True, eq=False)
+class SynthResult:
+    """A whole synthetic video held in memory (:func:`synthesize`)."""
+
+    config: SynthConfig
+    camera: PinholeCamera
+    nominal_camera: PinholeCamera
+    pose: CameraPose
+    background: NDArray[np.uint8]
+    frames: list[SynthFrame]
+    phase_frames: dict[str, int]
+    phase_stamps_ns: dict[str, int]
+    source: str
+    joint_names: tuple[str, ...] = field(default=JOINT_NAMES)
+
+
+class Synthesizer:
+    """Streaming generator of a synthetic swing video (frames are rendered on demand).
+
+    ``swing``: a :class:`~golf_tracking.core.mocap.Swing` or a mocap file path.
+    """
+
+    def __init__(self, swing: Swing | str | Path, config: SynthConfig | None = None) -> None:
+        self.config = cfg = config if config is not None else SynthConfig()
+        if not isinstance(swing, Swing):
+            path = Path(swing)
+            if not path.is_file():
+                raise FileNotFoundError(f"mocap file not found: {path}")
+            swing = load_swing(path)
+        self.swing = swing
+        clip = swing.clip
+        self.source = clip.source
+        keys = swing.keys.as_array()
+        if cfg.frames_range is not None:
+            a, b = cfg.frames_range
+            if b > clip.num_frames:
+                raise ValueError(f"frames range {a}:{b} is outside the mocap clip ({clip.num_frames} frames)")
+            t_start, t_stop = a / clip.frame_rate, (b - 1) / clip.frame_rate
+        else:
+            t_start = max(0.0, keys[0] / clip.frame_rate - cfg.margin)
+            t_stop = min((clip.num_frames - 1) / clip.frame_rate, keys[3] / clip.frame_rate + cfg.margin)
+        n = int(math.floor((t_stop - t_start) * cfg.fps + 1e-9)) + 1
+        if n < 2:
+            raise ValueError(f"the selected mocap span gives fewer than 2 video frames at {cfg.fps} fps")
+        self.num_frames = n
+        self.t_start = t_start
+        self.times = np.arange(n) / cfg.fps  # video time, s from the first frame
+        self.stamps_ns = STAMP_BASE_NS + np.round(self.times * 1e9).astype(np.int64)
+        # key postures -> nearest video frame (dropped when outside the rendered span)
+        key_t = keys / clip.frame_rate - t_start
+        self.phase_frames: dict[str, int] = {}
+        for name, kt in zip(KEY_POSTURES, key_t, strict=True):
+            k = int(round(kt * cfg.fps))
+            if 0 <= k < n:
+                self.phase_frames[name] = k
+        self.phase_stamps_ns = {k: int(self.stamps_ns[v]) for k, v in self.phase_frames.items()}
+        self._key_times = key_t
+        # body scale: the performer scaled about the golfer-frame origin on the ground
+        self.skeleton = clip.skeleton.scaled(cfg.body_scale)
+        # cameras
+        self.camera = PinholeCamera.centered(cfg.width, cfg.height, cfg.true_focal)
+        self.nominal_camera = self.camera.scaled_focal(1.0 + cfg.focal_error)
+        self.pose = standard_view(cfg.view, cfg.distance, cfg.camera_height, (0.0, 0.0, cfg.aim_height * cfg.body_scale))
+        self.scene = Scene(
+            self.camera, self.pose,
+            SceneConfig(seed=cfg.seed, noise=cfg.noise, drift=cfg.drift, distractors=cfg.distractors),
+        )
+        self.renderer = Renderer(self.camera, Lighting(direction=tuple(self.pose.rotation @ SUN_DIRECTION)), seed=cfg.seed)
+        self.body = body_model(self.skeleton)
+        self.club = ClubModel(handedness=clip.handedness)
+        self.part_names = self.body.names
+        self.appearance = golfer_appearance(self.part_names, cfg.seed)
+
+    @property
+    def background(self) -> NDArray[np.uint8]:
+        """(H, W, 3) uint8 BGR clean plate."""
+        return self.scene.plate
+
+    def mu_at(self, video_time: FloatArray | float) -> FloatArray:
+        """Normalised swing time in [0, 1] at video times (piecewise linear through the key postures'
+        model times; clamped before address and after finish)."""
+        try:
+            from golf_tracking.core.timewarp import KEY_TIMES
+        except ImportError:  # motion model not landed yet
+            return np.full(np.shape(video_time), np.nan)
+        return np.interp(np.asarray(video_time, dtype=np.float64), self._key_times, np.asarray(KEY_TIMES, dtype=np.float64))
+
+    def _world_pose(self, video_times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Scaled pose at video times: root pos (N,3), root rot (N,3,3), joint rots (N,J,3,3),
+        joint positions (N,J,3), joint frames (N,J,3,3), golfer frame."""
+        pos, rr, jr = sample_clip(self.swing.clip, self.t_start + video_times)
+        pos = pos * self.config.body_scale
+        p, fr = forward_kinematics(self.skeleton, pos, rr, jr)
+        return pos, rr, jr, p, fr
+
+    def frames(self) -> Iterator[SynthFrame]:
+        """Render the frames in order."""
+        cfg = self.config
+        cam, pose = self.camera, self.pose
+        for k in range(self.num_frames):
+            t = float(self.times[k])
+            # club sub-frames over the exposure, centred on the frame instant
+            exposure = cfg.shutter / cfg.fps
+            probe = np.array([t - exposure / 2, t, t + exposure / 2])
+            _, _, _, pp, ff = self._world_pose(probe)
+            club_probe = club_points(self.club, pp)  # (3, 2, 3)
+            head_px = cam.project(pose.world_to_camera(club_probe[:, 1]))
+            sweep = float(np.nan_to_num(np.linalg.norm(head_px[2] - head_px[0]), nan=0.0))
+            s = int(min(cfg.max_subframes, max(1, math.ceil(sweep / 3.0))))
+            s += 1 - s % 2  # odd, so that the middle sub-frame is the frame instant
+            sub_t = t + (np.linspace(-0.5, 0.5, s) * exposure if s > 1 else np.zeros(1))
+            all_t = np.concatenate([[t], sub_t])
+            root_p, root_r, jrot, pw, fw = self._world_pose(all_t)
+            club_w = club_points(self.club, pw)  # (1+S, 2, 3)
+            centers, rots, radii = ellipsoids(self.body, pw[0], fw[0])
+            ell = Ellipsoids(pose.world_to_camera(centers), pose.rotate_to_camera(rots), radii)
+            club_c = pose.world_to_camera(club_w)
+            club = ClubPose(club_c[1:, 0], club_c[1:, 1], shaft_radius=0.007 * cfg.body_scale)
+            bg = self.scene.background(t)
+            res = self.renderer.render(ell, self.appearance, bg, club)
+            image = self.scene.finish(res.image, t)
+            jc = pose.world_to_camera(pw[0])
+            uv, _, vis = cam.project_with_depth(jc)
+            yield SynthFrame(
+                index=k,
+                stamp_ns=int(self.stamps_ns[k]),
+                time=t,
+                image=image,
+                mask=res.mask,
+                joints_cam=jc,
+                joint_frames_cam=pose.rotate_to_camera(fw[0]),
+                joints_px=uv,
+                joints_visible=vis,
+                joint_rotations=jrot[0],
+                root_position_world=root_p[0],
+                root_rotation_world=root_r[0],
+                club_cam=club_c[0],
+                club_px=cam.project(club_c[0]),
+                mu=float(self.mu_at(t)),
+            )
+
+
+def synthesize(swing: Swing | str | Path, config: SynthConfig | None = None, **overrides: object) -> SynthResult:
+    """Render a whole synthetic video in memory. ``overrides`` replace fields of ``config``
+    (e.g. ``synthesize(path, fps=60, width=320, height=240, body_scale=0.9)``)."""
+    cfg = config if config is not None else SynthConfig()
+    if overrides:
+        cfg = replace(cfg, **overrides)  # type: ignore[arg-type]
+    syn = Synthesizer(swing, cfg)
+    return SynthResult(
+        cfg, syn.camera, syn.nominal_camera, syn.pose, syn.background, list(syn.frames()),
+        dict(syn.phase_frames), dict(syn.phase_stamps_ns), syn.source,
+    )

@@ -1,0 +1,285 @@
+"""bag_player: replay a rosbag2 bag onto ROS topics (rosbags reader -> rclpy publishers).
+
+Messages are published as the stored CDR bytes, so header stamps and payloads arrive untouched, with
+each topic's contract QoS. The first message of every latched topic (camera info, background plate)
+goes out before anything else. The node finishes by itself: ``done`` (an rclpy Future) completes with
+the playback statistics once the bag is exhausted (never with ``loop``).
+
+Pacing (lossless offline runs): with ``pace_topics`` set, image k (k-th message on ``pace_on``) is
+published only once every pace topic has delivered a message stamped at or after the header stamp of
+image k - ``max_lead``; each graph node publishes exactly one message per image on its per-frame topic,
+so the player never runs more than ``max_lead`` images ahead of the slowest node. A pace wait longer
+than ``pace_timeout`` seconds is logged and skipped (counted in ``pace_timeouts``).
+
+Parameters: bag (path, read-only), rate (x real time; 0 = as fast as pacing allows), topics (filter,
+empty = all), loop, start_offset (s), publish_clock, pace_topics, pace_on, max_lead, pace_timeout,
+offline (reliable image QoS), wait_subscribers / wait_timeout (start once every played topic has that
+many subscribers).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from typing import Any
+
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+
+from golf_msgs_py import contract
+from golf_msgs_py.contract import QosProfile
+from golf_msgs_py.convert import ns_to_stamp
+from golf_msgs_py.qos import profile, qos_for
+from golf_msgs_py.typestore import msg_class
+from golf_tracking.bagio import BagReader, cdr_header_stamp
+from golf_tracking.nodes.common import STRING_ARRAY, declare_param, run_node
+
+Record = tuple[str, str, int, bytes]
+SETTLE_S = 0.3
+
+
+def _has_header(msgtype: str) -> bool:
+    cls = msg_class(msgtype)
+    fields = list(cls.get_fields_and_field_types().items())
+    return bool(fields) and fields[0] == ("header", "std_msgs/Header")
+
+
+class BagPlayerNode(Node):
+    """Publishes a bag's messages; see the module docstring for the parameters."""
+
+    def __init__(self, *, context: Context | None = None,
+                 parameter_overrides: list[Parameter] | None = None) -> None:
+        super().__init__("bag_player", context=context, parameter_overrides=parameter_overrides)
+        p = self._declare()
+        self.reader = BagReader(p["bag"])
+        bag_topics = self.reader.topics()
+        self.topics = list(p["topics"]) if p["topics"] else sorted(bag_topics)
+        self.reader.check_topics(self.topics)  # UnknownTopicError naming the topic
+        self.rate: float = p["rate"]
+        self.loop: bool = p["loop"]
+        self.start_ns = self.reader.start_ns + int(p["start_offset"] * 1e9)
+        self.pace_on: str = p["pace_on"]
+        self.max_lead: int = p["max_lead"]
+        self.pace_timeout: float = p["pace_timeout"]
+        self.wait_subscribers: int = p["wait_subscribers"]
+        self.wait_timeout: float = p["wait_timeout"]
+        self.burst: int = p["burst"]
+        self.offline: bool = p["offline"]
+
+        self._pubs: dict[str, Any] = {}
+        self.latched: list[str] = []
+        for name in self.topics:
+            msgtype = bag_topics[name][0]
+            row = contract.BY_NAME.get(name)
+            qos = qos_for(row, offline=self.offline) if row else profile(QosProfile.RESULT)
+            if row is not None and row.qos is QosProfile.LATCHED:
+                self.latched.append(name)
+            self._pubs[name] = self.create_publisher(msg_class(msgtype), name, qos)
+        self._clock_pub = (self.create_publisher(Clock, contract.CLOCK.name, qos_for(contract.CLOCK))
+                           if p["publish_clock"] else None)
+        self._last_clock = -1
+
+        self.pace_topics: list[str] = list(p["pace_topics"])
+        self.pace_latest: dict[str, int] = {t: -1 for t in self.pace_topics}
+        self.pace_counts: dict[str, int] = {t: 0 for t in self.pace_topics}
+        for t in self.pace_topics:
+            row = contract.BY_NAME.get(t)
+            if row is None:
+                raise ValueError(f"parameter 'pace_topics': {t!r} is not a contract topic")
+            if not _has_header(row.msgtype):
+                raise ValueError(f"parameter 'pace_topics': {t} ({row.msgtype}) has no header stamp")
+            self.create_subscription(msg_class(row.msgtype), t, self._pace_cb(t), qos_for(row),
+                                     raw=True)
+
+        self.image_stamps: list[int] = []
+        self.published: dict[str, int] = {t: 0 for t in self.topics}
+        self.pace_timeouts = 0
+        self.done: Future = Future()
+        self.exit_code = 0
+        self._stream = self._records()
+        self._pending: Record | None = None
+        self._wait_since: float | None = None
+        self._t_wall0: float | None = None
+        self._t_bag0: int | None = None
+        self._started_at = time.monotonic()
+        self._ready = self.wait_subscribers == 0
+        self._seen_ready: float | None = None
+        # Two one-shot timers instead of a guard condition (EventsExecutor has none): ``_kick`` runs
+        # the next step on the executor's next turn, ``_timer`` polls while waiting on time or pace.
+        self._kick = self.create_timer(0.0, self._on_kick, autostart=False)
+        self._timer = self.create_timer(0.002, self._on_timer, autostart=False)
+        self._kick.reset()
+
+    def _declare(self) -> dict[str, Any]:
+        d = declare_param
+        return {
+            "bag": d(self, "bag", "", "Path of the rosbag2 bag (directory, .mcap or .db3) to play",
+                     read_only=True),
+            "rate": d(self, "rate", 1.0, "Playback speed, multiple of real time; 0 = as fast as "
+                      "pacing allows", float_range=(0.0, 1000.0, 0.0)),
+            "topics": d(self, "topics", [], "Topics to play; empty = every topic in the bag",
+                        param_type=STRING_ARRAY, read_only=True),
+            "loop": d(self, "loop", False, "Start over at the end of the bag (never finishes)"),
+            "start_offset": d(self, "start_offset", 0.0, "Skip this many seconds of the bag",
+                              float_range=(0.0, 1e6, 0.0), read_only=True),
+            "publish_clock": d(self, "publish_clock", False, "Publish bag time on /clock",
+                               read_only=True),
+            "pace_topics": d(self, "pace_topics", [], "Per-frame topics the player waits for "
+                             "(lossless offline runs); empty = no pacing", param_type=STRING_ARRAY,
+                             read_only=True),
+            "pace_on": d(self, "pace_on", contract.IMAGE.name, "Topic whose messages are paced",
+                         read_only=True),
+            "max_lead": d(self, "max_lead", 3, "Images the player may run ahead of the slowest pace "
+                          "topic", int_range=(1, 10000, 1)),
+            "pace_timeout": d(self, "pace_timeout", 10.0, "Seconds to wait for pace topics before "
+                              "going on without them", float_range=(0.01, 3600.0, 0.0)),
+            "offline": d(self, "offline", False, "Reliable QoS on the image topic (lossless offline "
+                         "runs) instead of sensor-data QoS", read_only=True),
+            "wait_subscribers": d(self, "wait_subscribers", 0, "Start only once every played topic "
+                                  "has this many subscribers (0 = start at once)",
+                                  int_range=(0, 1000, 1), read_only=True),
+            "wait_timeout": d(self, "wait_timeout", 10.0, "Seconds to wait for wait_subscribers",
+                              float_range=(0.0, 3600.0, 0.0), read_only=True),
+            "burst": d(self, "burst", 1, "Messages published per executor turn (1 = fair to nodes "
+                       "sharing the executor)", int_range=(1, 100000, 1)),
+        }
+
+    # --- stream ------------------------------------------------------------------------------------
+
+    def _records(self) -> Iterator[Record]:
+        first_latched: set[str] = set()
+        for name in self.latched:
+            for rec in self.reader.messages([name], start_ns=self.start_ns):
+                first_latched.add(name)
+                yield rec
+                break
+        while True:
+            skip = set(first_latched)
+            for rec in self.reader.messages(self.topics, start_ns=self.start_ns):
+                if rec[0] in skip:  # already sent up front
+                    skip.discard(rec[0])
+                    continue
+                yield rec
+            if not self.loop:
+                return
+            first_latched = set()
+
+    # --- pacing ------------------------------------------------------------------------------------
+
+    def _pace_cb(self, topic: str) -> Any:
+        def cb(data: bytes) -> None:
+            stamp = cdr_header_stamp(data)
+            if stamp is not None and stamp > self.pace_latest[topic]:
+                self.pace_latest[topic] = stamp
+            self.pace_counts[topic] += 1
+            if self._wait_since is not None:
+                self._kick.reset()
+        return cb
+
+    def _pace_ok(self) -> bool:
+        k = len(self.image_stamps)
+        if not self.pace_topics or k < self.max_lead:
+            return True
+        need = self.image_stamps[k - self.max_lead]
+        return all(v >= need for v in self.pace_latest.values())
+
+    def _subscribers_ok(self) -> bool:
+        now = time.monotonic()
+        if all(self.count_subscribers(t) >= self.wait_subscribers for t in self.topics) and all(
+                self.count_publishers(t) >= 1 for t in self.pace_topics):
+            # Graph discovery runs slightly ahead of endpoint matching: let matching settle.
+            if self._seen_ready is None:
+                self._seen_ready = now
+            return now - self._seen_ready >= SETTLE_S
+        if now - self._started_at > self.wait_timeout:
+            missing = [t for t in self.topics if self.count_subscribers(t) < self.wait_subscribers]
+            self.get_logger().warning(f"starting without {self.wait_subscribers} subscriber(s) on "
+                                      f"{missing} after {self.wait_timeout:.1f} s")
+            return True
+        return False
+
+    # --- main loop ---------------------------------------------------------------------------------
+
+    def _on_timer(self) -> None:
+        self._timer.cancel()
+        self._step()
+
+    def _on_kick(self) -> None:
+        self._kick.cancel()
+        self._step()
+
+    def _wait(self) -> None:
+        if self._timer.is_canceled():
+            self._timer.reset()
+
+    def _step(self) -> None:
+        if self.done.done():
+            return
+        if not self._ready:
+            if not self._subscribers_ok():
+                return self._wait()
+            self._ready = True
+        budget = self.burst
+        while budget > 0:
+            if self._pending is None:
+                self._pending = next(self._stream, None)
+                if self._pending is None:
+                    return self._finish()
+            topic, _, stamp, data = self._pending
+            now = time.monotonic()
+            if topic == self.pace_on and not self._pace_ok():
+                if self._wait_since is None:
+                    self._wait_since = now
+                if now - self._wait_since < self.pace_timeout:
+                    return self._wait()
+                self.pace_timeouts += 1
+                self.get_logger().warning(
+                    f"pace topics silent for {self.pace_timeout:.1f} s at image "
+                    f"{len(self.image_stamps)}; going on ({self.pace_latest})")
+            self._wait_since = None
+            if self.rate > 0 and topic not in self.latched:
+                if self._t_wall0 is None:
+                    self._t_wall0, self._t_bag0 = now, stamp
+                assert self._t_bag0 is not None
+                due = self._t_wall0 + (stamp - self._t_bag0) / (1e9 * self.rate)
+                if now < due:
+                    return self._wait()
+            self._publish(topic, stamp, data)
+            self._pending = None
+            budget -= 1
+        self._kick.reset()  # yield to the other callbacks on this executor, then continue
+
+    def _publish(self, topic: str, stamp: int, data: bytes) -> None:
+        if self._clock_pub is not None and stamp > self._last_clock:
+            self._clock_pub.publish(Clock(clock=ns_to_stamp(stamp)))
+            self._last_clock = stamp
+        self._pubs[topic].publish(data)
+        self.published[topic] += 1
+        if topic == self.pace_on:
+            hs = cdr_header_stamp(data)
+            self.image_stamps.append(hs if hs is not None else stamp)
+
+    def _finish(self) -> None:
+        self._timer.cancel()
+        self._kick.cancel()
+        self.done.set_result(self.stats())
+
+    def stats(self) -> dict[str, Any]:
+        return {"published": dict(self.published), "images": len(self.image_stamps),
+                "pace_timeouts": self.pace_timeouts,
+                "seconds": time.monotonic() - self._started_at}
+
+    def destroy_node(self) -> None:
+        self.reader.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(BagPlayerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,161 @@
+"""bag_recorder: record ROS topics into a rosbag2 bag (rclpy raw subscriptions -> rosbags writer).
+
+Messages are stored as received (CDR bytes, no deserialization). The bag timestamp of a message is its
+header stamp when it has one (so offline runs give identical, stamp-ordered bags), else the last
+header stamp seen (``stamp_source:=receive`` uses the receive time instead, as ``ros2 bag record``).
+The bag is closed (metadata.yaml written) when the node is destroyed, which :func:`run_node` does on
+SIGINT / SIGTERM too.
+
+Parameters: output (bag path, read-only), storage (mcap | sqlite3), topics (empty = every contract
+topic except /clock), offline (reliable image QoS), queue_depth, stamp_source (header | receive),
+expect_topics + expect_count (``done`` completes once each of those topics has that many messages,
+so a pipeline knows when every frame is in), idle_timeout (``done`` also completes after that many
+seconds without a message once something arrived; 0 = never), progress (a progress line on stderr).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rclpy.task import Future
+
+from golf_msgs_py import contract
+from golf_msgs_py.contract import QosProfile
+from golf_msgs_py.qos import qos_for
+from golf_msgs_py.typestore import msg_class
+from golf_tracking.bagio import STORAGES, BagWriter, cdr_header_stamp
+from golf_tracking.nodes.bag_player import _has_header
+from golf_tracking.nodes.common import STRING_ARRAY, declare_param, run_node
+
+DEFAULT_TOPICS: tuple[str, ...] = tuple(t.name for t in contract.ALL_TOPICS if t is not contract.CLOCK)
+
+
+class BagRecorderNode(Node):
+    """Writes every message of the chosen topics to a bag; see the module docstring."""
+
+    def __init__(self, *, context: Context | None = None,
+                 parameter_overrides: list[Parameter] | None = None) -> None:
+        super().__init__("bag_recorder", context=context, parameter_overrides=parameter_overrides)
+        d = declare_param
+        output = d(self, "output", "", "Path of the bag to create (must not exist)", read_only=True)
+        storage = d(self, "storage", "mcap", "Bag storage plugin", choices=STORAGES, read_only=True)
+        topics = d(self, "topics", [], "Topics to record; empty = every contract topic but /clock",
+                   param_type=STRING_ARRAY, read_only=True)
+        self.offline: bool = d(self, "offline", False, "Reliable QoS on the image topic (match a "
+                               "player run with offline:=true)", read_only=True)
+        depth = d(self, "queue_depth", 1000, "Subscription queue depth of reliable topics",
+                  int_range=(1, 100000, 1), read_only=True)
+        self.stamp_source: str = d(self, "stamp_source", "header", "Bag timestamp: the header "
+                                   "stamp or the receive time", choices=("header", "receive"),
+                                   read_only=True)
+        self.expect_topics: list[str] = list(d(
+            self, "expect_topics", [], "Topics that must reach expect_count messages before the "
+            "recorder reports done", param_type=STRING_ARRAY, read_only=True))
+        self.expect_count: int = d(self, "expect_count", 0, "Messages expected on each of "
+                                   "expect_topics (0 = record until stopped)",
+                                   int_range=(0, 10**9, 1), read_only=True)
+        self.idle_timeout: float = d(self, "idle_timeout", 0.0, "Report done after this many "
+                                     "seconds without messages (0 = never)",
+                                     float_range=(0.0, 1e6, 0.0), read_only=True)
+        self.progress: bool = d(self, "progress", False, "Print a progress line on stderr",
+                                read_only=True)
+        if not output:
+            raise ValueError("parameter 'output' of node 'bag_recorder' must name the bag to write")
+        self.topics = list(topics) if topics else list(DEFAULT_TOPICS)
+        unknown = [t for t in self.topics if t not in contract.BY_NAME]
+        if unknown:
+            raise ValueError(f"parameter 'topics': {unknown} not in the golf_msgs_py contract")
+        self.writer = BagWriter(output, storage).open()
+        self.counts: dict[str, int] = {t: 0 for t in self.topics}
+        self.last_ns: dict[str, int] = {}
+        self._last_header_ns = 0
+        self._t0 = time.monotonic()
+        self._last_msg_t = 0.0
+        self._last_progress = 0.0
+        self.done: Future = Future()
+        self.exit_code = 0
+        missing = [t for t in self.expect_topics if t not in self.topics]
+        if missing:
+            raise ValueError(f"parameter 'expect_topics': {missing} are not recorded (topics)")
+        if self.idle_timeout > 0 or self.progress:
+            self.create_timer(0.25, self._tick)
+        for name in self.topics:
+            row = contract.BY_NAME[name]
+            qos = qos_for(row, offline=self.offline)
+            if row.qos is not QosProfile.SENSOR or self.offline:
+                qos = QoSProfile(history=qos.history, depth=max(qos.depth, depth),
+                                 reliability=qos.reliability, durability=qos.durability)
+            self.create_subscription(msg_class(row.msgtype), name,
+                                     self._callback(name, row.msgtype, _has_header(row.msgtype)),
+                                     qos, raw=True)
+
+    def _callback(self, topic: str, msgtype: str, has_header: bool) -> Any:
+        def cb(data: bytes) -> None:
+            if self.stamp_source == "header" and has_header:
+                stamp = cdr_header_stamp(data) or 0
+                self._last_header_ns = max(self._last_header_ns, stamp)
+            elif self.stamp_source == "header":
+                stamp = self._last_header_ns
+            else:
+                stamp = self.get_clock().now().nanoseconds
+            self.writer.write_raw(topic, msgtype, data, stamp)
+            self.counts[topic] += 1
+            self.last_ns[topic] = stamp
+            self._last_msg_t = time.monotonic()
+            if self.expect_count and not self.done.done() and all(
+                    self.counts[t] >= self.expect_count for t in self.expect_topics):
+                self._finish()
+        return cb
+
+    def frames_done(self) -> int:
+        """Smallest message count over expect_topics (frames fully recorded)."""
+        return min((self.counts[t] for t in self.expect_topics), default=self.total)
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if self.progress and now - self._last_progress >= 0.5:
+            self._last_progress = now
+            self._print_progress(now)
+        if (self.idle_timeout > 0 and self._last_msg_t > 0 and not self.done.done()
+                and now - self._last_msg_t > self.idle_timeout):
+            self.get_logger().warning(f"no message for {self.idle_timeout:.1f} s; finishing with "
+                                      f"{self.frames_done()}/{self.expect_count} frames")
+            self._finish()
+
+    def _print_progress(self, now: float, end: str = "") -> None:
+        n = self.frames_done()
+        of = f"/{self.expect_count}" if self.expect_count else ""
+        rate = n / max(now - self._t0, 1e-9)
+        sys.stderr.write(f"\r[bag_recorder] {n}{of} frames  {rate:6.1f} frames/s{end}")
+        sys.stderr.flush()
+
+    def _finish(self) -> None:
+        if self.progress:
+            self._print_progress(time.monotonic(), end="\n")
+        self.done.set_result(dict(self.counts))
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    def close(self) -> None:
+        """Finish the bag (idempotent); called by destroy_node."""
+        self.writer.close()
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(BagRecorderNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

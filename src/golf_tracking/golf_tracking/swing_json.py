@@ -1,0 +1,163 @@
+"""``DIR/swing.json``: the stable, documented summary of a run, built from the result bag.
+
+Schema (docs/ARCHITECTURE.md, "swing.json"); every key is always present::
+
+    {"source": str,                      # input bag or video given to `golf-swing track`
+     "frames": int,                      # number of input images
+     "fps": float,                       # from the image stamps (0 if fewer than 2 frames)
+     "phases": {"address"|"top"|"impact"|"finish": {"frame": int, "stamp_ns": int}},  # detected only
+     "per_frame": [{"frame": int,        # 0-based index in the input
+                    "stamp_ns": int,     # image header stamp
+                    "hands_px": [u, v] | null,              # /golf/club 'hands'
+                    "club_px": [[u, v], [u, v]] | null,     # /golf/club hands -> club_head
+                    "joints_px": {name: [u, v]},            # /golf/joints_2d, observed joints only
+                    "joints_3d": {name: [x, y, z]} | null}],  # /golf/joints_3d, camera_optical, m
+     "metrics": {name: float | null}}    # last /golf/swing_metrics message
+
+Pixel values are rounded to 1e-3 px and metres to 1e-5 m, so identical runs give identical files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from bisect import bisect_left
+from pathlib import Path
+from typing import Any
+
+from golf_msgs_py import contract
+from golf_msgs_py.convert import (
+    msg_to_keypoints,
+    msg_to_phase,
+    msg_to_points3d,
+    msg_to_scalars,
+    stamp_to_ns,
+)
+from golf_msgs_py.types import Keypoints
+from golf_tracking.bagio import BagReader, cdr_header_stamp
+
+SCHEMA_KEYS = ("source", "frames", "fps", "phases", "per_frame", "metrics")
+PER_FRAME_KEYS = ("frame", "stamp_ns", "hands_px", "club_px", "joints_px", "joints_3d")
+FRAME_TOPICS = (contract.IMAGE.name, contract.FOREGROUND_MASK.name, contract.CLUB.name,
+                contract.JOINTS_2D_TOPIC.name, contract.JOINT_STATES.name, contract.JOINTS_3D.name)
+
+
+def _px(v: float) -> float:
+    return round(float(v), 3)
+
+
+def _valid(kp: Keypoints, name: str) -> list[float] | None:
+    if name not in kp.names:
+        return None
+    uv, conf = kp.get(name)
+    if conf <= 0 or not (math.isfinite(uv[0]) and math.isfinite(uv[1])):
+        return None
+    return [_px(uv[0]), _px(uv[1])]
+
+
+def _joint_names(n: int) -> list[str]:
+    try:
+        from golf_tracking.core.skeleton import JOINT_NAMES
+
+        if len(JOINT_NAMES) == n:
+            return list(JOINT_NAMES)
+    except ImportError:
+        pass
+    return [f"joint_{i}" for i in range(n)]
+
+
+def frame_stamps(reader: BagReader) -> list[int]:
+    """Sorted image header stamps: the image topic if recorded, else the union of per-frame topics."""
+    topics = reader.topics()
+    for name in FRAME_TOPICS:
+        if name in topics:
+            stamps = {stamp_to_ns(m.header.stamp) for _, m in reader.read(name)}
+            if name == contract.IMAGE.name or stamps:
+                return sorted(stamps)
+    return []
+
+
+def nearest_frame(stamps: list[int], stamp_ns: int) -> int:
+    """Index of the frame whose stamp is nearest ``stamp_ns`` (stamps sorted)."""
+    if not stamps:
+        raise ValueError("no frames to index")
+    i = bisect_left(stamps, stamp_ns)
+    if i == len(stamps):
+        return i - 1
+    if i > 0 and stamp_ns - stamps[i - 1] <= stamps[i] - stamp_ns:
+        return i - 1
+    return i
+
+
+def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) -> dict[str, Any]:
+    """The swing.json dictionary for a result bag; ``stamps`` = input image stamps (else derived)."""
+    with BagReader(result_bag) as r:
+        topics = r.topics()
+        if stamps is None:
+            stamps = frame_stamps(r)
+        stamps = sorted(stamps)
+        index = {s: i for i, s in enumerate(stamps)}
+
+        def per_topic(name: str) -> list[Any]:
+            return [m for _, m in r.read(name)] if name in topics else []
+
+        club = {kp.stamp_ns: kp for kp in map(msg_to_keypoints, per_topic(contract.CLUB.name))}
+        j2d = {kp.stamp_ns: kp for kp in map(msg_to_keypoints,
+                                             per_topic(contract.JOINTS_2D_TOPIC.name))}
+        j3d = {p.stamp_ns: p for p in map(msg_to_points3d, per_topic(contract.JOINTS_3D.name))}
+        phases_raw = [msg_to_phase(m) for m in per_topic(contract.SWING_PHASE.name)]
+        metrics_msgs = per_topic(contract.METRICS.name)
+
+    per_frame = []
+    for i, s in enumerate(stamps):
+        row: dict[str, Any] = {"frame": i, "stamp_ns": s, "hands_px": None, "club_px": None,
+                               "joints_px": {}, "joints_3d": None}
+        if s in club:
+            hands, head = _valid(club[s], "hands"), _valid(club[s], "club_head")
+            row["hands_px"] = hands
+            row["club_px"] = [hands, head] if hands is not None and head is not None else None
+        if s in j2d:
+            kp = j2d[s]
+            row["joints_px"] = {n: uv for n in kp.names if (uv := _valid(kp, n)) is not None}
+        if s in j3d:
+            pts = j3d[s].positions
+            row["joints_3d"] = {n: [round(float(v), 5) for v in pts[k]]
+                                for k, n in enumerate(_joint_names(len(pts)))}
+        per_frame.append(row)
+
+    phases: dict[str, dict[str, int]] = {}
+    for ev in phases_raw:  # later detections of a phase refine earlier ones
+        if ev.phase in contract.PHASES and stamps:
+            f = index.get(ev.event_stamp_ns, nearest_frame(stamps, ev.event_stamp_ns))
+            phases[ev.phase] = {"frame": f, "stamp_ns": stamps[f]}
+    phases = {p: phases[p] for p in contract.PHASES if p in phases}
+
+    metrics: dict[str, float | None] = {}
+    if metrics_msgs:
+        for k, v in msg_to_scalars(metrics_msgs[-1]).as_dict().items():
+            metrics[k] = round(v, 6) if math.isfinite(v) else None
+
+    fps = 0.0
+    if len(stamps) >= 2 and stamps[-1] > stamps[0]:
+        fps = round((len(stamps) - 1) * 1e9 / (stamps[-1] - stamps[0]), 3)
+    return {"source": source, "frames": len(stamps), "fps": fps, "phases": phases,
+            "per_frame": per_frame, "metrics": metrics}
+
+
+def write(result_bag: str | Path, out_path: str | Path, source: str,
+          stamps: list[int] | None = None) -> dict[str, Any]:
+    """Build and write swing.json (UTF-8, 1-space indent, keys in schema order); returns the dict."""
+    data = build(result_bag, source, stamps)
+    Path(out_path).write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    return data
+
+
+def input_stamps(input_bag: str | Path, start_offset: float = 0.0) -> list[int]:
+    """Header stamps of the input images (the frame index of swing.json)."""
+    with BagReader(input_bag) as r:
+        start = r.start_ns + int(start_offset * 1e9) if start_offset > 0 else None
+        out = []
+        for _, _, t, data in r.messages([contract.IMAGE.name], start_ns=start):
+            hs = cdr_header_stamp(data)
+            out.append(hs if hs is not None else t)
+    return sorted(out)

@@ -1,0 +1,167 @@
+"""Tests of the WSL robust online appearance tracker on textured synthetic patches."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from golf_tracking.core.wsl import MultiJointTracker, WSLConfig, WSLTracker, to_gray
+
+H, W = 240, 320
+CENTER = np.array([160.0, 120.0])
+
+
+def _texture(seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    tex = cv2.GaussianBlur(rng.random((H, W)).astype(np.float32), (0, 0), 2.0)
+    return 128.0 + 40.0 * (tex - tex.mean()) / tex.std()
+
+
+def _warp(img: np.ndarray, t: tuple[float, float], angle: float = 0.0, scale: float = 1.0) -> np.ndarray:
+    """Image of ``img`` rotated by ``angle`` (rad, image x toward y), scaled about CENTER, shifted by t."""
+    c, s = scale * np.cos(angle), scale * np.sin(angle)
+    m = np.array([[c, -s, 0.0], [s, c, 0.0]])
+    m[:, 2] = CENTER + np.asarray(t) - m[:, :2] @ CENTER
+    return cv2.warpAffine(img.astype(np.float32), m, (W, H), flags=cv2.INTER_CUBIC,
+                          borderMode=cv2.BORDER_REFLECT)
+
+
+@pytest.mark.parametrize(
+    ("t", "angle", "scale"),
+    [((3.3, -2.1), 0.0, 1.0), ((0.4, 0.7), 0.08, 1.0), ((0.0, 0.0), 0.0, 1.08), ((5.5, 4.2), -0.05, 0.95)],
+)
+def test_recovers_similarity_warp_subpixel(t: tuple[float, float], angle: float, scale: float) -> None:
+    base = _texture()
+    tr = WSLTracker(1)
+    tr.initialize(base, CENTER[None])
+    est = tr.track(_warp(base, t, angle, scale))
+    np.testing.assert_allclose(est.center[0], CENTER + t, atol=0.15)
+    assert est.rotation[0] == pytest.approx(angle, abs=0.01)
+    assert est.scale[0] == pytest.approx(scale, abs=0.01)
+    assert not est.lost[0]
+
+
+def test_vectorised_patches_are_independent() -> None:
+    base = _texture(1)
+    centers = np.array([[60.0, 60.0], [160.0, 120.0], [250.0, 180.0]])
+    tr = WSLTracker(3)
+    tr.initialize(base, centers)
+    est = tr.track(_warp(base, (2.0, -1.5)))
+    # A pure shift of the image moves every patch by the same amount.
+    np.testing.assert_allclose(est.center, centers + [2.0, -1.5], atol=0.15)
+
+
+def test_long_sequence_drift_free() -> None:
+    base = _texture(2)
+    tr = WSLTracker(1)
+    tr.initialize(base, CENTER[None])
+    for k in range(1, 31):
+        t = (0.6 * k, 0.25 * k)
+        est = tr.track(_warp(base, t, 0.003 * k))
+    np.testing.assert_allclose(est.center[0], CENTER + t, atol=0.2)
+    assert est.confidence[0] > 0.6  # the stable component has taken over
+
+
+def test_occluder_passes_over_patch_and_track_returns() -> None:
+    base = _texture(3)
+    tr = WSLTracker(1)
+    tr.initialize(base, CENTER[None])
+    errs, confs = [], []
+    rows = np.arange(H)[:, None]
+    for k in range(1, 60):
+        t = (0.3 * k, 0.1 * k)
+        img = _warp(base, t)
+        if 15 <= k <= 40:  # a textured 16 px bar sweeps across the patch
+            x0 = int(120 + (k - 15) * 3)
+            img[:, x0:x0 + 16] = 60.0 + 30.0 * np.sin(rows / 3.0)
+        est = tr.track(img)
+        errs.append(np.linalg.norm(est.center[0] - CENTER - t))
+        confs.append(est.confidence[0])
+    errs_a = np.array(errs)
+    confs_a = np.array(confs)
+    assert errs_a.max() < 3.0  # the bar covers up to 2/3 of the patch
+    assert errs_a[-10:].max() < 0.15
+    # Ownership moves away from the stable component under the occluder and comes back.
+    assert confs_a[20:35].min() < 0.75 * confs_a[5:12].mean()
+    assert confs_a[-5:].mean() > 0.8
+
+
+def test_illumination_change_is_ignored() -> None:
+    base = _texture(4)
+    tr = WSLTracker(1)
+    tr.initialize(base, CENTER[None])
+    for k in range(1, 31):
+        t = (0.5 * k, -0.2 * k)
+        gain = 1.0 + 0.04 * k  # contrast up 2.2x, brightness ramp, plus a lighting gradient
+        ramp = np.linspace(0.0, 30.0, W)[None, :]
+        est = tr.track(gain * _warp(base, t) - 2.0 * k + ramp)
+    np.testing.assert_allclose(est.center[0], CENTER + t, atol=0.2)
+    assert est.confidence[0] > 0.6
+
+
+def test_full_occlusion_flags_lost_then_reacquires() -> None:
+    base = _texture(5)
+    cfg = WSLConfig(lost_frames=3)
+    tr = WSLTracker(1, cfg)
+    tr.initialize(base, CENTER[None])
+    for _ in range(10):  # let the stable component build up
+        tr.track(base)
+    rng = np.random.default_rng(9)
+    lost_seen = False
+    for _ in range(8):  # a fresh random texture over the whole patch region
+        img = base.copy()
+        img[80:160, 110:210] = 128.0 + 40.0 * rng.standard_normal((80, 100))
+        est = tr.track(cv2.GaussianBlur(img, (0, 0), 1.0))
+        lost_seen |= bool(est.lost[0])
+    assert lost_seen
+    assert np.isnan(est.center[0]).all() and est.confidence[0] == 0.0
+    shifted = _warp(base, (6.0, -4.0))
+    est = tr.track(shifted)
+    assert not est.lost[0]
+    np.testing.assert_allclose(est.center[0], CENTER + (6.0, -4.0), atol=0.3)
+
+
+def test_search_finds_template_translation() -> None:
+    base = _texture(6)
+    tr = WSLTracker(1)
+    tr.initialize(base, CENTER[None])
+    best, score = tr.search(_warp(base, (-9.0, 7.0)), 0, CENTER, 20.0)
+    np.testing.assert_allclose(best, CENTER + (-9.0, 7.0), atol=1.01)
+    assert score > 0.8
+    _, bad = tr.search(_texture(7), 0, CENTER, 20.0)
+    assert bad < 0.5 * score
+
+
+def test_bad_input() -> None:
+    tr = WSLTracker(2)
+    with pytest.raises(RuntimeError, match="before initialize"):
+        tr.track(_texture())
+    with pytest.raises(ValueError, match="shape"):
+        tr.initialize(_texture(), np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="outside"):
+        tr.initialize(_texture(), np.array([[10.0, 10.0], [400.0, 10.0]]))
+    tr.initialize(_texture(), np.array([[50.0, 50.0], [np.nan, np.nan]]))
+    est = tr.track(_texture())
+    assert est.lost[1] and np.isnan(est.center[1]).all()  # uninitialised patch reports nothing
+    with pytest.raises(ValueError, match="differs"):
+        tr.track(np.zeros((100, 100), np.float32))
+    with pytest.raises(ValueError, match="WSLConfig: forgetting"):
+        WSLConfig(forgetting=1.5)
+    with pytest.raises(ValueError, match="image"):
+        to_gray(np.zeros((4, 4, 2)))
+
+
+def test_multi_joint_tracker_names_and_bgr_input() -> None:
+    base = _texture(8).clip(0, 255).astype(np.uint8)
+    bgr = cv2.cvtColor(base, cv2.COLOR_GRAY2BGR)
+    names = ("head", "left_knee")
+    mt = MultiJointTracker(names)
+    assert not mt.initialized
+    mt.initialize(bgr, np.array([[100.0, 80.0], [200.0, 150.0]]))
+    obs = mt.step(cv2.cvtColor(_warp(base, (1.5, 1.0)).clip(0, 255).astype(np.uint8), cv2.COLOR_GRAY2BGR))
+    assert obs.names == names
+    np.testing.assert_allclose(obs.uv, [[101.5, 81.0], [201.5, 151.0]], atol=0.2)
+    assert obs.confidence.shape == (2,) and not obs.lost.any()
+    with pytest.raises(ValueError, match="unique"):
+        MultiJointTracker(("a", "a"))
