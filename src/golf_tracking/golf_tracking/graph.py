@@ -22,4 +22,5 @@ class GraphNode:
 
 
 GRAPH_NODES: list[GraphNode] = [
+    GraphNode("golf_tracking.nodes.joint_tracker", "JointTrackerNode", "/golf/joints_2d"),
 ]

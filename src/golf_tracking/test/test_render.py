@@ -68,7 +68,9 @@ def test_bboxes_are_tight() -> None:
     _, part = brute_force(CAM, Ellipsoids(ell.centers, ell.rotations, ell.radii))
     for k in range(len(ell)):
         # render each alone to get its full (unoccluded) footprint
-        d1, _ = brute_force(CAM, Ellipsoids(ell.centers[k : k + 1], ell.rotations[k : k + 1], ell.radii[k : k + 1]))
+        d1, _ = brute_force(
+            CAM, Ellipsoids(ell.centers[k : k + 1], ell.rotations[k : k + 1], ell.radii[k : k + 1])
+        )
         vs, us = np.nonzero(np.isfinite(d1))
         if us.size == 0:
             continue
@@ -131,7 +133,10 @@ def test_club_mask_occlusion_and_blur() -> None:
     assert hidden.sum() > 10
     assert np.count_nonzero(occ.part_id == CLUB_PART) == np.count_nonzero(res.mask & ~hidden)
     # motion blur: five sub-frames spread the club over a wider, fainter band
-    spread = ClubPose(grip + np.linspace(-0.2, 0.2, 5)[:, None] * [0, 1, 0], head + np.linspace(-0.4, 0.4, 5)[:, None] * [0, 1, 0])
+    spread = ClubPose(
+        grip + np.linspace(-0.2, 0.2, 5)[:, None] * [0, 1, 0],
+        head + np.linspace(-0.4, 0.4, 5)[:, None] * [0, 1, 0],
+    )
     blur = render(CAM, empty, Appearance.uniform(0), BG, spread)
     touched = np.any(blur.image != BG, axis=2)
     assert touched.sum() > 3 * np.any(res.image != BG, axis=2).sum()
@@ -153,6 +158,8 @@ def test_bad_inputs() -> None:
 
 
 def test_ellipsoid_behind_or_around_camera_is_skipped() -> None:
-    ell = Ellipsoids(np.array([[0.0, 0.0, -2.0], [0.0, 0.0, 0.05]]), np.tile(np.eye(3), (2, 1, 1)), np.full((2, 3), 0.2))
+    ell = Ellipsoids(
+        np.array([[0.0, 0.0, -2.0], [0.0, 0.0, 0.05]]), np.tile(np.eye(3), (2, 1, 1)), np.full((2, 3), 0.2)
+    )
     res = render(CAM, ell, Appearance.uniform(2), BG)
     assert not res.mask.any()

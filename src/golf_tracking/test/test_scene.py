@@ -53,10 +53,11 @@ def test_distractor_moves_and_noise_level(scene: Scene) -> None:
     # noise std in grey levels (mid-grey image so nothing saturates)
     quiet = Scene(CAM, scene.pose, SceneConfig(seed=3, noise=3.0, drift=0.0))
     grey = np.full((120, 160, 3), 128, np.uint8)
-    n1 = quiet.finish(grey, 0.0).astype(float) - 128
-    n2 = quiet.finish(grey, 0.04).astype(float) - 128
-    assert n1.std() == pytest.approx(3.0, rel=0.1) and abs(n1.mean()) < 0.3
-    assert not np.array_equal(n1, n2)
+    noises = [quiet.finish(grey, 0.04 * k).astype(float) - 128 for k in range(8)]
+    for n in noises:  # every channel of every frame
+        np.testing.assert_allclose(n.reshape(-1, 3).std(axis=0), 3.0, rtol=0.1)
+        assert np.abs(n.reshape(-1, 3).mean(axis=0)).max() < 0.3
+    assert not np.array_equal(noises[0], noises[1])
 
 
 def test_illumination_drifts_slowly(scene: Scene) -> None:

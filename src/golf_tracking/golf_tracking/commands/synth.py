@@ -8,7 +8,7 @@ Python use (benchmarks, tests)::
 
 Topics written (see golf_msgs_py.contract): /camera/image_raw (bgr8), /camera/camera_info (NOMINAL
 intrinsics: the true focal times 1 + focal_error), /camera/background (clean plate), and ground truth:
-/ground_truth/joints_3d, joint_states, root_pose, joints_2d, club, mask, swing_phase; plus three
+/ground_truth/joints_3d, joint_states, root_pose, joints_2d, club, mask, swing_phase; plus four
 ground-truth topics outside the contract table: /ground_truth/camera_info (TRUE intrinsics, once),
 /ground_truth/camera_pose (the golfer -> camera_optical transform: position = translation, orientation
 = rotation, once), /ground_truth/synth (named scalars: body_scale, focal_px, nominal_focal_px, fps,
@@ -37,11 +37,19 @@ from golf_msgs_py.convert import (
     scalars_to_msg,
 )
 from golf_msgs_py.image import array_to_image
-from golf_msgs_py.types import CameraIntrinsics, JointAngles, Keypoints, NamedScalars, PhaseEvent, Points3D, Pose
+from golf_msgs_py.types import (
+    CameraIntrinsics,
+    JointAngles,
+    Keypoints,
+    NamedScalars,
+    PhaseEvent,
+    Points3D,
+    Pose,
+)
 from golf_tracking.bagio import BagWriter
 from golf_tracking.core.camera import PinholeCamera, view_azimuth
 from golf_tracking.core.skeleton import JOINT_NAMES
-from golf_tracking.core.synth import SynthConfig, SynthFrame, Synthesizer, parse_range, parse_size
+from golf_tracking.core.synth import SynthConfig, Synthesizer, SynthFrame, parse_range, parse_size
 
 CAM = contract.CAMERA_FRAME
 GT_CAMERA_INFO = "/ground_truth/camera_info"
@@ -69,7 +77,9 @@ def joint_angles(frame: SynthFrame) -> tuple[tuple[str, ...], np.ndarray]:
     """URDF joint names and angles (rad) of a frame's pose."""
     from golf_tracking.core.urdf import joint_state_from_rotations
 
-    names, values = joint_state_from_rotations(frame.root_position_world, frame.root_rotation_world, frame.joint_rotations)
+    names, values = joint_state_from_rotations(
+        frame.root_position_world, frame.root_rotation_world, frame.joint_rotations
+    )
     return tuple(names), np.asarray(values, dtype=np.float64)
 
 
@@ -80,12 +90,22 @@ def _write_frame(bag: BagWriter, f: SynthFrame, with_angles: bool) -> None:
     bag.write(contract.GT_JOINTS_3D.name, points3d_to_msg(Points3D(st, CAM, f.joints_cam, quats)), st)
     if with_angles:
         names, values = joint_angles(f)
-        bag.write(contract.GT_JOINT_STATES.name, joint_angles_to_msg(JointAngles(st, contract.GOLFER_FRAME, names, values)), st)
+        bag.write(
+            contract.GT_JOINT_STATES.name,
+            joint_angles_to_msg(JointAngles(st, contract.GOLFER_FRAME, names, values)),
+            st,
+        )
     bag.write(contract.GT_ROOT_POSE.name, pose_to_msg(Pose(st, CAM, f.joints_cam[0], quats[0])), st)
     conf = f.joints_visible.astype(np.float64)
-    bag.write(contract.GT_JOINTS_2D.name, keypoints_to_msg(Keypoints(st, CAM, JOINT_NAMES, f.joints_px, conf)), st)
+    bag.write(
+        contract.GT_JOINTS_2D.name, keypoints_to_msg(Keypoints(st, CAM, JOINT_NAMES, f.joints_px, conf)), st
+    )
     club_conf = np.isfinite(f.club_px).all(axis=1).astype(np.float64)
-    bag.write(contract.GT_CLUB.name, keypoints_to_msg(Keypoints(st, CAM, contract.CLUB_KEYPOINTS, f.club_px, club_conf)), st)
+    bag.write(
+        contract.GT_CLUB.name,
+        keypoints_to_msg(Keypoints(st, CAM, contract.CLUB_KEYPOINTS, f.club_px, club_conf)),
+        st,
+    )
     bag.write(contract.GT_MASK.name, array_to_image(f.mask.astype(np.uint8) * 255, "mono8", st, CAM), st)
     bag.write(GT_MODEL_STATE, scalars_to_msg(NamedScalars(st, CAM, ("mu",), np.array([f.mu]))), st)
 
@@ -144,14 +164,24 @@ def synthesize_to_bag(
             "noise": cfg.noise,
             "seed": float(cfg.seed),
         }
-        bag.write(GT_SYNTH, scalars_to_msg(NamedScalars(st0, CAM, tuple(params), np.array(list(params.values()), dtype=np.float64))), st0)
+        bag.write(
+            GT_SYNTH,
+            scalars_to_msg(
+                NamedScalars(st0, CAM, tuple(params), np.array(list(params.values()), dtype=np.float64))
+            ),
+            st0,
+        )
         phases = sorted(syn.phase_frames.items(), key=lambda kv: kv[1])
         pending = list(phases)
         for f in syn.frames():
             _write_frame(bag, f, with_angles)
             while pending and pending[0][1] == f.index:
                 name, _ = pending.pop(0)
-                bag.write(contract.GT_PHASES.name, phase_to_msg(PhaseEvent(f.stamp_ns, name, f.stamp_ns)), f.stamp_ns)
+                bag.write(
+                    contract.GT_PHASES.name,
+                    phase_to_msg(PhaseEvent(f.stamp_ns, name, f.stamp_ns)),
+                    f.stamp_ns,
+                )
             if progress and f.index % 10 == 0:
                 print(f"  frame {f.index + 1}/{syn.num_frames}", file=sys.stderr)
     size = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
@@ -164,25 +194,70 @@ def synthesize_to_bag(
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of `golf-swing synth`."""
     d = SynthConfig()
-    parser.add_argument("--mocap", required=True, metavar="FILE", help="mocap swing (.bvh either CMU rig, or .c3d GEARS)")
+    parser.add_argument(
+        "--mocap", required=True, metavar="FILE", help="mocap swing (.bvh either CMU rig, or .c3d GEARS)"
+    )
     parser.add_argument("--out", required=True, metavar="BAG", help="output bag directory (must not exist)")
     g = parser.add_mutually_exclusive_group()
     g.add_argument("--view", default="face-on", metavar="VIEW", help="face-on (default) or down-the-line")
-    g.add_argument("--azimuth", type=float, metavar="DEG", help="camera azimuth about z: 0 face-on, 90 down-the-line")
-    parser.add_argument("--fps", type=float, default=d.fps, help="video rate, Hz (30 or 60 typical; default %(default)s)")
-    parser.add_argument("--size", default=f"{d.width}x{d.height}", metavar="WxH", help="image size (default %(default)s)")
-    parser.add_argument("--focal", type=float, metavar="PX", help="TRUE focal length, px (default 0.94 x width)")
-    parser.add_argument("--focal-error", type=float, default=d.focal_error, metavar="FRAC",
-                        help="relative error of the focal written to CameraInfo (default %(default)s)")
-    parser.add_argument("--body-scale", type=float, default=d.body_scale, metavar="S",
-                        help="golfer size relative to the mocap performer (default %(default)s)")
-    parser.add_argument("--seed", type=int, default=d.seed, metavar="N", help="scene / noise seed (default %(default)s)")
-    parser.add_argument("--noise", type=float, default=d.noise, metavar="LEVEL",
-                        help="sensor noise std, 8-bit grey levels (default %(default)s)")
-    parser.add_argument("--distance", type=float, default=d.distance, metavar="M", help="camera distance, m (default %(default)s)")
-    parser.add_argument("--frames-range", metavar="START:STOP",
-                        help="mocap frames to render (default: address - 0.3 s to finish + 0.3 s)")
-    parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage (default %(default)s)")
+    g.add_argument(
+        "--azimuth", type=float, metavar="DEG", help="camera azimuth about z: 0 face-on, 90 down-the-line"
+    )
+    parser.add_argument(
+        "--fps", type=float, default=d.fps, help="video rate, Hz (30 or 60 typical; default %(default)s)"
+    )
+    parser.add_argument(
+        "--size", default=f"{d.width}x{d.height}", metavar="WxH", help="image size (default %(default)s)"
+    )
+    parser.add_argument(
+        "--focal", type=float, metavar="PX", help="TRUE focal length, px (default 0.94 x width)"
+    )
+    parser.add_argument(
+        "--focal-error",
+        type=float,
+        default=d.focal_error,
+        metavar="FRAC",
+        help="relative error of the focal written to CameraInfo (default %(default)s)",
+    )
+    parser.add_argument(
+        "--body-scale",
+        type=float,
+        default=d.body_scale,
+        metavar="S",
+        help="golfer size relative to the mocap performer (default %(default)s)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=d.seed, metavar="N", help="scene / noise seed (default %(default)s)"
+    )
+    parser.add_argument(
+        "--noise",
+        type=float,
+        default=d.noise,
+        metavar="LEVEL",
+        help="sensor noise std, 8-bit grey levels (default %(default)s)",
+    )
+    parser.add_argument(
+        "--distance",
+        type=float,
+        default=d.distance,
+        metavar="M",
+        help="camera distance, m (default %(default)s)",
+    )
+    parser.add_argument(
+        "--margin",
+        type=float,
+        default=d.margin,
+        metavar="S",
+        help="video before address and after finish, s (default %(default)s)",
+    )
+    parser.add_argument(
+        "--frames-range",
+        metavar="START:STOP",
+        help="mocap frames to render (default: address - 0.3 s to finish + 0.3 s)",
+    )
+    parser.add_argument(
+        "--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage (default %(default)s)"
+    )
 
 
 def config_from_args(args: argparse.Namespace) -> SynthConfig:
@@ -191,8 +266,17 @@ def config_from_args(args: argparse.Namespace) -> SynthConfig:
     view: str | float = args.azimuth if args.azimuth is not None else args.view
     view_azimuth(view)
     return SynthConfig(
-        view=view, fps=args.fps, width=width, height=height, focal=args.focal, focal_error=args.focal_error,
-        body_scale=args.body_scale, seed=args.seed, noise=args.noise, distance=args.distance,
+        view=view,
+        fps=args.fps,
+        width=width,
+        height=height,
+        focal=args.focal,
+        focal_error=args.focal_error,
+        body_scale=args.body_scale,
+        seed=args.seed,
+        noise=args.noise,
+        distance=args.distance,
+        margin=args.margin,
         frames_range=parse_range(args.frames_range) if args.frames_range else None,
     )
 
@@ -210,8 +294,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"golf-swing synth: error: {exc}", file=sys.stderr)
         return 2
     phases = ", ".join(f"{k} {v}" for k, v in summary.phase_frames.items())
-    print(f"wrote {summary.path}: {summary.frames} frames ({cfg.width}x{cfg.height} @ {cfg.fps:g} fps), "
-          f"{summary.size_bytes / 1e6:.1f} MB; key frames: {phases}")
+    print(
+        f"wrote {summary.path}: {summary.frames} frames ({cfg.width}x{cfg.height} @ {cfg.fps:g} fps), "
+        f"{summary.size_bytes / 1e6:.1f} MB; key frames: {phases}"
+    )
     return 0
 
 

@@ -3,7 +3,7 @@
 Each part is an ellipsoid spanning the segment between two joints ``a`` and ``b`` that are rigid in
 the frame of joint ``frame`` (a bone, or two siblings such as the hips). Its third axis runs along the
 segment, its first axis is the frame's x axis (forward at rest) made perpendicular, and its radii are
-``(r1, r2, |ab|/2 + pad)``; ``r1, r2, pad`` are given for subject 64 (1.70 m tall) and scale with the
+``(r1, r2, |ab|/2 + pad)``; ``r1, r2, pad`` are given for subject 64 (rest height 1.47 m) and scale with the
 skeleton's size (``Skeleton.scaled``) and the ``girth`` factor (thickness only).
 
 The club: grip point ``g`` at the lead hand point (left for a right-handed golfer) and head

@@ -49,7 +49,12 @@ class PinholeCamera:
     def __post_init__(self) -> None:
         if not (self.fx > 0 and self.fy > 0 and math.isfinite(self.fx) and math.isfinite(self.fy)):
             raise ValueError(f"focal lengths must be positive and finite, got fx={self.fx}, fy={self.fy}")
-        if int(self.width) != self.width or int(self.height) != self.height or self.width < 1 or self.height < 1:
+        if (
+            int(self.width) != self.width
+            or int(self.height) != self.height
+            or self.width < 1
+            or self.height < 1
+        ):
             raise ValueError(f"image size must be positive integers, got {self.width}x{self.height}")
         if not (math.isfinite(self.cx) and math.isfinite(self.cy)):
             raise ValueError(f"principal point must be finite, got ({self.cx}, {self.cy})")
@@ -221,7 +226,9 @@ def view_azimuth(view: str | float) -> float:
         try:
             return VIEW_AZIMUTHS[view]
         except KeyError:
-            raise ValueError(f"unknown view {view!r}; expected one of {sorted(VIEW_AZIMUTHS)} or an azimuth") from None
+            raise ValueError(
+                f"unknown view {view!r}; expected one of {sorted(VIEW_AZIMUTHS)} or an azimuth"
+            ) from None
     az = float(view)
     if not math.isfinite(az):
         raise ValueError(f"azimuth must be finite, got {view}")

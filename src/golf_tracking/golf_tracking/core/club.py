@@ -42,7 +42,11 @@ class ClubConfig:
     """Parameters of the shaft detector and tracker. Pixel sizes are for a 480-px-high image and scale
     linearly with the image height."""
 
-    roi_margin_px: float = 14.0  # dilation of the foreground mask that bounds the search
+    roi_margin_px: float = 6.0  # dilation of the foreground mask for in-front-of-body evidence
+    thin_kernel_px: float = 7.0  # top-hat width: bars thinner than this are shaft evidence
+    evidence_gain: float = 3.0
+    evidence_floor: int = 18  # evidence (after gain) below this is noise
+    lsd_scale: float = 0.6  # LSD's internal image scale (speed vs. accuracy)
     min_segment_px: float = 10.0  # shortest LSD segment considered
     max_pair_angle_deg: float = 5.0  # two edges of one shaft are parallel within this
     max_pair_width_px: float = 9.0  # widest shaft (incl. mild blur) whose edges are paired
@@ -61,6 +65,10 @@ class ClubConfig:
     grip_extension: float = 0.04  # hands point = visible near end + this * shaft length, outward
     init_angle_deg: float = 4.0  # smooth-triple tolerance (second difference) for initialisation
     init_offset_px: float = 6.0
+    end_weight: float = 1.0  # DP weight of "the hands end is the one touching the body"
+    end_margin_px: float = 15.0  # body-distance difference that decides which end is the hands
+    attach_px: float = 24.0  # the hands point lies within this of the body (not a line elsewhere)
+    body_open_px: float = 9.0  # opening that removes the shaft (not the arms) from the mask
 
     def __post_init__(self) -> None:
         positive = (
@@ -75,6 +83,10 @@ class ClubConfig:
             raise ValueError(f"min_pair_overlap must be in [0, 1], got {self.min_pair_overlap}")
         if self.single_min_px < 0 or self.grip_extension < 0:
             raise ValueError("single_min_px and grip_extension must be >= 0")
+        if not 0.1 <= self.lsd_scale <= 1.0 or self.thin_kernel_px < 3 or self.evidence_gain <= 0:
+            raise ValueError("lsd_scale in [0.1, 1], thin_kernel_px >= 3 and evidence_gain > 0 required")
+        if not 0 <= self.evidence_floor < 255:
+            raise ValueError(f"evidence_floor must be in [0, 255), got {self.evidence_floor}")
         if self.max_candidates < 1 or self.lookahead < 0 or self.max_gap < 1:
             raise ValueError("max_candidates >= 1, lookahead >= 0 and max_gap >= 1 are required")
 
@@ -118,65 +130,90 @@ def _scale(height: int) -> float:
     return height / 480.0
 
 
-def _lsd() -> cv2.LineSegmentDetector:
-    return cv2.createLineSegmentDetector(cv2.LSD_REFINE_STD)
+def _lsd(scale: float = 0.6) -> cv2.LineSegmentDetector:
+    return cv2.createLineSegmentDetector(cv2.LSD_REFINE_STD, scale)
+
+
+def _kernel(cfg: ClubConfig, s: float) -> NDArray[np.uint8]:
+    k = max(3, int(round(cfg.thin_kernel_px * s)) | 1)
+    return cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
+
+
+def shaft_evidence(
+    frame: NDArray[np.uint8],
+    mask: NDArray[np.uint8] | None,
+    background: NDArray[np.uint8] | None = None,
+    config: ClubConfig | None = None,
+) -> NDArray[np.uint8]:
+    """Thin-structure evidence image, (H, W) uint8: bright where a thin bar (the shaft) is.
+
+    ``frame`` (H, W, 3) BGR or (H, W) grey uint8. Two sources, maximum of both:
+
+    * against the background plate (when given), the morphological top-hat of the per-pixel maximum
+      channel difference: a thin bar that differs from the plate, whatever the background's texture
+      (the shaft against sky, grass, trees), with the golfer's body (a blob) removed;
+    * inside the dilated foreground ``mask`` (or everywhere when there is neither mask nor plate), the
+      top-hat plus black-hat of the grey image: a thin bright or dark bar in front of the body.
+    """
+    cfg = config or ClubConfig()
+    if frame.dtype != np.uint8 or frame.ndim not in (2, 3):
+        raise ValueError(f"frame must be (H, W) or (H, W, 3) uint8, got {frame.shape} {frame.dtype}")
+    h, w = frame.shape[:2]
+    s = _scale(h)
+    kern = _kernel(cfg, s)
+    gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
+    thin = cv2.add(
+        cv2.morphologyEx(gray, cv2.MORPH_TOPHAT, kern), cv2.morphologyEx(gray, cv2.MORPH_BLACKHAT, kern)
+    )
+    if mask is not None:
+        if mask.shape != (h, w):
+            raise ValueError(f"mask shape {mask.shape} does not match the image {(h, w)}")
+        r = max(1, int(round(cfg.roi_margin_px * s)))
+        roi = cv2.dilate((mask > 0).astype(np.uint8) * 255, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+        thin = cv2.bitwise_and(thin, roi)
+    elif background is not None:
+        thin = np.zeros_like(thin)
+    ev = thin
+    if background is not None:
+        if background.shape[:2] != (h, w):
+            raise ValueError(f"background shape {background.shape[:2]} does not match the image {(h, w)}")
+        b = background if background.ndim == frame.ndim else (
+            cv2.cvtColor(background, cv2.COLOR_BGR2GRAY) if background.ndim == 3 else cv2.cvtColor(background, cv2.COLOR_GRAY2BGR)
+        )
+        diff = cv2.absdiff(frame, b)
+        if diff.ndim == 3:
+            diff = cv2.max(cv2.max(diff[:, :, 0], diff[:, :, 1]), diff[:, :, 2])
+        ev = cv2.max(ev, cv2.morphologyEx(diff, cv2.MORPH_TOPHAT, kern))
+    ev = cv2.convertScaleAbs(ev, alpha=cfg.evidence_gain)
+    _, ev = cv2.threshold(ev, cfg.evidence_floor, 0, cv2.THRESH_TOZERO)
+    return np.asarray(ev, dtype=np.uint8)
 
 
 def detect_shaft_candidates(
-    gray: NDArray[np.uint8],
+    frame: NDArray[np.uint8],
     mask: NDArray[np.uint8] | None,
     config: ClubConfig | None = None,
     lsd: cv2.LineSegmentDetector | None = None,
+    background: NDArray[np.uint8] | None = None,
 ) -> Candidates:
-    """Shaft hypotheses in one frame.
+    """Shaft hypotheses in one frame: LSD segments of :func:`shaft_evidence` paired into bars.
 
-    ``gray`` (H, W) uint8; ``mask`` (H, W) uint8 foreground (nonzero = foreground) or None for the
-    whole image. Returns :class:`Candidates` sorted by decreasing score.
+    ``frame`` (H, W, 3) BGR or (H, W) grey uint8; ``mask`` (H, W) uint8 foreground (nonzero =
+    foreground) or None; ``background`` the plate (same size) or None. Returns :class:`Candidates`
+    sorted by decreasing score.
     """
     cfg = config or ClubConfig()
-    if gray.ndim != 2 or gray.dtype != np.uint8:
-        raise ValueError(f"gray must be (H, W) uint8, got {gray.shape} {gray.dtype}")
-    h, w = gray.shape
+    ev = shaft_evidence(frame, mask, background, cfg)
+    h = ev.shape[0]
     s = _scale(h)
-    x0, y0, x1, y1 = 0, 0, w, h
-    roi: NDArray[np.uint8] | None = None
-    if mask is not None:
-        if mask.shape != gray.shape:
-            raise ValueError(f"mask shape {mask.shape} does not match the image {gray.shape}")
-        if not np.any(mask):
-            return Candidates.empty()
-        r = max(1, int(round(cfg.roi_margin_px * s)))
-        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-        roi = cv2.dilate((mask > 0).astype(np.uint8), k)
-        ys, xs = np.nonzero(roi)
-        x0, x1 = int(xs.min()), int(xs.max()) + 1
-        y0, y1 = int(ys.min()), int(ys.max()) + 1
-    crop = np.ascontiguousarray(gray[y0:y1, x0:x1])
-    if roi is not None:
-        rc = roi[y0:y1, x0:x1]
-        # Outside the ROI the image is flattened to the ROI's mean, which removes background texture
-        # (and LSD's time on it); segments along the artificial border are rejected below.
-        fill = int(cv2.mean(crop, rc)[0])
-        crop = np.where(rc > 0, crop, np.uint8(fill)).astype(np.uint8)
-    if crop.shape[0] < 8 or crop.shape[1] < 8:
-        return Candidates.empty()
-    det = lsd if lsd is not None else _lsd()
-    lines = det.detect(crop)[0]
+    det = lsd if lsd is not None else _lsd(cfg.lsd_scale)
+    lines = det.detect(ev)[0]
     if lines is None or len(lines) == 0:
         return Candidates.empty()
     seg = lines.reshape(-1, 4).astype(np.float64)
-    seg[:, [0, 2]] += x0
-    seg[:, [1, 3]] += y0
     d = seg[:, 2:] - seg[:, :2]
     length = np.hypot(d[:, 0], d[:, 1])
     keep = length >= cfg.min_segment_px * s
-    if roi is not None:
-        # Reject segments on the flattened border: their midpoint is within 2 px of the outside.
-        inner = cv2.erode(roi, np.ones((5, 5), np.uint8))
-        mid = np.round((seg[:, :2] + seg[:, 2:]) * 0.5).astype(np.int64)
-        mid[:, 0] = np.clip(mid[:, 0], 0, w - 1)
-        mid[:, 1] = np.clip(mid[:, 1], 0, h - 1)
-        keep &= inner[mid[:, 1], mid[:, 0]] > 0
     seg, d, length = seg[keep], d[keep], length[keep]
     if len(seg) == 0:
         return Candidates.empty()
@@ -282,8 +319,8 @@ class _Frame:
     index: int
     stamp_ns: int
     cands: Candidates
-    centroid: FloatArray | None  # foreground centroid (2,) px, used to orient a fresh track
     mask: NDArray[np.uint8] | None = None
+    body_dist: NDArray[np.float32] | None = None  # distance to the body, px (see body_distance)
 
 
 @dataclass
@@ -327,39 +364,40 @@ class ClubTracker:
 
     def __init__(self, config: ClubConfig | None = None):
         self.config = config or ClubConfig()
-        self._lsd = _lsd()
+        self._lsd = _lsd(self.config.lsd_scale)
         self._pending: deque[_Frame] = deque()
         self._state: _State | None = None
         self._last_det: _Det | None = None
         self._gap = 0
         self._scale = 1.0
+        self._ref_len = 0.0  # longest recent visible shaft, px (foreshortening reference)
         self.frames_detected = 0
         self.frames_total = 0
 
     # ---- public API ---------------------------------------------------------------------------
     def push(
-        self, index: int, stamp_ns: int, gray: NDArray[np.uint8] | None, mask: NDArray[np.uint8] | None
+        self, index: int, stamp_ns: int, frame: NDArray[np.uint8] | None, mask: NDArray[np.uint8] | None,
+        background: NDArray[np.uint8] | None = None,
     ) -> list[ClubEstimate]:
-        """Add a frame (``gray`` None = unusable frame: no hypotheses). Returns the estimates that
-        became final, in frame order (at most one per call once the look-ahead is full)."""
-        if gray is not None:
-            self._scale = _scale(gray.shape[0])
-            cands = detect_shaft_candidates(gray, mask, self.config, self._lsd)
+        """Add a frame ((H, W, 3) BGR or (H, W) grey uint8; None = unusable frame: no hypotheses) with
+        its foreground mask and the background plate (either may be None). Returns the estimates that
+        became final, in frame order (one per call once the look-ahead is full)."""
+        if frame is not None:
+            self._scale = _scale(frame.shape[0])
+            cands = detect_shaft_candidates(frame, mask, self.config, self._lsd, background)
         else:
             cands = Candidates.empty()
-        centroid = None
-        if mask is not None and gray is not None and np.any(mask):
-            m = cv2.moments((mask > 0).astype(np.uint8), binaryImage=True)
-            if m["m00"] > 0:
-                centroid = np.array([m["m10"] / m["m00"], m["m01"] / m["m00"]])
-        return self.push_candidates(index, stamp_ns, cands, centroid, mask)
+        dist = None
+        if mask is not None and frame is not None and np.any(mask):
+            dist = body_distance(mask, self.config)
+        return self.push_candidates(index, stamp_ns, cands, mask, dist)
 
     def push_candidates(
-        self, index: int, stamp_ns: int, cands: Candidates, centroid: FloatArray | None = None,
-        mask: NDArray[np.uint8] | None = None,
+        self, index: int, stamp_ns: int, cands: Candidates, mask: NDArray[np.uint8] | None = None,
+        body_dist: NDArray[np.float32] | None = None,
     ) -> list[ClubEstimate]:
         """Like :meth:`push` with precomputed hypotheses (tests, offline analysis)."""
-        self._pending.append(_Frame(index, stamp_ns, cands, centroid, mask))
+        self._pending.append(_Frame(index, stamp_ns, cands, mask, body_dist))
         out: list[ClubEstimate] = []
         while len(self._pending) > self.config.lookahead:
             out.append(self._finalise_next())
@@ -465,6 +503,7 @@ class ClubTracker:
             hv = 0.7 * (det.hands - st.hands) / dt + 0.3 * st.hands_vel
             length_s = 0.7 * st.length + 0.3 * length
         self._state = _State(det.index, det.angle, omega, det.hands, hv, length_s)
+        self._ref_len = max(0.995 * self._ref_len, length_s)
         self._last_det = det
         self._gap = 0
 
@@ -474,7 +513,6 @@ class ClubTracker:
         cfg = self.config
         st = self._state
         assert st is not None
-        s = self._scale
         sig_a = math.radians(cfg.angle_sigma_deg)
         layers: list[list[_DPNode]] = []
         root = _DPNode(
@@ -496,34 +534,9 @@ class ClubTracker:
             for c in range(len(segs)):
                 best_node: _DPNode | None = None
                 for k, p in enumerate(prev_layer):
-                    dt = fr.index - p.index
-                    pred_a = p.angle + p.omega * dt
-                    step_a = abs(p.omega * dt)
-                    near, far, ang = _oriented(segs[c], pred_a)
-                    ra = ang - pred_a
-                    if abs(ra) > math.radians(cfg.angle_gate_deg) * (1 + 0.25 * p.gap) + 0.5 * step_a:
-                        continue
-                    pred_h = p.hands + p.hands_vel * dt
-                    # hands prediction vs. the hypothesis: distance to its line, plus the along-line
-                    # offset of its near end (counted less: that end may be occluded by the hands)
-                    u = (far - near) / max(float(np.hypot(*(far - near))), 1e-9)
-                    off = pred_h - near
-                    perp = abs(float(off[0] * u[1] - off[1] * u[0]))
-                    along = float(off @ u)
-                    step_h = float(np.hypot(*(p.hands_vel * dt)))
-                    gate_p = cfg.position_gate_px * s * (1 + 0.25 * p.gap) + step_h
-                    if perp > gate_p or abs(along) > 2 * gate_p:
-                        continue
-                    sig_p = cfg.position_sigma_px * s + 0.5 * step_h
-                    sig_ang = sig_a * (1.0 + 0.5 * p.gap) + 0.25 * step_a
-                    cost = p.cost + (ra / sig_ang) ** 2 + (perp / sig_p) ** 2 + 0.25 * (along / sig_p) ** 2
-                    cost -= 0.5 * math.log1p(fr.cands.scores[c] / (20.0 * s))
-                    if best_node is None or cost < best_node.cost:
-                        hands, head, length, measured = _hands_head(near, far, u, pred_h, p.length, fr.mask)
-                        omega = 0.7 * (ang - p.angle) / dt + 0.3 * p.omega
-                        # a hands point placed from the prediction must not feed its own velocity
-                        hv = 0.7 * (hands - p.hands) / dt + 0.3 * p.hands_vel if measured else 0.5 * p.hands_vel
-                        best_node = _DPNode(cost, ang, omega, hands, hv, c, k, 0, fr.index, length, head)
+                    node = self._transition(fr, c, k, p, sig_a)
+                    if node is not None and (best_node is None or node.cost < best_node.cost):
+                        best_node = node
                 if best_node is not None:
                     layer.append(best_node)
             layers.append(layer)
@@ -536,6 +549,66 @@ class ClubTracker:
             k = node.back
         path.reverse()
         return path
+
+    def _transition(self, fr: _Frame, c: int, k: int, p: _DPNode, sig_a: float) -> _DPNode | None:
+        """DP node for hypothesis ``c`` of ``fr`` reached from ``p`` (None when gated out). Both
+        orientations of the hypothesis are tried: continuity of the angle decides when the shaft is
+        well seen; when it was foreshortened (pointing at the camera, its image angle is unreliable)
+        or after misses, the gate opens and the end nearer the golfer's body is preferred as the
+        hands."""
+        cfg = self.config
+        s = self._scale
+        seg = fr.cands.segments[c]
+        dt = fr.index - p.index
+        pred_a = p.angle + p.omega * dt
+        step_a = abs(p.omega * dt)
+        foreshortened = p.length < 0.5 * self._ref_len
+        gate_a = math.radians(cfg.angle_gate_deg) * (1 + 0.25 * p.gap) + 0.5 * step_a
+        sig_ang = sig_a * (1.0 + 0.5 * p.gap) + 0.25 * step_a
+        if foreshortened:
+            gate_a, sig_ang = math.pi, max(sig_ang, math.radians(45.0))
+        pred_h = p.hands + p.hands_vel * dt
+        step_h = float(np.hypot(*(p.hands_vel * dt)))
+        gate_p = cfg.position_gate_px * s * (1 + 0.25 * p.gap) + step_h
+        sig_p = cfg.position_sigma_px * s + 0.5 * step_h
+        best: _DPNode | None = None
+        a0, b0 = seg[:2], seg[2:]
+        options = [(a0, b0), (b0, a0)]
+        if fr.body_dist is not None:
+            da, db = _sample(fr.body_dist, a0), _sample(fr.body_dist, b0)
+            if abs(da - db) > cfg.end_margin_px * s:
+                # one end clearly nearer the body: that is the hands end, whatever the prediction says
+                options = [(a0, b0)] if da < db else [(b0, a0)]
+        for near, far in options:
+            ang = pred_a + float(_wrap(math.atan2(far[1] - near[1], far[0] - near[0]) - pred_a))
+            ra = ang - pred_a
+            if abs(ra) > gate_a:
+                continue
+            # hands prediction vs. the hypothesis: distance to its line, and to the hands point
+            u = (far - near) / max(float(np.hypot(*(far - near))), 1e-9)
+            off = pred_h - near
+            perp = abs(float(off[0] * u[1] - off[1] * u[0]))
+            if perp > gate_p:
+                continue
+            hands, head, length, measured = _hands_head(near, far, u, pred_h, p.length, fr.mask)
+            dh = float(np.hypot(*(hands - pred_h)))
+            if dh > gate_p:
+                continue
+            cost = p.cost + (ra / sig_ang) ** 2 + (perp / sig_p) ** 2 + 0.5 * (dh / sig_p) ** 2
+            cost -= 0.5 * math.log1p(fr.cands.scores[c] / (20.0 * s))
+            if fr.body_dist is not None:
+                # the club hangs from the hands: its hands end touches the body, its head end sticks out
+                dn = _sample(fr.body_dist, hands)
+                if dn > cfg.attach_px * s:
+                    continue
+                df = _sample(fr.body_dist, far)
+                cost += cfg.end_weight * min(max(dn - df, 0.0) / (10.0 * s), 4.0) ** 2
+            if best is None or cost < best.cost:
+                omega = 0.7 * (ang - p.angle) / dt + 0.3 * p.omega if not foreshortened else p.omega
+                # a hands point placed from the prediction must not feed its own velocity
+                hv = 0.7 * (hands - p.hands) / dt + 0.3 * p.hands_vel if measured else 0.5 * p.hands_vel
+                best = _DPNode(cost, ang, omega, hands, hv, c, k, 0, fr.index, length, head)
+        return best
 
     def _try_init(self) -> None:
         """Start a track on the first frames of the pending window whose hypotheses form a smooth
@@ -574,17 +647,18 @@ class ClubTracker:
             return
         seg = f0.cands.segments[best[1]]
         a, b = seg[:2], seg[2:]
-        # Orientation of a fresh track: the hands are the end nearer the golfer's silhouette centroid
-        # (the upper end when there is no mask: the club hangs down at address).
-        if f0.centroid is not None:
-            near_first = np.hypot(*(a - f0.centroid)) <= np.hypot(*(b - f0.centroid))
+        # Orientation of a fresh track: the hands are the end nearer the golfer's body (the upper end
+        # when there is no mask: the club hangs down at address).
+        if f0.body_dist is not None and _sample(f0.body_dist, a) != _sample(f0.body_dist, b):
+            near_first = _sample(f0.body_dist, a) < _sample(f0.body_dist, b)
         else:
-            near_first = a[1] <= b[1]
+            near_first = bool(a[1] <= b[1])
         if not near_first:
             a, b = b, a
         ang = math.atan2(b[1] - a[1], b[0] - a[0])
         # Anchored one frame before f0 so that the DP's first layer measures f0 itself.
         self._state = _State(f0.index - 1, ang, 0.0, a.copy(), np.zeros(2), float(np.hypot(*(b - a))))
+        self._ref_len = float(np.hypot(*(b - a)))
         self._last_det = None
         self._gap = 0
 
@@ -612,10 +686,38 @@ def _hands_head(
         hit = np.zeros(len(ks), dtype=bool)
         hit[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
         if np.any(hit):
-            hands = near - u * ks[int(np.argmax(hit))]
+            k0 = float(ks[int(np.argmax(hit))])
+            hands = near - u * k0
+            if k0 <= 0.1 * length + 3.0:
+                # the near end touches the body: the whole club is seen, foreshortened (pointing
+                # toward or away from the camera), not a piece of it
+                return hands, far.copy(), 0.5 * length + 0.5 * (seg_len + k0), True
             return hands, hands + u * length, length, True
     hands = near + u * float((pred_hands - near) @ u)
     return hands, hands + u * length, length, False
+
+
+def _sample(img: NDArray[np.float32], pt: FloatArray) -> float:
+    h, w = img.shape
+    x = min(max(int(round(pt[0])), 0), w - 1)
+    y = min(max(int(round(pt[1])), 0), h - 1)
+    return float(img[y, x])
+
+
+def body_distance(mask: NDArray[np.uint8], config: ClubConfig | None = None) -> NDArray[np.float32] | None:
+    """Distance (px, (H, W) float32) to the golfer's body: the largest blob of the foreground mask once
+    thin parts (the shaft) are opened away, so the club head is not part of it. None for an empty mask."""
+    cfg = config or ClubConfig()
+    s = _scale(mask.shape[0])
+    k = max(3, int(round(cfg.body_open_px * s)) | 1)
+    body = cv2.morphologyEx((mask > 0).astype(np.uint8), cv2.MORPH_OPEN,
+                            cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(body, connectivity=8)
+    if n < 2:
+        return None
+    big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    outside = np.where(labels == big, 0, 255).astype(np.uint8)
+    return np.asarray(cv2.distanceTransform(outside, cv2.DIST_L2, 3), dtype=np.float32)
 
 
 def _line_consistent(s1: FloatArray, s2: FloatArray, tol: float) -> bool:
@@ -645,13 +747,13 @@ class ClubTrack:
 def track_frames(
     frames: list[NDArray[np.uint8]], masks: list[NDArray[np.uint8] | None] | None = None,
     config: ClubConfig | None = None, stamps_ns: list[int] | None = None,
+    background: NDArray[np.uint8] | None = None,
 ) -> list[ClubEstimate]:
     """Run a :class:`ClubTracker` over a whole sequence of grey or BGR frames (offline convenience)."""
     tr = ClubTracker(config)
     out: list[ClubEstimate] = []
     for i, f in enumerate(frames):
-        g = cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) if f.ndim == 3 else f
         m = masks[i] if masks is not None else None
-        out += tr.push(i, stamps_ns[i] if stamps_ns else i, g, m)
+        out += tr.push(i, stamps_ns[i] if stamps_ns else i, f, m, background)
     out += tr.flush()
     return out

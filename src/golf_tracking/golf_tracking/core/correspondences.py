@@ -27,9 +27,9 @@ class MatchConfig:
     search: search radius around the previous position, px; min_score: lowest accepted NCC peak;
     min_distance: spacing of the feature points, px; quality: cv2.goodFeaturesToTrack quality level."""
 
-    max_points: int = 40
+    max_points: int = 24
     patch: int = 11
-    search: int = 14
+    search: int = 12
     min_score: float = 0.85
     min_distance: int = 9
     quality: float = 0.02

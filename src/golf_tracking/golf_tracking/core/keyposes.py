@@ -8,7 +8,8 @@ both smoothed over ~50 ms:
 * top: highest hands in the 1.5 s before impact;
 * address: takeaway onset, the last frame before the backswing's fastest hands where
   v < max(0.25 m/s, 5 % of peak);
-* finish: slowest hands 0.25..0.9 s after impact (the follow-through comes to rest).
+* finish: slowest hands 0.25..0.9 s after impact (the follow-through comes to rest; the first
+  frame within 1 % of the peak speed of that minimum).
 
 Putt (hands move mostly horizontally): on s(t), the hands' displacement along the stance axis (toward
 the target), the forward stroke is the largest rise of s; top = lowest s before it, address = the last
@@ -117,7 +118,9 @@ def find_key_postures_from_points(
         lo, hi = min(f - 1, impact + sec(0.25)), min(f, impact + sec(0.9) + 1)
         if hi - lo < 1:
             raise ValueError("motion ends too soon after impact to find the finish")
-        finish = lo + int(np.argmin(v[lo:hi]))
+        # first frame within 1 % of peak speed of the slowest (a still tail has no unique minimum)
+        win_v = v[lo:hi]
+        finish = lo + int(np.nonzero(win_v <= win_v.min() + 0.01 * float(v.max()))[0][0])
     elif kind == "putt":
         if stance_axis is None:
             d = hs[:, :2] - hs[:, :2].mean(axis=0)

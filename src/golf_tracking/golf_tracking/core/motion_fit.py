@@ -16,12 +16,13 @@ the first frame. ``root_override`` replaces the silhouette guess (and the yaw se
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.body import ClubModel, body_model, club_points, ellipsoids
 from golf_tracking.core.camera import PinholeCamera
 from golf_tracking.core.correspondences import MatchConfig, match_points, to_gray
 from golf_tracking.core.objective import (
@@ -33,6 +34,8 @@ from golf_tracking.core.objective import (
     PriorContext,
     WindowObjective,
 )
+from golf_tracking.core.motion_model import MotionModel, load_default_model
+from golf_tracking.core.skeleton import BONES, JOINT_INDEX, forward_kinematics
 from golf_tracking.core.solver import SolverConfig, solve
 from golf_tracking.core.window import (
     FrameEstimate,
@@ -45,13 +48,113 @@ from golf_tracking.core.window import (
 
 Array = NDArray[np.float64]
 
-#: Camera-from-golfer rotation of a level camera looking along golfer +y (face-on, before yaw).
+#: Camera-from-golfer rotation of a level face-on camera (looking along golfer +y); a camera at azimuth
+#: theta (see core.camera: 90 deg = down-the-line) is ``_LEVEL_FACE_ON @ Rz(theta)``.
 _LEVEL_FACE_ON = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
 def _rot_z(yaw: float) -> Array:
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class ModelPoser:
+    """The PCA motion model dressed in the ellipsoid body, placed in the camera by G (a :class:`Poser`).
+
+    alpha is *whitened*: ``alpha_i`` weighs component i by its standard deviation over the training
+    swings, so alpha ~ N(0, 1) for swings like the training ones. Model points: the J skeleton joints,
+    then the club's grip (the 'hands' keypoint) and head (``GRIP``, ``CLUB_HEAD``). The body size factor
+    scales the model's world frame about its origin (skeleton, root motion, body), but not the club's
+    length: a standard club in the image is what makes the golfer's size observable at all.
+    """
+
+    def __init__(self, model: MotionModel, n_alpha: int | None = None, girth: float = 1.0) -> None:
+        k = model.num_components
+        self.model = model
+        self.n_alpha = k if n_alpha is None else max(0, min(int(n_alpha), k))
+        self.alpha_std = np.sqrt(np.maximum(model.explained_variance[: self.n_alpha], 1e-12))
+        self.skeleton = model.skeleton
+        self.num_joints = self.skeleton.num_joints
+        self.body = body_model(self.skeleton, girth)
+        self.club = ClubModel(handedness=model.handedness)
+        self.bones = BONES
+        self.GRIP = self.num_joints
+        self.CLUB_HEAD = self.num_joints + 1
+
+    def joint_state(self, alpha: Array, mu: float) -> tuple[tuple[str, ...], Array]:
+        """URDF joint names and angles (rad) of the model pose (golfer frame) at (alpha, mu).
+
+        Uses :func:`golf_tracking.core.urdf.joint_state_from_rotations`; until that exists, each
+        articulated joint's local rotation vector as ``<joint>_rx/ry/rz``."""
+        a = np.asarray(alpha, dtype=np.float64) * self.alpha_std
+        p, r, j = self.model.full_pose(a, np.asarray(mu, dtype=np.float64))
+        try:
+            from golf_tracking.core.urdf import joint_state_from_rotations
+        except ImportError:
+            from golf_tracking.core.skeleton import ARTICULATED, ARTICULATED_INDEX
+
+            names = tuple(f"{n}_r{c}" for n in ARTICULATED for c in "xyz")
+            return names, matrix_to_rotvec(j[ARTICULATED_INDEX]).reshape(-1)
+        names, values = joint_state_from_rotations(p, r, j)
+        return tuple(names), np.asarray(values, dtype=np.float64)
+
+    @property
+    def angle_names(self) -> tuple[str, ...]:
+        """Names of :meth:`joint_state`'s angles."""
+        if not hasattr(self, "_angle_names"):
+            self._angle_names = self.joint_state(np.zeros(self.n_alpha), 0.0)[0]
+        return self._angle_names
+
+    def world_pose(self, alpha: Array, mu: Array) -> tuple[Array, Array]:
+        """Joint positions (N, J, 3) m and frames (N, J, 3, 3) in the model's world frame, unit scale."""
+        a = np.asarray(alpha, dtype=np.float64) * self.alpha_std
+        p, r, j = self.model.full_pose(a, np.asarray(mu, dtype=np.float64))
+        return forward_kinematics(self.skeleton, p, r, j)
+
+    def __call__(self, alpha: Array, mu: Array, g_position: Array, g_rotation: Array, scale: Array) -> BodyBatch:
+        pos, frames = self.world_pose(alpha, mu)
+        cen, rot, rad = ellipsoids(self.body, pos, frames)
+        s = np.asarray(scale, dtype=np.float64)[:, None, None]
+        club = club_points(self.club, pos)
+        # A club's length does not grow with the golfer: the head stays club.length from the scaled grip.
+        club[..., 1, :] = club[..., 0, :] + (club[..., 1, :] - club[..., 0, :]) / s[:, 0]
+        pts = np.concatenate([pos, club], axis=-2)
+        gr = np.asarray(g_rotation, dtype=np.float64)
+        gp = np.asarray(g_position, dtype=np.float64)[:, None, :]
+        return BodyBatch(
+            joints=(s * pts) @ np.swapaxes(gr, -1, -2) + gp,
+            centers=(s * cen) @ np.swapaxes(gr, -1, -2) + gp,
+            rotations=gr[:, None] @ rot,
+            radii=s * rad,
+            frames=gr[:, None] @ frames,
+        )
+
+
+def default_poser() -> ModelPoser:
+    """The shipped right-handed full-swing model with all its components."""
+    return ModelPoser(load_default_model("full_swing", "right"))
+
+
+#: 2-D observations the fit uses: the joint tracker's keypoints, then the club tracker's.
+OBSERVATIONS: tuple[tuple[str, str, float], ...] = (
+    ("head", "head", 5.0),
+    ("left_knee", "left_knee", 5.0),
+    ("right_knee", "right_knee", 5.0),
+    ("left_ankle", "left_ankle", 5.0),
+    ("right_ankle", "right_ankle", 5.0),
+    ("hands", "grip", 6.0),
+    ("club_head", "club_head", 25.0),
+)
+
+
+def default_table(poser: ModelPoser) -> ObservationTable:
+    """Observation table for :data:`OBSERVATIONS` on the poser's model points."""
+    idx = {"grip": poser.GRIP, "club_head": poser.CLUB_HEAD}
+    return ObservationTable(
+        tuple(o[0] for o in OBSERVATIONS),
+        tuple((idx[o[1]] if o[1] in idx else JOINT_INDEX[o[1]],) for o in OBSERVATIONS),
+        tuple(o[2] for o in OBSERVATIONS),
+    )
 
 
 @dataclass(frozen=True)
@@ -63,10 +166,10 @@ class FitConfig:
     pixels closer than this to the observed club shaft are not silhouette samples (the body model has
     no club). refine_scale / refine_focal: estimate a global body scale / focal factor over the first
     ``refine_windows`` windows, then freeze them. scale_guess: body size relative to the model skeleton.
-    init_yaws: number of root orientations tried about the vertical at initialisation.
-    default_mu: mu used when no mu_init arrived for the first frame.
-    root_override: (6,) root pose (translation m, rotation vector rad, camera frame) to start from
-    instead of the silhouette guess, or None. x scales: typical per-iteration changes used for
+    init_yaws: number of orientations of the model's world frame tried about the vertical at
+    initialisation (0 = face-on first). default_mu: mu used when no mu_init arrived for the first frame.
+    root_override: (6,) G to start from (the model world frame's pose in the camera: translation m,
+    rotation vector rad) instead of the silhouette guess, or None. x scales: typical per-iteration changes used for
     finite-difference steps and trust-region scaling.
     """
 
@@ -83,10 +186,11 @@ class FitConfig:
     init_yaws: int = 8
     default_mu: float = 0.0
     root_override: tuple[float, ...] | None = None
-    alpha_bound: float = 4.0
+    alpha_bound: float = 3.0
     weights: ObjectiveWeights = field(default_factory=ObjectiveWeights)
-    solver: SolverConfig = field(default_factory=SolverConfig)
-    init_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_nfev=25))
+    solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_nfev=2))
+    init_probe_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_nfev=8))
+    init_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_nfev=20))
     matching: MatchConfig = field(default_factory=MatchConfig)
     xscale_alpha: float = 0.3
     xscale_mu: float = 0.02
@@ -106,6 +210,10 @@ class FitConfig:
             raise ValueError(f"FitConfig.default_mu must be in [0, 1], got {self.default_mu}")
         if self.root_override is not None and len(self.root_override) != 6:
             raise ValueError(f"FitConfig.root_override must have 6 values, got {len(self.root_override)}")
+
+    def with_matching(self, max_points: int) -> FitConfig:
+        """Same config with at most ``max_points`` correspondences per frame pair."""
+        return replace(self, matching=replace(self.matching, max_points=int(max_points)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,17 +239,22 @@ class FrameInput:
 class FrameResult:
     """The fit of one frame (camera_optical frame, m).
 
-    joints: (J, 3) joint positions; joint_frames: (J, 3, 3) bone frames; root_position (3,),
-    root_rotation (3, 3); alpha (m,); mu; scale (body size factor); focal_px (fitted fx);
-    body: the posed ellipsoids (leading dims ()); terms: weighted residual norm per term of the window;
-    cost: 0.5 |r|^2 of the window; nfev: residual evaluations; cpu_s: process CPU time of the fit;
-    initialised: True when this frame (re)started the track.
+    joints: (J, 3) joint positions; joint_frames: (J, 3, 3) bone frames (columns = axes); root_position
+    (3,) and root_rotation (3, 3): the pelvis; g_position (3,), g_rotation (3, 3): G, the model world
+    frame's pose; club: (2, 3) grip and head; alpha (m,) whitened PCA weights; mu; scale (body size
+    factor); focal_px (fitted fx); body: the posed ellipsoids (leading dims ()); terms: weighted
+    residual norm per term of the window; cost: 0.5 |r|^2 of the window; nfev: residual evaluations;
+    cpu_s: process CPU time of the fit; initialised: True when this frame (re)started the track.
     """
 
     stamp_ns: int
     joints: Array
+    joint_frames: Array
     root_position: Array
     root_rotation: Array
+    g_position: Array
+    g_rotation: Array
+    club: Array
     alpha: Array
     mu: float
     scale: float
@@ -313,13 +426,18 @@ class MotionFitter:
             if self.config.window > 1 else []
         self._windows += 1
         body, _ = objective.body(x[None])
-        last = BodyBatch(body.joints[0, -1], body.centers[0, -1], body.rotations[0, -1], body.radii[0, -1])
+        assert body.frames is not None
+        last = BodyBatch(body.joints[0, -1], body.centers[0, -1], body.rotations[0, -1], body.radii[0, -1],
+                         body.frames[0, -1])
         self._last_body = last
         terms = objective.term_norms(r)
         e = ests[-1]
+        nj = body.frames.shape[-3]
         return e, {
-            "stamp_ns": e.stamp_ns, "joints": last.joints, "root_position": e.root_position,
-            "root_rotation": e.root_rotation, "alpha": e.alpha, "mu": e.mu,
+            "stamp_ns": e.stamp_ns, "joints": last.joints[:nj], "joint_frames": last.frames,
+            "root_position": last.joints[0], "root_rotation": last.frames[0], "g_position": e.root_position,
+            "g_rotation": e.root_rotation, "club": last.joints[nj : nj + 2] if last.joints.shape[0] >= nj + 2
+            else np.full((2, 3), np.nan), "alpha": e.alpha, "mu": e.mu,
             "scale": float(np.exp(self.log_scale)), "focal_px": float(self.camera.fx * np.exp(self.log_focal)),
             "body": last, "terms": {k: terms.get(k, 0.0) for k in TERMS + ("total",)}, "cost": cost, "nfev": nfev,
         }
@@ -355,15 +473,16 @@ class MotionFitter:
         out = []
         cam = self.camera
         for k in range(c.init_yaws):
-            rot = _LEVEL_FACE_ON @ _rot_z(2 * np.pi * k / c.init_yaws - np.pi / 2)
+            rot = _LEVEL_FACE_ON @ _rot_z(2 * np.pi * k / c.init_yaws)
             out.append((self._place_root(obs, mu, rot, cam), rot))
         return out
 
     def _place_root(self, obs: FrameObservation, mu: float, rot: Array, cam: PinholeCamera) -> Array:
-        """Root position that puts the model's image over the silhouette (or the joints) at this yaw."""
+        """G translation (3,) that puts the model's image over the silhouette (or the joints) at ``rot``:
+        depth from the image height of the model vs the silhouette's, then image position re-centred."""
         body = self.poser(np.zeros((1, self.poser.n_alpha)), np.array([mu]), np.zeros((1, 3)), rot[None],
                           np.array([np.exp(self.log_scale)]))
-        rel = body.joints[0]  # relative to the root, camera axes
+        rel = body.joints[0, : body.frames.shape[-3] if body.frames is not None else None]
         if obs.sil_px.shape[0] >= 10:
             pts = obs.sil_px
         elif (obs.joint_conf > 0).sum() >= 2:
@@ -371,31 +490,37 @@ class MotionFitter:
         else:
             pts = np.array([[cam.cx, cam.cy - 0.3 * cam.height], [cam.cx, cam.cy + 0.3 * cam.height]])
         v_lo, v_hi = np.percentile(pts[:, 1], [1, 99])
-        u_mid = float(np.median(pts[:, 0]))
+        u_lo, u_hi = np.percentile(pts[:, 0], [1, 99])
         h_px = max(v_hi - v_lo, 10.0)
-        h_m = float(rel[:, 1].max() - rel[:, 1].min())
-        z = cam.fy * h_m / h_px
-        for _ in range(3):  # perspective: re-centre at the current depth
-            p = rel + np.array([0.0, 0.0, z])
-            uv = cam.project(p)
+        h_m = float(np.ptp(rel[:, 1]))
+        t = np.array([0.0, 0.0, cam.fy * h_m / h_px])
+        for _ in range(4):  # perspective: re-centre and re-scale at the current depth
+            uv = cam.project(rel + t)
+            du = 0.5 * (u_lo + u_hi) - 0.5 * (uv[:, 0].max() + uv[:, 0].min())
             dv = 0.5 * (v_lo + v_hi) - 0.5 * (uv[:, 1].max() + uv[:, 1].min())
-            du = u_mid - 0.5 * (uv[:, 0].max() + uv[:, 0].min())
-            x0 = du * z / cam.fx
-            y0 = dv * z / cam.fy
-            rel = rel + np.array([x0, y0, 0.0])
-            hh = np.ptp(cam.project(rel + np.array([0.0, 0.0, z]))[:, 1])
-            z *= hh / h_px
-        return np.array([rel[0, 0], rel[0, 1], z])
+            t[0] += du * t[2] / cam.fx
+            t[1] += dv * t[2] / cam.fy
+            t[2] *= np.ptp(cam.project(rel + t)[:, 1]) / h_px
+        return t
 
     def _initialise(self, obs: FrameObservation) -> tuple[FrameEstimate, dict[str, object]]:
         c = self.config
         mu = obs.mu_init if np.isfinite(obs.mu_init) else c.default_mu
         alpha0 = np.zeros(self.poser.n_alpha)
         best = None
+        # Every orientation gets a few iterations; the best is then fitted properly.
         for pos, rot in self._root_guesses(obs, mu):
-            sol = self._solve([obs], alpha0, np.array([mu]), pos[None], rot[None], rot, [], None, c.init_solver)
+            sol = self._solve([obs], alpha0, np.array([mu]), pos[None], rot[None], rot, [], None,
+                              c.init_probe_solver)
             if best is None or sol[2] < best[2]:
                 best = sol
+        assert best is not None
+        x, objective = best[0], best[1]
+        _, mu1, g1, ls1, _ = objective.layout.unpack(x[None], self.log_scale, self.log_focal)
+        self.log_scale = float(ls1[0])
+        rot1 = objective.root_rotations(g1[0])
+        best = self._solve([obs], objective.layout.unpack(x[None])[0][0], mu1[0], g1[0, :, :3], rot1, rot1[0],
+                           [], None, c.init_solver)
         assert best is not None
         x, objective, cost, r, nfev = best
         self._windows = 0

@@ -17,9 +17,11 @@ Terms, per frame t of the window (data terms depend only on alpha, mu_t, G_t and
   their 2-D observations, weighted by the observation's confidence;
 * ``correspondences``: model surface points of frame t-1 (attached to their ellipsoid) reprojected in
   frame t minus where image matching found them;
-* ``priors`` (linear in the state, exact Jacobian): constant-velocity on G and mu (second differences over
-  the previous fitted frames and the window), alpha near the previous window's alpha and near 0, mu near
-  the club tracker's mu_init, and the globals near their priors.
+* ``priors`` (linear in the state, exact Jacobian): G_t near G_{t-1} (G is the pose of the model's world
+  frame in the camera, which moves only with the camera), mu at constant velocity (second differences over
+  the previous fitted frames and the window), alpha (whitened: unit variance over the training swings)
+  near the previous window's alpha and near 0, mu near the club tracker's mu_init, and the globals near
+  their priors.
 """
 
 from __future__ import annotations
@@ -45,14 +47,16 @@ TERMS: tuple[str, ...] = DATA_TERMS + ("priors",)
 class BodyBatch:
     """Posed bodies in the camera frame; leading dims ``L`` (e.g. (B, f)).
 
-    joints: (*L, J, 3) m; centers: (*L, K, 3) m; rotations: (*L, K, 3, 3) (ellipsoid local -> camera);
-    radii: (*L, K, 3) m.
+    joints: (*L, P, 3) m model points: the skeleton's J joints, then any extra points of the poser (the
+    club's grip and head); centers: (*L, K, 3) m; rotations: (*L, K, 3, 3) (ellipsoid local -> camera,
+    columns = axes); radii: (*L, K, 3) m; frames: (*L, J, 3, 3) bone frames or None.
     """
 
     joints: Array
     centers: Array
     rotations: Array
     radii: Array
+    frames: Array | None = None
 
 
 class Poser(Protocol):
@@ -60,10 +64,11 @@ class Poser(Protocol):
 
     n_alpha: int
 
-    def __call__(self, alpha: Array, mu: Array, root_position: Array, root_rotation: Array,
+    def __call__(self, alpha: Array, mu: Array, g_position: Array, g_rotation: Array,
                  scale: Array) -> BodyBatch:
-        """alpha (N, m), mu (N,), root_position (N, 3) m, root_rotation (N, 3, 3), scale (N,) -> BodyBatch
-        with leading dim (N,), camera frame."""
+        """alpha (N, m), mu (N,), G = pose of the model's world (``golfer``) frame in the camera:
+        g_position (N, 3) m, g_rotation (N, 3, 3); scale (N,) body size factor -> BodyBatch with leading
+        dim (N,), camera frame."""
         ...
 
 
@@ -113,8 +118,8 @@ class ObjectiveWeights:
     alpha_zero_sigma: float = 3.0
     mu_accel_sigma: float = 0.01
     mu_init_sigma: float = 0.05
-    root_accel_sigma_m: float = 0.02
-    root_accel_sigma_rad: float = 0.05
+    root_vel_sigma_m: float = 0.01
+    root_vel_sigma_rad: float = 0.01
     log_scale_sigma: float = 0.1
     log_focal_sigma: float = 0.2
 
@@ -221,10 +226,11 @@ def ray_ellipsoid_hits(rays: Array, centers: Array, rotations: Array, radii: Arr
     return np.where(hit, k, -1).astype(np.int64), depth, local
 
 
-def bilinear(img: NDArray[np.float32], uv: Array) -> Array:
-    """Sample a (H, W) map at pixels uv (..., 2) bilinearly; outside the image the border value plus the
+def bilinear(img: NDArray[np.float32], uv: Array, index: NDArray[np.intp] | None = None) -> Array:
+    """Sample a (H, W) map, or maps (F, H, W) picked per point by ``index`` (broadcast against uv's
+    leading dims), at pixels uv (..., 2) bilinearly. Outside the image: the border value plus the
     distance to the image (so a distance map keeps growing). NaN uv reads as the map's maximum."""
-    h, w = img.shape
+    h, w = img.shape[-2:]
     u = uv[..., 0]
     v = uv[..., 1]
     bad = ~(np.isfinite(u) & np.isfinite(v))
@@ -236,10 +242,12 @@ def bilinear(img: NDArray[np.float32], uv: Array) -> Array:
     v0 = vc.astype(np.int64)
     fu = uc - u0
     fv = vc - v0
-    f00 = img[v0, u0]
-    f01 = img[v0, u0 + 1]
-    f10 = img[v0 + 1, u0]
-    f11 = img[v0 + 1, u0 + 1]
+    flat = img.reshape(-1)
+    base = v0 * w + u0 if index is None else (np.asarray(index) * h + v0) * w + u0
+    f00 = flat[base]
+    f01 = flat[base + 1]
+    f10 = flat[base + w]
+    f11 = flat[base + w + 1]
     val = (f00 * (1 - fu) + f01 * fu) * (1 - fv) + (f10 * (1 - fu) + f11 * fu) * fv
     val = val + np.hypot(u - uc, v - vc)
     return np.asarray(np.where(bad, float(img.max()) if img.size else 0.0, val), dtype=np.float64)
@@ -247,6 +255,20 @@ def bilinear(img: NDArray[np.float32], uv: Array) -> Array:
 
 #: Points per ellipsoid used by the ``outside`` term, in the unit-sphere frame along the longest axis.
 _OUTSIDE_OFFSETS = np.array([-0.6, 0.0, 0.6])
+
+
+def _poser_sizes(poser: Poser) -> tuple[int, int]:
+    """(number of ellipsoids K, number of model points P) of a poser (probed once, then cached on it)."""
+    cached = getattr(poser, "_objective_sizes", None)
+    if cached is None:
+        probe = poser(np.zeros((1, poser.n_alpha)), np.array([0.5]), np.array([[0.0, 0.0, 3.0]]),
+                      np.eye(3)[None], np.ones(1))
+        cached = (int(probe.centers.shape[-2]), int(probe.joints.shape[-2]))
+        try:
+            poser._objective_sizes = cached  # type: ignore[attr-defined]
+        except AttributeError:
+            pass
+    return cached
 
 
 class WindowObjective:
@@ -287,59 +309,94 @@ class WindowObjective:
         self.priors = priors
         self.fixed_log_scale = float(fixed_log_scale)
         self.fixed_log_focal = float(fixed_log_focal)
-        self._pix = [self._pixel_rays_base(fr.sil_px) for fr in frames]
+        k, n_points = _poser_sizes(poser)
+        self._k = k
+        self._mix = table.mixing(n_points)
+        f = len(frames)
+        self._fidx = np.arange(f)
+        # Every term is laid out padded to its largest frame, (f, n_term) entries, so that one batched
+        # evaluation covers the whole window; padding entries have zero weight (residual 0).
+        cam = camera
+        s_max = max((fr.sil_px.shape[0] for fr in frames), default=0) if weights.silhouette > 0 else 0
+        self._sil_base = np.zeros((f, s_max, 2))
+        self._sil_scale = np.zeros((f, s_max))
+        for t, fr in enumerate(frames):
+            n = fr.sil_px.shape[0] if s_max else 0
+            if n:
+                self._sil_base[t, :n, 0] = (fr.sil_px[:, 0] - cam.cx) / cam.fx
+                self._sil_base[t, :n, 1] = (fr.sil_px[:, 1] - cam.cy) / cam.fy
+                self._sil_scale[t, :n] = np.sqrt(weights.silhouette) / weights.silhouette_sigma_m
+        has_out = [fr.outside is not None for fr in frames]
+        n_out = k * len(_OUTSIDE_OFFSETS) if any(has_out) and weights.outside > 0 else 0
+        self._out_maps: NDArray[np.float32] | None = None
+        self._out_step = 1
+        self._out_scale = np.zeros((f, n_out))
+        if n_out:
+            ref = next(fr for fr in frames if fr.outside is not None)
+            assert ref.outside is not None
+            self._out_step = ref.outside_step
+            maps = np.zeros((f,) + ref.outside.shape, dtype=np.float32)
+            for t, fr in enumerate(frames):
+                if fr.outside is not None:
+                    if fr.outside.shape != ref.outside.shape or fr.outside_step != ref.outside_step:
+                        raise ValueError("WindowObjective: the frames' distance maps differ in size or step")
+                    maps[t] = fr.outside
+                    self._out_scale[t] = np.sqrt(weights.outside) / weights.outside_sigma_px * fr.outside_step
+            self._out_maps = maps
+        q = len(table.names)
+        self._j_obs = np.zeros((f, q, 2))
+        self._j_scale = np.zeros((f, q))
         sig = np.asarray(table.sigma_px)
-        self._joint_scale = [np.sqrt(weights.joints * fr.joint_conf) / sig for fr in frames]
-        self._corr_scale = [np.sqrt(weights.correspondences * fr.corr.weight) / weights.correspondence_sigma_px
-                            for fr in frames]
-        probe = poser(np.zeros((1, layout.n_alpha)), np.array([0.5]), np.array([[0.0, 0.0, 3.0]]),
-                      np.eye(3)[None], np.ones(1))
-        self._k = int(probe.centers.shape[-2])
-        self._mix = table.mixing(int(probe.joints.shape[-2]))
-        # Row layout of the data residuals, frame by frame.
-        self.rows: list[dict[str, slice]] = []
+        for t, fr in enumerate(frames):
+            if fr.joint_uv.shape[0] != q:
+                raise ValueError(f"WindowObjective: frame {t} has {fr.joint_uv.shape[0]} joint rows, the table {q}")
+            self._j_obs[t] = fr.joint_uv
+            self._j_scale[t] = np.sqrt(weights.joints * fr.joint_conf) / sig
+        if weights.joints == 0 or not self._j_scale.any():
+            q = 0
+            self._j_obs, self._j_scale = self._j_obs[:, :0], self._j_scale[:, :0]
+        c_max = max(len(fr.corr) for fr in frames) if weights.correspondences > 0 else 0
+        self._c_part = np.zeros((f, c_max), np.int64)
+        self._c_local = np.zeros((f, c_max, 3))
+        self._c_target = np.zeros((f, c_max, 2))
+        self._c_scale = np.zeros((f, c_max))
+        for t, fr in enumerate(frames):
+            n = len(fr.corr) if c_max else 0
+            if n:
+                self._c_part[t, :n] = fr.corr.part
+                self._c_local[t, :n] = fr.corr.local
+                self._c_target[t, :n] = fr.corr.target
+                self._c_scale[t, :n] = (np.sqrt(weights.correspondences * fr.corr.weight)
+                                        / weights.correspondence_sigma_px)
+        sizes = {"silhouette": s_max, "outside": n_out, "joints": 2 * q, "correspondences": 2 * c_max}
+        self.term_rows: dict[str, slice] = {}
+        row_frame = []
         start = 0
-        for fr in frames:
-            sizes = {
-                "silhouette": fr.sil_px.shape[0] if weights.silhouette > 0 else 0,
-                "outside": self._k * len(_OUTSIDE_OFFSETS) if fr.outside is not None and weights.outside > 0 else 0,
-                "joints": 2 * fr.joint_uv.shape[0],
-                "correspondences": 2 * len(fr.corr),
-            }
-            d: dict[str, slice] = {}
-            for name in DATA_TERMS:
-                d[name] = slice(start, start + sizes[name])
-                start += sizes[name]
-            self.rows.append(d)
+        for name in DATA_TERMS:
+            self.term_rows[name] = slice(start, start + f * sizes[name])
+            start += f * sizes[name]
+            row_frame.append(np.repeat(self._fidx, sizes[name]))
         self.n_data = start
+        self.row_frame = np.concatenate(row_frame) if row_frame else np.zeros(0, np.int64)
         self.sparsity = np.zeros((self.n_data, layout.n), dtype=bool)
-        for t, d in enumerate(self.rows):
-            lo = min(s.start for s in d.values())
-            hi = max(s.stop for s in d.values())
-            self.sparsity[np.ix_(np.arange(lo, hi), layout.frame_columns(t))] = True
+        for t in range(f):
+            self.sparsity[np.ix_(np.flatnonzero(self.row_frame == t), layout.frame_columns(t))] = True
         self.lin_a, self.lin_b, self.prior_rows = self._priors()
         # Each silhouette sample is compared with its few nearest ellipsoids at the warm start only:
         # the nearest part does not change within one window's few iterations, and it is K/k times cheaper.
-        self._cand: list[NDArray[np.intp] | None] = [None] * len(frames)
-        if x0 is not None and 0 < candidates < self._k:
+        kk = candidates if x0 is not None and 0 < candidates < k else k
+        self._cand = np.broadcast_to(np.arange(kk), (f, s_max, kk)).copy()
+        if kk < k and s_max:
             body, focal = self.body(np.asarray(x0, dtype=np.float64)[None])
-            for t in range(len(frames)):
-                if self._pix[t].shape[0]:
-                    d = ray_ellipsoid_distances(self._rays(t, focal)[0], body.centers[0, t], body.rotations[0, t],
-                                                body.radii[0, t])
-                    self._cand[t] = np.argpartition(d, candidates - 1, axis=0)[:candidates].T  # (S, k)
+            d = ray_ellipsoid_distances(self._rays(focal)[0], body.centers[0], body.rotations[0], body.radii[0])
+            self._cand = np.moveaxis(np.argpartition(d, kk - 1, axis=-2)[:, :kk], 1, 2)  # (f, S, kk)
 
     # -- helpers ---------------------------------------------------------------------------------
-    def _pixel_rays_base(self, px: Array) -> Array:
-        """(S, 2) normalised image coordinates at focal factor 1."""
-        c = self.camera
-        return np.stack([(px[:, 0] - c.cx) / c.fx, (px[:, 1] - c.cy) / c.fy], axis=-1) if px.size else np.zeros((0, 2))
-
-    def _rays(self, t: int, focal: Array) -> Array:
-        """(B, S, 3) unit lines of sight of frame t's silhouette samples at focal factors (B,)."""
-        base = self._pix[t]
-        d = np.empty((focal.shape[0], base.shape[0], 3))
-        d[..., :2] = base[None] / focal[:, None, None]
+    def _rays(self, focal: Array) -> Array:
+        """(B, f, S, 3) unit lines of sight of the silhouette samples at focal factors (B,)."""
+        base = self._sil_base
+        d = np.empty((focal.shape[0],) + base.shape[:2] + (3,))
+        d[..., :2] = base[None] / focal[:, None, None, None]
         d[..., 2] = 1.0
         return np.asarray(d / np.linalg.norm(d, axis=-1, keepdims=True))
 
@@ -357,16 +414,18 @@ class WindowObjective:
             np.repeat(alpha, f, axis=0), mu.reshape(-1), g[..., :3].reshape(-1, 3),
             self.root_rotations(g).reshape(-1, 3, 3), np.repeat(np.exp(ls), f),
         )
+
         def rs(a: Array) -> Array:
             return a.reshape((b, f) + a.shape[1:])
-        return BodyBatch(rs(body.joints), rs(body.centers), rs(body.rotations), rs(body.radii)), np.exp(lf)
+
+        frames = None if body.frames is None else rs(body.frames)
+        return BodyBatch(rs(body.joints), rs(body.centers), rs(body.rotations), rs(body.radii), frames), np.exp(lf)
 
     def project(self, pts: Array, focal: Array) -> Array:
         """Camera points (B, ..., 3) -> px (B, ..., 2) with per-batch focal factors (B,)."""
         c = self.camera
         z = np.maximum(pts[..., 2], 1e-3)
-        sh = (-1,) + (1,) * (pts.ndim - 2)
-        fac = focal.reshape(sh)
+        fac = focal.reshape((-1,) + (1,) * (pts.ndim - 2))
         return np.stack([c.fx * fac * pts[..., 0] / z + c.cx, c.fy * fac * pts[..., 1] / z + c.cy], axis=-1)
 
     def data_residuals(self, x: Array) -> Array:
@@ -374,42 +433,34 @@ class WindowObjective:
         x = np.atleast_2d(x)
         body, focal = self.body(x)
         bsz = x.shape[0]
-        out = np.zeros((bsz, self.n_data))
-        k = self._k
-        for t, fr in enumerate(self.frames):
-            rows = self.rows[t]
-            cen = body.centers[:, t]
-            rot = body.rotations[:, t]
-            rad = body.radii[:, t]
-            if rows["silhouette"].stop > rows["silhouette"].start:
-                d = self._rays(t, focal)
-                cand = self._cand[t]
-                if cand is None:
-                    dist = ray_ellipsoid_distance(d, cen, rot, rad)
-                else:
-                    dist = ray_ellipsoid_distance_sel(d, cen[:, cand], rot[:, cand], rad[:, cand])
-                out[:, rows["silhouette"]] = np.sqrt(self.w.silhouette) / self.w.silhouette_sigma_m * dist
-            if rows["outside"].stop > rows["outside"].start and fr.outside is not None:
-                # points along each ellipsoid's longest axis
-                long_axis = np.argmax(rad, axis=-1)  # (B, K)
-                axis_vec = np.take_along_axis(rot, long_axis[:, :, None, None].repeat(3, 2), axis=3)[..., 0]
-                ext = np.take_along_axis(rad, long_axis[..., None], axis=-1)  # (B, K, 1)
-                pts = cen[:, :, None, :] + (_OUTSIDE_OFFSETS[None, None, :, None] * ext[..., None]) * axis_vec[:, :, None, :]
-                uv = self.project(pts.reshape(bsz, k * len(_OUTSIDE_OFFSETS), 3), focal)
-                out[:, rows["outside"]] = (np.sqrt(self.w.outside) / self.w.outside_sigma_px
-                                            * bilinear(fr.outside, uv / fr.outside_step) * fr.outside_step)
-            if fr.joint_uv.shape[0]:
-                model = np.einsum("qj,bjc->bqc", self._mix, body.joints[:, t])
-                uv = self.project(model, focal)
-                res = (uv - fr.joint_uv[None]) * self._joint_scale[t][None, :, None]
-                out[:, rows["joints"]] = res.reshape(bsz, -1)
-            if len(fr.corr):
-                c = fr.corr
-                pts = cen[:, c.part] + np.einsum("bcij,bcj->bci", rot[:, c.part], rad[:, c.part] * c.local[None])
-                uv = self.project(pts, focal)
-                res = (uv - c.target[None]) * self._corr_scale[t][None, :, None]
-                out[:, rows["correspondences"]] = res.reshape(bsz, -1)
-        return out
+        cen, rot, rad = body.centers, body.rotations, body.radii  # (B, f, K, ...)
+        parts = []
+        fi = self._fidx
+        if self._sil_base.shape[1]:
+            ci = self._cand
+            ti = fi[:, None, None]
+            dist = ray_ellipsoid_distance_sel(self._rays(focal), cen[:, ti, ci], rot[:, ti, ci], rad[:, ti, ci])
+            parts.append((dist * self._sil_scale).reshape(bsz, -1))
+        if self._out_maps is not None:
+            # points along each ellipsoid's longest axis should fall inside the silhouette
+            long_axis = np.argmax(rad, axis=-1)  # (B, f, K)
+            axis_vec = np.take_along_axis(rot, long_axis[..., None, None].repeat(3, -2), axis=-1)[..., 0]
+            ext = np.take_along_axis(rad, long_axis[..., None], axis=-1)  # (B, f, K, 1)
+            pts = cen[..., None, :] + (_OUTSIDE_OFFSETS[:, None] * ext[..., None]) * axis_vec[..., None, :]
+            uv = self.project(pts.reshape(bsz, len(fi), -1, 3), focal) / self._out_step
+            val = bilinear(self._out_maps, uv, fi[:, None])
+            parts.append((val * self._out_scale).reshape(bsz, -1))
+        if self._j_obs.shape[1]:
+            model = np.einsum("qj,bfjc->bfqc", self._mix, body.joints)
+            res = (self.project(model, focal) - self._j_obs) * self._j_scale[..., None]
+            parts.append(res.reshape(bsz, -1))
+        if self._c_part.shape[1]:
+            ti = fi[:, None]
+            pi = self._c_part
+            pts = cen[:, ti, pi] + np.einsum("bfcij,bfcj->bfci", rot[:, ti, pi], rad[:, ti, pi] * self._c_local)
+            res = (self.project(pts, focal) - self._c_target) * self._c_scale[..., None]
+            parts.append(res.reshape(bsz, -1))
+        return np.concatenate(parts, axis=1) if parts else np.zeros((bsz, 0))
 
     # -- priors -----------------------------------------------------------------------------------
     def _priors(self) -> tuple[Array, Array, dict[str, slice]]:
@@ -453,12 +504,20 @@ class WindowObjective:
                 add(coeffs, rhs, sigma, name)
 
         for s in range(max(2, hist), hist + f):
-            if s - 2 < 0:
-                continue
             second_diff([mu_ref(s), mu_ref(s - 1), mu_ref(s - 2)], w.mu_accel_sigma, "prior_mu")
+        # G places the model's world frame in the camera: it moves only with the camera (dG = 0).
+        for s in range(max(1, hist), hist + f):
             for c in range(6):
-                sig = w.root_accel_sigma_m if c < 3 else w.root_accel_sigma_rad
-                second_diff([g_ref(s, c), g_ref(s - 1, c), g_ref(s - 2, c)], sig, "prior_root")
+                sig = w.root_vel_sigma_m if c < 3 else w.root_vel_sigma_rad
+                (c1, k1), (c0, k0) = g_ref(s, c), g_ref(s - 1, c)
+                coeffs: dict[int, float] = {}
+                rhs = 0.0
+                for col, const, sign in ((c1, k1, 1.0), (c0, k0, -1.0)):
+                    if col is None:
+                        rhs -= sign * const
+                    else:
+                        coeffs[col] = sign
+                add(coeffs, rhs, sig, "prior_root")
         for t, fr in enumerate(self.frames):
             if np.isfinite(fr.mu_init):
                 add({lay.mu.start + t: 1.0}, fr.mu_init, w.mu_init_sigma, "prior_mu")
@@ -481,14 +540,26 @@ class WindowObjective:
     # -- solver glue ------------------------------------------------------------------------------
     def problem(self, x_scale: Array, lower: Array | None = None, upper: Array | None = None) -> LeastSquaresProblem:
         return LeastSquaresProblem(self.data_residuals, self.sparsity, x_scale, self.lin_a, self.lin_b,
-                                   lower, upper)
+                                   lower, upper, self.column_groups())
+
+    def column_groups(self) -> list[NDArray[np.intp]]:
+        """Jacobian column groups from the window's structure (no colouring needed): each shared column
+        (alpha, globals) alone, and the same per-frame column (mu_t or one G_t entry) of every frame
+        together, since frames' data rows are disjoint."""
+        lay = self.layout
+        groups = [np.array([i], dtype=np.intp) for i in range(lay.n_alpha)]
+        groups += [np.array([i], dtype=np.intp) for i in (lay.scale_index, lay.focal_index) if i is not None]
+        for j in range(7):
+            cols = [lay.mu.start + t if j == 0 else lay.g(t).start + j - 1 for t in range(lay.n_frames)]
+            groups.append(np.array(cols, dtype=np.intp))
+        return groups
 
     def term_norms(self, r: Array) -> dict[str, float]:
         """Weighted residual norm per term (and 'priors', 'total') from the full residual vector."""
         out: dict[str, float] = {}
         for name in DATA_TERMS:
-            sq = sum(float(r[d[name]] @ r[d[name]]) for d in self.rows)
-            out[name] = float(np.sqrt(sq))
+            seg = r[self.term_rows[name]]
+            out[name] = float(np.sqrt(seg @ seg))
         pr = r[self.n_data :]
         out["priors"] = float(np.sqrt(pr @ pr))
         out["total"] = float(np.sqrt(r @ r))

@@ -53,7 +53,8 @@ class Ellipsoids:
         k = c.shape[0] if c.ndim == 2 else -1
         if c.shape != (k, 3) or r.shape != (k, 3, 3) or s.shape != (k, 3):
             raise ValueError(
-                f"ellipsoids need centers (K,3), rotations (K,3,3), radii (K,3); got {c.shape}, {r.shape}, {s.shape}"
+                "ellipsoids need centers (K,3), rotations (K,3,3), radii (K,3); "
+                f"got {c.shape}, {r.shape}, {s.shape}"
             )
         if np.any(~np.isfinite(s)) or np.any(s <= 0):
             raise ValueError("ellipsoid radii must be positive and finite")
@@ -98,9 +99,13 @@ class Appearance:
     seed: int = 0
 
     @classmethod
-    def uniform(cls, k: int, color: ArrayLike = (120, 120, 160), texture: float = 0.1, seed: int = 0) -> Appearance:
+    def uniform(
+        cls, k: int, color: ArrayLike = (120, 120, 160), texture: float = 0.1, seed: int = 0
+    ) -> Appearance:
         """K parts of one colour and texture (tests, quick looks)."""
-        return cls(np.tile(np.asarray(color, dtype=np.float64), (k, 1)), np.full(k, texture), np.zeros(k), seed=seed)
+        return cls(
+            np.tile(np.asarray(color, dtype=np.float64), (k, 1)), np.full(k, texture), np.zeros(k), seed=seed
+        )
 
 
 @dataclass(frozen=True)
@@ -247,7 +252,9 @@ class Renderer:
             tex_amp = float(app.texture[k])
             stripes = float(app.stripes[k])
             if tex_amp > 0.0 or stripes > 0.0:
-                shade = shade * self._texture(k, sx * rad[0], sy * rad[1], sz * rad[2], tex_amp, stripes, app.cell)
+                shade = shade * self._texture(
+                    int(k), sx * rad[0], sy * rad[1], sz * rad[2], tex_amp, stripes, app.cell
+                )
             zflat[fi] = z
             pflat[fi] = k
             iflat[fi] = np.clip(shade[:, None] * app.colors[k][None, :], 0.0, 255.0).astype(np.uint8)
@@ -268,8 +275,11 @@ class Renderer:
         return out
 
     # -- club -------------------------------------------------------------------------------------
-    def _segment_px(self, p0: FloatArray, p1: FloatArray) -> tuple[tuple[float, float], tuple[float, float], float, float] | None:
-        """Projected endpoints and depths of a camera-frame segment, or None if it reaches behind the camera."""
+    def _segment_px(
+        self, p0: FloatArray, p1: FloatArray
+    ) -> tuple[tuple[float, float], tuple[float, float], float, float] | None:
+        """Projected endpoints and depths of a camera-frame segment (None if it reaches behind the
+        camera)."""
         z0, z1 = float(p0[2]), float(p1[2])
         if z0 <= 0.05 or z1 <= 0.05:
             return None
@@ -362,7 +372,9 @@ class Renderer:
 
     @staticmethod
     def _segment_depth(
-        seg: tuple[tuple[float, float], tuple[float, float], float, float], xs: NDArray[np.int64], ys: NDArray[np.int64]
+        seg: tuple[tuple[float, float], tuple[float, float], float, float],
+        xs: NDArray[np.int64],
+        ys: NDArray[np.int64],
     ) -> FloatArray:
         """Camera depth (m) of the segment point nearest to each pixel (perspective-correct 1/z lerp)."""
         q0, q1, z0, z1 = seg
@@ -386,10 +398,13 @@ class Renderer:
         cam = self.camera
         if background.shape != (cam.height, cam.width, 3) or background.dtype != np.uint8:
             raise ValueError(
-                f"background must be ({cam.height}, {cam.width}, 3) uint8, got {background.shape} {background.dtype}"
+                f"background must be ({cam.height}, {cam.width}, 3) uint8, "
+                f"got {background.shape} {background.dtype}"
             )
         if appearance.colors.shape[0] != len(ellipsoids):
-            raise ValueError(f"appearance has {appearance.colors.shape[0]} parts for {len(ellipsoids)} ellipsoids")
+            raise ValueError(
+                f"appearance has {appearance.colors.shape[0]} parts for {len(ellipsoids)} ellipsoids"
+            )
         image = background.copy()
         zbuf = np.full((cam.height, cam.width), np.inf)
         part = np.full((cam.height, cam.width), -1, np.int16)

@@ -79,15 +79,25 @@ class Scene:
         self.config = config if config is not None else SceneConfig()
         rng = np.random.default_rng([self.config.seed, 7])
         self._drift_phase = float(rng.uniform(0, 2 * math.pi))
-        self._renderer = Renderer(camera, Lighting(direction=tuple(pose.rotation @ _SUN)), seed=self.config.seed + 11)
+        self._renderer = Renderer(
+            camera, Lighting(direction=tuple(pose.rotation @ _SUN)), seed=self.config.seed + 11
+        )
         self.plate = self._static_plate(rng)
         self._place_distractors(rng)
         h, w = camera.height, camera.width
         self._pad = 32
-        self._noise_bank = [
-            np.clip(np.round(rng.standard_normal((h + self._pad, w + self._pad, 3)) * self.config.noise), -127, 127).astype(np.int16)
-            for _ in range(3)
-        ] if self.config.noise > 0 else []
+        self._noise_bank = (
+            [
+                np.clip(
+                    np.round(rng.standard_normal((h + self._pad, w + self._pad, 3)) * self.config.noise),
+                    -127,
+                    127,
+                ).astype(np.int16)
+                for _ in range(3)
+            ]
+            if self.config.noise > 0
+            else []
+        )
         self._noise_rng = np.random.default_rng([self.config.seed, 8])
 
     # -- static plate -----------------------------------------------------------------------------
@@ -115,7 +125,7 @@ class Scene:
         trees = (elev < tl_h) & (elev > -0.02)
         leaf = _value_noise(rng, 256)
         tt = 0.8 + 0.2 * _sample(leaf, azim * 400.0, elev * 400.0, 1.0)
-        img[trees] = (np.array([45.0, 85.0, 55.0])[None, :] * tt[trees][:, None])
+        img[trees] = np.array([45.0, 85.0, 55.0])[None, :] * tt[trees][:, None]
         # ground plane z = 0
         down = d[..., 2] < -1e-4
         t = np.where(down, -eye[2] / np.where(down, d[..., 2], -1.0), np.inf)
@@ -146,7 +156,9 @@ class Scene:
             plate = self._renderer.render(ell, app, plate).image
         return plate
 
-    def _to_camera(self, centers: FloatArray, radii: FloatArray, colors: FloatArray, tex: float) -> tuple[Ellipsoids, Appearance] | None:
+    def _to_camera(
+        self, centers: FloatArray, radii: FloatArray, colors: FloatArray, tex: float
+    ) -> tuple[Ellipsoids, Appearance] | None:
         rot = np.broadcast_to(np.eye(3), (len(centers), 3, 3))
         cc = self.pose.world_to_camera(centers)
         ok = cc[:, 2] - radii.max(axis=1) > 0.3
@@ -236,8 +248,8 @@ class Scene:
             bank = self._noise_bank[int(r.integers(len(self._noise_bank)))]
             dy, dx = (int(x) for x in r.integers(0, self._pad, 2))
             n = bank[dy : dy + self.camera.height, dx : dx + self.camera.width]
-            out = cv2.add(out, n if r.uniform() < 0.5 else cv2.multiply(n, -1), dtype=cv2.CV_8U)
-        return out
+            out = cv2.add(out, n if r.uniform() < 0.5 else np.negative(n), dtype=cv2.CV_8U)
+        return np.asarray(out, dtype=np.uint8)
 
 
 #: Sun direction in the world (toward the light): high, from behind the face-on camera's left.

@@ -148,7 +148,7 @@ class Skeleton:
         return Skeleton(self.names, self.parents, self.offsets * float(scale))
 
     def height(self) -> float:
-        """Standing height at rest, metres (lowest toe/ankle to head top)."""
+        """Vertical extent of the rest T-pose (legs slightly apart), metres: lowest toe to head top."""
         pos, _ = forward_kinematics(self, np.zeros(3), np.eye(3), identity_rotations(self.num_joints))
         return float(pos[:, 2].max() - pos[:, 2].min())
 
@@ -163,12 +163,14 @@ def forward_kinematics(
     root_position: FloatArray,
     root_rotation: FloatArray,
     joint_rotations: FloatArray,
+    offsets: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Joint positions and frames.
 
     root_position: (..., 3) metres, pelvis position in the world frame.
     root_rotation: (..., 3, 3) pelvis orientation in the world frame (rest axes -> world).
     joint_rotations: (..., J, 3, 3) local rotations (index 0 composes with root_rotation).
+    offsets: optional (J, 3) metres replacing ``skeleton.offsets`` (same hierarchy; used by IK).
     Leading dims broadcast (frames, windows, ...).
     Returns positions (..., J, 3) metres and frames (..., J, 3, 3) (world orientation of each joint,
     columns = joint axes in the world), both in the world frame of ``root_position``.
@@ -188,7 +190,7 @@ def forward_kinematics(
     pos = np.empty((*lead, j, 3))
     frames[..., 0, :, :] = rr @ jr[..., 0, :, :]
     pos[..., 0, :] = rp
-    off = skeleton.offsets
+    off = skeleton.offsets if offsets is None else offsets
     for idx, par in skeleton.levels:
         wp = frames[..., par, :, :]
         pos[..., idx, :] = pos[..., par, :] + np.einsum("...kij,kj->...ki", wp, off[idx])

@@ -33,6 +33,7 @@ from golf_tracking.core.mocap import Swing, load_swing
 from golf_tracking.core.render import Appearance, ClubPose, Ellipsoids, Lighting, Renderer
 from golf_tracking.core.scene import SUN_DIRECTION, Scene, SceneConfig
 from golf_tracking.core.skeleton import JOINT_NAMES, MotionClip, forward_kinematics
+from golf_tracking.core.timewarp import mean_key_times, mu_of_frames
 
 FloatArray = NDArray[np.float64]
 
@@ -53,7 +54,8 @@ class SynthConfig:
     aim_height: height of the aim point above the ground, m.
     margin: s of video before address and after finish (default crop).
     frames_range: (start, stop) mocap frames to render instead of the default crop.
-    shutter: exposure as a fraction of the frame interval (motion blur of the club).
+    exposure: shutter time, s (motion blur of the club; clamped to the frame interval). Bright
+        daylight gives short shutters: 1/250 s blurs a driver head at impact over ~0.2 m.
     max_subframes: cap on club sub-frame samples per frame.
     """
 
@@ -66,13 +68,13 @@ class SynthConfig:
     body_scale: float = 1.0
     seed: int = 0
     noise: float = 2.0
-    distance: float = 3.6
-    camera_height: float = 1.0
-    aim_height: float = 1.05
+    distance: float = 4.0
+    camera_height: float = 1.1
+    aim_height: float = 1.1
     margin: float = 0.3
     frames_range: tuple[int, int] | None = None
-    shutter: float = 0.5
-    max_subframes: int = 15
+    exposure: float = 0.004
+    max_subframes: int = 21
     drift: float = 0.04
     distractors: bool = True
 
@@ -81,7 +83,9 @@ class SynthConfig:
         if not (math.isfinite(self.fps) and 1.0 <= self.fps <= 1000.0):
             raise ValueError(f"fps must be in [1, 1000], got {self.fps}")
         if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
-            raise ValueError(f"image size must be between 16 and 8192 px per side, got {self.width}x{self.height}")
+            raise ValueError(
+                f"image size must be between 16 and 8192 px per side, got {self.width}x{self.height}"
+            )
         if self.focal is not None and not (math.isfinite(self.focal) and self.focal > 0):
             raise ValueError(f"focal length must be positive, got {self.focal}")
         if not (math.isfinite(self.focal_error) and -0.5 < self.focal_error < 0.5):
@@ -96,8 +100,8 @@ class SynthConfig:
             a, b = self.frames_range
             if not (0 <= a < b):
                 raise ValueError(f"frames range must be 0 <= start < stop, got {a}:{b}")
-        if not (0.0 <= self.shutter <= 1.0):
-            raise ValueError(f"shutter must be in [0, 1], got {self.shutter}")
+        if not (0.0 <= self.exposure <= 1.0):
+            raise ValueError(f"exposure must be in [0, 1] s, got {self.exposure}")
         if not (1 <= self.max_subframes <= 101):
             raise ValueError(f"max_subframes must be in [1, 101], got {self.max_subframes}")
         SceneConfig(seed=self.seed, noise=self.noise, drift=self.drift)  # validates noise / drift
@@ -129,39 +133,92 @@ def parse_range(text: str) -> tuple[int, int]:
             raise ValueError
         a, b = int(parts[0]), int(parts[1])
     except ValueError:
-        raise ValueError(f"bad frames range {text!r}: expected START:STOP mocap frames, e.g. 60:320") from None
+        raise ValueError(
+            f"bad frames range {text!r}: expected START:STOP mocap frames, e.g. 60:320"
+        ) from None
     if not 0 <= a < b:
         raise ValueError(f"bad frames range {text!r}: need 0 <= START < STOP")
     return a, b
 
 
+def _model_key_times(kind: str, swing: Swing) -> FloatArray:
+    """(4,) normalised key times of the shipped motion model for ``kind`` (what the tracker's mu means)."""
+    try:
+        from golf_tracking.core.motion_model import load_default_model
+
+        return np.asarray(load_default_model(kind).key_times, dtype=np.float64)
+    except (ImportError, OSError, ValueError, KeyError):
+        return mean_key_times([swing.keys])
+
+
 # -- motion resampling ---------------------------------------------------------------------------
 
 
+def _quat_from_matrix(r: FloatArray) -> FloatArray:
+    """(..., 3, 3) -> (..., 4) unit quaternions xyzw (scipy, sign-normalised to w >= 0)."""
+    q = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat()
+    q *= np.where(q[:, 3:] < 0, -1.0, 1.0)
+    return np.asarray(q.reshape(r.shape[:-2] + (4,)))
+
+
+def _matrix_from_quat(q: FloatArray) -> FloatArray:
+    """(..., 4) unit quaternions xyzw -> (..., 3, 3)."""
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 0, 1] = 2 * (x * y - z * w)
+    out[..., 0, 2] = 2 * (x * z + y * w)
+    out[..., 1, 0] = 2 * (x * y + z * w)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 1, 2] = 2 * (y * z - x * w)
+    out[..., 2, 0] = 2 * (x * z - y * w)
+    out[..., 2, 1] = 2 * (y * z + x * w)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
+
+
+def _slerp(q0: FloatArray, q1: FloatArray, a: FloatArray) -> FloatArray:
+    """Shortest-arc slerp of unit quaternions (..., 4) with weights ``a`` broadcast over (...)."""
+    d = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(d < 0, -q1, q1)
+    d = np.abs(d)
+    theta = np.arccos(np.clip(d, -1.0, 1.0))
+    s = np.sin(theta)
+    small = s < 1e-9
+    ss = np.where(small, 1.0, s)
+    w0 = np.where(small, 1.0 - a, np.sin((1.0 - a) * theta) / ss)
+    w1 = np.where(small, a, np.sin(a * theta) / ss)
+    q = w0 * q0 + w1 * q1
+    return np.asarray(q / np.linalg.norm(q, axis=-1, keepdims=True))
+
+
+class ClipSampler:
+    """Pose of a clip at arbitrary times (s from its first frame, clamped to the clip): root position
+    linearly, root and joint rotations by quaternion slerp between the two nearest mocap frames.
+    The clip's rotations are converted to quaternions once."""
+
+    def __init__(self, clip: MotionClip) -> None:
+        self.clip = clip
+        self._root_q = _quat_from_matrix(clip.root_rotations)  # (F, 4)
+        self._joint_q = _quat_from_matrix(clip.joint_rotations)  # (F, J, 4)
+
+    def __call__(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Root positions (N, 3) m, root rotations (N, 3, 3), joint rotations (N, J, 3, 3)."""
+        clip = self.clip
+        t = np.asarray(times, dtype=np.float64).reshape(-1)
+        f = np.clip(t * clip.frame_rate, 0.0, clip.num_frames - 1.0)
+        i0 = np.minimum(np.floor(f).astype(np.int64), max(clip.num_frames - 2, 0))
+        i1 = np.minimum(i0 + 1, clip.num_frames - 1)
+        a = (f - i0)[:, None]
+        pos = clip.root_positions[i0] * (1 - a) + clip.root_positions[i1] * a
+        root = _matrix_from_quat(_slerp(self._root_q[i0], self._root_q[i1], a))
+        joints = _matrix_from_quat(_slerp(self._joint_q[i0], self._joint_q[i1], a[:, :, None]))
+        return pos, root, joints
+
+
 def sample_clip(clip: MotionClip, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Pose at arbitrary times (s from the clip's first frame; clamped to the clip).
-
-    Returns root positions (N, 3) m (linear interpolation), root rotations (N, 3, 3) and joint rotations
-    (N, J, 3, 3) (slerp between the two nearest mocap frames).
-    """
-    t = np.asarray(times, dtype=np.float64).reshape(-1)
-    f = np.clip(t * clip.frame_rate, 0.0, clip.num_frames - 1.0)
-    i0 = np.minimum(np.floor(f).astype(np.int64), max(clip.num_frames - 2, 0))
-    i1 = np.minimum(i0 + 1, clip.num_frames - 1)
-    a = f - i0
-    pos = clip.root_positions[i0] * (1 - a)[:, None] + clip.root_positions[i1] * a[:, None]
-
-    def slerp(r0: FloatArray, r1: FloatArray, w: FloatArray) -> FloatArray:
-        shape = r0.shape
-        q0 = Rotation.from_matrix(r0.reshape(-1, 3, 3))
-        q1 = Rotation.from_matrix(r1.reshape(-1, 3, 3))
-        step = (q0.inv() * q1).as_rotvec()
-        ww = np.broadcast_to(w.reshape(w.shape + (1,) * (len(shape) - 3)), shape[:-2]).reshape(-1)
-        return np.asarray((q0 * Rotation.from_rotvec(step * ww[:, None])).as_matrix().reshape(shape))
-
-    root = slerp(clip.root_rotations[i0], clip.root_rotations[i1], a)
-    joints = slerp(clip.joint_rotations[i0], clip.joint_rotations[i1], a)
-    return pos, root, joints
+    """Pose at arbitrary times (s from the clip's first frame; clamped): see :class:`ClipSampler`."""
+    return ClipSampler(clip)(times)
 
 
 # -- body and appearance ---------------------------------------------------------------------------
@@ -235,6 +292,22 @@ class SynthFrame:
 
 
 @dataclass(frozen=True, eq=False)
+class FrameGeometry:
+    """What is rendered at one instant: camera-frame ``ellipsoids`` and ``club`` (with its blur
+    sub-frames), plus the golfer-frame pose (joints (J,3), frames (J,3,3), local joint rotations
+    (J,3,3), root position (3,) and rotation (3,3)) and the frame-instant club (2,3) in the camera frame."""
+
+    ellipsoids: Ellipsoids
+    club: ClubPose
+    joints_world: FloatArray
+    frames_world: FloatArray
+    joint_rotations: FloatArray
+    root_position_world: FloatArray
+    root_rotation_world: FloatArray
+    club_cam: FloatArray
+
+
+@dataclass(frozen=True, eq=False)
 class SynthResult:
     """A whole synthetic video held in memory (:func:`synthesize`)."""
 
@@ -290,18 +363,24 @@ class Synthesizer:
             if 0 <= k < n:
                 self.phase_frames[name] = k
         self.phase_stamps_ns = {k: int(self.stamps_ns[v]) for k, v in self.phase_frames.items()}
-        self._key_times = key_t
+        self.key_times = _model_key_times(swing.kind, swing)
+        self._sampler = ClipSampler(clip)
         # body scale: the performer scaled about the golfer-frame origin on the ground
         self.skeleton = clip.skeleton.scaled(cfg.body_scale)
         # cameras
         self.camera = PinholeCamera.centered(cfg.width, cfg.height, cfg.true_focal)
         self.nominal_camera = self.camera.scaled_focal(1.0 + cfg.focal_error)
-        self.pose = standard_view(cfg.view, cfg.distance, cfg.camera_height, (0.0, 0.0, cfg.aim_height * cfg.body_scale))
+        self.pose = standard_view(
+            cfg.view, cfg.distance, cfg.camera_height, (0.0, 0.0, cfg.aim_height * cfg.body_scale)
+        )
         self.scene = Scene(
-            self.camera, self.pose,
+            self.camera,
+            self.pose,
             SceneConfig(seed=cfg.seed, noise=cfg.noise, drift=cfg.drift, distractors=cfg.distractors),
         )
-        self.renderer = Renderer(self.camera, Lighting(direction=tuple(self.pose.rotation @ SUN_DIRECTION)), seed=cfg.seed)
+        self.renderer = Renderer(
+            self.camera, Lighting(direction=tuple(self.pose.rotation @ SUN_DIRECTION)), seed=cfg.seed
+        )
         self.body = body_model(self.skeleton)
         self.club = ClubModel(handedness=clip.handedness)
         self.part_names = self.body.names
@@ -313,49 +392,76 @@ class Synthesizer:
         return self.scene.plate
 
     def mu_at(self, video_time: FloatArray | float) -> FloatArray:
-        """Normalised swing time in [0, 1] at video times (piecewise linear through the key postures'
-        model times; clamped before address and after finish)."""
-        try:
-            from golf_tracking.core.timewarp import KEY_TIMES
-        except ImportError:  # motion model not landed yet
-            return np.full(np.shape(video_time), np.nan)
-        return np.interp(np.asarray(video_time, dtype=np.float64), self._key_times, np.asarray(KEY_TIMES, dtype=np.float64))
+        """Normalised swing time in [0, 1] at video times: the inverse time warp
+        (:func:`golf_tracking.core.timewarp.mu_of_frames`) with the shipped model's key times (the
+        swing's own mean key times when no model is available); clamped outside address..finish."""
+        frames = (self.t_start + np.asarray(video_time, dtype=np.float64)) * self.swing.clip.frame_rate
+        return mu_of_frames(self.swing.keys, self.key_times, frames)
 
-    def _world_pose(self, video_times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    def _club_at(self, video_times: FloatArray, positions: FloatArray) -> FloatArray:
+        """(N, 2, 3) grip and head, golfer frame: the measured club of a C3D capture when the clip has
+        one (linearly interpolated; the grip follows the body scale), else the club model on the hands."""
+        measured = self.swing.clip.club
+        if measured is None or not np.all(np.isfinite(measured)):
+            return club_points(self.club, positions)
+        clip = self.swing.clip
+        f = np.clip((self.t_start + video_times) * clip.frame_rate, 0.0, clip.num_frames - 1.0)
+        i0 = np.minimum(np.floor(f).astype(np.int64), max(clip.num_frames - 2, 0))
+        i1 = np.minimum(i0 + 1, clip.num_frames - 1)
+        a = (f - i0)[:, None, None]
+        club = measured[i0] * (1 - a) + measured[i1] * a
+        # the grip moves with the (scaled) body; the club keeps its length and direction
+        shift = club[:, :1] * (self.config.body_scale - 1.0)
+        return np.asarray(club + shift)
+
+    def _world_pose(
+        self, video_times: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Scaled pose at video times: root pos (N,3), root rot (N,3,3), joint rots (N,J,3,3),
         joint positions (N,J,3), joint frames (N,J,3,3), golfer frame."""
-        pos, rr, jr = sample_clip(self.swing.clip, self.t_start + video_times)
+        pos, rr, jr = self._sampler(self.t_start + video_times)
         pos = pos * self.config.body_scale
         p, fr = forward_kinematics(self.skeleton, pos, rr, jr)
         return pos, rr, jr, p, fr
 
+    def geometry(self, t: float) -> FrameGeometry:
+        """Camera-frame body and club of video time ``t`` (s), with the club's motion-blur sub-frames
+        spread over the exposure (as many as keep the head's steps near 3 px, odd, capped)."""
+        cfg = self.config
+        cam, pose = self.camera, self.pose
+        exposure = min(cfg.exposure, 1.0 / cfg.fps)
+        probe = np.array([t - exposure / 2, t, t + exposure / 2])
+        _, _, _, pp, _ = self._world_pose(probe)
+        head_px = cam.project(pose.world_to_camera(self._club_at(probe, pp)[:, 1]))
+        sweep = float(np.nan_to_num(np.linalg.norm(head_px[2] - head_px[0]), nan=0.0))
+        s = int(min(cfg.max_subframes, max(1, math.ceil(sweep / 3.0))))
+        s += 1 - s % 2  # odd, so that the middle sub-frame is the frame instant
+        sub_t = t + (np.linspace(-0.5, 0.5, s) * exposure if s > 1 else np.zeros(1))
+        all_t = np.concatenate([[t], sub_t])
+        root_p, root_r, jrot, pw, fw = self._world_pose(all_t)
+        club_c = pose.world_to_camera(self._club_at(all_t, pw))  # (1+S, 2, 3)
+        centers, rots, radii = ellipsoids(self.body, pw[0], fw[0])
+        return FrameGeometry(
+            ellipsoids=Ellipsoids(pose.world_to_camera(centers), pose.rotate_to_camera(rots), radii),
+            club=ClubPose(club_c[1:, 0], club_c[1:, 1], shaft_radius=0.007 * cfg.body_scale),
+            joints_world=pw[0],
+            frames_world=fw[0],
+            joint_rotations=jrot[0],
+            root_position_world=root_p[0],
+            root_rotation_world=root_r[0],
+            club_cam=club_c[0],
+        )
+
     def frames(self) -> Iterator[SynthFrame]:
         """Render the frames in order."""
-        cfg = self.config
         cam, pose = self.camera, self.pose
         for k in range(self.num_frames):
             t = float(self.times[k])
-            # club sub-frames over the exposure, centred on the frame instant
-            exposure = cfg.shutter / cfg.fps
-            probe = np.array([t - exposure / 2, t, t + exposure / 2])
-            _, _, _, pp, ff = self._world_pose(probe)
-            club_probe = club_points(self.club, pp)  # (3, 2, 3)
-            head_px = cam.project(pose.world_to_camera(club_probe[:, 1]))
-            sweep = float(np.nan_to_num(np.linalg.norm(head_px[2] - head_px[0]), nan=0.0))
-            s = int(min(cfg.max_subframes, max(1, math.ceil(sweep / 3.0))))
-            s += 1 - s % 2  # odd, so that the middle sub-frame is the frame instant
-            sub_t = t + (np.linspace(-0.5, 0.5, s) * exposure if s > 1 else np.zeros(1))
-            all_t = np.concatenate([[t], sub_t])
-            root_p, root_r, jrot, pw, fw = self._world_pose(all_t)
-            club_w = club_points(self.club, pw)  # (1+S, 2, 3)
-            centers, rots, radii = ellipsoids(self.body, pw[0], fw[0])
-            ell = Ellipsoids(pose.world_to_camera(centers), pose.rotate_to_camera(rots), radii)
-            club_c = pose.world_to_camera(club_w)
-            club = ClubPose(club_c[1:, 0], club_c[1:, 1], shaft_radius=0.007 * cfg.body_scale)
+            g = self.geometry(t)
             bg = self.scene.background(t)
-            res = self.renderer.render(ell, self.appearance, bg, club)
+            res = self.renderer.render(g.ellipsoids, self.appearance, bg, g.club)
             image = self.scene.finish(res.image, t)
-            jc = pose.world_to_camera(pw[0])
+            jc = pose.world_to_camera(g.joints_world)
             uv, _, vis = cam.project_with_depth(jc)
             yield SynthFrame(
                 index=k,
@@ -364,19 +470,21 @@ class Synthesizer:
                 image=image,
                 mask=res.mask,
                 joints_cam=jc,
-                joint_frames_cam=pose.rotate_to_camera(fw[0]),
+                joint_frames_cam=pose.rotate_to_camera(g.frames_world),
                 joints_px=uv,
                 joints_visible=vis,
-                joint_rotations=jrot[0],
-                root_position_world=root_p[0],
-                root_rotation_world=root_r[0],
-                club_cam=club_c[0],
-                club_px=cam.project(club_c[0]),
+                joint_rotations=g.joint_rotations,
+                root_position_world=g.root_position_world,
+                root_rotation_world=g.root_rotation_world,
+                club_cam=g.club_cam,
+                club_px=cam.project(g.club_cam),
                 mu=float(self.mu_at(t)),
             )
 
 
-def synthesize(swing: Swing | str | Path, config: SynthConfig | None = None, **overrides: object) -> SynthResult:
+def synthesize(
+    swing: Swing | str | Path, config: SynthConfig | None = None, **overrides: object
+) -> SynthResult:
     """Render a whole synthetic video in memory. ``overrides`` replace fields of ``config``
     (e.g. ``synthesize(path, fps=60, width=320, height=240, body_scale=0.9)``)."""
     cfg = config if config is not None else SynthConfig()
@@ -384,6 +492,13 @@ def synthesize(swing: Swing | str | Path, config: SynthConfig | None = None, **o
         cfg = replace(cfg, **overrides)  # type: ignore[arg-type]
     syn = Synthesizer(swing, cfg)
     return SynthResult(
-        cfg, syn.camera, syn.nominal_camera, syn.pose, syn.background, list(syn.frames()),
-        dict(syn.phase_frames), dict(syn.phase_stamps_ns), syn.source,
+        cfg,
+        syn.camera,
+        syn.nominal_camera,
+        syn.pose,
+        syn.background,
+        list(syn.frames()),
+        dict(syn.phase_frames),
+        dict(syn.phase_stamps_ns),
+        syn.source,
     )

@@ -79,15 +79,18 @@ class WSLConfig:
     frequency_tolerance: float = 0.6
     prior_sigma_translation_px: float = 6.0
     prior_sigma_similarity: float = 0.03
+    prior_sigma_shape: float = 0.15
     velocity_damping: float = 0.5
     max_scale_change: float = 0.5
-    lost_confidence: float = 0.12
+    lost_confidence: float = 0.0
     lost_log_likelihood: float = 0.1
     lost_frames: int = 6
     reacquire_radius_px: int = 24
     reacquire_score: float = 0.35
     reacquire_confidence: float = 0.3
     reacquire_log_likelihood: float = 0.5
+    background_phase_tolerance: float = 0.5
+    background_amplitude_tolerance: float = 0.4
 
     def __post_init__(self) -> None:
         checks: list[tuple[bool, str]] = [
@@ -107,7 +110,8 @@ class WSLConfig:
             (self.wander_weight >= 0.0, "wander_weight must be >= 0"),
             (0.0 <= self.amplitude_threshold < 1.0, "amplitude_threshold must be in [0, 1)"),
             (self.frequency_tolerance > 0.0, "frequency_tolerance must be > 0"),
-            (self.prior_sigma_translation_px > 0.0 and self.prior_sigma_similarity > 0.0,
+            (self.prior_sigma_translation_px > 0.0 and self.prior_sigma_similarity > 0.0
+             and self.prior_sigma_shape > 0.0,
              "prior sigmas must be > 0"),
             (0.0 <= self.velocity_damping <= 1.0, "velocity_damping must be in [0, 1]"),
             (0.0 < self.max_scale_change < 1.0, "max_scale_change must be in (0, 1)"),
@@ -116,6 +120,8 @@ class WSLConfig:
             (self.reacquire_radius_px >= 1, "reacquire_radius_px must be >= 1"),
             (-1.0 <= self.reacquire_score <= 1.0, "reacquire_score must be in [-1, 1]"),
             (0.0 <= self.reacquire_confidence <= 1.0, "reacquire_confidence must be in [0, 1]"),
+            (0.0 <= self.background_phase_tolerance <= np.pi, "background_phase_tolerance must be in [0, pi]"),
+            (self.background_amplitude_tolerance >= 0.0, "background_amplitude_tolerance must be >= 0"),
         ]
         for ok, msg in checks:
             if not ok:
@@ -214,6 +220,7 @@ class _Observation:
     amp: FloatArray  # (K, F, N)
     grad: FloatArray  # (K, F, N, 2) rad per full-res px
     ok: BoolArray  # (K, F, N)
+    background: BoolArray | None = None  # (K, F, N) datum matches the background plate
 
 
 def _warp_points(grid: FloatArray, theta: FloatArray) -> FloatArray:
@@ -248,6 +255,7 @@ class WSLTracker:
         self._low_count = np.zeros(n_patches, np.int64)
         self._last_good = np.zeros((n_patches, 2))
         self._image_shape = (0, 0)
+        self._background: list[npt.NDArray[np.complex64]] | None = None
         lam = [1.0 / c.prior_sigma_translation_px**2] * 2 + [1.0 / c.prior_sigma_similarity**2] * 2
         self._prior_precision = np.array(lam)
 
@@ -260,6 +268,27 @@ class WSLTracker:
     def lost(self) -> BoolArray:
         """(J,) bool: patch is currently flagged lost."""
         return self._lost.copy()
+
+    def set_background(self, image: npt.NDArray[np.generic] | None) -> None:
+        """Use a clean background plate (same size as the frames) to ignore static scene data.
+
+        A datum whose filter response matches the plate's at the same image point (phase within
+        ``background_phase_tolerance``, log amplitude ratio within ``background_amplitude_tolerance``)
+        belongs to the static background seen through the patch (e.g. grass beside a knee): it is
+        left out of the motion estimate and of the stable model, so the patch cannot stick to the
+        scene. ``None`` switches this off.
+        """
+        if image is None:
+            self._background = None
+            return
+        gray = to_gray(image)
+        if self._active.any() and gray.shape != self._image_shape:
+            raise ValueError(f"background size {gray.shape} differs from the frames' {self._image_shape}")
+        plates = []
+        for _ in range(self.config.n_levels):
+            plates.append(filter_regions(gray[None], self.config.filters))
+            gray = np.asarray(cv2.pyrDown(gray), np.float32)
+        self._background = plates
 
     # ----------------------------------------------------------------------------------------------
     def _region(self, gray: npt.NDArray[np.float32], lv: _Level, centers: FloatArray,
@@ -279,8 +308,12 @@ class WSLTracker:
         floor = self.config.amplitude_threshold * np.abs(resp).mean(axis=(1, 2, 3))
         return _Region(resp, origin, floor)
 
-    def _observe(self, lv: _Level, region: _Region, theta: FloatArray) -> _Observation:
-        pl = (_warp_points(lv.grid, theta) - region.origin[:, None, :]) / lv.step
+    def _observe(self, lv: _Level, region: _Region, theta: FloatArray,
+                 background: BoolArray | None = None) -> _Observation:
+        """Phase data at the warped template points. ``background`` (K, F, N): reuse this datum
+        background classification instead of recomputing it (inner Gauss-Newton iterations)."""
+        pts = _warp_points(lv.grid, theta)
+        pl = (pts - region.origin[:, None, :]) / lv.step
         val, dx, dy, _ = sample_bilinear(region.resp, pl)
         phase, amp, grad = phase_data(val, dx, dy)
         lo = lv.support
@@ -290,7 +323,27 @@ class WSLTracker:
         ey = grad[..., 1] - lv.kvec[:, 1:2]
         tol = (self.config.frequency_tolerance * lv.kmag) ** 2
         ok = (amp > region.floor[:, None, None]) & (ex * ex + ey * ey < tol) & interior[:, None, :]
-        return _Observation(phase, amp, grad / lv.step, ok)
+        if background is None and self._background is not None:
+            background = self._matches_background(lv, pts, phase, amp)
+        if background is not None:
+            ok &= ~background
+        return _Observation(phase, amp, grad / lv.step, ok, background)
+
+    def _matches_background(self, lv: _Level, pts: FloatArray, phase: FloatArray, amp: FloatArray
+                            ) -> BoolArray:
+        """(K, F, N) bool: the datum equals the background plate's response at that image point."""
+        assert self._background is not None
+        plate = self._background[lv.level]
+        nk, n = pts.shape[:2]
+        val, dx, dy, _ = sample_bilinear(plate, (pts / lv.step).reshape(1, nk * n, 2))
+        bphase, bamp, _ = phase_data(val, dx, dy)
+        bphase = bphase.reshape(-1, nk, n).transpose(1, 0, 2)
+        bamp = bamp.reshape(-1, nk, n).transpose(1, 0, 2)
+        c = self.config
+        same_phase = np.abs(wrap_phase(phase - bphase)) < c.background_phase_tolerance
+        same_amp = np.abs(np.log((amp + 1e-9) / (bamp + 1e-9))) < c.background_amplitude_tolerance
+        out: BoolArray = same_phase & same_amp
+        return out
 
     def _ownership(self, st: _State, obs: _Observation
                    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -311,14 +364,17 @@ class WSLTracker:
         c = self.config
         region = self._region(gray, lv, theta[:, :2])
         lam = self._prior_precision
+        shape = np.array([0.0, 0.0, 1.0, 1.0]) / c.prior_sigma_shape**2
         max_step = 0.25 * c.filters.wavelength_px * lv.step
         sw2 = c.sigma_wander**2
         qx = lv.grid[:, 0]
         qy = lv.grid[:, 1]
         nk = len(theta)
         busy = np.ones(nk, bool)
+        background: BoolArray | None = None
         for _ in range(c.iterations):
-            obs = self._observe(lv, region, theta)
+            obs = self._observe(lv, region, theta, background)
+            background = obs.background
             own, r_s, r_w, _ = self._ownership(st, obs)
             w_s = obs.ok * own[1] / st.var
             w_w = (obs.ok & st.prev_ok) * own[0] * (c.wander_weight / sw2)
@@ -328,8 +384,10 @@ class WSLTracker:
             rows = np.stack([gx, gy, gx * qx + gy * qy, gy * qx - gx * qy], axis=-1).reshape(nk, -1, 4)
             w = (w_s + w_w).reshape(nk, -1, 1)
             wr = (w_s * r_s + w_w * r_w).reshape(nk, -1, 1)
-            hess = np.swapaxes(rows * w, 1, 2) @ rows + np.diag(lam)
-            rhs = -(np.swapaxes(rows, 1, 2) @ wr)[..., 0] + lam * (prior - theta)
+            hess = np.swapaxes(rows * w, 1, 2) @ rows + np.diag(lam + shape)
+            # Priors: constant-velocity motion, small frame-to-frame similarity change, and a weak
+            # pull of scale/rotation toward the initial patch (joints do not change size much).
+            rhs = -(np.swapaxes(rows, 1, 2) @ wr)[..., 0] + lam * (prior - theta) - shape * theta
             try:
                 delta = np.linalg.solve(hess, rhs[..., None])[..., 0]
             except np.linalg.LinAlgError:

@@ -118,7 +118,8 @@ def sample_bilinear(
     fy = np.clip(y - y0, 0.0, 1.0).astype(np.float32)[:, None, :]
     i00 = y0 * w + x0
     idx = np.concatenate([i00, i00 + 1, i00 + w, i00 + w + 1], axis=1)  # (J, 4N)
-    corners = np.take_along_axis(responses.reshape(nj, nf, h * w), idx[:, None, :], axis=2)
+    base = (np.arange(nj * nf, dtype=np.intp) * (h * w)).reshape(nj, nf, 1)
+    corners = responses.reshape(-1)[base + idx[:, None, :]]  # (J, F, 4N); flat gather is fastest
     c00, c01, c10, c11 = (corners[..., k * n:(k + 1) * n] for k in range(4))
     top = c00 + fx * (c01 - c00)
     bot = c10 + fx * (c11 - c10)

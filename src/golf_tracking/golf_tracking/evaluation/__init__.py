@@ -5,4 +5,5 @@
 """
 
 EVALUATORS: list[str] = [
+    "joints2d",
 ]

@@ -13,8 +13,9 @@ than ``pace_timeout`` seconds is logged and skipped (counted in ``pace_timeouts`
 
 Parameters: bag (path, read-only), rate (x real time; 0 = as fast as pacing allows), topics (filter,
 empty = all), loop, start_offset (s), publish_clock, pace_topics, pace_on, max_lead, pace_timeout,
-offline (reliable image QoS), wait_subscribers / wait_timeout (start once every played topic has that
-many subscribers).
+offline (reliable image QoS), wait_subscribers / wait_timeout (start once the paced topic has that
+many subscribers and every pace topic a publisher). Before reporting done the player waits until every
+reliable message has been acknowledged, so a recorder in another process receives all of them.
 """
 
 from __future__ import annotations
@@ -24,8 +25,10 @@ from collections.abc import Iterator
 from typing import Any
 
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import ReliabilityPolicy
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
@@ -39,6 +42,7 @@ from golf_tracking.nodes.common import STRING_ARRAY, declare_param, run_node
 
 Record = tuple[str, str, int, bytes]
 SETTLE_S = 0.3
+ACK_TIMEOUT_S = 10.0
 
 
 def _has_header(msgtype: str) -> bool:
@@ -138,8 +142,8 @@ class BagPlayerNode(Node):
                               "going on without them", float_range=(0.01, 3600.0, 0.0)),
             "offline": d(self, "offline", False, "Reliable QoS on the image topic (lossless offline "
                          "runs) instead of sensor-data QoS", read_only=True),
-            "wait_subscribers": d(self, "wait_subscribers", 0, "Start only once every played topic "
-                                  "has this many subscribers (0 = start at once)",
+            "wait_subscribers": d(self, "wait_subscribers", 0, "Start only once pace_on has this "
+                                  "many subscribers (0 = start at once)",
                                   int_range=(0, 1000, 1), read_only=True),
             "wait_timeout": d(self, "wait_timeout", 10.0, "Seconds to wait for wait_subscribers",
                               float_range=(0.0, 3600.0, 0.0), read_only=True),
@@ -188,14 +192,15 @@ class BagPlayerNode(Node):
 
     def _subscribers_ok(self) -> bool:
         now = time.monotonic()
-        if all(self.count_subscribers(t) >= self.wait_subscribers for t in self.topics) and all(
+        waited = [t for t in self.topics if t == self.pace_on]  # latched topics need no wait
+        if all(self.count_subscribers(t) >= self.wait_subscribers for t in waited) and all(
                 self.count_publishers(t) >= 1 for t in self.pace_topics):
             # Graph discovery runs slightly ahead of endpoint matching: let matching settle.
             if self._seen_ready is None:
                 self._seen_ready = now
             return now - self._seen_ready >= SETTLE_S
         if now - self._started_at > self.wait_timeout:
-            missing = [t for t in self.topics if self.count_subscribers(t) < self.wait_subscribers]
+            missing = [t for t in waited if self.count_subscribers(t) < self.wait_subscribers]
             self.get_logger().warning(f"starting without {self.wait_subscribers} subscriber(s) on "
                                       f"{missing} after {self.wait_timeout:.1f} s")
             return True
@@ -265,6 +270,12 @@ class BagPlayerNode(Node):
     def _finish(self) -> None:
         self._timer.cancel()
         self._kick.cancel()
+        # A reliable writer destroyed with unacknowledged samples loses them: wait for the acks.
+        for name, pub in self._pubs.items():
+            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE and not \
+                    pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+                self.get_logger().warning(f"{name}: not every message acknowledged after "
+                                          f"{ACK_TIMEOUT_S:.0f} s")
         self.done.set_result(self.stats())
 
     def stats(self) -> dict[str, Any]:

@@ -8,8 +8,8 @@ SIGINT / SIGTERM too.
 
 Parameters: output (bag path, read-only), storage (mcap | sqlite3), topics (empty = every contract
 topic except /clock), offline (reliable image QoS), queue_depth, stamp_source (header | receive),
-expect_topics + expect_count (``done`` completes once each of those topics has that many messages,
-so a pipeline knows when every frame is in), idle_timeout (``done`` also completes after that many
+expect_topics + expect_count (``done`` completes once each of those topics has that many messages
+and then nothing arrived for ``drain`` s, so a pipeline knows when every frame is in), idle_timeout (``done`` also completes after that many
 seconds without a message once something arrived; 0 = never), progress (a progress line on stderr).
 """
 
@@ -78,13 +78,18 @@ class BagRecorderNode(Node):
         self._t0 = time.monotonic()
         self._last_msg_t = 0.0
         self._last_progress = 0.0
+        self._shown = -1
         self.done: Future = Future()
         self.exit_code = 0
         missing = [t for t in self.expect_topics if t not in self.topics]
         if missing:
             raise ValueError(f"parameter 'expect_topics': {missing} are not recorded (topics)")
-        if self.idle_timeout > 0 or self.progress:
-            self.create_timer(0.25, self._tick)
+        self.drain_s: float = d(self, "drain", 0.3, "Once expect_count is reached, keep recording "
+                                "until no message arrived for this many seconds",
+                                float_range=(0.0, 60.0, 0.0), read_only=True)
+        self._met_at: float | None = None
+        if self.idle_timeout > 0 or self.progress or self.expect_count:
+            self.create_timer(0.05, self._tick)
         for name in self.topics:
             row = contract.BY_NAME[name]
             qos = qos_for(row, offline=self.offline)
@@ -108,9 +113,9 @@ class BagRecorderNode(Node):
             self.counts[topic] += 1
             self.last_ns[topic] = stamp
             self._last_msg_t = time.monotonic()
-            if self.expect_count and not self.done.done() and all(
+            if self.expect_count and self._met_at is None and all(
                     self.counts[t] >= self.expect_count for t in self.expect_topics):
-                self._finish()
+                self._met_at = self._last_msg_t  # now drain what is still in flight
         return cb
 
     def frames_done(self) -> int:
@@ -119,7 +124,11 @@ class BagRecorderNode(Node):
 
     def _tick(self) -> None:
         now = time.monotonic()
-        if self.progress and now - self._last_progress >= 0.5:
+        if self._met_at is not None and not self.done.done() and \
+                now - self._last_msg_t >= self.drain_s:
+            self._finish()
+            return
+        if self.progress and now - self._last_progress >= 0.5 and self.frames_done() != self._shown:
             self._last_progress = now
             self._print_progress(now)
         if (self.idle_timeout > 0 and self._last_msg_t > 0 and not self.done.done()
@@ -129,7 +138,7 @@ class BagRecorderNode(Node):
             self._finish()
 
     def _print_progress(self, now: float, end: str = "") -> None:
-        n = self.frames_done()
+        n = self._shown = self.frames_done()
         of = f"/{self.expect_count}" if self.expect_count else ""
         rate = n / max(now - self._t0, 1e-9)
         sys.stderr.write(f"\r[bag_recorder] {n}{of} frames  {rate:6.1f} frames/s{end}")

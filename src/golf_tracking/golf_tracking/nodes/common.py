@@ -8,6 +8,7 @@ Every node module has one Node class with the constructor
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
@@ -62,7 +63,7 @@ def run_node(cls: Callable[..., N], args: Sequence[str] | None = None, *,
         try:
             node = cls()
         except ValueError as exc:  # bad parameter / input: one clear line, no traceback
-            print(f"error: {exc}", flush=True)
+            print(f"error: {exc}", file=sys.stderr, flush=True)
             return 1
         ex = make_executor(kind=executor)
         ex.add_node(node)

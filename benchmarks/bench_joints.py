@@ -1,0 +1,256 @@
+"""Joint tracker benchmark: WSL appearance tracker vs plain NCC template tracking vs OpenCV TrackerMIL.
+
+Same sequences, same initialisation and the same metrics (golf_tracking.evaluation.joints2d) for every
+tracker, side by side in one run. Sequences: synthetic swings rendered in memory by
+golf_tracking.core.synth at 640x480 (both views, the scene's illumination drift, sensor noise, the
+arms and club passing over the knees), or any bags with ground truth given with ``--bags``.
+
+Trackers (all initialised at the true joint projections of the first frame, the "mouse clicks"):
+
+* ``wsl``: golf_tracking.core.wsl.MultiJointTracker with the background plate (the node's defaults);
+* ``wsl-auto``: the same, initialised by golf_tracking.core.joint_init.fit_address on the first
+  frame's silhouette (what ``golf-swing track`` does);
+* ``ncc``: a fixed 25x25 template of the first frame, best normalised cross-correlation
+  (cv2.matchTemplate TM_CCOEFF_NORMED) within +-16 px of the last position, sub-pixel by a parabola
+  fit; a peak below 0.3 counts as a loss (NaN) and the search stays where it was;
+* ``mil``: cv2.TrackerMIL (opencv-python-headless 5.1 has it as cv2.TrackerMIL.create) on a 25x25
+  box per joint; a failed update counts as a loss.
+
+Columns: median / p90 error px over all joints and frames, p90 of the knees in the frames where the
+club shaft or the hands pass within 20 px of the knee ("occl"), losses (joint-frames without an
+estimate), ms per frame for the five joints (tracking only, single thread).
+
+Usage: python benchmarks/bench_joints.py [--size 640x480] [--frames N] [--bags BAG ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from golf_msgs_py import contract
+from golf_msgs_py.types import Keypoints
+from golf_tracking.core.joint_init import address_templates, fit_address
+from golf_tracking.core.wsl import MultiJointTracker, WSLConfig, to_gray
+from golf_tracking.evaluation.joints2d import joint_metrics
+
+NAMES = contract.JOINTS_2D
+DATA = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data"
+HALF = 12  # NCC / MIL box half size, px at 480 lines (the WSL patch radius)
+
+
+@dataclass
+class Sequence:
+    name: str
+    images: list[np.ndarray]  # BGR
+    truth: np.ndarray  # (T, 5, 2) px
+    hands: np.ndarray  # (T, 2, 2) px: hands, club head (NaN if unknown)
+    mask0: np.ndarray  # (H, W) bool silhouette of the first frame
+    background: np.ndarray | None
+    stamps: list[int]
+
+
+def synth_sequences(size: tuple[int, int], frames: int | None) -> Iterator[Sequence]:
+    from golf_tracking.core.skeleton import JOINT_INDEX
+    from golf_tracking.core.synth import SynthConfig, Synthesizer
+
+    w, h = size
+    cases = [
+        ("face-on 64_08", "cmu_golf/64_08.bvh", dict(view="face-on", seed=1)),
+        ("down-the-line 64_05", "cmu_golf/variant_rig/64_05.bvh", dict(view="down-the-line", seed=2)),
+        ("face-on 64_07 small, drift 0.2", "cmu_golf/variant_rig/64_07.bvh",
+         dict(view="face-on", seed=3, body_scale=0.9, drift=0.2, drift_period=2.0)),
+        ("down-the-line 64_08, drift 0.2", "cmu_golf/64_08.bvh",
+         dict(view="down-the-line", seed=4, drift=0.2, drift_period=2.0)),
+    ]
+    idx = [JOINT_INDEX[n] for n in NAMES]
+    for name, mocap, kw in cases:
+        syn = Synthesizer(DATA / mocap, SynthConfig(width=w, height=h, **kw))  # type: ignore[arg-type]
+        fr = []
+        for f in syn.frames():
+            fr.append(f)
+            if frames and len(fr) >= frames:
+                break
+        yield Sequence(name, [f.image for f in fr], np.stack([f.joints_px[idx] for f in fr]),
+                       np.stack([f.club_px for f in fr]), fr[0].mask, syn.background,
+                       [f.stamp_ns for f in fr])
+
+
+def bag_sequence(path: Path) -> Sequence:
+    from golf_msgs_py.image import bgr_from_image  # noqa: F401  (TruthData converts images already)
+    from golf_tracking.evaluation.data import TruthData
+
+    t = TruthData(path)
+    imgs = t.topic(contract.IMAGE.name)
+    stamps = sorted(imgs)
+    gt = t.topic(contract.GT_JOINTS_2D.name)
+    club = t.topic(contract.GT_CLUB.name) if t.has(contract.GT_CLUB.name) else {}
+    masks = t.topic(contract.GT_MASK.name)
+    truth = np.stack([[gt[s].uv[list(gt[s].names).index(n)] for n in NAMES] for s in stamps])
+    hands = np.stack([club[s].uv if s in club else np.full((2, 2), np.nan) for s in stamps])
+    bg = next(iter(t.topic(contract.BACKGROUND.name).values())) if t.has(contract.BACKGROUND.name) else None
+
+    def bgr(a: np.ndarray) -> np.ndarray:
+        return a if a.ndim == 3 else cv2.cvtColor(a, cv2.COLOR_GRAY2BGR)
+
+    return Sequence(path.name, [bgr(imgs[s]) for s in stamps], truth, hands, masks[stamps[0]] > 0,
+                    bgr(bg) if bg is not None else None, stamps)
+
+
+# -- trackers: (first image, initial uv (5, 2), sequence) -> step(image) -> uv (5, 2) ----------------
+
+Step = Callable[[np.ndarray], np.ndarray]
+
+
+def make_wsl(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
+    s = img0.shape[0] / 480.0
+    base = WSLConfig()
+    cfg = base if s == 1.0 else WSLConfig(
+        patch_radius_px=max(int(round(base.patch_radius_px * s)), 4),
+        filters=type(base.filters)(wavelength_px=max(base.filters.wavelength_px * s, 4.0)),
+        search_margin_px=int(round(base.search_margin_px * s)))
+    mt = MultiJointTracker(NAMES, cfg)
+    if seq.background is not None:
+        mt.tracker.set_background(seq.background)
+    mt.initialize(img0, uv0)
+    return lambda im: mt.step(im).uv
+
+
+def make_ncc(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
+    s = img0.shape[0] / 480.0
+    half = max(int(round(HALF * s)), 4)
+    search = max(int(round(16 * s)), 4)
+    g0 = to_gray(img0)
+    tmpls = [cv2.getRectSubPix(g0, (2 * half + 1, 2 * half + 1), (float(u), float(v))) for u, v in uv0]
+    pos = uv0.copy()
+
+    def step(im: np.ndarray) -> np.ndarray:
+        g = to_gray(im)
+        out = np.full_like(pos, np.nan)
+        side = 2 * (half + search) + 1
+        for j, t in enumerate(tmpls):
+            c = np.round(pos[j])
+            win = cv2.getRectSubPix(g, (side, side), (float(c[0]), float(c[1])))
+            r = cv2.matchTemplate(win, t, cv2.TM_CCOEFF_NORMED)
+            iy, ix = np.unravel_index(int(np.argmax(r)), r.shape)
+            if r[iy, ix] < 0.3:
+                continue
+            dx = dy = 0.0
+            if 0 < ix < r.shape[1] - 1:
+                a, b, cc = r[iy, ix - 1], r[iy, ix], r[iy, ix + 1]
+                dx = 0.5 * (a - cc) / (a - 2 * b + cc) if a - 2 * b + cc < 0 else 0.0
+            if 0 < iy < r.shape[0] - 1:
+                a, b, cc = r[iy - 1, ix], r[iy, ix], r[iy + 1, ix]
+                dy = 0.5 * (a - cc) / (a - 2 * b + cc) if a - 2 * b + cc < 0 else 0.0
+            pos[j] = c + [ix + dx - search, iy + dy - search]
+            out[j] = pos[j]
+        return out
+
+    return step
+
+
+def make_mil(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
+    s = img0.shape[0] / 480.0
+    half = max(int(round(HALF * s)), 4)
+    create = cv2.TrackerMIL.create if hasattr(cv2, "TrackerMIL") else cv2.TrackerMIL_create
+    trackers = []
+    for u, v in uv0:
+        t = create()
+        t.init(img0, (int(round(u)) - half, int(round(v)) - half, 2 * half + 1, 2 * half + 1))
+        trackers.append(t)
+
+    def step(im: np.ndarray) -> np.ndarray:
+        out = np.full((len(trackers), 2), np.nan)
+        for j, t in enumerate(trackers):
+            ok, (x, y, w, h) = t.update(im)
+            if ok:
+                out[j] = (x + (w - 1) / 2.0, y + (h - 1) / 2.0)
+        return out
+
+    return step
+
+
+TRACKERS: dict[str, Callable[[np.ndarray, np.ndarray, Sequence], Step]] = {
+    "wsl": make_wsl, "wsl-auto": make_wsl, "ncc": make_ncc, "mil": make_mil,
+}
+
+
+def occluded_knees(seq: Sequence, radius: float) -> np.ndarray:
+    """(T, 5) bool: knee-frames where the club segment (hands -> club head) passes within radius px."""
+    out = np.zeros(seq.truth.shape[:2], bool)
+    a = seq.hands[:, 0]
+    b = seq.hands[:, 1]
+    for j, n in enumerate(NAMES):
+        if "knee" not in n:
+            continue
+        p = seq.truth[:, j]
+        ab = b - a
+        t = np.clip(np.sum((p - a) * ab, axis=1) / np.maximum(np.sum(ab * ab, axis=1), 1e-9), 0, 1)
+        d = np.linalg.norm(a + t[:, None] * ab - p, axis=1)
+        out[:, j] = np.nan_to_num(d, nan=np.inf) < radius
+    return out
+
+
+def run(seq: Sequence, templates: list) -> list[dict[str, float | str]]:
+    rows: list[dict[str, float | str]] = []
+    occl = occluded_knees(seq, 20.0 * seq.images[0].shape[0] / 480.0)
+    for name, make in TRACKERS.items():
+        uv0 = seq.truth[0]
+        if name == "wsl-auto":
+            uv0 = fit_address(seq.mask0, templates).uv
+        step = make(seq.images[0], uv0, seq)
+        est = [uv0]
+        t0 = time.perf_counter()
+        for im in seq.images[1:]:
+            est.append(step(im))
+        ms = 1e3 * (time.perf_counter() - t0) / max(len(seq.images) - 1, 1)
+        e = np.stack(est)
+        ones = np.ones(len(NAMES))
+        m = joint_metrics({s: Keypoints(s, "c", NAMES, u, ones) for s, u in zip(seq.stamps, e)},
+                          {s: Keypoints(s, "c", NAMES, g, ones) for s, g in zip(seq.stamps, seq.truth)})
+        err = np.linalg.norm(e - seq.truth, axis=2)
+        oe = err[occl]
+        oe = oe[np.isfinite(oe)]
+        rows.append({"case": seq.name, "tracker": name, "median": m["joint_err_px_median"],
+                     "p90": m["joint_err_px_p90"],
+                     "occl_p90": float(np.percentile(oe, 90)) if oe.size else float("nan"),
+                     "occl_n": float(occl.sum()), "losses": m["joint_losses"], "ms": ms,
+                     **{f"p90_{n}": m[f"joint_err_px_p90_{n}"] for n in NAMES}})
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--size", default="640x480", help="synthetic image size WxH")
+    ap.add_argument("--frames", type=int, default=0, help="frames per synthetic sequence (0 = all)")
+    ap.add_argument("--bags", nargs="*", type=Path, default=[], help="ground-truth bags instead")
+    args = ap.parse_args()
+    w, h = (int(v) for v in args.size.lower().split("x"))
+    seqs: Iterator[Sequence] = iter([bag_sequence(b) for b in args.bags]) if args.bags else \
+        synth_sequences((w, h), args.frames or None)
+    print(f"cv2 {cv2.__version__}, TrackerMIL: {'cv2.TrackerMIL.create' if hasattr(cv2, 'TrackerMIL') else 'missing'}")
+    head = (f"{'case':34s} {'tracker':9s} {'median':>7s} {'p90':>7s} {'occl p90':>9s} {'losses':>7s} "
+            f"{'ms/frame':>9s}   p90 per joint (" + ", ".join(NAMES) + ")")
+    print(head)
+    print("-" * len(head))
+    templates_cache: dict[tuple[int, int], list] = {}
+    for seq in seqs:
+        hw = seq.images[0].shape[:2]
+        if hw not in templates_cache:
+            templates_cache[hw] = address_templates(NAMES, width=hw[1], height=hw[0])
+        for r in run(seq, templates_cache[hw]):
+            per = " ".join(f"{r[f'p90_{n}']:5.1f}" for n in NAMES)
+            print(f"{r['case']:34s} {r['tracker']:9s} {r['median']:7.2f} {r['p90']:7.2f} "
+                  f"{r['occl_p90']:9.2f} {int(r['losses']):7d} {r['ms']:9.2f}   {per}")
+        print(f"{'':34s} ({len(seq.images)} frames, {int(occluded_knees(seq, 20.0 * hw[0] / 480).sum())} "
+              "occluded knee-frames)")
+
+
+if __name__ == "__main__":
+    main()

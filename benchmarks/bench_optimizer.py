@@ -1,0 +1,212 @@
+"""Motion optimizer accuracy and ablation on synthetic swings the motion model has never seen.
+
+For each CMU full swing (leave-one-out: the PCA model is rebuilt from the OTHER swings) and each view
+(face-on, down-the-line), a synthetic video is rendered (:mod:`golf_tracking.core.synth`) with a body size
+and a focal length the tracker is not told (``--body-scale``, ``--focal-error``; CameraInfo carries the
+wrong focal), and the motion fit runs on observations made from it:
+
+* ``--inputs truth``: the ground-truth silhouette, 2-D joints (head, knees, ankles) and club points with
+  Gaussian pixel noise (``--noise-px``) and a smooth bias on mu_init (``--mu-bias``): what the fit can do
+  with ideal trackers;
+* ``--inputs trackers``: the suite's own foreground, club and joint trackers (core modules) on the video.
+
+Printed per configuration (mean over swings and views): MPJPE after root alignment, PA-MPJPE (Procrustes),
+median 2-D reprojection error of all joints, the wrists' root-relative depth error at the top of the
+backswing, and CPU ms per frame (fit only). Ablation (the paper's Fig. 6): joints only / + correspondences
+/ + silhouette (= the default, all terms).
+
+Usage: python benchmarks/bench_optimizer.py [--views face-on down-the-line] [--swings 64_04 ...]
+       [--ablation] [--inputs truth|trackers] [--fps 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from golf_tracking.core import metrics3d as m3  # noqa: E402
+from golf_tracking.core.mocap import load_swing  # noqa: E402
+from golf_tracking.core.motion_fit import (  # noqa: E402
+    FitConfig,
+    FrameInput,
+    ModelPoser,
+    MotionFitter,
+    default_table,
+)
+from golf_tracking.core.motion_model import build_model, data_path  # noqa: E402
+from golf_tracking.core.objective import ObjectiveWeights  # noqa: E402
+from golf_tracking.core.skeleton import JOINT_INDEX  # noqa: E402
+from golf_tracking.core.synth import SynthConfig, Synthesizer  # noqa: E402
+
+SWINGS = {
+    "64_08": ("cmu_golf", "64_08.bvh"),
+    "64_04": ("cmu_golf", "variant_rig", "64_04.bvh"),
+    "64_05": ("cmu_golf", "variant_rig", "64_05.bvh"),
+    "64_07": ("cmu_golf", "variant_rig", "64_07.bvh"),
+}
+WRISTS = (JOINT_INDEX["left_wrist"], JOINT_INDEX["right_wrist"])
+
+
+@dataclass
+class Case:
+    """One synthetic video and the observations the fit gets."""
+
+    name: str
+    view: str
+    camera_nominal: object
+    camera_true: object
+    inputs: list[FrameInput]
+    truth: np.ndarray  # (F, J, 3) camera frame
+    truth_px: np.ndarray  # (F, J, 2)
+    top: int | None
+    poser: ModelPoser
+
+
+def truth_inputs(frames: list, table_names: tuple[str, ...], noise_px: float, mu_bias: float,
+                 seed: int) -> list[FrameInput]:
+    """Observations from the ground truth with pixel noise and a smooth mu_init bias."""
+    rng = np.random.default_rng(seed)
+    out = []
+    n = len(frames)
+    for k, f in enumerate(frames):
+        uv = np.full((len(table_names), 2), np.nan)
+        conf = np.zeros(len(table_names))
+        for i, name in enumerate(table_names):
+            if name in JOINT_INDEX:
+                p = f.joints_px[JOINT_INDEX[name]]
+            elif name == "hands":
+                p = f.club_px[0]
+            elif name == "club_head":
+                p = f.club_px[1]
+            else:
+                continue
+            if np.isfinite(p).all():
+                uv[i] = p + rng.normal(size=2) * noise_px
+                conf[i] = 1.0
+        mu = float(np.clip(f.mu + mu_bias * np.sin(np.pi * k / max(n - 1, 1)), 0.0, 1.0))
+        out.append(FrameInput(f.stamp_ns, f.image, f.mask, uv, conf, f.club_px, mu))
+    return out
+
+
+def tracker_inputs(syn: Synthesizer, frames: list, table_names: tuple[str, ...]) -> list[FrameInput]:
+    """Observations from the suite's own trackers (foreground, club, joints) run on the video."""
+    from golf_tracking.core.tracker_inputs import run_trackers  # type: ignore[import-not-found]
+
+    return run_trackers(syn, frames, table_names)
+
+
+def make_case(key: str, view: str, args: argparse.Namespace) -> Case:
+    train = [load_swing(data_path(*SWINGS[k])) for k in SWINGS if k != key] if args.loo else \
+        [load_swing(data_path(*SWINGS[k])) for k in SWINGS]
+    model = build_model(train, "full_swing")
+    poser = ModelPoser(model)
+    table = default_table(poser)
+    cfg = SynthConfig(view=view, fps=args.fps, body_scale=args.body_scale, focal_error=args.focal_error,
+                      seed=args.seed, noise=2.0)
+    syn = Synthesizer(data_path(*SWINGS[key]), cfg)
+    frames = list(syn.frames())
+    if args.max_frames:
+        frames = frames[: args.max_frames]
+    if args.inputs == "truth":
+        inputs = truth_inputs(frames, table.names, args.noise_px, args.mu_bias, args.seed)
+    else:
+        inputs = tracker_inputs(syn, frames, table.names)
+    top = syn.phase_frames.get("top")
+    return Case(key, view, syn.nominal_camera, syn.camera, inputs, np.array([f.joints_cam for f in frames]),
+                np.array([f.joints_px for f in frames]), top if top is not None and top < len(frames) else None,
+                poser)
+
+
+def run_case(case: Case, config: FitConfig) -> dict[str, float]:
+    poser = case.poser
+    fitter = MotionFitter(poser, case.camera_nominal, default_table(poser), config)  # type: ignore[arg-type]
+    preds = []
+    t0 = time.process_time()
+    for fin in case.inputs:
+        preds.append(fitter.process(fin).joints)
+    cpu = time.process_time() - t0
+    p = np.array(preds)
+    px = case.camera_true.project(p)  # type: ignore[attr-defined]
+    out = {
+        "mpjpe_mm": 1000 * m3.mpjpe(p, case.truth),
+        "pa_mpjpe_mm": 1000 * m3.pa_mpjpe(p, case.truth),
+        "reproj_px": m3.median_reprojection_error(px, case.truth_px),
+        "wrist_depth_top_mm": (1000 * m3.wrist_depth_error(p[case.top : case.top + 1], case.truth[case.top : case.top + 1],
+                                                          WRISTS) if case.top is not None else float("nan")),
+        "ms_per_frame": 1000 * cpu / len(case.inputs),
+        "scale": float(np.exp(fitter.log_scale)),
+        "per_frame_mm": np.round(1000 * np.nanmean(m3.joint_errors(p, case.truth), axis=1)).astype(int).tolist(),
+    }
+    return out
+
+
+def configs(ablation: bool, base: FitConfig) -> dict[str, FitConfig]:
+    if not ablation:
+        return {"all terms": base}
+    w = base.weights
+    joints_only = replace(w, silhouette=0.0, outside=0.0, correspondences=0.0)
+    corr = replace(w, silhouette=0.0, outside=0.0)
+    return {
+        "joints only": replace(base, weights=joints_only),
+        "+ correspondences": replace(base, weights=corr),
+        "+ silhouette (all)": base,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--swings", nargs="+", default=list(SWINGS), choices=list(SWINGS))
+    ap.add_argument("--views", nargs="+", default=["face-on", "down-the-line"])
+    ap.add_argument("--no-loo", dest="loo", action="store_false", help="test swings inside the model")
+    ap.add_argument("--fps", type=float, default=30.0)
+    ap.add_argument("--body-scale", type=float, default=1.06)
+    ap.add_argument("--focal-error", type=float, default=0.05)
+    ap.add_argument("--noise-px", type=float, default=2.0)
+    ap.add_argument("--mu-bias", type=float, default=0.03)
+    ap.add_argument("--inputs", choices=("truth", "trackers"), default="truth")
+    ap.add_argument("--ablation", action="store_true")
+    ap.add_argument("--max-frames", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--verbose", action="store_true", help="print per-frame errors")
+    ap.add_argument("--max-nfev", type=int, default=0, help="override the solver's max_nfev")
+    args = ap.parse_args(argv)
+    base = FitConfig()
+    if args.max_nfev:
+        base = replace(base, solver=replace(base.solver, max_nfev=args.max_nfev))
+    cfgs = configs(args.ablation, base)
+    rows: dict[str, list[dict]] = {k: [] for k in cfgs}
+    print(f"# motion optimizer accuracy: swings {args.swings}, views {args.views}, "
+          f"{'leave-one-out' if args.loo else 'in-model'}, body scale {args.body_scale}, focal error "
+          f"{args.focal_error:+.0%}, inputs {args.inputs}, {args.fps:g} fps", flush=True)
+    for key in args.swings:
+        for view in args.views:
+            case = make_case(key, view, args)
+            for name, cfg in cfgs.items():
+                r = run_case(case, cfg)
+                rows[name].append(r)
+                print(f"{key:6s} {view:14s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  PA {r['pa_mpjpe_mm']:5.1f} mm  "
+                      f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
+                      f"scale {r['scale']:.3f}  {r['ms_per_frame']:5.1f} ms/frame", flush=True)
+                if args.verbose:
+                    print("   per-frame MPJPE mm:", r["per_frame_mm"])
+    print("\n| configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) | wrist depth @top (mm) | CPU ms/frame |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for name, rs in rows.items():
+        def mean(k: str) -> float:
+            return float(np.nanmean([r[k] for r in rs]))
+        print(f"| {name} | {mean('mpjpe_mm'):.1f} | {mean('pa_mpjpe_mm'):.1f} | {mean('reproj_px'):.2f} | "
+              f"{mean('wrist_depth_top_mm'):.1f} | {mean('ms_per_frame'):.1f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    raise SystemExit(main())

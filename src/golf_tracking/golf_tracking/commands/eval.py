@@ -1,0 +1,37 @@
+"""Compare a run (golf-swing track output) with a ground-truth bag; print flat metrics.
+
+Every evaluator in golf_tracking.evaluation.EVALUATORS contributes its keys; --json prints one JSON
+object on stdout, otherwise one "key: value" line per metric.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from golf_tracking.bagio import BagError
+from golf_tracking.commands import fail
+from golf_tracking.evaluation.data import RunData, TruthData
+from golf_tracking.evaluation.runner import EvaluationError, evaluate
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run", type=Path, help="output directory of golf-swing track (or a result bag)")
+    p.add_argument("--truth", type=Path, required=True, help="ground-truth bag")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        run_data = RunData(args.run)
+        truth = TruthData(args.truth)
+        metrics = evaluate(run_data, truth)
+    except (BagError, EvaluationError) as exc:
+        return fail(str(exc))
+    if args.json:
+        print(json.dumps(metrics, sort_keys=True))
+    else:
+        for k in sorted(metrics):
+            print(f"{k}: {metrics[k]}")
+    return 0

@@ -1,0 +1,134 @@
+"""Turn a video (mp4, avi, ...) into an input bag: bgr8 images, camera info and background plate.
+
+Intrinsics come from --focal (px) or, by default, a 60 degree horizontal field of view guess
+(fx = fy = width / (2 tan 30 deg)); the principal point is the image centre. Stamps start at
+--t0 seconds and advance by 1/fps (the video's rate, or --fps).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from golf_msgs_py import contract
+from golf_msgs_py.convert import intrinsics_to_msg
+from golf_msgs_py.image import array_to_image
+from golf_msgs_py.types import CameraIntrinsics
+from golf_tracking.bagio import STORAGES, BagError, BagWriter
+from golf_tracking.commands import fail
+
+DEFAULT_HFOV_DEG = 60.0
+
+
+class IngestError(ValueError):
+    """The video, background or options cannot be turned into a bag (message says why)."""
+
+
+def focal_guess(width: int, hfov_deg: float = DEFAULT_HFOV_DEG) -> float:
+    """Focal length in px for a horizontal field of view."""
+    return width / (2.0 * math.tan(math.radians(hfov_deg) / 2.0))
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("video", type=Path, help="input video file")
+    p.add_argument("--out", type=Path, required=True, help="bag directory to create")
+    add_video_options(p)
+
+
+def add_video_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fps", type=float, help="frame rate (default: the video's)")
+    p.add_argument("--focal", type=float, help="focal length, px (default: 60 deg HFOV guess)")
+    p.add_argument("--background", type=Path, help="clean background plate image")
+    p.add_argument("--scale", type=float, default=1.0, help="resize factor in (0, 1] (default 1)")
+    p.add_argument("--max-frames", type=int, default=0, help="stop after this many frames")
+    p.add_argument("--t0", type=float, default=1.0, help="stamp of the first frame, s (default 1)")
+    p.add_argument("--storage", choices=STORAGES, default="mcap", help="bag storage (default mcap)")
+
+
+def ingest(video: Path, out: Path, *, fps: float | None = None, focal: float | None = None,
+           background: Path | None = None, scale: float = 1.0, max_frames: int = 0,
+           t0: float = 1.0, storage: str = "mcap") -> dict[str, float]:
+    """Write the bag; returns {frames, fps, width, height, focal}. Raises IngestError / BagError."""
+    if not video.is_file():
+        raise IngestError(f"video {video} does not exist")
+    if not 0 < scale <= 1:
+        raise IngestError(f"--scale must be in (0, 1], got {scale}")
+    if fps is not None and not (fps > 0 and math.isfinite(fps)):
+        raise IngestError(f"--fps must be > 0, got {fps}")
+    if focal is not None and not focal > 0:
+        raise IngestError(f"--focal must be > 0 px, got {focal}")
+    cap = cv2.VideoCapture(str(video))
+    try:
+        ok, first = cap.read() if cap.isOpened() else (False, None)
+        if not ok or first is None:
+            raise IngestError(f"cannot read video {video}: not a video file or no decodable frame")
+        rate = fps if fps is not None else float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        if not (rate > 0 and math.isfinite(rate)):
+            raise IngestError(f"video {video} reports no frame rate; pass --fps")
+        frame = _resize(first, scale)
+        h, w = frame.shape[:2]
+        f = focal if focal is not None else focal_guess(w)
+        cam = CameraIntrinsics(w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0, contract.CAMERA_FRAME)
+        plate = _background(background, (h, w), scale) if background is not None else None
+        t0_ns = int(round(t0 * 1e9))
+        n = 0
+        with BagWriter(out, storage) as bag:  # type: ignore[arg-type]
+            bag.write(contract.CAMERA_INFO.name, intrinsics_to_msg(cam, t0_ns), t0_ns)
+            if plate is not None:
+                bag.write(contract.BACKGROUND.name,
+                          array_to_image(plate, "bgr8", t0_ns, contract.CAMERA_FRAME), t0_ns)
+            while frame is not None:
+                stamp = t0_ns + int(round(n * 1e9 / rate))
+                bag.write(contract.IMAGE.name,
+                          array_to_image(frame, "bgr8", stamp, contract.CAMERA_FRAME), stamp)
+                n += 1
+                if max_frames and n >= max_frames:
+                    break
+                ok, nxt = cap.read()
+                frame = _resize(nxt, scale) if ok else None
+                if frame is not None and frame.shape[:2] != (h, w):
+                    raise IngestError(f"video {video}: frame {n} is {frame.shape[1]}x"
+                                      f"{frame.shape[0]}, expected {w}x{h}")
+    finally:
+        cap.release()
+    return {"frames": n, "fps": rate, "width": w, "height": h, "focal": f}
+
+
+def _resize(img: np.ndarray | None, scale: float) -> np.ndarray | None:
+    if img is None:
+        return None
+    if img.ndim == 2:
+        img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    if scale == 1.0:
+        return np.ascontiguousarray(img)
+    h, w = img.shape[:2]
+    size = (max(1, int(round(w * scale))), max(1, int(round(h * scale))))
+    return cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+
+
+def _background(path: Path, hw: tuple[int, int], scale: float) -> np.ndarray:
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise IngestError(f"cannot read background image {path}")
+    out = _resize(img, scale)
+    assert out is not None
+    if out.shape[:2] != hw:
+        raise IngestError(f"background {path} is {out.shape[1]}x{out.shape[0]} after scaling, "
+                          f"the video is {hw[1]}x{hw[0]}")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        info = ingest(args.video, args.out, fps=args.fps, focal=args.focal,
+                      background=args.background, scale=args.scale, max_frames=args.max_frames,
+                      t0=args.t0, storage=args.storage)
+    except (IngestError, BagError) as exc:
+        return fail(str(exc))
+    print(f"wrote {args.out}: {info['frames']} frames {info['width']}x{info['height']} at "
+          f"{info['fps']:.3f} fps, focal {info['focal']:.1f} px")
+    return 0

@@ -1,0 +1,78 @@
+"""Track a swing: run the node graph on a bag or video and write DIR/result/ and DIR/swing.json.
+
+INPUT is a rosbag2 bag (directory, .mcap or .db3) or a video file (ingested to a temporary bag
+first, with the ingest options). The graph is bag_player -> the nodes in golf_tracking.graph ->
+bag_recorder over real ROS topics: in one process on one executor by default, or one process per
+node with --processes. Offline runs are lossless and deterministic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+from golf_tracking import swing_json
+from golf_tracking.bagio import BagError
+from golf_tracking.commands import fail
+from golf_tracking.commands.ingest import IngestError, add_video_options, ingest
+from golf_tracking.graph import GRAPH_NODES
+from golf_tracking.nodes.common import EXECUTORS
+from golf_tracking.pipeline import PipelineError, run_graph
+
+
+def is_bag(path: Path) -> bool:
+    return (path.is_dir() and (path / "metadata.yaml").is_file()) or path.suffix in (".mcap", ".db3")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", type=Path, help="input bag directory or video file")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--processes", action="store_true", help="one process per node")
+    p.add_argument("--executor", choices=EXECUTORS, default="single",
+                   help="in-process executor (default single)")
+    p.add_argument("--record-images", action="store_true",
+                   help="copy the input images into the result bag too")
+    p.add_argument("--no-progress", action="store_true", help="no progress line")
+    p.add_argument("--timeout", type=float, default=1800.0, help="give up after this many s")
+    g = p.add_argument_group("video input (ingest options)")
+    add_video_options(g)  # type: ignore[arg-type]
+    # --storage (an ingest option) also selects the result bag's storage.
+
+
+def run(args: argparse.Namespace) -> int:
+    src: Path = args.input
+    if not src.exists():
+        return fail(f"input {src} does not exist")
+    with tempfile.TemporaryDirectory(prefix="golf-swing-") as tmp:
+        bag = src
+        if not is_bag(src):
+            if src.is_dir():
+                return fail(f"input {src} is a directory but not a rosbag2 bag (no metadata.yaml)")
+            bag = Path(tmp) / "input"
+            try:
+                info = ingest(src, bag, fps=args.fps, focal=args.focal, background=args.background,
+                              scale=args.scale, max_frames=args.max_frames, t0=args.t0)
+            except (IngestError, BagError) as exc:
+                return fail(str(exc))
+            print(f"ingested {src}: {info['frames']} frames at {info['fps']:.3f} fps",
+                  file=sys.stderr)
+        try:
+            res = run_graph(bag, args.out, args.processes, executor=args.executor,
+                            storage=args.storage, progress=not args.no_progress,
+                            record_images=args.record_images, timeout_s=args.timeout)
+            stamps = swing_json.input_stamps(bag)
+            data = swing_json.write(res.result_bag, args.out / "swing.json", str(src), stamps)
+        except (BagError, PipelineError) as exc:
+            return fail(str(exc))
+    nodes = ", ".join(n.cls for n in GRAPH_NODES) or "none yet (replay only)"
+    recorded = {t: c for t, c in sorted(res.counts.items()) if c}
+    print(f"tracked {data['frames']} frames ({data['fps']:.2f} fps video) in {res.seconds:.2f} s "
+          f"= {res.fps:.1f} frames/s [{res.mode}]")
+    print(f"graph nodes: {nodes}")
+    print(f"phases: {data['phases'] or 'none detected'}")
+    print("result bag " + str(res.result_bag) + ": " +
+          ", ".join(f"{t} x{c}" for t, c in recorded.items()))
+    print(f"summary: {args.out / 'swing.json'}")
+    return 0

@@ -1,0 +1,262 @@
+"""Initial 2-D positions of the tracked joints (head, knees, ankles).
+
+Three explicit sources, the paper's "few mouse clicks": a flat parameter list, a YAML file, or a
+keypoints message (converted by the node). When none is given the joints are found automatically at
+address from the silhouette, because the start of a swing is stereotyped: the mean address posture of
+the shipped motion model (:func:`golf_tracking.core.motion_model.load_default_model`, PCA weights 0 at
+the address key time) is dressed in the body model's ellipsoids (:mod:`golf_tracking.core.body`) and
+rendered as a silhouette (:mod:`golf_tracking.core.render`) from a ring of camera azimuths around the
+golfer (:func:`golf_tracking.core.camera.standard_view`). Each template silhouette is scaled to the
+observed body's height, slid over it, and scored by intersection over union; the best template's
+projected joints, mapped through the same scale and shift, are the initial positions.
+
+The observed mask is cleaned first: a morphological opening removes the thin club shaft and the
+largest connected component is kept, so the club head, small blobs and noise do not move the box.
+
+Pixels ``(u, v)``: u right, v down, origin at the centre of the top-left pixel, float64 px.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+#: Default ring of template azimuths, degrees (camera.standard_view convention).
+DEFAULT_AZIMUTHS: tuple[float, ...] = tuple(float(a) for a in range(0, 360, 15))
+
+
+# -- explicit initialisation -------------------------------------------------------------------------
+
+
+def parse_flat(values: Sequence[float], names: Sequence[str]) -> FloatArray:
+    """``(N, 2)`` px from a flat list ``[u0, v0, u1, v1, ...]`` in ``names`` order (NaN = not given)."""
+    arr = np.asarray(list(values), dtype=np.float64)
+    if arr.size != 2 * len(names):
+        raise ValueError(f"initial positions need 2 values (u, v) per joint for {list(names)}: "
+                         f"expected {2 * len(names)} numbers, got {arr.size}")
+    return arr.reshape(len(names), 2)
+
+
+def from_mapping(data: Mapping[str, object], names: Sequence[str]) -> FloatArray:
+    """``(N, 2)`` px from ``{name: [u, v]}`` (optionally nested under a ``joints`` key).
+
+    Joints missing from the mapping are NaN; unknown names and malformed entries raise ValueError.
+    """
+    table = data.get("joints", data) if isinstance(data, Mapping) else data
+    if not isinstance(table, Mapping):
+        raise ValueError("initial joints must be a mapping {name: [u, v]}")
+    unknown = sorted(set(map(str, table)) - set(names))
+    if unknown:
+        raise ValueError(f"unknown joint names {unknown}; expected some of {list(names)}")
+    out = np.full((len(names), 2), np.nan)
+    for i, n in enumerate(names):
+        if n in table:
+            v = table[n]
+            try:
+                uv = np.asarray(v, dtype=np.float64).reshape(2)
+            except (TypeError, ValueError):
+                raise ValueError(f"joint {n!r}: expected [u, v] in px, got {v!r}") from None
+            if not np.all(np.isfinite(uv)):
+                raise ValueError(f"joint {n!r}: position must be finite, got {v!r}")
+            out[i] = uv
+    return out
+
+
+def load_yaml(path: str | Path, names: Sequence[str]) -> FloatArray:
+    """``(N, 2)`` px from a YAML file holding ``{joints: {name: [u, v], ...}}`` (or the bare mapping)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"initial joints file not found: {p}")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"initial joints file {p} is not valid YAML: {exc}") from None
+    if not isinstance(data, Mapping):
+        raise ValueError(f"initial joints file {p} must hold a mapping {{joints: {{name: [u, v]}}}}")
+    try:
+        return from_mapping(data, names)
+    except ValueError as exc:
+        raise ValueError(f"initial joints file {p}: {exc}") from None
+
+
+# -- automatic initialisation at address ---------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class AddressTemplate:
+    """The mean address posture seen from one azimuth.
+
+    ``silhouette``: (h, w) bool body silhouette cropped to its bounding box; ``joints``: (N, 2) px of
+    the tracked joints relative to the box's top-left pixel, at the template's scale.
+    """
+
+    azimuth_deg: float
+    silhouette: BoolArray
+    joints: FloatArray
+
+
+@dataclass(frozen=True)
+class AddressFit:
+    """Result of :func:`fit_address`: ``uv`` (N, 2) px, the chosen template azimuth (deg), the IoU of
+    the fit in [0, 1] and the observed body box ``(x0, y0, x1, y1)`` px (inclusive)."""
+
+    uv: FloatArray
+    azimuth_deg: float
+    iou: float
+    box: tuple[int, int, int, int]
+
+
+def address_templates(
+    names: Sequence[str],
+    *,
+    width: int = 640,
+    height: int = 480,
+    focal_px: float | None = None,
+    distance_m: float = 3.6,
+    camera_height_m: float = 1.0,
+    azimuths_deg: Sequence[float] = DEFAULT_AZIMUTHS,
+    handedness: str = "right",
+) -> list[AddressTemplate]:
+    """Render the model's mean address posture from each azimuth (one template per azimuth).
+
+    The camera is a pinhole of the given size and focal length (default 0.94 width) at
+    ``distance_m`` and ``camera_height_m``, aimed at the hips; only the silhouette's shape and the
+    joints' place in it are kept, so these need only be roughly right.
+    """
+    # Imported here: the model and renderer are only needed for automatic initialisation.
+    from golf_tracking.core.body import body_model, ellipsoids
+    from golf_tracking.core.camera import PinholeCamera, standard_view
+    from golf_tracking.core.motion_model import load_default_model
+    from golf_tracking.core.render import Appearance, Ellipsoids, Renderer
+    from golf_tracking.core.skeleton import JOINT_INDEX, forward_kinematics
+
+    missing = [n for n in names if n not in JOINT_INDEX]
+    if missing:
+        raise ValueError(f"joints {missing} are not skeleton joints")
+    model = load_default_model("full_swing", handedness)
+    mu = model.key_time("address")
+    alpha = np.zeros(model.num_components)
+    root_p, root_r, joint_r = model.full_pose(alpha, np.asarray(mu))
+    pos, frames = forward_kinematics(model.skeleton, root_p, root_r, joint_r)
+    body = body_model(model.skeleton)
+    centers, rots, radii = ellipsoids(body, pos, frames)
+    hip_height = float(pos[JOINT_INDEX["pelvis"], 2])
+    cam = PinholeCamera.centered(width, height, focal_px if focal_px else 0.94 * width)
+    renderer = Renderer(cam)
+    blank = np.zeros((height, width, 3), np.uint8)
+    look = Appearance.uniform(len(centers))
+    idx = [JOINT_INDEX[n] for n in names]
+    out: list[AddressTemplate] = []
+    for az in azimuths_deg:
+        pose = standard_view(float(az), distance_m, camera_height_m, (0.0, 0.0, hip_height))
+        ell = Ellipsoids(pose.world_to_camera(centers), pose.rotate_to_camera(rots), radii)
+        mask = renderer.render(ell, look, blank).mask
+        box = _box(mask)
+        if box is None:
+            continue
+        x0, y0, x1, y1 = box
+        uv = cam.project(pose.world_to_camera(pos[idx]))
+        out.append(AddressTemplate(float(az), mask[y0:y1 + 1, x0:x1 + 1].copy(), uv - [x0, y0]))
+    if not out:
+        raise ValueError("the address posture is not visible from any template azimuth")
+    return out
+
+
+def _box(mask: BoolArray) -> tuple[int, int, int, int] | None:
+    ys, xs = np.nonzero(mask)
+    if not len(xs):
+        return None
+    return int(xs.min()), int(ys.min()), int(xs.max()), int(ys.max())
+
+
+def body_silhouette(mask: npt.NDArray[np.generic], shaft_px: int | None = None) -> BoolArray:
+    """The golfer's body in a foreground mask (H, W) (bool or 0/255): the club shaft removed by an
+    opening with a ``shaft_px`` disc, then the largest connected component.
+
+    ``shaft_px`` None: 3 % of the height of the largest component after a 3 px opening (the shaft is
+    about 2.5 % of the golfer's height wide near the ground in a face-on view), at least 5 px.
+    """
+    if mask.ndim != 2:
+        raise ValueError(f"mask must be (H, W), got shape {mask.shape}")
+    m = (np.asarray(mask) > 0).astype(np.uint8)
+    if shaft_px is None:
+        rough = _box(body_silhouette(m, 3))
+        if rough is None:
+            return np.zeros(mask.shape, bool)
+        shaft_px = max(5, int(round(0.03 * (rough[3] - rough[1] + 1))) | 1)
+    if shaft_px > 1:
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (shaft_px, shaft_px))
+        m = np.asarray(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n <= 1:
+        return np.zeros(mask.shape, bool)
+    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    out: BoolArray = labels == best
+    return out
+
+
+def fit_address(
+    mask: npt.NDArray[np.generic],
+    templates: Sequence[AddressTemplate],
+    *,
+    min_height_px: int = 40,
+    shift_frac: float = 0.15,
+    shaft_px: int | None = None,
+) -> AddressFit:
+    """Fit the address templates to a foreground mask (H, W); see the module docstring.
+
+    Each template is scaled to the observed body height and slid horizontally by up to ``shift_frac``
+    of the body width (vertically by a few px); the best IoU wins. Raises ValueError when there is
+    no usable silhouette (smaller than ``min_height_px``) or no template.
+    """
+    if not templates:
+        raise ValueError("fit_address needs at least one template")
+    body = body_silhouette(mask, shaft_px)
+    box = _box(body)
+    if box is None:
+        raise ValueError("no foreground silhouette in the mask")
+    x0, y0, x1, y1 = box
+    h = y1 - y0 + 1
+    w = x1 - x0 + 1
+    if h < min_height_px:
+        raise ValueError(f"silhouette is only {h} px tall (need >= {min_height_px})")
+    pad_x = int(np.ceil(shift_frac * w)) + 2
+    pad_y = 3
+    crop = body[max(y0 - pad_y, 0):y1 + pad_y + 1, max(x0 - pad_x, 0):x1 + pad_x + 1].astype(np.float32)
+    ox = x0 - max(x0 - pad_x, 0)
+    oy = y0 - max(y0 - pad_y, 0)
+    best: tuple[float, float, FloatArray] | None = None
+    for t in templates:
+        th, tw = t.silhouette.shape
+        s = h / th
+        nw = max(int(round(tw * s)), 1)
+        if nw + 2 >= crop.shape[1] + 2 * pad_x or nw > crop.shape[1]:
+            continue
+        tm = cv2.resize(t.silhouette.astype(np.float32), (nw, h), interpolation=cv2.INTER_AREA)
+        if tm.shape[0] > crop.shape[0]:
+            continue
+        # IoU for every placement: overlap by correlation; union = |A| + |B| - overlap.
+        inter = cv2.matchTemplate(crop, tm, cv2.TM_CCORR)
+        area_c = cv2.matchTemplate(crop, np.ones_like(tm), cv2.TM_CCORR)
+        total = float(body.sum())
+        outside = total - area_c  # observed pixels outside the template's window
+        iou = inter / (tm.sum() + area_c - inter + outside)
+        iy, ix = np.unravel_index(int(np.argmax(iou)), iou.shape)
+        score = float(iou[iy, ix])
+        if best is None or score > best[0]:
+            # Template placed with its top-left at crop (ix, iy); scale stretches x to the resized width.
+            sx = nw / tw
+            uv = (t.joints + 0.5) * [sx, s] - 0.5 + [x0 - ox + ix, y0 - oy + iy]
+            best = (score, t.azimuth_deg, uv)
+    if best is None:
+        raise ValueError("no template fits the silhouette's size")
+    return AddressFit(best[2], best[1], best[0], box)

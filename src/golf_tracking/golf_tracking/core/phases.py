@@ -1,0 +1,266 @@
+"""Swing phases (address, top of backswing, impact, finish) from the tracked club, as the swing unfolds,
+and the initial normalised swing time ``mu`` of every frame.
+
+The key postures are defined on the image trajectory of the hands (the club tracker's grip point) the
+way :mod:`golf_tracking.core.keyposes` defines them on mocap, so that image and model agree: with the
+hands' image height ``y = -v`` and speed ``s`` (px/s), both smoothed over ~50 ms,
+
+* impact: lowest hands within 0.1 s of the peak hand speed, where the shaft is back near its address
+  angle at high angular speed;
+* top: highest hands in the 1.5 s before impact (the shaft's rotation reverses there);
+* address: takeaway onset, the last frame before the backswing's fastest hands where ``s`` is below
+  5 % of the peak speed (the club is still behind the ball);
+* finish: slowest hands 0.25 .. 0.9 s after impact (the rotation stops).
+
+Streaming: :meth:`PhaseDetector.update` takes the final club estimates in frame order and returns the
+events it can decide. Impact is confirmed once the hands speed has fallen well below its peak and
+0.1 s has passed (address and top are emitted with it); finish 0.9 s after impact or at
+:meth:`PhaseDetector.finish_stream`. After a finish the detector re-arms for the next swing.
+
+``mu``: :func:`mu_from_keys` interpolates a monotone cubic (PCHIP) through the detected key postures'
+(frame time, model time) pairs. :meth:`PhaseDetector.mu_for` gives a frame's ``mu`` at the time its
+estimate is final: from the keys found so far, advanced at the nominal swing rate toward the next key
+(clamped below it) where the next key is not known yet.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import PchipInterpolator
+
+FloatArray = NDArray[np.float64]
+
+PHASES: tuple[str, ...] = ("address", "top", "impact", "finish")
+
+#: Default normalised model times of the key postures (address 0 and finish 1 by construction of the
+#: time warp; top and impact: the CMU subject-64 swings' mean). The node takes the shipped motion
+#: model's values when it has them.
+DEFAULT_KEY_TIMES: tuple[float, float, float, float] = (0.0, 0.45, 0.70, 1.0)
+
+
+@dataclass(frozen=True)
+class PhaseConfig:
+    """Parameters of :class:`PhaseDetector`. Speeds in image heights per second (scale-free)."""
+
+    key_times: tuple[float, float, float, float] = DEFAULT_KEY_TIMES
+    smooth_s: float = 0.05
+    impact_window_s: float = 0.1  # impact: lowest hands within this of the peak speed
+    top_window_s: float = 1.5
+    still_fraction: float = 0.05  # address: speed below this fraction of the peak
+    finish_window_s: tuple[float, float] = (0.25, 0.9)
+    min_peak_speed: float = 0.8  # image heights / s; slower motion is not a swing
+    confirm_drop: float = 0.6  # impact confirmed once the speed is below this fraction of the peak
+    min_drop: float = 0.12  # image heights the hands fall from the top to impact
+    nominal_swing_s: float = 2.0  # address -> finish, for mu before the next key is seen
+
+    def __post_init__(self) -> None:
+        kt = self.key_times
+        if len(kt) != 4 or not all(0.0 <= a < b <= 1.0 for a, b in zip(kt[:-1], kt[1:], strict=True)):
+            raise ValueError(f"key_times must be 4 increasing values in [0, 1], got {kt}")
+        lo, hi = self.finish_window_s
+        if not 0 < lo < hi:
+            raise ValueError(f"finish_window_s must be 0 < lo < hi, got {self.finish_window_s}")
+        for name in ("smooth_s", "impact_window_s", "top_window_s", "min_peak_speed", "nominal_swing_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"PhaseConfig.{name} must be > 0, got {getattr(self, name)}")
+        if not 0 < self.still_fraction < 1 or not 0 < self.confirm_drop < 1 or not 0 < self.min_drop < 1:
+            raise ValueError("still_fraction, confirm_drop and min_drop must be in (0, 1)")
+
+
+@dataclass(frozen=True)
+class PhaseDetection:
+    """A key posture: ``phase`` name, ``index`` / ``stamp_ns`` of the frame at the posture, and
+    ``detected_index`` / ``detected_stamp_ns`` of the frame whose processing decided it."""
+
+    phase: str
+    index: int
+    stamp_ns: int
+    detected_index: int
+    detected_stamp_ns: int
+
+
+def _smooth(x: FloatArray, width: int) -> FloatArray:
+    if width <= 1 or len(x) < 2:
+        return x
+    w = width | 1
+    pad = [(w // 2, w // 2)] + [(0, 0)] * (x.ndim - 1)
+    xp = np.pad(x, pad, mode="edge")
+    c = np.cumsum(xp, axis=0)
+    c = np.concatenate([np.zeros_like(c[:1]), c], axis=0)
+    return np.asarray((c[w:] - c[:-w]) / w)
+
+
+def _fill_gaps(x: FloatArray) -> FloatArray:
+    """Linear interpolation over NaN rows of (N, D); edges held."""
+    out = x.copy()
+    ok = np.all(np.isfinite(x), axis=1)
+    if not ok.any():
+        return out
+    idx = np.arange(len(x))
+    for d in range(x.shape[1]):
+        out[:, d] = np.interp(idx, idx[ok], x[ok, d])
+    return out
+
+
+class PhaseDetector:
+    """Streaming key-posture detector over final club estimates (see the module docstring).
+
+    ``fps``: frame rate (Hz); ``image_height``: px (speeds are normalised by it).
+    """
+
+    def __init__(self, fps: float, image_height: int, config: PhaseConfig | None = None):
+        if not (math.isfinite(fps) and fps > 0):
+            raise ValueError(f"fps must be positive, got {fps}")
+        if image_height < 1:
+            raise ValueError(f"image_height must be >= 1, got {image_height}")
+        self.config = config or PhaseConfig()
+        self.fps = float(fps)
+        self.height = int(image_height)
+        self._idx: list[int] = []
+        self._stamp: list[int] = []
+        self._hands: list[FloatArray] = []
+        self._start = 0  # history position where the current swing's search starts
+        self.keys: dict[str, PhaseDetection] = {}  # current swing
+        self.history: list[PhaseDetection] = []  # every event so far
+        self._takeaway: int | None = None  # provisional address (history position), for mu only
+
+    def _sec(self, t: float) -> int:
+        return max(1, int(round(t * self.fps)))
+
+    def update(self, index: int, stamp_ns: int, hands: FloatArray) -> list[PhaseDetection]:
+        """Add the final hands estimate ((2,) px, NaN if unknown) of frame ``index``; returns new events."""
+        self._idx.append(int(index))
+        self._stamp.append(int(stamp_ns))
+        self._hands.append(np.asarray(hands, dtype=np.float64).reshape(2))
+        return self._decide(final=False)
+
+    def finish_stream(self) -> list[PhaseDetection]:
+        """End of stream: decide what can still be decided (finish with a shorter window)."""
+        return self._decide(final=True)
+
+    def _series(self) -> tuple[FloatArray, FloatArray]:
+        h = _fill_gaps(np.array(self._hands[self._start:]))
+        win = max(1, int(round(self.config.smooth_s * self.fps)))
+        hs = _smooth(h, win)
+        if len(hs) < 2:
+            return hs, np.zeros(len(hs))
+        v = np.linalg.norm(np.gradient(hs, axis=0), axis=1) * self.fps / self.height
+        return hs, _smooth(v, win)
+
+    def _event(self, phase: str, pos: int) -> PhaseDetection:
+        p = self._start + pos
+        ev = PhaseDetection(phase, self._idx[p], self._stamp[p], self._idx[-1], self._stamp[-1])
+        self.keys[phase] = ev
+        self.history.append(ev)
+        return ev
+
+    def _decide(self, final: bool) -> list[PhaseDetection]:
+        cfg = self.config
+        n = len(self._idx) - self._start
+        if n < 4:
+            return []
+        hs, v = self._series()
+        if not np.all(np.isfinite(hs)):
+            return []
+        out: list[PhaseDetection] = []
+        if "impact" not in self.keys:
+            i_v = int(np.argmax(v))
+            peak = float(v[i_v])
+            if self._takeaway is None:
+                moving = np.nonzero(v > max(0.1 * cfg.min_peak_speed, 0.0))[0]
+                if moving.size:
+                    self._takeaway = max(0, int(moving[0]) - 1)
+            after = n - 1 - i_v
+            confirmed = (
+                peak >= cfg.min_peak_speed
+                and after >= self._sec(cfg.impact_window_s) + 1
+                and (v[-1] < cfg.confirm_drop * peak or final)
+            )
+            if not confirmed and not (final and peak >= cfg.min_peak_speed):
+                return out
+            height = -hs[:, 1]
+            w = self._sec(cfg.impact_window_s)
+            lo, hi = max(0, i_v - w), min(n, i_v + w + 1)
+            impact = lo + int(np.argmin(height[lo:hi]))
+            lo = max(0, impact - self._sec(cfg.top_window_s))
+            if impact - lo < 2:
+                return out
+            top = lo + int(np.argmax(height[lo:impact]))
+            if height[top] - height[impact] < cfg.min_drop * self.height:
+                # the fastest motion so far is not a downswing (no top above it yet)
+                return out
+            thr = cfg.still_fraction * peak
+            i_back = lo + int(np.argmax(v[lo:top])) if top > lo else lo
+            still = np.nonzero(v[:i_back] < thr)[0]
+            address = int(still[-1]) if still.size else 0
+            out += [self._event("address", address), self._event("top", top), self._event("impact", impact)]
+        if "impact" in self.keys and "finish" not in self.keys:
+            impact = self._abs(self.keys["impact"].index) - self._start
+            lo_s, hi_s = cfg.finish_window_s
+            lo = impact + self._sec(lo_s)
+            hi = impact + self._sec(hi_s) + 1
+            if n >= hi or (final and n > lo):
+                hi = min(hi, n)
+                finish = lo + int(np.argmin(v[lo:hi]))
+                out.append(self._event("finish", finish))
+                # re-arm for the next swing after this one's finish
+                self._start += finish + 1
+                self.keys = {}
+                self._takeaway = None
+        return out
+
+    def mu_for(self, index: int) -> float:
+        """Initial normalised time of frame ``index`` (already pushed) from what is known now."""
+        kt = self.config.key_times
+        if int(index) not in self._idx:
+            return float("nan")
+        p = len(self._idx) - 1 - self._idx[::-1].index(int(index))  # absolute history position
+        if p < self._start:  # a completed swing: all four keys known
+            swing = [ev for ev in self.history if ev.index <= self._idx[self._start - 1]][-4:]
+            pts = [(self._abs(ev.index), kt[PHASES.index(ev.phase)]) for ev in swing]
+        else:
+            pts = [(self._abs(self.keys[ph].index), kt[i]) for i, ph in enumerate(PHASES) if ph in self.keys]
+        if len(pts) >= 2 and p <= pts[-1][0]:
+            kf = np.array([q[0] for q in pts], dtype=np.float64)
+            km = np.array([q[1] for q in pts], dtype=np.float64)
+            return float(mu_from_keys(np.array([float(p)]), kf, km)[0])
+        if len(pts) == 4:
+            return float(kt[3])
+        # Advance from the last known key (or the takeaway onset) at the nominal rate, clamped below
+        # the next key's model time.
+        rate = 1.0 / (self.config.nominal_swing_s * self.fps)
+        if pts:
+            base_pos, base_mu = pts[-1]
+            nxt = kt[len(pts)]
+        elif self._takeaway is not None:
+            base_pos, base_mu, nxt = self._start + self._takeaway, kt[0], kt[1]
+        else:
+            return float(kt[0])
+        mu = base_mu + max(0, p - base_pos) * rate
+        return float(min(mu, base_mu + 0.98 * (nxt - base_mu)))
+
+    def _abs(self, index: int) -> int:
+        """Absolute history position of frame ``index`` (its latest occurrence)."""
+        return len(self._idx) - 1 - self._idx[::-1].index(int(index))
+
+
+def mu_from_keys(frames: FloatArray, key_frames: FloatArray, key_mu: FloatArray) -> FloatArray:
+    """Normalised time at ``frames`` (any float frame numbers) by monotone cubic (PCHIP) interpolation
+    through ``(key_frames, key_mu)`` (increasing); clamped to the first/last key outside."""
+    kf = np.asarray(key_frames, dtype=np.float64)
+    km = np.asarray(key_mu, dtype=np.float64)
+    f = np.asarray(frames, dtype=np.float64)
+    if kf.ndim != 1 or kf.shape != km.shape or len(kf) < 1:
+        raise ValueError("key_frames and key_mu must be 1-D of equal length >= 1")
+    if len(kf) == 1:
+        return np.full(f.shape, km[0])
+    if np.any(np.diff(kf) <= 0):
+        raise ValueError(f"key frames must be strictly increasing, got {kf}")
+    if len(kf) == 2:
+        return np.asarray(np.interp(f, kf, km))
+    out = PchipInterpolator(kf, km, extrapolate=False)(np.clip(f, kf[0], kf[-1]))
+    return np.asarray(out)

@@ -1,0 +1,40 @@
+"""Call every evaluator in golf_tracking.evaluation.EVALUATORS and merge their flat metric dicts."""
+
+from __future__ import annotations
+
+import importlib
+import math
+from collections.abc import Sequence
+
+from golf_tracking.evaluation import EVALUATORS
+from golf_tracking.evaluation.data import RunData, TruthData
+
+
+class EvaluationError(RuntimeError):
+    """An evaluator failed or returned something that is not a flat {str: float} dict."""
+
+
+def evaluate(run: RunData, truth: TruthData,
+             evaluators: Sequence[str] | None = None) -> dict[str, float | None]:
+    """Merged metrics of all evaluators; NaN / inf become None (JSON null). Keys must not collide."""
+    merged: dict[str, float | None] = {}
+    owner: dict[str, str] = {}
+    for name in (EVALUATORS if evaluators is None else evaluators):
+        mod = importlib.import_module(f"golf_tracking.evaluation.{name}")
+        try:
+            out = mod.evaluate(run, truth)
+        except Exception as exc:
+            raise EvaluationError(f"evaluator {name} failed: {type(exc).__name__}: {exc}") from exc
+        if not isinstance(out, dict):
+            raise EvaluationError(f"evaluator {name} returned {type(out).__name__}, not a dict")
+        for k, v in out.items():
+            if k in owner:
+                raise EvaluationError(f"metric {k!r} reported by both {owner[k]} and {name}")
+            try:
+                f = float(v)
+            except (TypeError, ValueError):
+                raise EvaluationError(f"evaluator {name}: metric {k!r} = {v!r} is not a "
+                                      "number") from None
+            merged[k] = f if math.isfinite(f) else None
+            owner[k] = name
+    return merged

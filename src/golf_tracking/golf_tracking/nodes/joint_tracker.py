@@ -1,0 +1,334 @@
+"""joint_tracker: 2-D head, knee and ankle tracks from the WSL appearance tracker.
+
+Subscribes the camera images (``/camera/image_raw``), the foreground mask (``/golf/foreground_mask``,
+for automatic initialisation only), the background plate (``/camera/background``, to keep static scene
+data out of the patches), the camera info (template focal length) and ``/golf/joints_2d_init``
+(keypoints table of initial positions, the "mouse clicks"). Publishes ``/golf/joints_2d``: exactly one
+keypoints message per image, stamped with the image's stamp; a joint that is lost or not initialised
+has NaN u/v and confidence 0.
+
+Initialisation, first available wins: the ``initial_uv`` parameter, the ``init_file`` YAML file, an
+init-topic message (applied to the next image; also re-initialises a running track), else the mean
+address posture fitted to the mask of the same stamp (:func:`golf_tracking.core.joint_init.fit_address`).
+While waiting for a mask the node buffers up to ``max_pending`` images; images before the
+initialisation frame get an all-NaN message, so the one-message-per-image rule holds.
+
+The tracking itself is :class:`golf_tracking.core.wsl.MultiJointTracker`; this node converts
+messages, holds the initialisation logic and publishes diagnostics.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from rcl_interfaces.msg import ParameterType
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from golf_msgs_py import contract
+from golf_msgs_py.convert import keypoints_to_msg, msg_to_intrinsics, msg_to_keypoints, stamp_to_ns
+from golf_msgs_py.image import bgr_from_image, image_to_array
+from golf_msgs_py.qos import profile, qos_for
+from golf_msgs_py.types import Keypoints
+from golf_tracking.core import joint_init
+from golf_tracking.core.wsl import MultiJointTracker, WSLConfig
+from golf_tracking.core.wsl_filters import FilterBankConfig
+from golf_tracking.nodes.common import STRING_ARRAY, Diagnostics, declare_param, run_node
+
+#: Initial positions topic (keypoints table, same convention as /golf/joints_2d).
+INIT_TOPIC = "/golf/joints_2d_init"
+
+
+@dataclass(frozen=True)
+class JointTrackerConfig:
+    """Validated node settings."""
+
+    joints: tuple[str, ...]
+    initial_uv: tuple[float, ...]
+    init_file: str
+    auto_init: bool
+    init_min_iou: float
+    offline: bool
+    use_background: bool
+    max_pending: int
+    scale_with_image: bool
+    wsl: WSLConfig
+
+
+class JointTrackerNode(Node):
+    """See the module docstring."""
+
+    def __init__(self, *, context: Context | None = None,
+                 parameter_overrides: list[Parameter] | None = None) -> None:
+        super().__init__("joint_tracker", context=context, parameter_overrides=parameter_overrides)
+        self.cfg = self._read_params()
+        c = self.cfg
+        self.tracker: MultiJointTracker | None = None
+        self._explicit: np.ndarray | None = None
+        if c.initial_uv:
+            self._explicit = joint_init.parse_flat(c.initial_uv, c.joints)
+            self._init_source = "parameter"
+        elif c.init_file:
+            self._explicit = joint_init.load_yaml(c.init_file, c.joints)
+            self._init_source = "file"
+        else:
+            self._init_source = ""
+        self._templates: list[joint_init.AddressTemplate] | None = None
+        self._focal: float | None = None
+        self._pending: dict[int, tuple[np.ndarray, str]] = {}  # stamp -> (BGR image, frame id)
+        self._masks: dict[int, np.ndarray] = {}
+        self._shape: tuple[int, int] | None = None
+        self._bg_pending: np.ndarray | None = None
+        self.frames_published = 0
+
+        self._pub = self.create_publisher(JointState, contract.JOINTS_2D_TOPIC.name,
+                                          qos_for(contract.JOINTS_2D_TOPIC))
+        self.diag = Diagnostics(self)
+        self.diag.set("init_source", self._init_source or "waiting")
+        self.create_subscription(Image, contract.IMAGE.name, self._on_image,
+                                 qos_for(contract.IMAGE, offline=c.offline))
+        self.create_subscription(JointState, INIT_TOPIC, self._on_init,
+                                 profile(contract.QosProfile.RESULT))
+        self.create_subscription(CameraInfo, contract.CAMERA_INFO.name, self._on_info,
+                                 qos_for(contract.CAMERA_INFO))
+        if c.auto_init:
+            self.create_subscription(Image, contract.FOREGROUND_MASK.name, self._on_mask,
+                                     qos_for(contract.FOREGROUND_MASK))
+        if c.use_background:
+            self.create_subscription(Image, contract.BACKGROUND.name, self._on_background,
+                                     qos_for(contract.BACKGROUND))
+
+    # -- parameters ------------------------------------------------------------------------------------
+    def _read_params(self) -> JointTrackerConfig:
+        d = declare_param
+        joints = tuple(d(self, "joints", list(contract.JOINTS_2D), "Joint names to track, in output "
+                         "order (skeleton joint names)", param_type=STRING_ARRAY, read_only=True))
+        if not joints or len(set(joints)) != len(joints):
+            raise ValueError(f"parameter 'joints' must be unique non-empty names, got {list(joints)}")
+        initial = d(self, "initial_uv", [], "Initial positions u0, v0, u1, v1, ... px in 'joints' "
+                    "order (empty = not given)", param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                    read_only=True)
+        initial_t = tuple(float(v) for v in initial)
+        if initial_t and len(initial_t) != 2 * len(joints):
+            raise ValueError(f"parameter 'initial_uv' needs {2 * len(joints)} values (u, v per joint "
+                             f"of {list(joints)}), got {len(initial_t)}")
+        init_file = d(self, "init_file", "", "YAML file {joints: {name: [u, v]}} of initial positions "
+                      "px ('' = none)", read_only=True)
+        auto = d(self, "auto_init", True, "Without explicit initial positions, fit the mean address "
+                 "posture to the foreground mask", read_only=True)
+        min_iou = d(self, "init_min_iou", 0.6, "Smallest silhouette IoU accepted by the automatic "
+                    "initialisation", float_range=(0.0, 1.0, 0.0))
+        offline = d(self, "offline", False, "Reliable image QoS (bag replay)", read_only=True)
+        use_bg = d(self, "use_background", True, "Ignore patch data matching the background plate",
+                   read_only=True)
+        pending = d(self, "max_pending", 2, "Images buffered while waiting for the mask of the "
+                    "initialisation frame (keep below the player's max_lead)",
+                    int_range=(1, 1000, 1), read_only=True)
+        scale = d(self, "scale_with_image", True, "Pixel sizes below are for 480-line images; scale "
+                  "them by image height / 480 (patch, wavelength, margins)", read_only=True)
+        wsl = WSLConfig(
+            patch_radius_px=d(self, "patch_radius_px", 12, "Half side of the tracked patch, px",
+                              int_range=(4, 64, 1), read_only=True),
+            n_levels=d(self, "pyramid_levels", 2, "Coarse-to-fine pyramid levels",
+                       int_range=(1, 4, 1), read_only=True),
+            filters=FilterBankConfig(
+                wavelength_px=d(self, "wavelength_px", 8.0, "Quadrature filter wavelength, px",
+                                float_range=(3.0, 64.0, 0.0), read_only=True),
+                n_orientations=d(self, "orientations", 4, "Quadrature filter orientations",
+                                 int_range=(1, 16, 1), read_only=True)),
+            iterations=d(self, "iterations", 4, "Gauss-Newton iterations per pyramid level",
+                         int_range=(1, 50, 1), read_only=True),
+            search_margin_px=d(self, "search_margin_px", 16, "Largest unpredicted motion per frame "
+                               "the coarse level covers, px", int_range=(0, 128, 1), read_only=True),
+            forgetting=d(self, "forgetting", 0.05, "Online EM forgetting factor alpha per frame",
+                         float_range=(0.001, 0.5, 0.0), read_only=True),
+            lost_frames=d(self, "lost_frames", 6, "Frames of collapsed likelihood before a joint is "
+                          "flagged lost", int_range=(1, 1000, 1), read_only=True),
+            reacquire_radius_px=d(self, "reacquire_radius_px", 24, "Search radius around the last "
+                                  "good position for re-acquisition, px", int_range=(1, 256, 1),
+                                  read_only=True),
+        )
+        return JointTrackerConfig(joints, initial_t, init_file, auto, min_iou, offline, use_bg,
+                                  pending, scale, wsl)
+
+    # -- callbacks ---------------------------------------------------------------------------------------
+    def _on_info(self, msg: CameraInfo) -> None:
+        try:
+            self._focal = float(msg_to_intrinsics(msg).fx)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring camera info: {exc}")
+
+    def _on_background(self, msg: Image) -> None:
+        try:
+            bg = bgr_from_image(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring background plate: {exc}")
+            return
+        self._bg_pending = bg
+        self._apply_background()
+
+    def _apply_background(self) -> None:
+        bg = self._bg_pending
+        if bg is None or self._shape is None or self.tracker is None:
+            return
+        if bg.shape[:2] != self._shape:
+            self.get_logger().warning(f"background {bg.shape[:2]} does not match images {self._shape}; "
+                                      "not used")
+        else:
+            self.tracker.tracker.set_background(bg)
+        self._bg_pending = None
+
+    def _on_init(self, msg: JointState) -> None:
+        try:
+            kp = msg_to_keypoints(msg)
+            table = {n: kp.uv[i].tolist() for i, n in enumerate(kp.names) if np.all(np.isfinite(kp.uv[i]))}
+            self._explicit = joint_init.from_mapping(table, self.cfg.joints)
+        except ValueError as exc:
+            self.get_logger().error(f"ignoring {INIT_TOPIC} message: {exc}")
+            return
+        self._init_source = "topic"
+
+    @property
+    def tracking(self) -> bool:
+        """True once the joints have been initialised."""
+        return self.tracker is not None and self.tracker.initialized
+
+    def _on_mask(self, msg: Image) -> None:
+        if self.tracking:
+            return
+        stamp = stamp_to_ns(msg.header.stamp)
+        try:
+            self._masks[stamp] = image_to_array(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring mask: {exc}")
+            return
+        while len(self._masks) > 2 * self.cfg.max_pending:
+            del self._masks[min(self._masks)]
+        if stamp in self._pending:
+            self._try_auto_init(stamp)
+
+    def _on_image(self, msg: Image) -> None:
+        t0 = time.perf_counter()
+        stamp = stamp_to_ns(msg.header.stamp)
+        frame_id = msg.header.frame_id or contract.CAMERA_FRAME
+        try:
+            image = bgr_from_image(msg)
+        except ValueError as exc:
+            self.get_logger().error(f"image {stamp}: {exc}")
+            self._publish_empty(stamp, frame_id)
+            return
+        if self._shape is None:
+            self._shape = image.shape[:2]
+            self.tracker = MultiJointTracker(self.cfg.joints, self._wsl_for(self._shape[0]))
+            self._apply_background()
+        elif image.shape[:2] != self._shape:
+            self.get_logger().error(f"image {stamp}: size {image.shape[:2]} differs from {self._shape}")
+            self._publish_empty(stamp, frame_id)
+            return
+        if self._explicit is not None:
+            self._initialize(image, self._explicit, stamp, frame_id, self._init_source, 1.0)
+            self._explicit = None
+        elif self.tracking:
+            self._track(image, stamp, frame_id)
+        elif self.cfg.auto_init:
+            self._pending[stamp] = (image, frame_id)
+            if stamp in self._masks:
+                self._try_auto_init(stamp)
+            while len(self._pending) > self.cfg.max_pending:
+                old = min(self._pending)
+                self._publish_empty(old, self._pending.pop(old)[1])
+        else:
+            self._publish_empty(stamp, frame_id)
+        self.diag.record(time.perf_counter() - t0, stamp)
+
+    def _wsl_for(self, height: int) -> WSLConfig:
+        """The tracker settings for images ``height`` px tall (see ``scale_with_image``)."""
+        w = self.cfg.wsl
+        if not self.cfg.scale_with_image or height == 480:
+            return w
+        s = height / 480.0
+        r = max(int(round(w.patch_radius_px * s)), 2 << (w.n_levels - 1), 4)
+        lam = min(max(w.filters.wavelength_px * s, 4.0), 64.0)
+        return replace(w, patch_radius_px=r, filters=replace(w.filters, wavelength_px=lam),
+                       search_margin_px=int(round(w.search_margin_px * s)),
+                       reacquire_radius_px=max(int(round(w.reacquire_radius_px * s)), 1))
+
+    # -- work --------------------------------------------------------------------------------------------
+    def _publish(self, stamp: int, frame_id: str, uv: np.ndarray, conf: np.ndarray) -> None:
+        kp = Keypoints(stamp, frame_id, self.cfg.joints, uv, conf)
+        self._pub.publish(keypoints_to_msg(kp))
+        self.frames_published += 1
+
+    def _publish_empty(self, stamp: int, frame_id: str) -> None:
+        n = len(self.cfg.joints)
+        self._publish(stamp, frame_id, np.full((n, 2), np.nan), np.zeros(n))
+
+    def _initialize(self, image: np.ndarray, uv: np.ndarray, stamp: int, frame_id: str, source: str,
+                    confidence: float) -> None:
+        assert self.tracker is not None  # created with the first image
+        try:
+            self.tracker.initialize(image, uv)
+        except ValueError as exc:
+            self.get_logger().error(f"initialisation ({source}) rejected: {exc}")
+            self._publish_empty(stamp, frame_id)
+            return
+        given = np.all(np.isfinite(uv), axis=1)
+        self._publish(stamp, frame_id, np.where(given[:, None], uv, np.nan),
+                      np.where(given, confidence, 0.0))
+        self.diag.set("init_source", source)
+        self.diag.set("init_stamp_ns", str(stamp))
+        self.get_logger().info(f"joints initialised from {source} at stamp {stamp}")
+
+    def _track(self, image: np.ndarray, stamp: int, frame_id: str) -> None:
+        assert self.tracker is not None
+        obs = self.tracker.step(image)
+        self._publish(stamp, frame_id, obs.uv, obs.confidence)
+        self.diag.set("lost_joints", float(obs.lost.sum()))
+        self.diag.set("mean_confidence", float(obs.confidence.mean()))
+
+    def _try_auto_init(self, stamp: int) -> None:
+        image, frame_id = self._pending[stamp]
+        mask = self._masks.pop(stamp)
+        try:
+            if self._templates is None:
+                h, w = image.shape[:2]
+                self._templates = joint_init.address_templates(self.cfg.joints, width=w, height=h,
+                                                               focal_px=self._focal)
+            fit = joint_init.fit_address(mask, self._templates)
+        except (ValueError, FileNotFoundError) as exc:
+            self.get_logger().warning(f"automatic initialisation at {stamp} failed: {exc}")
+            fit = None
+        if fit is None or fit.iou < self.cfg.init_min_iou:
+            if fit is not None:
+                self.get_logger().warning(f"address fit at {stamp} too poor (IoU {fit.iou:.2f})")
+            self._publish_empty(stamp, self._pending.pop(stamp)[1])
+            return
+        for old in sorted(s for s in self._pending if s < stamp):
+            self._publish_empty(old, self._pending.pop(old)[1])
+        self._pending.pop(stamp)
+        self._initialize(image, fit.uv, stamp, frame_id, f"address fit (azimuth {fit.azimuth_deg:g} deg)",
+                         fit.iou)
+        self.diag.set("init_iou", fit.iou)
+        for later in sorted(self._pending):
+            img, fid = self._pending.pop(later)
+            self._track(img, later, fid)
+        self._masks.clear()
+
+    def destroy_node(self) -> Any:
+        # Whatever is still waiting for a mask gets its (empty) message: one per image, always.
+        for stamp in sorted(self._pending):
+            self._publish_empty(stamp, self._pending.pop(stamp)[1])
+        self.diag.publish()
+        return super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(JointTrackerNode, args)
+
+if __name__ == "__main__":
+    raise SystemExit(main())

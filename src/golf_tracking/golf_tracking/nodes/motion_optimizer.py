@@ -1,0 +1,281 @@
+"""motion_optimizer: sliding-window least-squares fit of the PCA motion model to each frame.
+
+Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /golf/foreground_mask,
+/golf/joints_2d, /golf/club, /golf/mu_init. Inputs of one frame are joined by exact header stamp
+(:mod:`golf_tracking.core.sync`); a frame waits at most ``sync_wait_s`` for the inputs named in
+``wait_for`` and is then fitted with what arrived (a missing mask drops the silhouette terms, missing
+joints the joint term).
+
+Publishes per input image, stamped with its stamp: /golf/joint_states (exactly one per image, NaN when the
+frame could not be fitted), /golf/root_pose, /golf/joints_3d (camera_optical, skeleton joint order),
+/golf/markers (skeleton, ellipsoids, club; camera_optical), /golf/model_state (alpha_i, mu, scale,
+focal_px), /golf/residuals (weighted residual norm per term), and /diagnostics.
+
+The fit itself is :class:`golf_tracking.core.motion_fit.MotionFitter`; this node only converts.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from rcl_interfaces.msg import ParameterType
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from golf_msgs_py import contract
+from golf_msgs_py.convert import (
+    joint_angles_to_msg,
+    markers_from_body,
+    msg_to_intrinsics,
+    msg_to_keypoints,
+    msg_to_scalars,
+    points3d_to_msg,
+    pose_to_msg,
+    rotation_to_quaternion,
+    scalars_to_msg,
+    stamp_to_ns,
+)
+from golf_msgs_py.image import bgr_from_image, image_to_array
+from golf_msgs_py.qos import qos_for
+from golf_msgs_py.typestore import msg_class
+from golf_msgs_py.types import JointAngles, NamedScalars, Points3D, Pose
+from golf_tracking.core.camera import PinholeCamera
+from golf_tracking.core.motion_fit import (
+    FitConfig,
+    FrameInput,
+    FrameResult,
+    MotionFitter,
+    default_poser,
+    default_table,
+)
+from golf_tracking.core.objective import TERMS, ObjectiveWeights
+from golf_tracking.core.solver import SolverConfig
+from golf_tracking.core.sync import StampSync, SyncConfig, SyncedFrame
+from golf_tracking.nodes.common import STRING_ARRAY, Diagnostics, declare_param, run_node
+
+INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init")
+_TOPIC_OF = {
+    "image": contract.IMAGE,
+    "mask": contract.FOREGROUND_MASK,
+    "joints_2d": contract.JOINTS_2D_TOPIC,
+    "club": contract.CLUB,
+    "mu_init": contract.MU_INIT,
+}
+
+
+class MotionOptimizerNode(Node):
+    """Thin ROS wrapper around :class:`MotionFitter`; see the module docstring."""
+
+    def __init__(self, *, context: Context | None = None,
+                 parameter_overrides: list[Parameter] | None = None) -> None:
+        super().__init__("motion_optimizer", context=context, parameter_overrides=parameter_overrides)
+        p = self._declare()
+        self.fit_config = p["fit"]
+        self.offline: bool = p["offline"]
+        self.poser = default_poser()
+        self.table = default_table(self.poser)
+        self.fitter: MotionFitter | None = None
+        self.camera: PinholeCamera | None = None
+        wait_for = tuple(p["wait_for"])
+        self.sync = StampSync(SyncConfig("image", wait_for, wait_ns=int(p["sync_wait_s"] * 1e9),
+                                         max_pending=p["max_pending"]))
+        self._mu_cache: dict[int, float] = {}
+        self.diag = Diagnostics(self)
+        self.frames_out = 0
+        self.failures = 0
+
+        self._pub_js = self._pub(contract.JOINT_STATES)
+        self._pub_root = self._pub(contract.ROOT_POSE)
+        self._pub_j3 = self._pub(contract.JOINTS_3D)
+        self._pub_markers = self._pub(contract.MARKERS)
+        self._pub_state = self._pub(contract.MODEL_STATE)
+        self._pub_res = self._pub(contract.RESIDUALS)
+        for key, topic in _TOPIC_OF.items():
+            self.create_subscription(msg_class(topic.msgtype), topic.name, self._input_cb(key),
+                                     qos_for(topic, offline=self.offline))
+        self.create_subscription(msg_class(contract.CAMERA_INFO.msgtype), contract.CAMERA_INFO.name,
+                                 self._camera_cb, qos_for(contract.CAMERA_INFO))
+        self.create_timer(0.02, self._poll)
+
+    # -- parameters -------------------------------------------------------------------------------
+    def _declare(self) -> dict[str, Any]:
+        d = declare_param
+        offline = d(self, "offline", False, "Reliable QoS on the image topic (lossless offline runs)",
+                    read_only=True)
+        window = d(self, "window", 3, "Frames per sliding window (f)", int_range=(1, 10, 1), read_only=True)
+        samples = d(self, "silhouette_samples", 80, "Foreground samples per frame for the silhouette term",
+                    int_range=(0, 2000, 1))
+        corr = d(self, "correspondence_points", 40, "Most point correspondences per frame pair (0 = off)",
+                 int_range=(0, 500, 1))
+        refine_scale = d(self, "refine_scale", True, "Estimate a global body scale over the first windows")
+        refine_focal = d(self, "refine_focal", False, "Estimate a focal-length factor over the first windows")
+        refine_windows = d(self, "refine_windows", 12, "Windows over which scale/focal are refined",
+                           int_range=(0, 10000, 1))
+        scale_guess = d(self, "scale_guess", 1.0, "Body size relative to the model skeleton (1.70 m)",
+                        float_range=(0.5, 2.0, 0.0))
+        init_yaws = d(self, "init_yaws", 8, "Root orientations tried at initialisation", int_range=(1, 72, 1))
+        root = d(self, "root_override", [0.0] * 0, "Initial root pose [x, y, z (m), rx, ry, rz (rad)] in "
+                 "camera_optical instead of the silhouette guess; empty = automatic",
+                 param_type=ParameterType.PARAMETER_DOUBLE_ARRAY)
+        default_mu = d(self, "default_mu", 0.0, "Normalised time of the first frame when no mu_init arrived",
+                       float_range=(0.0, 1.0, 0.0))
+        max_nfev = d(self, "max_nfev", 2, "Residual evaluations (trust-region iterations) per window", int_range=(1, 1000, 1))
+        w = {name: d(self, f"weight_{name}", 1.0, f"Weight of the {name} term (0 = off)",
+                     float_range=(0.0, 1000.0, 0.0))
+             for name in ("silhouette", "outside", "joints", "correspondences")}
+        wait_for = d(self, "wait_for", ["mask", "joints_2d", "club"],
+                     "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)", param_type=STRING_ARRAY)
+        sync_wait = d(self, "sync_wait_s", 1.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0))
+        max_pending = d(self, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
+        bad = [k for k in wait_for if k not in INPUT_KEYS]
+        if bad:
+            raise ValueError(f"parameter 'wait_for': unknown inputs {bad}; allowed {INPUT_KEYS}")
+        if len(root) not in (0, 6):
+            raise ValueError(f"parameter 'root_override' must have 0 or 6 values, got {len(root)}")
+        fit = FitConfig(
+            window=window, silhouette_samples=samples, refine_scale=refine_scale, refine_focal=refine_focal,
+            refine_windows=refine_windows, scale_guess=scale_guess, init_yaws=init_yaws, default_mu=default_mu,
+            root_override=tuple(float(v) for v in root) if root else None,
+            weights=ObjectiveWeights(**w),
+            solver=SolverConfig(max_nfev=max_nfev),
+        )
+        fit = fit.with_matching(corr)
+        return {"offline": offline, "fit": fit, "wait_for": wait_for, "sync_wait_s": sync_wait,
+                "max_pending": max_pending}
+
+    def _pub(self, topic: contract.Topic) -> Any:
+        return self.create_publisher(msg_class(topic.msgtype), topic.name, qos_for(topic))
+
+    # -- inputs -----------------------------------------------------------------------------------
+    def _camera_cb(self, msg: Any) -> None:
+        try:
+            k = msg_to_intrinsics(msg)
+            cam = PinholeCamera(k.fx, k.fy, k.cx, k.cy, k.width, k.height)
+        except ValueError as exc:
+            self.diag.status(2, f"bad camera_info: {exc}")
+            self.get_logger().error(f"bad camera_info: {exc}")
+            return
+        if self.camera is None or cam != self.camera:
+            self.camera = cam
+            self.fitter = MotionFitter(self.poser, cam, self.table, self.fit_config)
+
+    def _input_cb(self, key: str) -> Any:
+        def cb(msg: Any) -> None:
+            stamp = stamp_to_ns(msg.header.stamp)
+            if key == "mu_init":
+                self._store_mu(stamp, msg)
+                if "mu_init" not in self.sync.config.expected:
+                    return
+            for frame in self.sync.add(key, stamp, msg, time.monotonic_ns()):
+                self._process(frame)
+        return cb
+
+    def _store_mu(self, stamp: int, msg: Any) -> None:
+        try:
+            mu = msg_to_scalars(msg).as_dict().get("mu", float("nan"))
+        except ValueError:
+            mu = float("nan")
+        self._mu_cache[stamp] = float(mu)
+        if len(self._mu_cache) > 256:
+            for s in sorted(self._mu_cache)[:-128]:
+                del self._mu_cache[s]
+
+    def _poll(self) -> None:
+        for frame in self.sync.poll(time.monotonic_ns()):
+            self._process(frame)
+
+    def flush(self) -> None:
+        """Fit every frame still waiting (end of stream)."""
+        for frame in self.sync.flush():
+            self._process(frame)
+
+    # -- per frame --------------------------------------------------------------------------------
+    def _frame_input(self, frame: SyncedFrame, camera: PinholeCamera) -> FrameInput:
+        stamp = frame.stamp_ns
+        image = bgr_from_image(frame.get("image"))
+        if image.shape[:2] != (camera.height, camera.width):
+            raise ValueError(f"image is {image.shape[1]}x{image.shape[0]} but camera_info says "
+                             f"{camera.width}x{camera.height}")
+        mask = None
+        if frame.get("mask") is not None:
+            m = image_to_array(frame.get("mask"))
+            if m.shape[:2] != image.shape[:2]:
+                raise ValueError(f"mask is {m.shape[1]}x{m.shape[0]}, image {image.shape[1]}x{image.shape[0]}")
+            mask = (m if m.ndim == 2 else m[..., 0]) > 127
+        q = len(self.table.names)
+        uv = np.full((q, 2), np.nan)
+        conf = np.zeros(q)
+        club_px = None
+        for key in ("joints_2d", "club"):
+            if frame.get(key) is None:
+                continue
+            kp = msg_to_keypoints(frame.get(key))
+            for i, name in enumerate(kp.names):
+                if name in self.table.names:
+                    j = self.table.names.index(name)
+                    uv[j], conf[j] = kp.uv[i], kp.confidence[i]
+            if key == "club" and "hands" in kp.names and "club_head" in kp.names:
+                club_px = np.stack([kp.get("hands")[0], kp.get("club_head")[0]])
+        return FrameInput(stamp, image, mask, uv, conf, club_px, self._mu_cache.get(stamp, float("nan")))
+
+    def _process(self, frame: SyncedFrame) -> None:
+        t0 = time.perf_counter()
+        stamp = frame.stamp_ns
+        result: FrameResult | None = None
+        try:
+            if self.camera is None or self.fitter is None:
+                raise ValueError("no /camera/camera_info received yet")
+            result = self.fitter.process(self._frame_input(frame, self.camera))
+            if not np.isfinite(result.joints).all():
+                raise ValueError("fit diverged (non-finite joints)")
+            self.diag.status(0, "ok" if frame.complete else "fitted with missing inputs")
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            self.failures += 1
+            self.diag.status(1, f"frame {stamp}: {exc}")
+            self.get_logger().warning(f"frame {stamp} not fitted: {exc}")
+            if self.fitter is not None:
+                self.fitter.reset()
+            result = None
+        self._publish(stamp, result)
+        self.diag.set("failures", float(self.failures))
+        self.diag.set("incomplete_frames", float(self.sync.stats.released_incomplete))
+        if result is not None:
+            self.diag.set("cost", result.cost)
+            self.diag.set("nfev", float(result.nfev))
+            self.diag.set("scale", result.scale)
+        self.diag.record(time.perf_counter() - t0, stamp)
+
+    def _publish(self, stamp: int, r: FrameResult | None) -> None:
+        names = self.poser.angle_names
+        if r is None:
+            self._pub_js.publish(joint_angles_to_msg(JointAngles(stamp, contract.GOLFER_FRAME, names,
+                                                                 np.full(len(names), np.nan))))
+            self.frames_out += 1
+            return
+        cam = contract.CAMERA_FRAME
+        self._pub_js.publish(joint_angles_to_msg(JointAngles(stamp, contract.GOLFER_FRAME, names,
+                                                             self.poser.joint_state(r.alpha, r.mu)[1])))
+        self.frames_out += 1
+        self._pub_root.publish(pose_to_msg(Pose(stamp, cam, r.root_position,
+                                                rotation_to_quaternion(r.root_rotation))))
+        self._pub_j3.publish(points3d_to_msg(Points3D(stamp, cam, r.joints,
+                                                      rotation_to_quaternion(r.joint_frames))))
+        self._pub_markers.publish(markers_from_body(stamp, cam, r.joints, self.poser.bones, r.body.centers,
+                                                    r.body.rotations, r.body.radii, r.club))
+        state_names = tuple(f"alpha_{i}" for i in range(len(r.alpha))) + ("mu", "scale", "focal_px")
+        self._pub_state.publish(scalars_to_msg(NamedScalars(
+            stamp, cam, state_names, np.concatenate([r.alpha, [r.mu, r.scale, r.focal_px]]))))
+        res_names = TERMS + ("total",)
+        self._pub_res.publish(scalars_to_msg(NamedScalars(
+            stamp, cam, res_names, np.array([r.terms.get(k, 0.0) for k in res_names]))))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(MotionOptimizerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,36 @@
+"""The launch file parses and names exactly the nodes that exist as console scripts."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+from golf_tracking.graph import GRAPH_NODES
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCH = ROOT / "src/golf_tracking/launch/golf_pipeline.launch.py"
+
+
+def _graph_table() -> list[tuple[str, str]]:
+    tree = ast.parse(LAUNCH.read_text())  # launch / launch_ros exist only on a real ROS install
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "GRAPH":
+            return [tuple(e) for e in ast.literal_eval(node.value)]  # type: ignore[misc]
+    raise AssertionError("GRAPH table not found")
+
+
+def test_launch_parses_and_matches_setup() -> None:
+    tree = ast.parse(LAUNCH.read_text())
+    names = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    assert "generate_launch_description" in names
+    setup = (ROOT / "src/golf_tracking/setup.py").read_text()
+    for exe, topic in _graph_table():
+        assert f'"{exe}"' in setup
+        assert topic.startswith("/golf/")
+
+
+def test_graph_nodes_are_in_launch() -> None:
+    table = dict(_graph_table())
+    for row in GRAPH_NODES:
+        exe = row.module.rsplit(".", 1)[-1]
+        assert table.get(exe) == row.per_frame_topic, f"{exe} missing or different in the launch file"

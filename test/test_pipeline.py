@@ -1,0 +1,150 @@
+"""golf-swing track's engine: lossless, deterministic runs of a graph in one process and in several."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from bagfixtures import frame, image_stamp, make_bag
+
+from golf_msgs_py import contract
+from golf_msgs_py.convert import msg_to_keypoints, stamp_to_ns
+from golf_msgs_py.image import image_to_array
+from golf_tracking import swing_json
+from golf_tracking.bagio import BagError, BagReader
+from golf_tracking.graph import GraphNode
+from golf_tracking.pipeline import PipelineError, run_graph
+
+pytestmark = pytest.mark.dds
+HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE))
+FAKE = [GraphNode("fake_nodes", "FakeMaskNode", contract.FOREGROUND_MASK.name)]
+
+
+def _check_fake_outputs(result: Path, n: int) -> None:
+    from fake_nodes import expected_outputs
+
+    with BagReader(result) as r:
+        masks = r.read(contract.FOREGROUND_MASK.name)
+        clubs = r.read(contract.CLUB.name)
+        assert contract.IMAGE.name not in r.topics()  # inputs are not copied by default
+    assert len(masks) == len(clubs) == n
+    for i in range(n):
+        mask, uv = expected_outputs(frame(i))
+        assert stamp_to_ns(masks[i][1].header.stamp) == image_stamp(i)
+        np.testing.assert_array_equal(image_to_array(masks[i][1]), mask)
+        kp = msg_to_keypoints(clubs[i][1])
+        assert kp.stamp_ns == image_stamp(i)
+        np.testing.assert_array_equal(kp.uv, uv)
+
+
+def test_in_process_graph_is_lossless_and_deterministic(tmp_path: Path) -> None:
+    src = make_bag(tmp_path / "in", n=25)
+    outs = []
+    for k in range(2):
+        res = run_graph(src, tmp_path / f"out{k}", nodes=FAKE, progress=False,
+                        executor=("single", "events")[k])
+        assert res.frames == 25 and res.pace_timeouts == 0
+        assert res.counts[contract.FOREGROUND_MASK.name] == 25
+        _check_fake_outputs(res.result_bag, 25)
+        outs.append(swing_json.write(res.result_bag, tmp_path / f"swing{k}.json", "in",
+                                     swing_json.input_stamps(src)))
+    assert (tmp_path / "swing0.json").read_bytes() == (tmp_path / "swing1.json").read_bytes()
+    data = outs[0]
+    assert data["frames"] == 25 and data["fps"] == 30.0
+    from fake_nodes import expected_outputs
+
+    _, uv = expected_outputs(frame(7))
+    assert data["per_frame"][7]["hands_px"] == uv[0].tolist()
+    assert data["per_frame"][7]["club_px"] == uv.tolist()
+
+
+def test_processes_graph_is_lossless(tmp_path: Path) -> None:
+    src = make_bag(tmp_path / "in", n=20)
+    old = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = str(HERE) + (os.pathsep + old if old else "")
+    try:
+        res = run_graph(src, tmp_path / "out", processes=True, nodes=FAKE, progress=False,
+                        domain_id=15)
+    finally:
+        if old is None:
+            os.environ.pop("PYTHONPATH")
+        else:
+            os.environ["PYTHONPATH"] = old
+    assert res.mode == "processes" and res.frames == 20
+    _check_fake_outputs(res.result_bag, 20)
+
+
+def test_empty_graph_replays_images(tmp_path: Path) -> None:
+    src = make_bag(tmp_path / "in", n=10)
+    res = run_graph(src, tmp_path / "out", nodes=[], progress=False)
+    with BagReader(res.result_bag) as r:
+        assert r.topics()[contract.IMAGE.name][1] == 10
+    # rerun into the same directory replaces the old result bag
+    res = run_graph(src, tmp_path / "out", nodes=[], progress=False)
+    assert res.counts[contract.IMAGE.name] == 10
+
+
+def test_refuses_to_replace_foreign_result(tmp_path: Path) -> None:
+    src = make_bag(tmp_path / "in", n=2)
+    (tmp_path / "out" / "result").mkdir(parents=True)
+    (tmp_path / "out" / "result" / "notes.txt").write_text("mine")
+    with pytest.raises(PipelineError, match="not a result bag"):
+        run_graph(src, tmp_path / "out", nodes=[], progress=False)
+    assert (tmp_path / "out" / "result" / "notes.txt").read_text() == "mine"
+
+
+def test_input_without_images(tmp_path: Path) -> None:
+    from golf_tracking.bagio import BagWriter
+    from sensor_msgs.msg import JointState
+
+    with BagWriter(tmp_path / "in") as w:
+        w.write(contract.CLUB.name, JointState(), 1)
+    with pytest.raises(BagError, match="has no /camera/image_raw topic"):
+        run_graph(tmp_path / "in", tmp_path / "out", nodes=[], progress=False)
+
+
+def test_swing_json_from_all_topics(tmp_path: Path) -> None:
+    """Every field of the schema, from a hand-made result bag."""
+    from golf_msgs_py.convert import (
+        keypoints_to_msg,
+        phase_to_msg,
+        points3d_to_msg,
+        scalars_to_msg,
+    )
+    from golf_msgs_py.types import Keypoints, NamedScalars, PhaseEvent, Points3D
+    from golf_tracking.bagio import BagWriter
+
+    s = [image_stamp(i) for i in range(3)]
+    cam = contract.CAMERA_FRAME
+    with BagWriter(tmp_path / "r") as w:
+        for i, st in enumerate(s):
+            club = np.array([[10.0 + i, 20.0], [30.0, 40.123456]])
+            conf = [1.0, 0.0 if i == 2 else 0.8]
+            w.write(contract.CLUB.name, keypoints_to_msg(
+                Keypoints(st, cam, contract.CLUB_KEYPOINTS, club, conf)), st)
+            j = np.array([[1.0, 2.0], [np.nan, np.nan]])
+            w.write(contract.JOINTS_2D_TOPIC.name, keypoints_to_msg(
+                Keypoints(st, cam, ("head", "left_knee"), j, [0.9, 0.0])), st)
+        w.write(contract.JOINTS_3D.name, points3d_to_msg(Points3D(s[1], cam, [[0.1, 0.2, 3.0]])), s[1])
+        w.write(contract.SWING_PHASE.name, phase_to_msg(PhaseEvent(s[2], "top", s[1] + 5)), s[2])
+        w.write(contract.SWING_PHASE.name, phase_to_msg(PhaseEvent(s[2], "address", s[0])), s[2])
+        w.write(contract.METRICS.name, scalars_to_msg(
+            NamedScalars(s[2], contract.GOLFER_FRAME, ("tempo", "bad"), [3.0, np.nan])), s[2])
+    data = swing_json.write(tmp_path / "r", tmp_path / "swing.json", "src")
+    assert json.loads((tmp_path / "swing.json").read_text()) == data
+    assert list(data) == list(swing_json.SCHEMA_KEYS)
+    assert data["frames"] == 3 and data["fps"] == 30.0 and data["source"] == "src"
+    assert data["phases"] == {"address": {"frame": 0, "stamp_ns": s[0]},
+                              "top": {"frame": 1, "stamp_ns": s[1]}}
+    f0, f1, f2 = data["per_frame"]
+    assert list(f0) == list(swing_json.PER_FRAME_KEYS)
+    assert f0["hands_px"] == [10.0, 20.0] and f0["club_px"] == [[10.0, 20.0], [30.0, 40.123]]
+    assert f2["hands_px"] == [12.0, 20.0] and f2["club_px"] is None  # head not seen
+    assert f0["joints_px"] == {"head": [1.0, 2.0]}  # the lost knee is left out
+    assert f0["joints_3d"] is None and list(f1["joints_3d"].values()) == [[0.1, 0.2, 3.0]]
+    assert data["metrics"] == {"tempo": 3.0, "bad": None}
