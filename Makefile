@@ -9,7 +9,10 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.setup-stamp
 REQS   := requirements.txt requirements-dev.txt src/golf_msgs_py/setup.py src/golf_tracking/setup.py
 DEMO_BAG = $(firstword $(wildcard bags/face_on_driver bags/down_the_line bags/small_golfer))
-CORE   := src/golf_msgs_py/golf_msgs_py src/golf_tracking/golf_tracking/core
+GT     := src/golf_tracking/golf_tracking
+TYPED  := src/golf_msgs_py/golf_msgs_py $(GT)/core $(GT)/bagio.py $(GT)/pipeline.py $(GT)/swing_json.py \
+          $(GT)/graph.py $(GT)/cli.py $(GT)/nodes/common.py $(GT)/nodes/bag_player.py \
+          $(GT)/nodes/bag_recorder.py $(GT)/evaluation
 
 .PHONY: setup demo test lint clean
 
@@ -50,7 +53,7 @@ test: setup
 
 lint: setup
 	$(BIN)/ruff check src test
-	$(BIN)/mypy $(CORE)
+	$(BIN)/mypy $(TYPED)
 
 clean:
 	rm -rf out build install log .pytest_cache .mypy_cache .ruff_cache

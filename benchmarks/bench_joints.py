@@ -18,7 +18,7 @@ Trackers (all initialised at the true joint projections of the first frame, the 
 
 Columns: median / p90 error px over all joints and frames, p90 of the knees in the frames where the
 club shaft or the hands pass within 20 px of the knee ("occl"), losses (joint-frames without an
-estimate), ms per frame for the five joints (tracking only, single thread).
+estimate), median ms per frame for the five joints (tracking only; OpenCV limited to one thread).
 
 Usage: python benchmarks/bench_joints.py [--size 640x480] [--frames N] [--bags BAG ...]
 """
@@ -65,9 +65,9 @@ def synth_sequences(size: tuple[int, int], frames: int | None) -> Iterator[Seque
         ("face-on 64_08", "cmu_golf/64_08.bvh", dict(view="face-on", seed=1)),
         ("down-the-line 64_05", "cmu_golf/variant_rig/64_05.bvh", dict(view="down-the-line", seed=2)),
         ("face-on 64_07 small, drift 0.2", "cmu_golf/variant_rig/64_07.bvh",
-         dict(view="face-on", seed=3, body_scale=0.9, drift=0.2, drift_period=2.0)),
+         dict(view="face-on", seed=3, body_scale=0.9, drift=0.2)),
         ("down-the-line 64_08, drift 0.2", "cmu_golf/64_08.bvh",
-         dict(view="down-the-line", seed=4, drift=0.2, drift_period=2.0)),
+         dict(view="down-the-line", seed=4, drift=0.2)),
     ]
     idx = [JOINT_INDEX[n] for n in NAMES]
     for name, mocap, kw in cases:
@@ -206,10 +206,12 @@ def run(seq: Sequence, templates: list) -> list[dict[str, float | str]]:
             uv0 = fit_address(seq.mask0, templates).uv
         step = make(seq.images[0], uv0, seq)
         est = [uv0]
-        t0 = time.perf_counter()
+        times = []
         for im in seq.images[1:]:
+            t0 = time.perf_counter()
             est.append(step(im))
-        ms = 1e3 * (time.perf_counter() - t0) / max(len(seq.images) - 1, 1)
+            times.append(time.perf_counter() - t0)
+        ms = 1e3 * float(np.median(times))  # the median resists the shared machine's spikes
         e = np.stack(est)
         ones = np.ones(len(NAMES))
         m = joint_metrics({s: Keypoints(s, "c", NAMES, u, ones) for s, u in zip(seq.stamps, e)},
@@ -231,10 +233,12 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=0, help="frames per synthetic sequence (0 = all)")
     ap.add_argument("--bags", nargs="*", type=Path, default=[], help="ground-truth bags instead")
     args = ap.parse_args()
+    cv2.setNumThreads(1)
     w, h = (int(v) for v in args.size.lower().split("x"))
     seqs: Iterator[Sequence] = iter([bag_sequence(b) for b in args.bags]) if args.bags else \
         synth_sequences((w, h), args.frames or None)
-    print(f"cv2 {cv2.__version__}, TrackerMIL: {'cv2.TrackerMIL.create' if hasattr(cv2, 'TrackerMIL') else 'missing'}")
+    mil = "cv2.TrackerMIL.create" if hasattr(cv2, "TrackerMIL") else "missing"
+    print(f"cv2 {cv2.__version__}, TrackerMIL: {mil}, cv2 threads: {cv2.getNumThreads()}")
     head = (f"{'case':34s} {'tracker':9s} {'median':>7s} {'p90':>7s} {'occl p90':>9s} {'losses':>7s} "
             f"{'ms/frame':>9s}   p90 per joint (" + ", ".join(NAMES) + ")")
     print(head)

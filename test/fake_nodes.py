@@ -31,12 +31,16 @@ def expected_outputs(bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class FakeMaskNode(Node):
+    DROP_EVERY = 0
+
     def __init__(self, *, context: Context | None = None,
                  parameter_overrides: list[Parameter] | None = None) -> None:
         super().__init__("fake_mask", context=context, parameter_overrides=parameter_overrides)
         self.offline = declare_param(self, "offline", False, "reliable image QoS", read_only=True)
         self.delay_s = declare_param(self, "delay_s", 0.0, "sleep per image (a slow node)",
                                      float_range=(0.0, 10.0, 0.0))
+        self.drop_every = declare_param(self, "drop_every", self.DROP_EVERY,
+                                        "publish nothing for every n-th image (0 = never)")
         self.mask_pub = self.create_publisher(Image, contract.FOREGROUND_MASK.name,
                                               qos_for(contract.FOREGROUND_MASK))
         self.club_pub = self.create_publisher(JointState, contract.CLUB.name, qos_for(contract.CLUB))
@@ -52,12 +56,18 @@ class FakeMaskNode(Node):
         self.received.append(stamp)
         if self.delay_s:
             time.sleep(self.delay_s)
+        if self.drop_every and len(self.received) % self.drop_every == 0:
+            return  # a broken node: the pipeline must report the lost frame
         mask, uv = expected_outputs(bgr_from_image(msg))
         self.mask_pub.publish(array_to_image(mask, "mono8", stamp, msg.header.frame_id))
         self.club_pub.publish(keypoints_to_msg(Keypoints(stamp, msg.header.frame_id,
                                                          contract.CLUB_KEYPOINTS, uv, [1.0, 0.5])))
         self.published += 1
         self.diag.record(time.perf_counter() - t, stamp)
+
+
+class FakeLossyNode(FakeMaskNode):
+    DROP_EVERY = 4
 
 
 def main(args: list[str] | None = None) -> int:

@@ -95,7 +95,11 @@ def test_background_size_mismatch(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert "is 10x10 after scaling, the video is 80x60" in capsys.readouterr().err
 
 
-def test_track_video_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_track_video_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                              monkeypatch: pytest.MonkeyPatch) -> None:
+    # The CLI plumbing only: the real graph's nodes are tested on bags by their owners.
+    monkeypatch.setattr("golf_tracking.pipeline.GRAPH_NODES", [])
+    monkeypatch.setattr("golf_tracking.commands.track.GRAPH_NODES", [])
     _video(tmp_path / "v.avi", n=8)
     assert main(["track", str(tmp_path / "v.avi"), "--out", str(tmp_path / "o"),
                  "--no-progress"]) == 0

@@ -99,8 +99,9 @@ def test_refuses_to_replace_foreign_result(tmp_path: Path) -> None:
 
 
 def test_input_without_images(tmp_path: Path) -> None:
-    from golf_tracking.bagio import BagWriter
     from sensor_msgs.msg import JointState
+
+    from golf_tracking.bagio import BagWriter
 
     with BagWriter(tmp_path / "in") as w:
         w.write(contract.CLUB.name, JointState(), 1)
@@ -148,3 +149,24 @@ def test_swing_json_from_all_topics(tmp_path: Path) -> None:
     assert f0["joints_px"] == {"head": [1.0, 2.0]}  # the lost knee is left out
     assert f0["joints_3d"] is None and list(f1["joints_3d"].values()) == [[0.1, 0.2, 3.0]]
     assert data["metrics"] == {"tempo": 3.0, "bad": None}
+
+
+def test_lost_frames_are_reported_and_partial_result_kept(tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    from golf_tracking.cli import main
+
+    src = make_bag(tmp_path / "in", n=8)
+    lossy = [GraphNode("fake_nodes", "FakeLossyNode", contract.FOREGROUND_MASK.name)]
+    with pytest.raises(PipelineError, match=r"expected 8 .* got \{'/golf/foreground_mask': 6\}") as e:
+        run_graph(src, tmp_path / "o1", nodes=lossy, progress=False, idle_timeout_s=1.0)
+    assert e.value.result_bag is not None
+    with BagReader(e.value.result_bag) as r:  # the 6 frames computed are kept
+        assert r.topics()[contract.FOREGROUND_MASK.name][1] == 6
+    monkeypatch.setattr("golf_tracking.pipeline.GRAPH_NODES", lossy)
+    assert main(["track", str(src), "--out", str(tmp_path / "o2"), "--no-progress",
+                 "--idle-timeout", "1"]) == 1
+    assert "lost frames" in capsys.readouterr().err
+    data = json.loads((tmp_path / "o2" / "swing.json").read_text())
+    assert data["frames"] == 8
+    assert sum(f["hands_px"] is not None for f in data["per_frame"]) == 6

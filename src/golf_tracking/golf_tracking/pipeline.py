@@ -37,7 +37,12 @@ NOT_RECORDED = {contract.IMAGE.name, contract.BACKGROUND.name, contract.CLOCK.na
 
 
 class PipelineError(RuntimeError):
-    """The graph did not deliver every frame (names the topics and counts)."""
+    """The graph did not deliver every frame (names the topics and counts). ``result_bag`` is the
+    partial result, kept, when one was written."""
+
+    def __init__(self, message: str, result_bag: Path | None = None) -> None:
+        super().__init__(message)
+        self.result_bag = result_bag
 
 
 @dataclass
@@ -81,8 +86,10 @@ def _player_params(bag: Path, pace: list[str], max_lead: int, wait_subscribers: 
     with BagReader(bag) as r:
         present = r.topics()
     played = [t.name for t in contract.INPUT_TOPICS if t.name in present]  # never ground truth
+    # Node start-up can take tens of seconds on a loaded machine; a node that dies is caught by the
+    # pipeline itself, so the player may wait long for its subscribers.
     return {"bag": str(bag), "topics": played, "rate": 0.0, "offline": True, "pace_topics": pace,
-            "max_lead": max_lead, "wait_subscribers": wait_subscribers,
+            "max_lead": max_lead, "wait_subscribers": wait_subscribers, "wait_timeout": 120.0,
             "start_offset": start_offset}
 
 
@@ -113,12 +120,13 @@ def count_frames(bag: Path, start_offset: float = 0.0) -> int:
 def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = False, *,
               nodes: list[GraphNode] | None = None, executor: str = "single",
               storage: str = "mcap", progress: bool = True, record_images: bool = False,
-              start_offset: float = 0.0, timeout_s: float = 600.0,
+              start_offset: float = 0.0, timeout_s: float = 600.0, idle_timeout_s: float = 20.0,
               domain_id: int | None = None) -> RunResult:
     """Replay ``input_bag`` through the graph and record ``out_dir/result``.
 
-    Raises BagError for a bad input bag and PipelineError if frames were lost or the run timed out
-    (the partial result bag is kept and named in the message).
+    Raises BagError for a bad input bag and PipelineError if frames were lost (nothing arrived for
+    ``idle_timeout_s`` while frames were missing) or the run timed out; the partial result bag is kept
+    and named in the message.
     """
     input_bag, out_dir = Path(input_bag), Path(out_dir)
     nodes = list(GRAPH_NODES if nodes is None else nodes)
@@ -130,7 +138,7 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
     expect = [n.per_frame_topic for n in nodes] or [contract.IMAGE.name]
     pace = [n.per_frame_topic for n in nodes]
     max_lead = max([3] + [n.delay_frames + 2 for n in nodes])
-    idle = 20.0  # s without any message after the start: give up, keep what was recorded
+    idle = idle_timeout_s  # s without any message: give up, keep what was recorded
     player = _player_params(input_bag, pace, max_lead, 1, start_offset)
     recorder = _recorder_params(result, topics, expect, frames, storage, progress, idle)
     t0 = time.perf_counter()
@@ -144,7 +152,7 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
     short = {t: counts.get(t, 0) for t in expect if counts.get(t, 0) < frames}
     if short:
         raise PipelineError(f"lost frames: expected {frames} on {expect}, got {short} "
-                            f"(partial result kept in {result})")
+                            f"(partial result kept in {result})", result)
     return RunResult(out_dir, result, frames, counts, seconds, mode,
                      int(extra.get("pace_timeouts", 0)), extra)
 
@@ -216,36 +224,43 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
                    timeout_s: float, domain_id: int | None) -> tuple[dict[str, int], dict[str, Any]]:
     env = dict(os.environ)
     if domain_id is None:
-        domain_id = int(env.get("ROS_DOMAIN_ID", 40 + os.getpid() % 50))
+        domain_id = int(env.get("ROS_DOMAIN_ID", 70 + os.getpid() % 30))  # clear of 0..69
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.setdefault("PYTHONUNBUFFERED", "1")
-    rec_p = dict(rec_p)
-    procs: list[subprocess.Popen[bytes]] = []
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+
+    def start(name: str, module: str, params: dict[str, Any]) -> subprocess.Popen[bytes]:
+        procs[name] = subprocess.Popen(_node_cmd(module, params), env=env)
+        return procs[name]
+
     try:
-        rec = subprocess.Popen(_node_cmd("golf_tracking.nodes.bag_recorder", rec_p), env=env)
-        procs.append(rec)
+        rec = start("bag_recorder", "golf_tracking.nodes.bag_recorder", rec_p)
         for row in nodes:
-            procs.append(subprocess.Popen(_node_cmd(row.module, {"offline": True}), env=env))
-        player = subprocess.Popen(_node_cmd("golf_tracking.nodes.bag_player", player_p), env=env)
-        procs.append(player)
+            start(row.cls, row.module, {"offline": True})
+        player = start("bag_player", "golf_tracking.nodes.bag_player", player_p)
         deadline = time.monotonic() + timeout_s
         while rec.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
+            dead = {n: p.returncode for n, p in procs.items() if p.poll() not in (None, 0)}
+            if dead:
+                raise PipelineError(f"node process failed (exit codes {dead}); partial result in "
+                                    f"{rec_p['output']}")
         if rec.poll() is None:
             raise PipelineError(f"recorder did not finish within {timeout_s:.0f} s "
                                 f"(partial result in {rec_p['output']})")
         player.wait(timeout=10)
     finally:
-        for p in procs:
+        for p in procs.values():
             if p.poll() is None:
                 p.terminate()
-        for p in procs:
+        for p in procs.values():
             try:
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
+                p.wait()
     with BagReader(rec_p["output"]) as r:
         counts = {t: c for t, (_, c) in r.topics().items()}
-    failed = [(p.args[2], p.returncode) for p in (rec, player) if p.returncode not in (0, None)]
-    return counts, {"returncodes": failed, "domain_id": domain_id}
+    return counts, {"returncodes": {n: p.returncode for n, p in procs.items()},
+                    "domain_id": domain_id}

@@ -55,7 +55,8 @@ class _Harness:
         self.ctx = ctx
         self.node = node
         self.io = Node("joint_tracker_test_io", context=ctx)
-        self.pub_img = self.io.create_publisher(Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True))
+        self.pub_img = self.io.create_publisher(Image, contract.IMAGE.name,
+                                                qos_for(contract.IMAGE, offline=True))
         self.pub_mask = self.io.create_publisher(Image, contract.FOREGROUND_MASK.name,
                                                  qos_for(contract.FOREGROUND_MASK))
         self.pub_init = self.io.create_publisher(JointState, INIT_TOPIC, profile(contract.QosProfile.RESULT))
@@ -174,7 +175,8 @@ def test_bad_parameters_are_named(tmp_path: Path) -> None:
         with pytest.raises(ValueError, match="unknown joint names"):
             JointTrackerNode(context=ctx, parameter_overrides=[Parameter("init_file", value=str(bad))])
         with pytest.raises(ValueError, match="not found"):
-            JointTrackerNode(context=ctx, parameter_overrides=[Parameter("init_file", value="/nonexistent.yaml")])
+            JointTrackerNode(context=ctx, parameter_overrides=[
+                Parameter("init_file", value="/nonexistent.yaml")])
         with pytest.raises(ValueError, match="patch_radius_px"):
             JointTrackerNode(context=ctx, parameter_overrides=[Parameter("patch_radius_px", value=1)])
     finally:

@@ -79,3 +79,13 @@ def test_bad_input_rejected() -> None:
         SyncConfig("image", ("mask",), wait_ns=-1)
     with pytest.raises(ValueError, match="max_pending"):
         SyncConfig("image", ("mask",), max_pending=0)
+
+
+def test_set_expected_narrows_the_wait() -> None:
+    s = make(wait_ms=10_000)
+    s.set_expected(["mask"])
+    s.add("image", 1, "i", 0)
+    out = s.add("mask", 1, "m", 0)
+    assert len(out) == 1 and out[0].complete and s.expected == ("mask",)
+    with pytest.raises(KeyError, match="not in the configured"):
+        s.set_expected(["club"])

@@ -70,6 +70,7 @@ def ingest(video: Path, out: Path, *, fps: float | None = None, focal: float | N
         if not (rate > 0 and math.isfinite(rate)):
             raise IngestError(f"video {video} reports no frame rate; pass --fps")
         frame = _resize(first, scale)
+        assert frame is not None
         h, w = frame.shape[:2]
         f = focal if focal is not None else focal_guess(w)
         cam = CameraIntrinsics(w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0, contract.CAMERA_FRAME)

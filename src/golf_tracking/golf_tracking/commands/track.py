@@ -36,6 +36,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="copy the input images into the result bag too")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
     p.add_argument("--timeout", type=float, default=1800.0, help="give up after this many s")
+    p.add_argument("--idle-timeout", type=float, default=20.0,
+                   help="frames still missing after this many s without any message are lost")
     g = p.add_argument_group("video input (ingest options)")
     add_video_options(g)  # type: ignore[arg-type]
     # --storage (an ingest option) also selects the result bag's storage.
@@ -61,10 +63,18 @@ def run(args: argparse.Namespace) -> int:
         try:
             res = run_graph(bag, args.out, args.processes, executor=args.executor,
                             storage=args.storage, progress=not args.no_progress,
-                            record_images=args.record_images, timeout_s=args.timeout)
+                            record_images=args.record_images, timeout_s=args.timeout,
+                            idle_timeout_s=args.idle_timeout)
             stamps = swing_json.input_stamps(bag)
             data = swing_json.write(res.result_bag, args.out / "swing.json", str(src), stamps)
-        except (BagError, PipelineError) as exc:
+        except PipelineError as exc:
+            if exc.result_bag is not None and (exc.result_bag / "metadata.yaml").is_file():
+                # Keep what was computed: summarise the partial result, then report the failure.
+                swing_json.write(exc.result_bag, args.out / "swing.json", str(src),
+                                 swing_json.input_stamps(bag))
+                print(f"partial summary: {args.out / 'swing.json'}", file=sys.stderr)
+            return fail(str(exc))
+        except BagError as exc:
             return fail(str(exc))
     nodes = ", ".join(n.cls for n in GRAPH_NODES) or "none yet (replay only)"
     recorded = {t: c for t, c in sorted(res.counts.items()) if c}

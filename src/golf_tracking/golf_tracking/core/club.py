@@ -44,6 +44,7 @@ class ClubConfig:
 
     roi_margin_px: float = 6.0  # dilation of the foreground mask for in-front-of-body evidence
     thin_kernel_px: float = 7.0  # top-hat width: bars thinner than this are shaft evidence
+    blur_kernel_px: float = 13.0  # top-hat width against the plate (a blurred shaft is wider)
     evidence_gain: float = 3.0
     evidence_floor: int = 18  # evidence (after gain) below this is noise
     lsd_scale: float = 0.6  # LSD's internal image scale (speed vs. accuracy)
@@ -65,6 +66,8 @@ class ClubConfig:
     grip_extension: float = 0.04  # hands point = visible near end + this * shaft length, outward
     init_angle_deg: float = 4.0  # smooth-triple tolerance (second difference) for initialisation
     init_offset_px: float = 6.0
+    score_weight: float = 6.0  # DP reward of a fully supported shaft (vs. squared residuals)
+    birth_cost: float = 14.0  # DP cost of re-acquiring the club without the motion prediction
     end_weight: float = 1.0  # DP weight of "the hands end is the one touching the body"
     end_margin_px: float = 15.0  # body-distance difference that decides which end is the hands
     attach_px: float = 24.0  # the hands point lies within this of the body (not a line elsewhere)
@@ -183,7 +186,9 @@ def shaft_evidence(
         diff = cv2.absdiff(frame, b)
         if diff.ndim == 3:
             diff = cv2.max(cv2.max(diff[:, :, 0], diff[:, :, 1]), diff[:, :, 2])
-        ev = cv2.max(ev, cv2.morphologyEx(diff, cv2.MORPH_TOPHAT, kern))
+        # wider top-hat against the plate: a motion-blurred shaft is a fan several px wide
+        kd = max(3, int(round(cfg.blur_kernel_px * s)) | 1)
+        ev = cv2.max(ev, cv2.morphologyEx(diff, cv2.MORPH_TOPHAT, cv2.getStructuringElement(cv2.MORPH_RECT, (kd, kd))))
     ev = cv2.convertScaleAbs(ev, alpha=cfg.evidence_gain)
     _, ev = cv2.threshold(ev, cfg.evidence_floor, 0, cv2.THRESH_TOZERO)
     return np.asarray(ev, dtype=np.uint8)
@@ -532,7 +537,7 @@ class ClubTracker:
             )
             segs = fr.cands.segments
             for c in range(len(segs)):
-                best_node: _DPNode | None = None
+                best_node = self._birth(fr, c, best, pb)
                 for k, p in enumerate(prev_layer):
                     node = self._transition(fr, c, k, p, sig_a)
                     if node is not None and (best_node is None or node.cost < best_node.cost):
@@ -549,6 +554,32 @@ class ClubTracker:
             k = node.back
         path.reverse()
         return path
+
+    def _reward(self, score: float) -> float:
+        """DP reward of a hypothesis' support (a sharp shaft's edge pair scores ~2x its length)."""
+        ref = max(self._ref_len, 20.0 * self._scale)
+        return self.config.score_weight * min(score / (2.0 * ref), 1.5)
+
+    def _birth(self, fr: _Frame, c: int, k: int, p: _DPNode) -> _DPNode | None:
+        """Re-acquisition: hypothesis ``c`` taken as the club without the motion prediction (fixed
+        cost), oriented by the body. This lets the path leave a track that has gone wrong."""
+        cfg = self.config
+        if fr.body_dist is None:
+            return None
+        s = self._scale
+        seg = fr.cands.segments[c]
+        a0, b0 = seg[:2], seg[2:]
+        da, db = _sample(fr.body_dist, a0), _sample(fr.body_dist, b0)
+        if abs(da - db) <= cfg.end_margin_px * s or min(da, db) > cfg.attach_px * s:
+            return None
+        near, far = (a0, b0) if da < db else (b0, a0)
+        length = float(np.hypot(*(far - near)))
+        if length < 0.5 * self._ref_len:
+            return None
+        ang = p.angle + float(_wrap(math.atan2(far[1] - near[1], far[0] - near[0]) - p.angle))
+        cost = p.cost + cfg.birth_cost - self._reward(float(fr.cands.scores[c]))
+        # No motion estimate survives a re-acquisition; gap=2 widens the next gates accordingly.
+        return _DPNode(cost, ang, 0.0, near.copy(), np.zeros(2), c, k, 2, fr.index, length, far.copy())
 
     def _transition(self, fr: _Frame, c: int, k: int, p: _DPNode, sig_a: float) -> _DPNode | None:
         """DP node for hypothesis ``c`` of ``fr`` reached from ``p`` (None when gated out). Both
@@ -595,7 +626,7 @@ class ClubTracker:
             if dh > gate_p:
                 continue
             cost = p.cost + (ra / sig_ang) ** 2 + (perp / sig_p) ** 2 + 0.5 * (dh / sig_p) ** 2
-            cost -= 0.5 * math.log1p(fr.cands.scores[c] / (20.0 * s))
+            cost -= self._reward(float(fr.cands.scores[c]))
             if fr.body_dist is not None:
                 # the club hangs from the hands: its hands end touches the body, its head end sticks out
                 dn = _sample(fr.body_dist, hands)

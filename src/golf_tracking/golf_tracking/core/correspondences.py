@@ -1,9 +1,11 @@
 """Point correspondences between consecutive frames for the motion fit (objective term (c)).
 
-Textured points of the golfer's silhouette in frame t-1 are back-projected onto the fitted body of
-frame t-1 (the nearest ellipsoid hit along the line of sight, kept in that ellipsoid's own frame, so the
-point rides on the limb) and matched into frame t by normalised cross-correlation in a search window.
-The objective then asks the body of frame t to reproject each attached point onto its match.
+Textured points (corners) of the golfer's silhouette in frame t-1 are back-projected onto the fitted body
+of frame t-1 (the nearest ellipsoid hit along the line of sight, kept in that ellipsoid's own frame, so
+the point rides on the limb) and matched into frame t: pyramidal Lucas-Kanade proposes the position (one
+vectorised call, sub-pixel) and the normalised cross-correlation of the two patches accepts the match
+(>= ``min_score``) and weights it. The objective then asks the body of frame t to reproject each
+attached point onto its match.
 """
 
 from __future__ import annotations
@@ -23,13 +25,13 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class MatchConfig:
-    """max_points: most correspondences per frame pair; patch: template side, px (odd);
-    search: search radius around the previous position, px; min_score: lowest accepted NCC peak;
+    """max_points: most correspondences per frame pair; patch: correlation patch side, px (odd);
+    search: largest accepted displacement per frame, px; min_score: lowest accepted NCC;
     min_distance: spacing of the feature points, px; quality: cv2.goodFeaturesToTrack quality level."""
 
     max_points: int = 24
     patch: int = 11
-    search: int = 12
+    search: int = 40
     min_score: float = 0.85
     min_distance: int = 9
     quality: float = 0.02
@@ -48,6 +50,27 @@ def to_gray(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
     if image.ndim == 3 and image.shape[2] == 3:
         return np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))
     raise ValueError(f"image must be (H, W) or (H, W, 3), got {image.shape}")
+
+
+def _patches(img: NDArray[np.uint8], uv: Array, half: int) -> Array:
+    """(N, 2h+1, 2h+1) float patches centred on the rounded pixels uv (N, 2) (inside the image)."""
+    d = np.arange(-half, half + 1)
+    u = np.rint(uv[:, 0]).astype(np.int64)[:, None, None] + d[None, None, :]
+    v = np.rint(uv[:, 1]).astype(np.int64)[:, None, None] + d[None, :, None]
+    return img[v, u].astype(np.float64)
+
+
+def _ncc(prev: NDArray[np.uint8], cur: NDArray[np.uint8], p0: Array, p1: Array, half: int) -> Array:
+    """Normalised cross-correlation (N,) of the patches at p0 in ``prev`` and p1 in ``cur``; 0 for
+    textureless patches."""
+    a = _patches(prev, p0, half).reshape(len(p0), -1)
+    b = _patches(cur, p1, half).reshape(len(p1), -1)
+    a = a - a.mean(axis=1, keepdims=True)
+    b = b - b.mean(axis=1, keepdims=True)
+    na = np.sqrt((a * a).sum(axis=1))
+    nb = np.sqrt((b * b).sum(axis=1))
+    ok = (na > 2.0 * a.shape[1] ** 0.5) & (nb > 1e-9)  # std above 2 grey levels
+    return np.where(ok, (a * b).sum(axis=1) / np.maximum(na * nb, 1e-12), 0.0)
 
 
 def match_points(
@@ -85,30 +108,18 @@ def match_points(
     part, _, local = ray_ellipsoid_hits(rays, centers, rotations, radii)
     keep = part >= 0
     pts, part, local = pts[keep], part[keep], local[keep]
-    targets = np.zeros_like(pts)
+    if not len(pts):
+        return Correspondences.empty()
+    # Pyramidal Lucas-Kanade proposes each point's position in frame t (one C call for all points);
+    # the normalised cross-correlation of the two patches then accepts or rejects the match.
+    nxt, status, _ = cv2.calcOpticalFlowPyrLK(prev_gray, gray, pts.astype(np.float32).reshape(-1, 1, 2), None,
+                                              winSize=(config.patch + 4, config.patch + 4), maxLevel=2)
+    targets = nxt.reshape(-1, 2).astype(np.float64)
+    ok = (status.reshape(-1) == 1) & np.all(np.abs(targets - pts) <= config.search, axis=1)
+    ok &= np.all((targets >= margin) & (targets < np.array([w, h]) - margin), axis=1)
     scores = np.zeros(len(pts))
-    for i, (u, v) in enumerate(pts):
-        ui, vi = int(round(u)), int(round(v))
-        tmpl = prev_gray[vi - half : vi + half + 1, ui - half : ui + half + 1]
-        win = gray[vi - half - config.search : vi + half + config.search + 1,
-                   ui - half - config.search : ui + half + config.search + 1]
-        if tmpl.std() < 2.0:
-            continue
-        res = cv2.matchTemplate(win, tmpl, cv2.TM_CCOEFF_NORMED)
-        _, peak, _, loc = cv2.minMaxLoc(res)
-        x, y = loc
-        dx = dy = 0.0
-        # sub-pixel peak by a parabola through the neighbours
-        if 0 < x < res.shape[1] - 1:
-            l, c, r = res[y, x - 1], res[y, x], res[y, x + 1]
-            den = l - 2 * c + r
-            dx = 0.5 * (l - r) / den if den < 0 else 0.0
-        if 0 < y < res.shape[0] - 1:
-            l, c, r = res[y - 1, x], res[y, x], res[y + 1, x]
-            den = l - 2 * c + r
-            dy = 0.5 * (l - r) / den if den < 0 else 0.0
-        targets[i] = (ui - config.search + x + dx + (u - ui), vi - config.search + y + dy + (v - vi))
-        scores[i] = peak
+    if ok.any():
+        scores[ok] = _ncc(prev_gray, gray, pts[ok], targets[ok], half)
     good = scores >= config.min_score
     if not good.any():
         return Correspondences.empty()

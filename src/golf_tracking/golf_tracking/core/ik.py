@@ -301,7 +301,7 @@ def fit_markers(
             return jm
 
         n_res = nf * m * 3 + nf * (prob.npose - 6) + 3 * m + ng
-        sol = least_squares(resid, x0, jac=jac, method="trf", x_scale="jac", max_nfev=100)
+        sol = least_squares(resid, x0, jac=jac, method="lm", x_scale="jac", max_nfev=100)
         factors, marker_off, _ = unpack(sol.x)
         factors = factors.copy()
     else:

@@ -188,9 +188,10 @@ class FitConfig:
     root_override: tuple[float, ...] | None = None
     alpha_bound: float = 3.0
     weights: ObjectiveWeights = field(default_factory=ObjectiveWeights)
-    solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_nfev=2))
-    init_probe_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_nfev=8))
-    init_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_nfev=20))
+    solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=1))
+    init_probe_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=3))
+    init_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=15))
+    early_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=4))
     matching: MatchConfig = field(default_factory=MatchConfig)
     xscale_alpha: float = 0.3
     xscale_mu: float = 0.02
@@ -461,7 +462,7 @@ class MotionFitter:
         r_ref = last.root_rotation
         x, objective, cost, r, nfev = self._solve(
             self._obs[len(self._obs) - n_keep :] + [obs], last.alpha, mu0, pos0, rot0, r_ref, before,
-            last.alpha, c.solver)
+            last.alpha, c.early_solver if self._windows < c.refine_windows else c.solver)
         return self._commit(x, objective, cost, r, nfev, 1)
 
     # -- initialisation ---------------------------------------------------------------------------

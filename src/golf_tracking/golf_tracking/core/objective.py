@@ -189,14 +189,18 @@ def ray_ellipsoid_distance_sel(rays: Array, centers: Array, rotations: Array, ra
     Returns (*L, S) m.
     """
     inv_r = 1.0 / radii
-    b = np.einsum("...kji,...kj->...ki", rotations, centers) * inv_r
-    a = np.einsum("...kji,...j->...ki", rotations, rays) * inv_r
-    aa = np.einsum("...i,...i->...", a, a)
-    ab = np.einsum("...i,...i->...", a, b)
+    # One matmul gives both R^T c and R^T d per candidate ellipsoid.
+    cd = np.stack([centers, np.broadcast_to(rays[..., None, :], centers.shape)], axis=-1)  # (..., k, 3, 2)
+    rt_cd = np.matmul(np.swapaxes(rotations, -1, -2), cd)
+    b = rt_cd[..., 0] * inv_r
+    a = rt_cd[..., 1] * inv_r
+    aa = (a * a).sum(axis=-1)
+    ab = (a * b).sum(axis=-1)
     z = ab / aa
     q = z[..., None] * a - b
-    qn = np.sqrt(np.maximum(np.einsum("...i,...i->...", q, q), 1e-18))
-    metric = np.linalg.norm(q * radii, axis=-1) / qn
+    qn = np.sqrt(np.maximum((q * q).sum(axis=-1), 1e-18))
+    qr = q * radii
+    metric = np.sqrt((qr * qr).sum(axis=-1)) / qn
     d = np.maximum(qn - 1.0, 0.0) * metric
     d = np.where(z > 0, d, 1e3)
     return np.asarray(d.min(axis=-1))
@@ -257,6 +261,16 @@ def bilinear(img: NDArray[np.float32], uv: Array, index: NDArray[np.intp] | None
 _OUTSIDE_OFFSETS = np.array([-0.6, 0.0, 0.6])
 
 
+_MIXING: dict[tuple[ObservationTable, int], Array] = {}
+
+
+def _mixing(table: ObservationTable, n_points: int) -> Array:
+    key = (table, n_points)
+    if key not in _MIXING:
+        _MIXING[key] = table.mixing(n_points)
+    return _MIXING[key]
+
+
 def _poser_sizes(poser: Poser) -> tuple[int, int]:
     """(number of ellipsoids K, number of model points P) of a poser (probed once, then cached on it)."""
     cached = getattr(poser, "_objective_sizes", None)
@@ -311,7 +325,7 @@ class WindowObjective:
         self.fixed_log_focal = float(fixed_log_focal)
         k, n_points = _poser_sizes(poser)
         self._k = k
-        self._mix = table.mixing(n_points)
+        self._mix = _mixing(table, n_points)
         f = len(frames)
         self._fidx = np.arange(f)
         # Every term is laid out padded to its largest frame, (f, n_term) entries, so that one batched
@@ -451,13 +465,13 @@ class WindowObjective:
             val = bilinear(self._out_maps, uv, fi[:, None])
             parts.append((val * self._out_scale).reshape(bsz, -1))
         if self._j_obs.shape[1]:
-            model = np.einsum("qj,bfjc->bfqc", self._mix, body.joints)
+            model = np.matmul(self._mix, body.joints)
             res = (self.project(model, focal) - self._j_obs) * self._j_scale[..., None]
             parts.append(res.reshape(bsz, -1))
         if self._c_part.shape[1]:
             ti = fi[:, None]
             pi = self._c_part
-            pts = cen[:, ti, pi] + np.einsum("bfcij,bfcj->bfci", rot[:, ti, pi], rad[:, ti, pi] * self._c_local)
+            pts = cen[:, ti, pi] + np.matmul(rot[:, ti, pi], (rad[:, ti, pi] * self._c_local)[..., None])[..., 0]
             res = (self.project(pts, focal) - self._c_target) * self._c_scale[..., None]
             parts.append(res.reshape(bsz, -1))
         return np.concatenate(parts, axis=1) if parts else np.zeros((bsz, 0))

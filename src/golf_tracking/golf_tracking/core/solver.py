@@ -54,15 +54,23 @@ def group_columns(sparsity: NDArray[np.bool_]) -> list[NDArray[np.intp]]:
 class SolverConfig:
     """Solver settings.
 
-    method: 'trf' (trust region, supports robust losses) or 'lm' (MINPACK Levenberg-Marquardt).
-    max_nfev: most residual evaluations per window (Jacobians not counted).
+    method: 'lm-budget' (this module's Levenberg-Marquardt with a fixed budget of Jacobians, the
+    default: a warm-started window needs one or two steps, and scipy's methods evaluate a Jacobian at
+    the last accepted point even when they stop there), 'trf' (scipy trust region, supports robust
+    losses and bounds) or 'lm' (scipy / MINPACK Levenberg-Marquardt, no bounds).
+    max_nfev: most residual evaluations per window for the scipy methods (Jacobians not counted).
+    max_njev: Jacobians per window for 'lm-budget' (each followed by up to ``max_tries`` steps).
+    damping: initial Marquardt damping (relative to diag(J^T J)) of 'lm-budget'.
     ftol, xtol, gtol: scipy's termination tolerances.
     fd_step: forward-difference step, in units of each parameter's x_scale.
     loss, f_scale: scipy robust loss on the non-linear rows ('linear' for 'lm').
     """
 
-    method: str = "trf"
+    method: str = "lm-budget"
     max_nfev: int = 12
+    max_njev: int = 2
+    max_tries: int = 4
+    damping: float = 1e-3
     ftol: float = 1e-4
     xtol: float = 1e-4
     gtol: float = 1e-6
@@ -71,15 +79,19 @@ class SolverConfig:
     f_scale: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.method not in ("trf", "lm"):
-            raise ValueError(f"SolverConfig.method must be 'trf' or 'lm', got {self.method!r}")
+        if self.method not in ("lm-budget", "trf", "lm"):
+            raise ValueError(f"SolverConfig.method must be 'lm-budget', 'trf' or 'lm', got {self.method!r}")
+        if self.method == "lm-budget" and self.loss != "linear":
+            raise ValueError("SolverConfig: method 'lm-budget' supports only loss='linear'")
+        if self.max_njev < 1 or self.max_tries < 1:
+            raise ValueError(f"SolverConfig: max_njev and max_tries must be >= 1, got {self.max_njev}, {self.max_tries}")
         if self.loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
             raise ValueError(f"SolverConfig.loss {self.loss!r} is not a scipy least_squares loss")
         if self.method == "lm" and self.loss != "linear":
             raise ValueError("SolverConfig: method 'lm' supports only loss='linear'")
         if self.max_nfev < 1:
             raise ValueError(f"SolverConfig.max_nfev must be >= 1, got {self.max_nfev}")
-        for name in ("ftol", "xtol", "gtol", "fd_step", "f_scale"):
+        for name in ("ftol", "xtol", "gtol", "fd_step", "f_scale", "damping"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"SolverConfig.{name} must be positive and finite, got {v}")
@@ -177,6 +189,8 @@ def solve(problem: LeastSquaresProblem, x0: Array, config: SolverConfig) -> Solv
 
     lo = problem.lower if problem.lower is not None else np.full(problem.n, -np.inf)
     hi = problem.upper if problem.upper is not None else np.full(problem.n, np.inf)
+    if config.method == "lm-budget":
+        return _lm_budget(problem, x0, lo, hi, config, t0)
     if config.method == "trf":
         # Strictly inside the bounds, as scipy requires.
         eps = 1e-9 * np.maximum(1.0, np.abs(x0))
@@ -197,3 +211,54 @@ def solve(problem: LeastSquaresProblem, x0: Array, config: SolverConfig) -> Solv
         njev=int(res.njev or 0), success=bool(res.status > 0), message=str(res.message),
         seconds=time.process_time() - t0,
     )
+
+
+def _lm_budget(problem: LeastSquaresProblem, x0: Array, lo: Array, hi: Array, config: SolverConfig,
+               t0: float) -> SolveResult:
+    """Levenberg-Marquardt with Marquardt's diagonal scaling, bounds by projection, at most
+    ``max_njev`` Jacobians; every step is accepted only if it lowers the cost."""
+    n_fun = problem.sparsity.shape[0]
+    x = np.clip(x0, lo, hi)
+    r = problem.residuals(x)
+    cost = 0.5 * float(r @ r)
+    nfev, njev = 1, 0
+    lam = config.damping
+    message = "Jacobian budget used"
+    success = True
+    xs = problem.x_scale
+    while njev < config.max_njev:
+        jac = problem.jacobian(x, r[:n_fun], config.fd_step) * xs  # columns in x_scale units
+        njev += 1
+        a = jac.T @ jac
+        g = jac.T @ r
+        if float(np.abs(g).max(initial=0.0)) < config.gtol:
+            message = "gradient below gtol"
+            break
+        diag = np.maximum(np.diag(a), 1e-12 * max(1.0, float(np.diag(a).max(initial=0.0))))
+        accepted = False
+        for _ in range(config.max_tries):
+            try:
+                step = -np.linalg.solve(a + lam * np.diag(diag), g)
+            except np.linalg.LinAlgError:
+                lam *= 10.0
+                continue
+            x_new = np.clip(x + step * xs, lo, hi)
+            r_new = problem.residuals(x_new)
+            nfev += 1
+            c_new = 0.5 * float(r_new @ r_new)
+            if np.isfinite(c_new) and c_new < cost:
+                accepted = True
+                reduction = (cost - c_new) / max(cost, 1e-300)
+                x, r, cost = x_new, r_new, c_new
+                lam = max(lam / 3.0, 1e-9)
+                break
+            lam *= 4.0
+        if not accepted:
+            message = "no step lowered the cost"
+            success = cost < 0.5 * float(problem.residuals(x0) @ problem.residuals(x0)) or njev > 1
+            break
+        if reduction < config.ftol:
+            message = "relative cost reduction below ftol"
+            break
+    return SolveResult(x=x, cost=cost, residuals=r, nfev=nfev, njev=njev, success=success, message=message,
+                       seconds=time.process_time() - t0)

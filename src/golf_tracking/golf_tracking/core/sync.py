@@ -85,9 +85,22 @@ class StampSync:
     def __init__(self, config: SyncConfig) -> None:
         self.config = config
         self._keys = frozenset((config.anchor, *config.expected))
+        self._expected: tuple[str, ...] = config.expected
         self._slots: dict[int, _Slot] = {}
         self._last_released: int | None = None
         self.stats = SyncStats()
+
+    @property
+    def expected(self) -> tuple[str, ...]:
+        """Keys a frame currently waits for (a subset of ``config.expected``)."""
+        return self._expected
+
+    def set_expected(self, keys: tuple[str, ...] | list[str]) -> None:
+        """Wait only for ``keys`` from now on (e.g. the inputs that have a live publisher)."""
+        bad = [k for k in keys if k not in self.config.expected]
+        if bad:
+            raise KeyError(f"StampSync.set_expected: {bad} not in the configured {self.config.expected}")
+        self._expected = tuple(keys)
 
     @property
     def pending(self) -> int:
@@ -120,7 +133,7 @@ class StampSync:
                 break
             head = anchored[0]
             slot = self._slots[head]
-            complete = all(k in slot.items for k in self.config.expected)
+            complete = all(k in slot.items for k in self._expected)
             assert slot.anchor_time_ns is not None
             timed_out = now_ns - slot.anchor_time_ns >= self.config.wait_ns
             overflow = len(anchored) > self.config.max_pending
@@ -134,7 +147,7 @@ class StampSync:
         out = []
         for stamp in sorted(s for s, sl in self._slots.items() if sl.anchor_time_ns is not None):
             slot = self._slots[stamp]
-            out.append(self._release(stamp, all(k in slot.items for k in self.config.expected)))
+            out.append(self._release(stamp, all(k in slot.items for k in self._expected)))
         return out
 
     def _release(self, stamp: int, complete: bool) -> SyncedFrame:

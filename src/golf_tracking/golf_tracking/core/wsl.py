@@ -46,6 +46,7 @@ from golf_tracking.core.wsl_filters import (
     filter_regions,
     phase_data,
     sample_bilinear,
+    sample_values,
     wrap_phase,
 )
 
@@ -79,7 +80,8 @@ class WSLConfig:
     frequency_tolerance: float = 0.6
     prior_sigma_translation_px: float = 6.0
     prior_sigma_similarity: float = 0.03
-    prior_sigma_shape: float = 0.15
+    prior_sigma_scale: float = 0.05
+    prior_sigma_rotation: float = 0.35
     velocity_damping: float = 0.5
     max_scale_change: float = 0.5
     lost_confidence: float = 0.0
@@ -111,7 +113,7 @@ class WSLConfig:
             (0.0 <= self.amplitude_threshold < 1.0, "amplitude_threshold must be in [0, 1)"),
             (self.frequency_tolerance > 0.0, "frequency_tolerance must be > 0"),
             (self.prior_sigma_translation_px > 0.0 and self.prior_sigma_similarity > 0.0
-             and self.prior_sigma_shape > 0.0,
+             and self.prior_sigma_scale > 0.0 and self.prior_sigma_rotation > 0.0,
              "prior sigmas must be > 0"),
             (0.0 <= self.velocity_damping <= 1.0, "velocity_damping must be in [0, 1]"),
             (0.0 < self.max_scale_change < 1.0, "max_scale_change must be in (0, 1)"),
@@ -120,7 +122,8 @@ class WSLConfig:
             (self.reacquire_radius_px >= 1, "reacquire_radius_px must be >= 1"),
             (-1.0 <= self.reacquire_score <= 1.0, "reacquire_score must be in [-1, 1]"),
             (0.0 <= self.reacquire_confidence <= 1.0, "reacquire_confidence must be in [0, 1]"),
-            (0.0 <= self.background_phase_tolerance <= np.pi, "background_phase_tolerance must be in [0, pi]"),
+            (0.0 <= self.background_phase_tolerance <= np.pi,
+             "background_phase_tolerance must be in [0, pi]"),
             (self.background_amplitude_tolerance >= 0.0, "background_amplitude_tolerance must be >= 0"),
         ]
         for ok, msg in checks:
@@ -150,7 +153,8 @@ def to_gray(image: npt.NDArray[np.generic]) -> npt.NDArray[np.float32]:
     """``(H, W)`` float32 grey image from grey or BGR, uint8/uint16/float input."""
     if image.ndim == 3 and image.shape[2] == 3:
         img: npt.NDArray[np.uint8] | npt.NDArray[np.float32] = (
-            image.astype(np.uint8, copy=False) if image.dtype == np.uint8 else image.astype(np.float32, copy=False))
+            image.astype(np.uint8, copy=False) if image.dtype == np.uint8
+            else image.astype(np.float32, copy=False))
         return cv2.cvtColor(img, cv2.COLOR_BGR2GRAY).astype(np.float32, copy=False)
     if image.ndim == 2:
         return image.astype(np.float32, copy=False)
@@ -185,7 +189,7 @@ class _Level:
         qx, qy = np.meshgrid(k, k)
         self.grid: FloatArray = np.stack([qx.ravel(), qy.ravel()], axis=1)  # (N, 2) full-res px
         reach = r_lv * 1.25 + margin_px / self.step + f.support_px + 1
-        self.size = int(8 * np.ceil(2.0 * reach / 8.0))  # ROI side, level px
+        self.size = int(2 * np.ceil(reach))  # ROI side, level px (even; pocketfft takes any size)
         self.support = f.support_px
         self.kvec = f.wave_vectors  # (F, 2) rad per level px
         self.kmag = float(np.linalg.norm(self.kvec[0]))
@@ -329,6 +333,20 @@ class WSLTracker:
             ok &= ~background
         return _Observation(phase, amp, grad / lv.step, ok, background)
 
+    def _reobserve(self, lv: _Level, region: _Region, theta: FloatArray, first: _Observation
+                   ) -> _Observation:
+        """Inner-iteration observation: new phases and amplitudes at the moved points, the phase
+        gradients, frequency test and background test of ``first`` (they only steer Gauss-Newton)."""
+        pl = (_warp_points(lv.grid, theta) - region.origin[:, None, :]) / lv.step
+        val = sample_values(region.resp, pl)
+        phase = np.angle(val).astype(np.float64)
+        amp = np.abs(val).astype(np.float64)
+        lo = lv.support
+        hi = region.resp.shape[-1] - 1 - lv.support
+        interior = np.all((pl >= lo) & (pl <= hi), axis=-1)
+        ok = first.ok & (amp > region.floor[:, None, None]) & interior[:, None, :]
+        return _Observation(phase, amp, first.grad, ok, first.background)
+
     def _matches_background(self, lv: _Level, pts: FloatArray, phase: FloatArray, amp: FloatArray
                             ) -> BoolArray:
         """(K, F, N) bool: the datum equals the background plate's response at that image point."""
@@ -364,30 +382,31 @@ class WSLTracker:
         c = self.config
         region = self._region(gray, lv, theta[:, :2])
         lam = self._prior_precision
-        shape = np.array([0.0, 0.0, 1.0, 1.0]) / c.prior_sigma_shape**2
         max_step = 0.25 * c.filters.wavelength_px * lv.step
         sw2 = c.sigma_wander**2
         qx = lv.grid[:, 0]
         qy = lv.grid[:, 1]
         nk = len(theta)
         busy = np.ones(nk, bool)
-        background: BoolArray | None = None
-        for _ in range(c.iterations):
-            obs = self._observe(lv, region, theta, background)
-            background = obs.background
+        first = self._observe(lv, region, theta)
+        gx = first.grad[..., 0]
+        gy = first.grad[..., 1]
+        # Constraint rows: phase gradient times d p / d (tx, ty, a, b); (K, F*N, 4). The gradient of
+        # the first iteration is kept: it only sets the step direction, the residuals are re-sampled.
+        rows = np.stack([gx, gy, gx * qx + gy * qy, gy * qx - gx * qy], axis=-1).reshape(nk, -1, 4)
+        rows_t = np.swapaxes(rows, 1, 2)
+        for it in range(c.iterations):
+            obs = first if it == 0 else self._reobserve(lv, region, theta, first)
             own, r_s, r_w, _ = self._ownership(st, obs)
             w_s = obs.ok * own[1] / st.var
             w_w = (obs.ok & st.prev_ok) * own[0] * (c.wander_weight / sw2)
-            gx = obs.grad[..., 0]
-            gy = obs.grad[..., 1]
-            # Constraint rows: phase gradient times d p / d (tx, ty, a, b); (K, F*N, 4).
-            rows = np.stack([gx, gy, gx * qx + gy * qy, gy * qx - gx * qy], axis=-1).reshape(nk, -1, 4)
             w = (w_s + w_w).reshape(nk, -1, 1)
             wr = (w_s * r_s + w_w * r_w).reshape(nk, -1, 1)
-            hess = np.swapaxes(rows * w, 1, 2) @ rows + np.diag(lam + shape)
-            # Priors: constant-velocity motion, small frame-to-frame similarity change, and a weak
-            # pull of scale/rotation toward the initial patch (joints do not change size much).
-            rhs = -(np.swapaxes(rows, 1, 2) @ wr)[..., 0] + lam * (prior - theta) - shape * theta
+            hess = (rows_t * np.swapaxes(w, 1, 2)) @ rows + np.diag(lam)
+            # Priors: constant-velocity motion and small frame-to-frame similarity change (lam), and
+            # scale / rotation relative to the initial patch (a joint keeps its size in the image).
+            rhs = -(rows_t @ wr)[..., 0] + lam * (prior - theta)
+            self._shape_prior(theta, hess, rhs)
             try:
                 delta = np.linalg.solve(hess, rhs[..., None])[..., 0]
             except np.linalg.LinAlgError:
@@ -400,6 +419,21 @@ class WSLTracker:
             if not busy.any():
                 break
         return theta, region
+
+    def _shape_prior(self, theta: FloatArray, hess: FloatArray, rhs: FloatArray) -> None:
+        """Add the Gauss-Newton terms of ``(s - 1) / sigma_scale`` and ``angle / sigma_rotation``
+        (s, angle of ``A``) to ``hess`` (K, 4, 4) and ``rhs`` (K, 4) in place."""
+        c = self.config
+        p = 1.0 + theta[:, 2]
+        q = theta[:, 3]
+        s2 = p * p + q * q
+        s = np.sqrt(s2)
+        js = np.stack([p / s, q / s], axis=1)  # d s / d (a, b)
+        ja = np.stack([-q / s2, p / s2], axis=1)  # d angle / d (a, b)
+        ws = 1.0 / c.prior_sigma_scale**2
+        wa = 1.0 / c.prior_sigma_rotation**2
+        hess[:, 2:, 2:] += ws * js[:, :, None] * js[:, None, :] + wa * ja[:, :, None] * ja[:, None, :]
+        rhs[:, 2:] -= ws * (s - 1.0)[:, None] * js + wa * np.arctan2(q, p)[:, None] * ja
 
     def _motion(self, gray: npt.NDArray[np.float32], states: list[_State], start: FloatArray,
                 prior: FloatArray) -> tuple[FloatArray, list[_Region]]:

@@ -129,6 +129,27 @@ def sample_bilinear(
     return value, d_dx, d_dy, inside
 
 
+def sample_values(responses: ComplexArray, points: FloatArray) -> ComplexArray:
+    """Bilinear samples ``(J, F, N)`` of ``responses`` ``(J, F, H, W)`` at ``points`` ``(J, N, 2)``
+    (values only: the cheap variant of :func:`sample_bilinear` for inner iterations)."""
+    nj, nf, h, w = responses.shape
+    n = points.shape[1]
+    x = points[..., 0]
+    y = points[..., 1]
+    x0 = np.clip(np.floor(x), 0, w - 2).astype(np.intp)
+    y0 = np.clip(np.floor(y), 0, h - 2).astype(np.intp)
+    fx = np.clip(x - x0, 0.0, 1.0).astype(np.float32)[:, None, :]
+    fy = np.clip(y - y0, 0.0, 1.0).astype(np.float32)[:, None, :]
+    i00 = y0 * w + x0
+    idx = np.concatenate([i00, i00 + 1, i00 + w, i00 + w + 1], axis=1)
+    base = (np.arange(nj * nf, dtype=np.intp) * (h * w)).reshape(nj, nf, 1)
+    corners = responses.reshape(-1)[base + idx[:, None, :]]
+    c00, c01, c10, c11 = (corners[..., k * n:(k + 1) * n] for k in range(4))
+    top = c00 + fx * (c01 - c00)
+    out: ComplexArray = top + fy * ((c10 + fx * (c11 - c10)) - top)
+    return out
+
+
 def wrap_phase(x: npt.ArrayLike) -> FloatArray:
     """Wrap angles (rad) to ``[-pi, pi]`` (rounding is ~8x faster than ``%`` here)."""
     a = np.asarray(x, dtype=np.float64)

@@ -1,11 +1,11 @@
 """joint_tracker: 2-D head, knee and ankle tracks from the WSL appearance tracker.
 
-Subscribes the camera images (``/camera/image_raw``), the foreground mask (``/golf/foreground_mask``,
-for automatic initialisation only), the background plate (``/camera/background``, to keep static scene
-data out of the patches), the camera info (template focal length) and ``/golf/joints_2d_init``
-(keypoints table of initial positions, the "mouse clicks"). Publishes ``/golf/joints_2d``: exactly one
-keypoints message per image, stamped with the image's stamp; a joint that is lost or not initialised
-has NaN u/v and confidence 0.
+Subscribes the camera images (``/camera/image_raw``), the foreground mask (``/golf/foreground_mask``
+or ``mask_topic``, for automatic initialisation only), the background plate (``/camera/background``,
+to keep static scene data out of the patches), the camera info (template focal length) and
+``/golf/joints_2d_init`` (keypoints table of initial positions, the "mouse clicks"). Publishes
+``/golf/joints_2d``: exactly one keypoints message per image, stamped with the image's stamp; a joint
+that is lost or not initialised has NaN u/v and confidence 0.
 
 Initialisation, first available wins: the ``initial_uv`` parameter, the ``init_file`` YAML file, an
 init-topic message (applied to the next image; also re-initialises a running track), else the mean
@@ -52,10 +52,12 @@ class JointTrackerConfig:
     initial_uv: tuple[float, ...]
     init_file: str
     auto_init: bool
+    mask_topic: str
     init_min_iou: float
     offline: bool
     use_background: bool
     max_pending: int
+    mask_wait_s: float
     scale_with_image: bool
     wsl: WSLConfig
 
@@ -81,6 +83,7 @@ class JointTrackerNode(Node):
         self._templates: list[joint_init.AddressTemplate] | None = None
         self._focal: float | None = None
         self._pending: dict[int, tuple[np.ndarray, str]] = {}  # stamp -> (BGR image, frame id)
+        self._arrival: dict[int, float] = {}  # stamp -> monotonic arrival time of a pending image
         self._masks: dict[int, np.ndarray] = {}
         self._shape: tuple[int, int] | None = None
         self._bg_pending: np.ndarray | None = None
@@ -97,8 +100,9 @@ class JointTrackerNode(Node):
         self.create_subscription(CameraInfo, contract.CAMERA_INFO.name, self._on_info,
                                  qos_for(contract.CAMERA_INFO))
         if c.auto_init:
-            self.create_subscription(Image, contract.FOREGROUND_MASK.name, self._on_mask,
-                                     qos_for(contract.FOREGROUND_MASK))
+            self.create_subscription(Image, c.mask_topic, self._on_mask, qos_for(contract.FOREGROUND_MASK))
+        if c.auto_init:
+            self.create_timer(0.25, self._expire_pending)
         if c.use_background:
             self.create_subscription(Image, contract.BACKGROUND.name, self._on_background,
                                      qos_for(contract.BACKGROUND))
@@ -121,6 +125,8 @@ class JointTrackerNode(Node):
                       "px ('' = none)", read_only=True)
         auto = d(self, "auto_init", True, "Without explicit initial positions, fit the mean address "
                  "posture to the foreground mask", read_only=True)
+        mask_topic = d(self, "mask_topic", contract.FOREGROUND_MASK.name, "mono8 foreground mask "
+                       "topic used by the automatic initialisation", read_only=True)
         min_iou = d(self, "init_min_iou", 0.6, "Smallest silhouette IoU accepted by the automatic "
                     "initialisation", float_range=(0.0, 1.0, 0.0))
         offline = d(self, "offline", False, "Reliable image QoS (bag replay)", read_only=True)
@@ -129,6 +135,8 @@ class JointTrackerNode(Node):
         pending = d(self, "max_pending", 2, "Images buffered while waiting for the mask of the "
                     "initialisation frame (keep below the player's max_lead)",
                     int_range=(1, 1000, 1), read_only=True)
+        mask_wait = d(self, "mask_wait_s", 2.0, "Longest wait (wall time) for the mask of a buffered "
+                      "image before it is published empty", float_range=(0.0, 60.0, 0.0), read_only=True)
         scale = d(self, "scale_with_image", True, "Pixel sizes below are for 480-line images; scale "
                   "them by image height / 480 (patch, wavelength, margins)", read_only=True)
         wsl = WSLConfig(
@@ -153,8 +161,8 @@ class JointTrackerNode(Node):
                                   "good position for re-acquisition, px", int_range=(1, 256, 1),
                                   read_only=True),
         )
-        return JointTrackerConfig(joints, initial_t, init_file, auto, min_iou, offline, use_bg,
-                                  pending, scale, wsl)
+        return JointTrackerConfig(joints, initial_t, init_file, auto, mask_topic, min_iou, offline,
+                                  use_bg, pending, mask_wait, scale, wsl)
 
     # -- callbacks ---------------------------------------------------------------------------------------
     def _on_info(self, msg: CameraInfo) -> None:
@@ -235,12 +243,16 @@ class JointTrackerNode(Node):
             self._explicit = None
         elif self.tracking:
             self._track(image, stamp, frame_id)
+        elif self.cfg.auto_init and self.count_publishers(self.cfg.mask_topic) == 0:
+            self._publish_empty(stamp, frame_id)  # nobody makes masks: waiting would stall the graph
         elif self.cfg.auto_init:
             self._pending[stamp] = (image, frame_id)
+            self._arrival[stamp] = time.monotonic()
             if stamp in self._masks:
                 self._try_auto_init(stamp)
             while len(self._pending) > self.cfg.max_pending:
                 old = min(self._pending)
+                self._arrival.pop(old, None)
                 self._publish_empty(old, self._pending.pop(old)[1])
         else:
             self._publish_empty(stamp, frame_id)
@@ -257,6 +269,15 @@ class JointTrackerNode(Node):
         return replace(w, patch_radius_px=r, filters=replace(w.filters, wavelength_px=lam),
                        search_margin_px=int(round(w.search_margin_px * s)),
                        reacquire_radius_px=max(int(round(w.reacquire_radius_px * s)), 1))
+
+    def _expire_pending(self) -> None:
+        """Images whose mask has not come within ``mask_wait_s`` get their empty message."""
+        now = time.monotonic()
+        self._arrival = {st: t for st, t in self._arrival.items() if st in self._pending}
+        for stamp in sorted(self._pending):
+            if now - self._arrival.get(stamp, now) > self.cfg.mask_wait_s:
+                self._publish_empty(stamp, self._pending.pop(stamp)[1])
+                self._arrival.pop(stamp, None)
 
     # -- work --------------------------------------------------------------------------------------------
     def _publish(self, stamp: int, frame_id: str, uv: np.ndarray, conf: np.ndarray) -> None:

@@ -2,9 +2,9 @@
 
 Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /golf/foreground_mask,
 /golf/joints_2d, /golf/club, /golf/mu_init. Inputs of one frame are joined by exact header stamp
-(:mod:`golf_tracking.core.sync`); a frame waits at most ``sync_wait_s`` for the inputs named in
-``wait_for`` and is then fitted with what arrived (a missing mask drops the silhouette terms, missing
-joints the joint term).
+(:mod:`golf_tracking.core.sync`); a frame waits at most ``sync_wait_s`` for those inputs named in
+``wait_for`` that have a publisher, and is then fitted with what arrived (a missing mask drops the
+silhouette terms, missing joints the joint term).
 
 Publishes per input image, stamped with its stamp: /golf/joint_states (exactly one per image, NaN when the
 frame could not be fitted), /golf/root_pose, /golf/joints_3d (camera_optical, skeleton joint order),
@@ -83,7 +83,8 @@ class MotionOptimizerNode(Node):
         self.sync = StampSync(SyncConfig("image", wait_for, wait_ns=int(p["sync_wait_s"] * 1e9),
                                          max_pending=p["max_pending"]))
         self._mu_cache: dict[int, float] = {}
-        self.diag = Diagnostics(self)
+        self.diag = Diagnostics(self, period_s=0.5)
+        self._wall_first: float | None = None
         self.frames_out = 0
         self.failures = 0
 
@@ -169,6 +170,11 @@ class MotionOptimizerNode(Node):
                 self._store_mu(stamp, msg)
                 if "mu_init" not in self.sync.config.expected:
                     return
+            if key == "image":
+                # Wait only for inputs someone publishes: a graph without, say, the club tracker must
+                # not cost the bounded wait on every frame.
+                self.sync.set_expected([k for k in self.sync.config.expected
+                                        if self.count_publishers(_TOPIC_OF[k].name) > 0])
             for frame in self.sync.add(key, stamp, msg, time.monotonic_ns()):
                 self._process(frame)
         return cb
@@ -240,6 +246,12 @@ class MotionOptimizerNode(Node):
                 self.fitter.reset()
             result = None
         self._publish(stamp, result)
+        now = time.monotonic()
+        if self._wall_first is None:
+            self._wall_first = now
+        # the graph's throughput: the player paces on this node's output (see evaluation.pose3d)
+        self.diag.set("frames_done", float(self.frames_out))
+        self.diag.set("wall_span_s", now - self._wall_first)
         self.diag.set("failures", float(self.failures))
         self.diag.set("incomplete_frames", float(self.sync.stats.released_incomplete))
         if result is not None:
@@ -271,6 +283,15 @@ class MotionOptimizerNode(Node):
         res_names = TERMS + ("total",)
         self._pub_res.publish(scalars_to_msg(NamedScalars(
             stamp, cam, res_names, np.array([r.terms.get(k, 0.0) for k in res_names]))))
+
+
+    def destroy_node(self) -> None:
+        try:
+            if self.diag.count:
+                self.diag.publish()
+        except Exception:  # noqa: BLE001 - the context may already be shut down
+            pass
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

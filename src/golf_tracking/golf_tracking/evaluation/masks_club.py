@@ -1,0 +1,122 @@
+"""Foreground masks, club and swing phases against ground truth (``golf-swing eval``).
+
+Metrics:
+
+* ``mask_iou_median``: median over truth frames of IoU(/golf/foreground_mask, /ground_truth/mask);
+  a frame without a mask counts as IoU 0.
+* ``club_angle_err_deg_median``: median over truth frames with an estimate of the absolute difference
+  between the estimated and true shaft *direction* (hands -> club head) angles, degrees in [0, 180]
+  (a shaft with its ends swapped is a 180 degree error, not 0).
+* ``hands_err_px_median``: median distance between estimated and true ``hands``, px.
+* ``club_coverage``: fraction of truth frames with a club estimate (finite, confidence > 0).
+* ``phase_err_frames_<phase>`` for address, top, impact, finish: |detected - true| in frames (frame
+  indices by image stamp order); NaN when the phase was not detected (or has no truth).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from golf_msgs_py import contract
+from golf_msgs_py.types import Keypoints
+from golf_tracking.evaluation.data import RunData, TruthData
+
+
+def mask_metrics(masks: Mapping[int, NDArray[np.generic]], truth: Mapping[int, NDArray[np.generic]]) -> dict[str, float]:
+    """``mask_iou_median`` of masks {stamp: (H, W)} against truth masks {stamp: (H, W)} (nonzero =
+    foreground); {} when there is no truth."""
+    if not truth:
+        return {}
+    ious = []
+    for s, gt in truth.items():
+        m = masks.get(s)
+        g = np.asarray(gt) > 0
+        if m is None or np.shape(m) != g.shape:
+            ious.append(0.0)
+            continue
+        a = np.asarray(m) > 0
+        union = np.count_nonzero(a | g)
+        ious.append(1.0 if union == 0 else np.count_nonzero(a & g) / union)
+    return {"mask_iou_median": float(np.median(ious))}
+
+
+def _club_point(kp: Keypoints, name: str) -> NDArray[np.float64] | None:
+    if name not in kp.names:
+        return None
+    uv, conf = kp.get(name)
+    if conf <= 0 or not np.all(np.isfinite(uv)):
+        return None
+    return np.asarray(uv, dtype=np.float64)
+
+
+def club_metrics(estimates: Mapping[int, Keypoints], truth: Mapping[int, Keypoints]) -> dict[str, float]:
+    """Club metrics of estimates {stamp: Keypoints} against truth {stamp: Keypoints}; {} without truth."""
+    if not truth:
+        return {}
+    ang_err: list[float] = []
+    hand_err: list[float] = []
+    n = 0
+    for s, gt in truth.items():
+        gh, gc = _club_point(gt, "hands"), _club_point(gt, "club_head")
+        if gh is None or gc is None:
+            continue
+        n += 1
+        est = estimates.get(s)
+        if est is None:
+            continue
+        eh, ec = _club_point(est, "hands"), _club_point(est, "club_head")
+        if eh is None or ec is None:
+            continue
+        ge, ee = gc - gh, ec - eh
+        d = math.atan2(ee[1], ee[0]) - math.atan2(ge[1], ge[0])
+        ang_err.append(abs(math.degrees((d + math.pi) % (2 * math.pi) - math.pi)))
+        hand_err.append(float(np.linalg.norm(eh - gh)))
+    if n == 0:
+        return {}
+    nan = float("nan")
+    return {
+        "club_angle_err_deg_median": float(np.median(ang_err)) if ang_err else nan,
+        "hands_err_px_median": float(np.median(hand_err)) if hand_err else nan,
+        "club_coverage": len(ang_err) / n,
+    }
+
+
+def phase_metrics(detected: Mapping[str, int], truth: Mapping[str, int], frame_stamps: Sequence[int]) -> dict[str, float]:
+    """``phase_err_frames_<phase>`` from {phase: image stamp} dicts; stamps are mapped to frame indices
+    through ``frame_stamps`` (sorted; nearest frame for a stamp that is not exactly one of them)."""
+    st = np.asarray(sorted(frame_stamps), dtype=np.int64)
+
+    def index(stamp: int) -> int:
+        i = int(np.searchsorted(st, stamp))
+        if i >= len(st):
+            return len(st) - 1
+        if i > 0 and abs(int(st[i - 1]) - stamp) <= abs(int(st[i]) - stamp):
+            return i - 1
+        return i
+
+    out: dict[str, float] = {}
+    for ph in contract.PHASES:
+        if ph in detected and ph in truth and len(st):
+            out[f"phase_err_frames_{ph}"] = float(abs(index(detected[ph]) - index(truth[ph])))
+        else:
+            out[f"phase_err_frames_{ph}"] = float("nan")
+    return out
+
+
+def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:
+    """All metrics of this module for one run (keys absent when the truth lacks the topic)."""
+    out: dict[str, float] = {}
+    if truth.has(contract.GT_MASK.name):
+        masks = run.topic(contract.FOREGROUND_MASK.name) if run.has(contract.FOREGROUND_MASK.name) else {}
+        out.update(mask_metrics(masks, truth.topic(contract.GT_MASK.name)))
+    if truth.has(contract.GT_CLUB.name):
+        est = run.topic(contract.CLUB.name) if run.has(contract.CLUB.name) else {}
+        out.update(club_metrics(est, truth.topic(contract.GT_CLUB.name)))
+    if truth.has(contract.GT_PHASES.name):
+        detected = run.phases() if run.has(contract.SWING_PHASE.name) else {}
+        out.update(phase_metrics(detected, truth.phases(), truth.frame_stamps()))
+    return out

@@ -1,0 +1,293 @@
+"""club_tracker node: image + foreground mask -> club (hands, club head), swing phases, initial mu.
+
+Subscribes ``/camera/image_raw``, ``/golf/foreground_mask`` (joined to the image by exact header
+stamp) and the latched ``/camera/background`` (optional: shaft evidence against the plate). Publishes,
+stamped with the source image's stamp:
+
+* ``/golf/club``: keypoints ``hands`` and ``club_head`` (px) with the shaft confidence -- exactly one
+  message per image, NaN / confidence 0 when there is no estimate;
+* ``/golf/swing_phase``: one TimeReference per key posture as it is decided (source = phase name,
+  time_ref = stamp of the image at the posture, header.stamp = image whose processing decided it);
+* ``/golf/mu_init``: named scalar ``mu`` per image (see :mod:`golf_tracking.core.phases`).
+
+Latency contract: the club estimate of image k is published once image k + ``lookahead`` has been
+processed (the tracker's fixed-lag smoother, default 3 frames), or after ``flush_timeout_s`` without
+a new image (end of a bag or a pause of the camera): then every pending image is finalised. An image
+waits for its mask until ``mask_wait_frames`` newer images have arrived (then it is processed without
+one). The graph row declares ``delay_frames = lookahead + mask_wait_frames`` so the player's lead covers it.
+
+Bad input never stalls the stream: an image with an unsupported encoding or a mask whose size differs
+from the image is reported (error log + diagnostics) and its club message is NaN with confidence 0.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from rcl_interfaces.msg import ParameterType
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from golf_msgs_py import contract
+from golf_msgs_py.convert import keypoints_to_msg, phase_to_msg, scalars_to_msg, stamp_to_ns
+from golf_msgs_py.image import bgr_from_image, image_to_array
+from golf_msgs_py.qos import qos_for
+from golf_msgs_py.types import Keypoints, NamedScalars, PhaseEvent
+from golf_msgs_py.typestore import msg_class
+from golf_tracking.core.club import ClubConfig, ClubEstimate, ClubTracker
+from golf_tracking.core.phases import DEFAULT_KEY_TIMES, PhaseConfig, PhaseDetection, PhaseDetector
+from golf_tracking.nodes.common import Diagnostics, declare_param, run_node
+
+DEFAULT_FPS = 30.0
+
+
+def model_key_times() -> tuple[float, float, float, float]:
+    """Key postures' normalised times of the shipped motion model (the defaults if it is missing)."""
+    try:
+        from golf_tracking.core.motion_model import load_default_model
+
+        kt = np.asarray(load_default_model().key_times, dtype=np.float64)
+        if kt.shape == (4,):
+            return (float(kt[0]), float(kt[1]), float(kt[2]), float(kt[3]))
+    except Exception:  # noqa: BLE001 - any model problem falls back to the documented defaults
+        pass
+    return DEFAULT_KEY_TIMES
+
+
+class _Pending:
+    __slots__ = ("index", "stamp", "frame_id", "frame", "error", "mask")
+
+    def __init__(self, index: int, stamp: int, frame_id: str, frame: np.ndarray | None, error: str | None):
+        self.index, self.stamp, self.frame_id = index, stamp, frame_id
+        self.frame, self.error = frame, error
+        self.mask: np.ndarray | None = None
+
+
+class ClubTrackerNode(Node):
+    """Thin ROS wrapper around :class:`ClubTracker` and :class:`PhaseDetector`."""
+
+    def __init__(self, *, context: Context | None = None,
+                 parameter_overrides: list[Parameter] | None = None) -> None:
+        super().__init__("club_tracker", context=context, parameter_overrides=parameter_overrides)
+        d = declare_param
+        self.offline: bool = d(self, "offline", False, "Reliable QoS on the image topic (lossless offline "
+                               "runs)", read_only=True)
+        lookahead = d(self, "lookahead", 3, "Frames of look-ahead of the club smoother (its latency)",
+                      int_range=(0, 30, 1), read_only=True)
+        self.use_mask: bool = d(self, "use_mask", True, "Join each image with its foreground mask",
+                                read_only=True)
+        self.use_background: bool = d(self, "use_background", True, "Use the background plate for shaft "
+                                      "evidence when it is published", read_only=True)
+        self.mask_wait: int = d(self, "mask_wait_frames", 2, "Newer images after which an image is "
+                                "processed without its mask", int_range=(0, 100, 1), read_only=True)
+        self.flush_timeout: float = d(self, "flush_timeout_s", 0.5, "Seconds without a new image after "
+                                      "which every pending image is finalised", float_range=(0.05, 60.0, 0.0))
+        self.fps_param: float = d(self, "fps", 0.0, "Frame rate for phase timing, Hz (0 = from the "
+                                  "image stamps)", float_range=(0.0, 1000.0, 0.0), read_only=True)
+        kt_param = d(self, "key_times", [0.0] * 0, "Normalised model times of address, top, impact, "
+                     "finish for mu_init (empty = the shipped motion model's)",
+                     param_type=ParameterType.PARAMETER_DOUBLE_ARRAY, read_only=True)
+        grip = d(self, "grip_extension", 0.04, "Hands point = visible shaft end + this x shaft length",
+                 float_range=(0.0, 0.5, 0.0), read_only=True)
+        max_gap = d(self, "max_gap", 10, "Frames bridged without a detection before the track is lost",
+                    int_range=(1, 1000, 1), read_only=True)
+        swing_s = d(self, "nominal_swing_s", 2.0, "Nominal address-to-finish duration, s (mu before the "
+                    "next key posture is seen)", float_range=(0.2, 20.0, 0.0), read_only=True)
+        if kt_param and len(kt_param) != 4:
+            raise ValueError(f"parameter 'key_times' must have 4 values, got {len(kt_param)}")
+        key_times = tuple(float(v) for v in kt_param) if kt_param else model_key_times()
+        try:
+            self.club_config = ClubConfig(lookahead=lookahead, grip_extension=grip, max_gap=max_gap)
+            self.phase_config = PhaseConfig(key_times=key_times, nominal_swing_s=swing_s)  # type: ignore[arg-type]
+        except ValueError as exc:
+            raise ValueError(f"club_tracker parameters: {exc}") from None
+        self.tracker = ClubTracker(self.club_config)
+        self.phases: PhaseDetector | None = None
+        self._pending: OrderedDict[int, _Pending] = OrderedDict()  # stamp -> image awaiting its mask
+        self._masks: OrderedDict[int, np.ndarray | None] = OrderedDict()  # masks that came first
+        self._in_tracker: dict[int, _Pending] = {}  # index -> frame pushed, estimate not yet final
+        self._stamps: list[int] = []
+        self._background: np.ndarray | None = None
+        self._next_index = 0
+        self._height = 480  # image height, px (speed normalisation of the phase detector)
+        self._last_image = time.monotonic()
+        self._flushed = True
+        self.published = 0
+        self.detected = 0
+        self.errors = 0
+        self.diag = Diagnostics(self)
+        image_t, mask_t, bg_t = contract.IMAGE, contract.FOREGROUND_MASK, contract.BACKGROUND
+        self._pub_club = self.create_publisher(msg_class(contract.CLUB.msgtype), contract.CLUB.name,
+                                               qos_for(contract.CLUB))
+        self._pub_phase = self.create_publisher(msg_class(contract.SWING_PHASE.msgtype),
+                                                contract.SWING_PHASE.name, qos_for(contract.SWING_PHASE))
+        self._pub_mu = self.create_publisher(msg_class(contract.MU_INIT.msgtype), contract.MU_INIT.name,
+                                             qos_for(contract.MU_INIT))
+        self.create_subscription(msg_class(image_t.msgtype), image_t.name, self._on_image,
+                                 qos_for(image_t, offline=self.offline))
+        if self.use_mask:
+            self.create_subscription(msg_class(mask_t.msgtype), mask_t.name, self._on_mask, qos_for(mask_t))
+        if self.use_background:
+            self.create_subscription(msg_class(bg_t.msgtype), bg_t.name, self._on_background, qos_for(bg_t))
+        self.create_timer(0.05, self._on_timer)
+
+    # -- inputs -------------------------------------------------------------------------------------
+    def _on_background(self, msg: Any) -> None:
+        try:
+            self._background = bgr_from_image(msg)
+        except ValueError as exc:
+            self.get_logger().error(f"background plate rejected: {exc}")
+
+    def _on_image(self, msg: Any) -> None:
+        stamp = stamp_to_ns(msg.header.stamp)
+        self._last_image = time.monotonic()
+        self._flushed = False
+        frame: np.ndarray | None = None
+        error: str | None = None
+        try:
+            frame = bgr_from_image(msg)
+        except ValueError as exc:
+            error = f"image {stamp}: {exc}"
+        p = _Pending(self._next_index, stamp, msg.header.frame_id or contract.CAMERA_FRAME, frame, error)
+        self._next_index += 1
+        self._pending[stamp] = p
+        if not self.use_mask:
+            self._drain(force=True)
+            return
+        if stamp in self._masks:
+            p.mask = self._masks.pop(stamp)
+        self._drain()
+
+    def _on_mask(self, msg: Any) -> None:
+        stamp = stamp_to_ns(msg.header.stamp)
+        try:
+            mask: np.ndarray | None = image_to_array(msg)
+            if msg.encoding != "mono8":
+                raise ValueError(f"mask encoding must be mono8, got {msg.encoding!r}")
+        except ValueError as exc:
+            self.get_logger().error(f"mask {stamp} rejected: {exc}")
+            mask = None
+        if stamp in self._pending:
+            self._pending[stamp].mask = mask if mask is not None else np.zeros((0, 0), np.uint8)
+            self._drain()
+        else:
+            self._masks[stamp] = mask
+            while len(self._masks) > 200:  # masks of images never seen: bounded
+                self._masks.popitem(last=False)
+
+    def _on_timer(self) -> None:
+        if self._flushed or time.monotonic() - self._last_image < self.flush_timeout:
+            return
+        self._drain(force=True)
+        self._finalise(self.tracker.flush())
+        if self.phases is not None:
+            self._publish_phases(self.phases.finish_stream())
+        self._flushed = True
+        self.diag.publish()
+
+    # -- processing ---------------------------------------------------------------------------------
+    def _drain(self, force: bool = False) -> None:
+        """Process pending images in arrival order while the oldest has its mask (or waited enough)."""
+        while self._pending:
+            stamp, p = next(iter(self._pending.items()))
+            newer = len(self._pending) - 1
+            if p.mask is None and p.error is None and not force and newer < self.mask_wait:
+                return
+            del self._pending[stamp]
+            self._process(p)
+
+    def _process(self, p: _Pending) -> None:
+        t0 = time.perf_counter()
+        mask = p.mask
+        if p.frame is not None and mask is not None and mask.shape != p.frame.shape[:2]:
+            if mask.size:  # zero-size = a mask we rejected, already reported
+                p.error = f"mask size {mask.shape[1]}x{mask.shape[0]} differs from the image " \
+                          f"{p.frame.shape[1]}x{p.frame.shape[0]} (stamp {p.stamp})"
+            mask = None
+        bg = self._background
+        if bg is not None and p.frame is not None and bg.shape != p.frame.shape:
+            bg = None
+        if p.error is not None:
+            self.errors += 1
+            self.get_logger().error(f"club tracker: {p.error}; frame published as NaN")
+            self.diag.status(2, p.error)
+        frame = None if p.error is not None else p.frame
+        if frame is not None:
+            self._height = int(frame.shape[0])
+        self._stamps.append(p.stamp)
+        self._in_tracker[p.index] = p
+        p.frame, p.mask = None, None  # the tracker keeps what it needs
+        try:
+            out = self.tracker.push(p.index, p.stamp, frame, mask, bg)
+        except ValueError as exc:  # defensive: a core check rejected the input
+            self.get_logger().error(f"club tracker: frame {p.stamp} skipped: {exc}")
+            p.error = str(exc)
+            out = self.tracker.push(p.index, p.stamp, None, None)
+        self._finalise(out)
+        self.diag.record(time.perf_counter() - t0, p.stamp)
+
+    def _fps(self) -> float:
+        if self.fps_param > 0:
+            return self.fps_param
+        if len(self._stamps) >= 2:
+            dt = np.diff(np.asarray(self._stamps[-min(len(self._stamps), 30):], dtype=np.float64))
+            dt = dt[dt > 0]
+            if dt.size:
+                return float(1e9 / np.median(dt))
+        return DEFAULT_FPS
+
+    def _finalise(self, estimates: list[ClubEstimate]) -> None:
+        for est in estimates:
+            p = self._in_tracker.pop(est.index, None)
+            frame_id = p.frame_id if p is not None else contract.CAMERA_FRAME
+            bad = p is not None and p.error is not None
+            if bad or not est.valid:
+                uv = np.full((2, 2), np.nan)
+                conf = np.zeros(2)
+            else:
+                uv = np.stack([est.hands, est.head])
+                conf = np.full(2, est.confidence)
+                self.detected += int(est.detected)
+            self._pub_club.publish(keypoints_to_msg(Keypoints(est.stamp_ns, frame_id, contract.CLUB_KEYPOINTS, uv, conf)))
+            self.published += 1
+            if self.phases is None:
+                self.phases = PhaseDetector(self._fps(), self._height, self.phase_config)
+            hands = uv[0] if not bad else np.full(2, np.nan)
+            self._publish_phases(self.phases.update(est.index, est.stamp_ns, hands))
+            mu = self.phases.mu_for(est.index)
+            self._pub_mu.publish(scalars_to_msg(NamedScalars(est.stamp_ns, frame_id, ("mu",), np.array([mu]))))
+        if estimates:
+            self.diag.set("detection_rate", self.detected / max(self.published, 1))
+            self.diag.set("published", self.published)
+            self.diag.set("errors", self.errors)
+            self.diag.set("pending", self.tracker.pending + len(self._pending))
+
+    def _publish_phases(self, events: list[PhaseDetection]) -> None:
+        for ev in events:
+            self._pub_phase.publish(phase_to_msg(PhaseEvent(ev.detected_stamp_ns, ev.phase, ev.stamp_ns)))
+            self.get_logger().info(f"swing phase {ev.phase} at image {ev.stamp_ns} (frame {ev.index})")
+
+    def destroy_node(self) -> None:
+        # Nothing computed is lost: pending images are finalised and published before the node goes.
+        try:
+            self._drain(force=True)
+            self._finalise(self.tracker.flush())
+            if self.phases is not None:
+                self._publish_phases(self.phases.finish_stream())
+            self.diag.publish()
+        except Exception:  # noqa: BLE001 - the context may already be shut down
+            pass
+        super().destroy_node()
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run_node(ClubTrackerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,178 @@
+"""motion_optimizer node: exact-stamp join, one JointState per image, fitted 3-D joints, bad parameters."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from golf_msgs_py import contract
+from golf_msgs_py.convert import (
+    intrinsics_to_msg,
+    keypoints_to_msg,
+    msg_to_joint_angles,
+    msg_to_points3d,
+    msg_to_scalars,
+    scalars_to_msg,
+)
+from golf_msgs_py.image import array_to_image
+from golf_msgs_py.qos import qos_for
+from golf_msgs_py.types import CameraIntrinsics, Keypoints, NamedScalars
+from golf_tracking.core import metrics3d as m3
+from golf_tracking.core.skeleton import JOINT_INDEX
+from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.nodes.common import make_executor
+from golf_tracking.nodes.motion_optimizer import MotionOptimizerNode
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+pytestmark = pytest.mark.dds
+CAM = contract.CAMERA_FRAME
+MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
+
+
+@pytest.fixture(scope="module")
+def video() -> tuple[Synthesizer, list]:
+    syn = Synthesizer(MOCAP, SynthConfig(width=320, height=240, seed=2, body_scale=1.0, focal_error=0.0))
+    return syn, list(itertools.islice(syn.frames(), 12, 20))
+
+
+class _Harness:
+    def __init__(self, ctx: Context, node: MotionOptimizerNode) -> None:
+        self.node = node
+        self.io = rclpy.create_node("mo_test_io", context=ctx)
+        pub = self.io.create_publisher
+        self.pub_info = pub(CameraInfo, contract.CAMERA_INFO.name, qos_for(contract.CAMERA_INFO))
+        self.pub_img = pub(Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True))
+        self.pub_mask = pub(Image, contract.FOREGROUND_MASK.name, qos_for(contract.FOREGROUND_MASK))
+        self.pub_joints = pub(JointState, contract.JOINTS_2D_TOPIC.name, qos_for(contract.JOINTS_2D_TOPIC))
+        self.pub_club = pub(JointState, contract.CLUB.name, qos_for(contract.CLUB))
+        self.pub_mu = pub(JointState, contract.MU_INIT.name, qos_for(contract.MU_INIT))
+        self.got: dict[str, list[Any]] = {"js": [], "j3": [], "state": [], "res": [], "markers": []}
+        sub = self.io.create_subscription
+        sub(JointState, contract.JOINT_STATES.name, lambda m: self.got["js"].append(msg_to_joint_angles(m)),
+            qos_for(contract.JOINT_STATES))
+        from geometry_msgs.msg import PoseArray
+        from visualization_msgs.msg import MarkerArray
+
+        sub(PoseArray, contract.JOINTS_3D.name, lambda m: self.got["j3"].append(msg_to_points3d(m)),
+            qos_for(contract.JOINTS_3D))
+        sub(JointState, contract.MODEL_STATE.name, lambda m: self.got["state"].append(msg_to_scalars(m)),
+            qos_for(contract.MODEL_STATE))
+        sub(JointState, contract.RESIDUALS.name, lambda m: self.got["res"].append(msg_to_scalars(m)),
+            qos_for(contract.RESIDUALS))
+        sub(MarkerArray, contract.MARKERS.name, lambda m: self.got["markers"].append(m), qos_for(contract.MARKERS))
+        self.ex = make_executor(ctx)
+        self.ex.add_node(node)
+        self.ex.add_node(self.io)
+        deadline = time.monotonic() + 10
+        while self.pub_img.get_subscription_count() < 1 or self.io.count_publishers(contract.JOINT_STATES.name) < 1:
+            self.ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline, "discovery timed out"
+
+    def spin_until(self, n: int, timeout: float = 30.0) -> None:
+        deadline = time.monotonic() + timeout
+        while len(self.got["js"]) < n and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.02)
+        assert len(self.got["js"]) >= n, f"got {len(self.got['js'])} of {n} joint_states"
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.io.destroy_node()
+        self.node.destroy_node()
+
+
+def _run(domain: int, params: dict[str, Any], body: Any) -> None:
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        node = MotionOptimizerNode(context=ctx, parameter_overrides=[
+            Parameter(k, value=v) for k, v in {"offline": True, **params}.items()])
+        h = _Harness(ctx, node)
+        try:
+            body(h)
+        finally:
+            h.close()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def _observations(f: Any) -> tuple[Keypoints, Keypoints]:
+    names = contract.JOINTS_2D
+    joints = Keypoints(f.stamp_ns, CAM, names, f.joints_px[[JOINT_INDEX[n] for n in names]], np.ones(len(names)))
+    club = Keypoints(f.stamp_ns, CAM, contract.CLUB_KEYPOINTS, f.club_px, np.ones(2))
+    return joints, club
+
+
+def test_one_joint_state_per_image_and_accurate_joints(video: tuple[Synthesizer, list]) -> None:
+    syn, frames = video
+    cam = syn.nominal_camera
+
+    def body(h: _Harness) -> None:
+        h.pub_info.publish(intrinsics_to_msg(CameraIntrinsics(cam.width, cam.height, cam.fx, cam.fy, cam.cx,
+                                                              cam.cy, CAM)))
+        for _ in range(5):
+            h.ex.spin_once(timeout_sec=0.02)
+        for k, f in enumerate(frames):
+            joints, club = _observations(f)
+            # inputs in scrambled order; the mask of frame 3 never comes (fitted after the bounded wait)
+            h.pub_joints.publish(keypoints_to_msg(joints))
+            h.pub_img.publish(array_to_image(f.image, "bgr8", f.stamp_ns, CAM))
+            h.pub_mu.publish(scalars_to_msg(NamedScalars(f.stamp_ns, CAM, ("mu",), np.array([f.mu]))))
+            if k != 3:
+                h.pub_mask.publish(array_to_image((f.mask * 255).astype(np.uint8), "mono8", f.stamp_ns, CAM))
+            h.pub_club.publish(keypoints_to_msg(club))
+            h.spin_until(k + 1)
+        for _ in range(10):
+            h.ex.spin_once(timeout_sec=0.02)
+        stamps = [f.stamp_ns for f in frames]
+        assert [m.stamp_ns for m in h.got["js"]] == stamps
+        assert [m.stamp_ns for m in h.got["j3"]] == stamps
+        assert all(np.isfinite(m.positions).all() and m.frame_id == contract.GOLFER_FRAME for m in h.got["js"])
+        pred = np.array([m.positions for m in h.got["j3"]])
+        truth = np.array([f.joints_cam for f in frames])
+        assert pred.shape == truth.shape
+        assert m3.mpjpe(pred, truth) < 0.06
+        assert m3.median_reprojection_error(syn.camera.project(pred), np.array([f.joints_px for f in frames])) < 6.0
+        st = h.got["state"][-1]
+        assert st.names[-3:] == ("mu", "scale", "focal_px") and abs(st.as_dict()["mu"] - frames[-1].mu) < 0.1
+        assert set(h.got["res"][-1].names) >= {"silhouette", "joints", "correspondences", "priors", "total"}
+        assert len(h.got["markers"]) == len(frames) and len(h.got["markers"][0].markers) > 20
+        assert h.node.sync.stats.released_incomplete == 1
+
+    _run(61, {"sync_wait_s": 0.3, "wait_for": ["mask", "joints_2d", "club"]}, body)
+
+
+def test_image_without_camera_info_gives_nan_joint_state(video: tuple[Synthesizer, list]) -> None:
+    _, frames = video
+
+    def body(h: _Harness) -> None:
+        f = frames[0]
+        h.pub_img.publish(array_to_image(f.image, "bgr8", f.stamp_ns, CAM))
+        h.spin_until(1)
+        assert h.got["js"][0].stamp_ns == f.stamp_ns and np.isnan(h.got["js"][0].positions).all()
+        assert h.node.failures == 1
+
+    _run(62, {"wait_for": ["club"], "sync_wait_s": 0.2}, body)
+
+
+def test_bad_parameters_are_named() -> None:
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=63)
+    try:
+        with pytest.raises(ValueError, match="wait_for"):
+            MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("wait_for", value=["masks"])])
+        with pytest.raises(ValueError, match="root_override"):
+            MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("root_override", value=[1.0, 2.0])])
+        with pytest.raises(ValueError, match="window"):
+            MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("window", value=0)])
+    finally:
+        rclpy.try_shutdown(context=ctx)
