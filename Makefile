@@ -45,7 +45,7 @@ demo: setup
 	$(BIN)/python -c 'import json; d = json.load(open("out/demo/swing.json")); \
 	  pf = d["per_frame"]; \
 	  print("swing.json: %d frames at %.1f fps; phases %s; hands in %d frames, 2-D joints in %d, 3-D in %d; metrics %s" % ( \
-	    d["frames"], d["fps"], sorted(d["phases"]) or "none", sum(f["hands_px"] is not None for f in pf), \
+	    d["frames"], d["fps"], list(d["phases"]) or "none", sum(f["hands_px"] is not None for f in pf), \
 	    sum(bool(f["joints_px"]) for f in pf), sum(f["joints_3d"] is not None for f in pf), d["metrics"] or "none"))'
 
 test: setup

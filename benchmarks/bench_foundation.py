@@ -5,9 +5,11 @@ Side by side in one run (these machines are noisy), for N bgr8 images of W x H:
   * in-process, rclpy.experimental.EventsExecutor                                 ("events")
   * one process per node (--processes)
   * the raw bag I/O floor: BagReader.messages + BagWriter.write_raw, no ROS.
-Each figure is images/s over the whole replay (start-up excluded where stated); best of --repeat.
+Every run is checked lossless. Figures: images/s over the whole run (start-up and shut-down
+included) and over the stream (player's first publish -> recorder's last message, start-up
+excluded); best of --repeat, all runs listed.
 
-    python benchmarks/bench_foundation.py --frames 150 --size 640x480 --repeat 3
+    python benchmarks/bench_foundation.py --frames 200 --size 640x480 --repeat 3
 """
 
 from __future__ import annotations
@@ -39,37 +41,39 @@ def bag_io(src: Path, dst: Path) -> float:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=150)
+    ap.add_argument("--frames", type=int, default=200)
     ap.add_argument("--size", default="640x480")
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     w, h = (int(v) for v in a.size.split("x"))
     os.environ.setdefault("ROS_DOMAIN_ID", "17")
-    results: dict[str, list[float]] = {"bag I/O only": [], "in-process single": [],
-                                       "in-process events": [], "processes": []}
-    replay: dict[str, list[float]] = {k: [] for k in results}
+    modes = (("in-process single", {"executor": "single"}),
+             ("in-process events", {"executor": "events"}),
+             ("processes", {"processes": True}))
+    whole: dict[str, list[float]] = {m: [] for m, _ in modes}
+    stream: dict[str, list[float]] = {m: [] for m, _ in modes}
+    io: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
-        src = make_bag(Path(tmp) / "in", n=a.frames, h=h, w=w)
-        for k in range(a.repeat):
-            results["bag I/O only"].append(bag_io(src, Path(tmp) / f"io{k}"))
-            for label, kw in (("in-process single", {"executor": "single"}),
-                              ("in-process events", {"executor": "events"}),
-                              ("processes", {"processes": True})):
-                res = run_graph(src, Path(tmp) / f"{label.replace(' ', '_')}{k}", nodes=[],
+        bag = make_bag(Path(tmp) / "in", n=a.frames, h=h, w=w)
+        for k in range(a.repeat):  # modes interleaved so that load changes hit all of them
+            io.append(bag_io(bag, Path(tmp) / f"io{k}"))
+            for label, kw in modes:
+                res = run_graph(bag, Path(tmp) / f"{label.replace(' ', '_')}{k}", nodes=[],
                                 progress=False, **kw)  # type: ignore[arg-type]
-                assert res.counts["/camera/image_raw"] == a.frames, res.counts
-                results[label].append(res.fps)
-                player = res.extra.get("player", {})
-                if player:
-                    replay[label].append(a.frames / player["seconds"])
-    print(f"{a.frames} bgr8 images {w}x{h}, best of {a.repeat} (all runs), images/s "
-          f"(load average {os.getloadavg()[0]:.1f}):")
-    print("| path | images/s, whole run incl. start-up | images/s, player only |")
+                assert res.counts["/camera/image_raw"] == a.frames, res.counts  # lossless
+                whole[label].append(res.fps)
+                stream[label].append(res.stream_fps)
+
+    def fmt(vals: list[float]) -> str:
+        return f"{max(vals):.0f} ({', '.join(f'{v:.0f}' for v in vals)})"
+
+    print(f"player -> recorder, {a.frames} bgr8 images {w}x{h}, images/s, best (all {a.repeat} "
+          f"runs); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print("| path | whole run (start-up included) | stream (first publish -> last record) |")
     print("| --- | --- | --- |")
-    for label, vals in results.items():
-        rp = replay[label]
-        rps = f"{max(rp):.0f} ({', '.join(f'{v:.0f}' for v in rp)})" if rp else "-"
-        print(f"| {label} | {max(vals):.0f} ({', '.join(f'{v:.0f}' for v in vals)}) | {rps} |")
+    print(f"| bag I/O only (BagReader -> BagWriter, no ROS) | {fmt(io)} | - |")
+    for label, _ in modes:
+        print(f"| {label} | {fmt(whole[label])} | {fmt(stream[label])} |")
     return 0
 
 

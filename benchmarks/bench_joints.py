@@ -18,7 +18,8 @@ Trackers (all initialised at the true joint projections of the first frame, the 
 
 Columns: median / p90 error px over all joints and frames, p90 of the knees in the frames where the
 club shaft or the hands pass within 20 px of the knee ("occl"), losses (joint-frames without an
-estimate), median ms per frame for the five joints (tracking only; OpenCV limited to one thread).
+estimate), median wall and CPU (process) ms per frame for the five joints (tracking only; OpenCV
+limited to one thread; on a shared machine the CPU time is the steadier figure).
 
 Usage: python benchmarks/bench_joints.py [--size 640x480] [--frames N] [--bags BAG ...]
 """
@@ -207,11 +208,15 @@ def run(seq: Sequence, templates: list) -> list[dict[str, float | str]]:
         step = make(seq.images[0], uv0, seq)
         est = [uv0]
         times = []
+        cpu = []
         for im in seq.images[1:]:
             t0 = time.perf_counter()
+            c0 = time.process_time()
             est.append(step(im))
+            cpu.append(time.process_time() - c0)
             times.append(time.perf_counter() - t0)
         ms = 1e3 * float(np.median(times))  # the median resists the shared machine's spikes
+        cpu_ms = 1e3 * float(np.median(cpu))
         e = np.stack(est)
         ones = np.ones(len(NAMES))
         m = joint_metrics({s: Keypoints(s, "c", NAMES, u, ones) for s, u in zip(seq.stamps, e)},
@@ -222,7 +227,7 @@ def run(seq: Sequence, templates: list) -> list[dict[str, float | str]]:
         rows.append({"case": seq.name, "tracker": name, "median": m["joint_err_px_median"],
                      "p90": m["joint_err_px_p90"],
                      "occl_p90": float(np.percentile(oe, 90)) if oe.size else float("nan"),
-                     "occl_n": float(occl.sum()), "losses": m["joint_losses"], "ms": ms,
+                     "occl_n": float(occl.sum()), "losses": m["joint_losses"], "ms": ms, "cpu_ms": cpu_ms,
                      **{f"p90_{n}": m[f"joint_err_px_p90_{n}"] for n in NAMES}})
     return rows
 
@@ -240,7 +245,7 @@ def main() -> None:
     mil = "cv2.TrackerMIL.create" if hasattr(cv2, "TrackerMIL") else "missing"
     print(f"cv2 {cv2.__version__}, TrackerMIL: {mil}, cv2 threads: {cv2.getNumThreads()}")
     head = (f"{'case':34s} {'tracker':9s} {'median':>7s} {'p90':>7s} {'occl p90':>9s} {'losses':>7s} "
-            f"{'ms/frame':>9s}   p90 per joint (" + ", ".join(NAMES) + ")")
+            f"{'ms/frame':>9s} {'cpu ms':>7s}   p90 per joint (" + ", ".join(NAMES) + ")")
     print(head)
     print("-" * len(head))
     templates_cache: dict[tuple[int, int], list] = {}
@@ -251,7 +256,7 @@ def main() -> None:
         for r in run(seq, templates_cache[hw]):
             per = " ".join(f"{r[f'p90_{n}']:5.1f}" for n in NAMES)
             print(f"{r['case']:34s} {r['tracker']:9s} {r['median']:7.2f} {r['p90']:7.2f} "
-                  f"{r['occl_p90']:9.2f} {int(r['losses']):7d} {r['ms']:9.2f}   {per}")
+                  f"{r['occl_p90']:9.2f} {int(r['losses']):7d} {r['ms']:9.2f} {r['cpu_ms']:7.2f}   {per}")
         print(f"{'':34s} ({len(seq.images)} frames, {int(occluded_knees(seq, 20.0 * hw[0] / 480).sum())} "
               "occluded knee-frames)")
 

@@ -18,6 +18,7 @@ import os
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from golf_tracking.core.synth import SynthConfig, Synthesizer, parse_size
@@ -38,6 +39,7 @@ def main() -> None:
     ap.add_argument("--mocap", default=str(DEFAULT_MOCAP))
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args()
+    cv2.setNumThreads(1)  # one core: the CPU-time column then covers all the work
     w, h = parse_size(args.size)
     syn = Synthesizer(args.mocap, SynthConfig(width=w, height=h))
     # pre-compute the per-frame geometry (exactly what the generator renders) so the stages are timed alone
@@ -49,6 +51,7 @@ def main() -> None:
     bg = syn.background
     load0 = f"{os.getloadavg()[0]:.2f}"
     times: dict[str, list[float]] = {"body": [], "+club": [], "frame": [], "synth": []}
+    cpu: list[float] = []  # thread CPU time of the full frame: not inflated by waiting for a core
     for _ in range(args.repeat):
         for ell, club, t in scenes:
             t0 = time.perf_counter()
@@ -56,10 +59,12 @@ def main() -> None:
             t1 = time.perf_counter()
             syn.renderer.render(ell, syn.appearance, bg, club)
             t2 = time.perf_counter()
+            c2 = time.thread_time()
             b = syn.scene.background(t)
             res = syn.renderer.render(ell, syn.appearance, b, club)
             syn.scene.finish(res.image, t)
             t3 = time.perf_counter()
+            cpu.append((time.thread_time() - c2) * 1e3)
             times["body"].append((t1 - t0) * 1e3)
             times["+club"].append((t2 - t1) * 1e3)
             times["frame"].append((t3 - t2) * 1e3)
@@ -84,6 +89,7 @@ def main() -> None:
     print(f"  per-frame best of {args.repeat} runs:")
     for k, v in best.items():
         print(f"  {k:6s} {stats(v)}")
+    print(f"  frame  CPU time (this thread): {stats(cpu)}")
     print(f"  load average before/after: {load0} / {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     target = float(np.median(best["frame"]))
     print(f"  target: full frame < 30 ms -> {'PASS' if target < 30.0 else 'FAIL'} (median {target:.1f} ms)")

@@ -10,6 +10,7 @@ import pytest
 from golf_msgs_py import contract
 from golf_msgs_py.convert import (
     msg_to_intrinsics,
+    msg_to_joint_angles,
     msg_to_keypoints,
     msg_to_phase,
     msg_to_points3d,
@@ -18,7 +19,9 @@ from golf_msgs_py.convert import (
 from golf_msgs_py.image import bgr_from_image, image_to_array
 from golf_tracking.bagio import BagReader
 from golf_tracking.commands.synth import GT_CAMERA_INFO, GT_SYNTH, synthesize_to_bag
+from golf_tracking.core.skeleton import ARTICULATED_INDEX
 from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.core.urdf import URDF_JOINT_NAMES, joint_angles_to_rotations
 
 MOCAP = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data/cmu_golf/64_08.bvh"
 CFG = SynthConfig(width=96, height=72, frames_range=(200, 260), seed=2)  # top .. past impact
@@ -44,6 +47,7 @@ def test_bag_contents_match_the_generator(synth_bag: Path) -> None:
             contract.GT_JOINTS_2D,
             contract.GT_CLUB,
             contract.GT_MASK,
+            contract.GT_JOINT_STATES,
         ):
             assert topics[t.name] == (t.msgtype, len(frames)), t.name
         assert topics[contract.CAMERA_INFO.name][1] == 1 and topics[contract.BACKGROUND.name][1] == 1
@@ -56,6 +60,16 @@ def test_bag_contents_match_the_generator(synth_bag: Path) -> None:
         masks = bag.read(contract.GT_MASK.name)
         j2d = bag.read(contract.GT_JOINTS_2D.name)
         j3d = bag.read(contract.GT_JOINTS_3D.name)
+        js = bag.read(contract.GT_JOINT_STATES.name)
+        for f, (_, m) in zip(frames, js, strict=True):
+            ja = msg_to_joint_angles(m)
+            assert ja.names == URDF_JOINT_NAMES and ja.frame_id == contract.GOLFER_FRAME
+            # the angles reproduce the rendered pose's local rotations
+            np.testing.assert_allclose(
+                joint_angles_to_rotations(ja.positions)[ARTICULATED_INDEX],
+                f.joint_rotations[ARTICULATED_INDEX],
+                atol=1e-9,
+            )
         for f, (st, im), (_, mk), (_, kp), (_, p3) in zip(frames, images, masks, j2d, j3d, strict=True):
             assert st == f.stamp_ns == stamp_to_ns(im.header.stamp)
             assert im.encoding == "bgr8" and im.header.frame_id == contract.CAMERA_FRAME

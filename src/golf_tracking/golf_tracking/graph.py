@@ -22,5 +22,8 @@ class GraphNode:
 
 
 GRAPH_NODES: list[GraphNode] = [
+    GraphNode("golf_tracking.nodes.foreground_masking", "ForegroundMaskingNode", "/golf/foreground_mask"),
+    GraphNode("golf_tracking.nodes.club_tracker", "ClubTrackerNode", "/golf/club", delay_frames=3),
     GraphNode("golf_tracking.nodes.joint_tracker", "JointTrackerNode", "/golf/joints_2d"),
+    GraphNode("golf_tracking.nodes.motion_optimizer", "MotionOptimizerNode", "/golf/joint_states"),
 ]

@@ -13,10 +13,12 @@ in the result are header stamps, so the same input gives the same result.
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -58,7 +60,15 @@ class RunResult:
 
     @property
     def fps(self) -> float:
+        """Frames per second over the whole run, start-up and shut-down included."""
         return self.frames / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def stream_fps(self) -> float:
+        """Frames per second from the player's first message to the recorder's last (start-up
+        excluded); 0 if unknown."""
+        t0, t1 = self.extra.get("first_publish"), self.extra.get("last_message")
+        return self.frames / (t1 - t0) if t0 is not None and t1 is not None and t1 > t0 else 0.0
 
 
 def _recorded_topics(nodes: list[GraphNode], record_images: bool) -> list[str]:
@@ -89,7 +99,8 @@ def _player_params(bag: Path, pace: list[str], max_lead: int, wait_subscribers: 
     # Node start-up can take tens of seconds on a loaded machine; a node that dies is caught by the
     # pipeline itself, so the player may wait long for its subscribers.
     return {"bag": str(bag), "topics": played, "rate": 0.0, "offline": True, "pace_topics": pace,
-            "max_lead": max_lead, "wait_subscribers": wait_subscribers, "wait_timeout": 120.0,
+            "max_lead": max_lead, "ack_every": max_lead,
+            "wait_subscribers": wait_subscribers, "wait_timeout": 120.0,
             "start_offset": start_offset}
 
 
@@ -146,6 +157,8 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
         counts, extra = _run_processes(nodes, player, recorder, timeout_s, domain_id)
         mode = "processes"
     else:
+        # One participant: endpoints match at creation, and the executor delivers in order.
+        player["settle"], recorder["drain"] = 0.0, 0.1
         counts, extra = _run_in_process(nodes, player, recorder, executor, timeout_s)
         mode = f"in-process/{executor}"
     seconds = time.perf_counter() - t0
@@ -191,7 +204,9 @@ def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dic
             if player.done.done() and rec.idle_timeout == 0:
                 break
         stats = player.done.result() if player.done.done() else player.stats()
-        return dict(rec.counts), {"pace_timeouts": stats["pace_timeouts"], "player": stats}
+        return dict(rec.counts), {"pace_timeouts": stats["pace_timeouts"], "player": stats,
+                                  "first_publish": stats["first_publish"],
+                                  "last_message": rec.stats()["last_message"]}
     finally:
         if ex is not None:
             ex.shutdown()
@@ -229,6 +244,9 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.setdefault("PYTHONUNBUFFERED", "1")
     procs: dict[str, subprocess.Popen[bytes]] = {}
+    stats_dir = Path(tempfile.mkdtemp(prefix="golf-swing-stats-"))
+    player_p = dict(player_p, stats_file=str(stats_dir / "player.json"))
+    rec_p = dict(rec_p, stats_file=str(stats_dir / "recorder.json"))
 
     def start(name: str, module: str, params: dict[str, Any]) -> subprocess.Popen[bytes]:
         procs[name] = subprocess.Popen(_node_cmd(module, params), env=env)
@@ -262,5 +280,15 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
                 p.wait()
     with BagReader(rec_p["output"]) as r:
         counts = {t: c for t, (_, c) in r.topics().items()}
-    return counts, {"returncodes": {n: p.returncode for n, p in procs.items()},
-                    "domain_id": domain_id}
+    extra: dict[str, Any] = {"returncodes": {n: p.returncode for n, p in procs.items()},
+                             "domain_id": domain_id}
+    try:
+        pstats = json.loads((stats_dir / "player.json").read_text())
+        rstats = json.loads((stats_dir / "recorder.json").read_text())
+        extra.update(pace_timeouts=pstats["pace_timeouts"], player=pstats,
+                     first_publish=pstats["first_publish"], last_message=rstats["last_message"])
+    except (OSError, ValueError, KeyError):
+        pass  # a node that died leaves no statistics; the counts above still tell what arrived
+    finally:
+        shutil.rmtree(stats_dir, ignore_errors=True)
+    return counts, extra

@@ -72,8 +72,8 @@ def test_pose_interpolates_and_vectorises(model: MotionModel) -> None:
     mu0, mu1 = 10 / (n - 1), 11 / (n - 1)
     mid = model.psi(a)[10:12].mean(axis=0)
     jr = model.pose(a, 0.5 * (mu0 + mu1))
-    np.testing.assert_allclose(jr[ARTICULATED_INDEX], model.reference[1:] @ exp_so3(mid[6:].reshape(-1, 3)),
-                               atol=1e-12)
+    expect = model.reference[1:] @ exp_so3(mid[6:].reshape(-1, 3))
+    np.testing.assert_allclose(jr[ARTICULATED_INDEX], expect, atol=1e-12)
     assert jr.shape == (NUM_JOINTS, 3, 3)
     np.testing.assert_allclose(jr[0], np.eye(3))
     mus = np.array([[0.1, 0.5, 0.9], [0.2, 0.3, 0.4]])
@@ -81,7 +81,8 @@ def test_pose_interpolates_and_vectorises(model: MotionModel) -> None:
     assert batch.shape == (2, 3, NUM_JOINTS, 3, 3)
     np.testing.assert_allclose(batch[1, 2], model.pose(a, 0.4), atol=1e-12)
     alphas = np.stack([a, 2 * a])
-    np.testing.assert_allclose(model.pose(alphas, np.array([0.3, 0.3]))[1], model.pose(2 * a, 0.3), atol=1e-12)
+    pair = model.pose(alphas, np.array([0.3, 0.3]))
+    np.testing.assert_allclose(pair[1], model.pose(2 * a, 0.3), atol=1e-12)
     with pytest.raises(ValueError, match="components"):
         model.pose(np.zeros(model.num_components + 1), 0.5)
 
@@ -110,7 +111,8 @@ def test_save_load_roundtrip(model: MotionModel, tmp_path: Path) -> None:
     back = MotionModel.load(f)
     assert back.kind == model.kind and back.sources == model.sources and back.n_samples == model.n_samples
     np.testing.assert_array_equal(back.components, model.components)
-    np.testing.assert_array_equal(back.pose(model.train_alpha[0], 0.37), model.pose(model.train_alpha[0], 0.37))
+    a0 = model.train_alpha[0]
+    np.testing.assert_array_equal(back.pose(a0, 0.37), model.pose(a0, 0.37))
     z = dict(np.load(f))
     z["format_version"] = np.int64(99)
     np.savez(tmp_path / "v99.npz", **z)

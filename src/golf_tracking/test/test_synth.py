@@ -166,3 +166,57 @@ def test_cli_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert not (tmp_path / "b").exists()
     with pytest.raises(SystemExit):
         parser.parse_args(["--mocap", "x", "--out", "y", "--view", "face-on", "--azimuth", "30"])
+
+
+def test_left_handed_golfer_is_the_mirror_image(swing: Swing) -> None:
+    right = Synthesizer(swing, quiet(width=64, height=48, frames_range=(200, 210)))
+    left = Synthesizer(swing, quiet(width=64, height=48, frames_range=(200, 210), handedness="left"))
+    fr, fl = next(iter(right.frames())), next(iter(left.frames()))
+    wr = right.pose.camera_to_world(fr.joints_cam)
+    wl = left.pose.camera_to_world(fl.joints_cam)
+    flip = np.array([-1.0, 1.0, 1.0])
+    for a, b in (("left_wrist", "right_wrist"), ("left_knee", "right_knee"), ("head", "head")):
+        np.testing.assert_allclose(wl[JOINT_INDEX[a]], wr[JOINT_INDEX[b]] * flip, atol=1e-9)
+    # the club is mirrored with the hands
+    cr = right.pose.camera_to_world(fr.club_cam)
+    cl = left.pose.camera_to_world(fl.club_cam)
+    np.testing.assert_allclose(cl, cr * flip, atol=1e-6)
+
+
+def test_c3d_capture_uses_its_measured_club() -> None:
+    c3d = DATA.parent / "gears" / "C3D_TA_Iron.c3d"
+    swing = load_swing(c3d)
+    assert swing.clip.club is not None
+    syn = Synthesizer(swing, quiet(width=64, height=48, frames_range=(60, 100), body_scale=1.0))
+    rate = swing.clip.frame_rate
+    club = swing.clip.club
+    checked = 0
+    for f in syn.frames():
+        x = (syn.t_start + f.time) * rate  # fractional mocap frame (the GEARS iron is 119.67 Hz)
+        k = int(np.floor(x))
+        a = x - k
+        expect = club[k] * (1 - a) + club[k + 1] * a
+        np.testing.assert_allclose(f.club_cam, syn.pose.world_to_camera(expect), atol=1e-9)
+        checked += 1
+    assert checked >= 4
+
+
+def test_golf_swing_dispatcher_runs_synth(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from golf_tracking.cli import main
+
+    out = tmp_path / "bag"
+    argv = [
+        "synth",
+        "--mocap",
+        str(SWING_FILE),
+        "--out",
+        str(out),
+        "--size",
+        "64x48",
+        "--frames-range",
+        "200:215",
+    ]
+    assert main(argv) == 0
+    assert "wrote" in capsys.readouterr().out and (out / "metadata.yaml").is_file()
+    assert main(argv) == 2  # refuses to overwrite
+    assert "exists already" in capsys.readouterr().err

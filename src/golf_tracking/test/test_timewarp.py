@@ -43,7 +43,8 @@ def test_slerp_midpoint_and_knots() -> None:
     expect = Rotation.from_euler("z", [[0.0], [45.0], [90.0], [135.0]], degrees=True).as_matrix()
     np.testing.assert_allclose(out, expect, atol=1e-9)
     p = np.arange(12, dtype=float).reshape(4, 3)
-    np.testing.assert_allclose(resample_positions(p, np.array([0.0, 2.5, 3.0])), [p[0], 0.5 * (p[2] + p[3]), p[3]])
+    got = resample_positions(p, np.array([0.0, 2.5, 3.0]))
+    np.testing.assert_allclose(got, [p[0], 0.5 * (p[2] + p[3]), p[3]])
 
 
 def test_normalised_clip_hits_key_frames() -> None:

@@ -165,3 +165,29 @@ def test_multi_joint_tracker_names_and_bgr_input() -> None:
     assert obs.confidence.shape == (2,) and not obs.lost.any()
     with pytest.raises(ValueError, match="unique"):
         MultiJointTracker(("a", "a"))
+
+
+def test_background_plate_keeps_patch_on_moving_object() -> None:
+    """A patch on the edge of a weakly textured object moving over a static textured scene sticks to
+    the scene without the plate; with it, the scene's data are ignored and the patch follows."""
+    bg = _texture(11)
+    fg = _texture(12) * 0.2 + 40.0
+    xs = np.arange(W, dtype=np.float64)[None, :]
+
+    def frame(k: int) -> np.ndarray:
+        x0 = 100.0 + 0.6 * k
+        moved = _warp(fg, (0.6 * k, 0.0))
+        alpha = np.broadcast_to(np.clip(x0 + 60 - xs, 0, 1) * np.clip(xs - x0 + 1, 0, 1), (H, W))
+        return alpha * moved + (1 - alpha) * bg  # object spans [x0, x0 + 60]
+
+    start = np.array([[160.0, 120.0]])  # on the object's right edge
+    errs = []
+    for plate in (None, bg):
+        tr = WSLTracker(1)
+        tr.set_background(plate)
+        tr.initialize(frame(0), start)
+        for k in range(1, 31):
+            est = tr.track(frame(k))
+        errs.append(float(np.linalg.norm(est.center[0] - start[0] - [0.6 * 30, 0.0])))
+    without, with_plate = errs
+    assert with_plate < 1.0 and with_plate < 0.5 * without, errs

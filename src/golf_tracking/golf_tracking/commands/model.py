@@ -29,6 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     b.add_argument("--mocap", nargs="+", default=None,
                    help="mocap files to build from instead of the library's (needs --kind)")
     b.add_argument("--samples", type=int, default=200, help="normalised time samples N (default 200)")
+    b.add_argument("--refresh-ik", action="store_true",
+                   help="redo the IK of C3D captures (minutes) instead of using data/ik_cache")
     e = sub.add_parser("eval", help="leave-one-swing-out reconstruction error of a model")
     e.add_argument("--kind", choices=MODEL_KINDS, default="full_swing")
     e.add_argument("--mocap", nargs="+", default=None, help="mocap files instead of the library's")
@@ -56,7 +58,8 @@ def _build(args: argparse.Namespace) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     for kind in kinds:
         t0 = time.perf_counter()
-        swings = load_training_swings(kind, args.mocap)
+        swings = load_training_swings(kind, args.mocap, write_ik_cache=True,
+                                      use_ik_cache=not args.refresh_ik)
         model = build_model(swings, kind, args.samples)
         path = out_dir / model_filename(kind)
         model.save(path)
@@ -66,7 +69,8 @@ def _build(args: argparse.Namespace) -> int:
               f"variance fractions {frac}; key times {', '.join(f'{k:.3f}' for k in model.key_times)}; "
               f"{time.perf_counter() - t0:.1f} s)")
         for s in swings:
-            res = "" if s.clip.fit_residual_mm is None else f", IK marker residual {s.clip.fit_residual_mm:.1f} mm"
+            fit = s.clip.fit_residual_mm
+            res = "" if fit is None else f", IK marker residual {fit:.1f} mm RMS"
             print(f"  {Path(s.clip.source).name}: keys {s.keys.as_array().tolist()} at "
                   f"{s.clip.frame_rate:.0f} Hz{res}")
     return 0

@@ -3,7 +3,8 @@
 Python use (benchmarks, tests)::
 
     from golf_tracking.commands.synth import synthesize_to_bag
-    from golf_tracking.core.synth import SynthConfig
+    from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
+from golf_tracking.core.synth import SynthConfig
     summary = synthesize_to_bag("swing.bvh", "out/bag", SynthConfig(view="down-the-line", fps=60))
 
 Topics written (see golf_msgs_py.contract): /camera/image_raw (bgr8), /camera/camera_info (NOMINAL
@@ -50,6 +51,7 @@ from golf_tracking.bagio import BagWriter
 from golf_tracking.core.camera import PinholeCamera, view_azimuth
 from golf_tracking.core.skeleton import JOINT_NAMES
 from golf_tracking.core.synth import SynthConfig, Synthesizer, SynthFrame, parse_range, parse_size
+from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
 
 CAM = contract.CAMERA_FRAME
 GT_CAMERA_INFO = "/ground_truth/camera_info"
@@ -74,27 +76,21 @@ def _intrinsics(cam: PinholeCamera) -> CameraIntrinsics:
 
 
 def joint_angles(frame: SynthFrame) -> tuple[tuple[str, ...], np.ndarray]:
-    """URDF joint names and angles (rad) of a frame's pose."""
-    from golf_tracking.core.urdf import joint_state_from_rotations
-
-    names, values = joint_state_from_rotations(
-        frame.root_position_world, frame.root_rotation_world, frame.joint_rotations
-    )
-    return tuple(names), np.asarray(values, dtype=np.float64)
+    """URDF joint names and angles (rad, intrinsic XYZ per ball joint) of a frame's pose."""
+    return URDF_JOINT_NAMES, rotations_to_joint_angles(frame.joint_rotations)
 
 
-def _write_frame(bag: BagWriter, f: SynthFrame, with_angles: bool) -> None:
+def _write_frame(bag: BagWriter, f: SynthFrame) -> None:
     st = f.stamp_ns
     bag.write(contract.IMAGE.name, array_to_image(f.image, "bgr8", st, CAM), st)
     quats = rotation_to_quaternion(f.joint_frames_cam)
     bag.write(contract.GT_JOINTS_3D.name, points3d_to_msg(Points3D(st, CAM, f.joints_cam, quats)), st)
-    if with_angles:
-        names, values = joint_angles(f)
-        bag.write(
-            contract.GT_JOINT_STATES.name,
-            joint_angles_to_msg(JointAngles(st, contract.GOLFER_FRAME, names, values)),
-            st,
-        )
+    names, values = joint_angles(f)
+    bag.write(
+        contract.GT_JOINT_STATES.name,
+        joint_angles_to_msg(JointAngles(st, contract.GOLFER_FRAME, names, values)),
+        st,
+    )
     bag.write(contract.GT_ROOT_POSE.name, pose_to_msg(Pose(st, CAM, f.joints_cam[0], quats[0])), st)
     conf = f.joints_visible.astype(np.float64)
     bag.write(
@@ -138,12 +134,6 @@ def synthesize_to_bag(
     """
     cfg = config if config is not None else SynthConfig()
     syn = Synthesizer(mocap, cfg)
-    try:
-        import golf_tracking.core.urdf  # noqa: F401
-
-        with_angles = True
-    except ImportError:
-        with_angles = False
     out = Path(out)
     st0 = int(syn.stamps_ns[0])
     writer = _compressed_writer(out, storage)
@@ -174,7 +164,7 @@ def synthesize_to_bag(
         phases = sorted(syn.phase_frames.items(), key=lambda kv: kv[1])
         pending = list(phases)
         for f in syn.frames():
-            _write_frame(bag, f, with_angles)
+            _write_frame(bag, f)
             while pending and pending[0][1] == f.index:
                 name, _ = pending.pop(0)
                 bag.write(
@@ -251,6 +241,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="video before address and after finish, s (default %(default)s)",
     )
     parser.add_argument(
+        "--handedness",
+        choices=("right", "left"),
+        default="right",
+        help="golfer handedness (default %(default)s)",
+    )
+    parser.add_argument(
         "--frames-range",
         metavar="START:STOP",
         help="mocap frames to render (default: address - 0.3 s to finish + 0.3 s)",
@@ -277,6 +273,7 @@ def config_from_args(args: argparse.Namespace) -> SynthConfig:
         noise=args.noise,
         distance=args.distance,
         margin=args.margin,
+        handedness=args.handedness,
         frames_range=parse_range(args.frames_range) if args.frames_range else None,
     )
 

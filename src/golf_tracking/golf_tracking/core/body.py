@@ -7,9 +7,10 @@ segment, its first axis is the frame's x axis (forward at rest) made perpendicul
 skeleton's size (``Skeleton.scaled``) and the ``girth`` factor (thickness only).
 
 The club: grip point ``g`` at the lead hand point (left for a right-handed golfer) and head
-``g + length * F @ direction_local`` where ``F`` is the grip frame of :func:`hands_frame` (lead
-forearm + trail wrist; twist-free). ``direction_local`` was fitted on the four CMU full swings so that
-the head is at ball height, and at the same place, at address and impact.
+``g + length * F @ d(mu)`` where ``F`` is the grip frame of :func:`hands_frame` (lead forearm + trail
+wrist; twist-free) and ``d(mu)`` the shaft direction in that frame at normalised swing time ``mu``,
+measured on the GEARS captures (club markers) and stored with the full-swing model
+(``MotionModel.club()``); without ``mu`` the address direction is used.
 """
 
 from __future__ import annotations
@@ -139,19 +140,24 @@ def hands_frame(positions: FloatArray, handedness: str = "right") -> FloatArray:
     return np.stack([x, np.cross(z, x), z], axis=-1)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ClubModel:
     """Club rigid in the grip frame (:func:`hands_frame`), grip at the lead hand point.
 
-    length: grip point to club head, metres (driver about 1.1).
+    length: grip point to club head, metres (driver about 1.1; the GEARS driver measures 1.09).
     grip_local: (3,) grip point relative to the lead hand point in the grip frame, metres.
-    direction_local: (3,) shaft direction (grip -> head) in the grip frame (normalised on use).
+    direction_local: (3,) shaft direction (grip -> head) in the grip frame at address (normalised on use).
+    direction_table: optional (T, 3) shaft directions in the grip frame at T equally spaced normalised
+        swing times mu in [0, 1]: the wrists hinge during the swing (about 70 degrees by the top in the
+        GEARS captures), so a club that follows the swing needs the direction per phase. Used when
+        ``club_points`` gets ``mu``.
     handedness: "right" (lead = left hand) or "left".
     """
 
     length: float = 1.1
     grip_local: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    direction_local: tuple[float, float, float] = (-0.0925, -0.3871, 0.9174)
+    direction_local: tuple[float, float, float] = (0.21, -0.44, 0.87)
+    direction_table: FloatArray | None = None
     handedness: str = "right"
 
     def __post_init__(self) -> None:
@@ -159,25 +165,44 @@ class ClubModel:
             raise ValueError(f"club length must be > 0, got {self.length}")
         if self.handedness not in ("right", "left"):
             raise ValueError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
-        n = float(np.linalg.norm(self.direction_local))
-        if not n > 0:
+        if not float(np.linalg.norm(self.direction_local)) > 0:
             raise ValueError("club direction_local must be non-zero")
+        if self.direction_table is not None:
+            t = np.asarray(self.direction_table, dtype=np.float64)
+            if t.ndim != 2 or t.shape[1] != 3 or t.shape[0] < 2 or not np.all(np.isfinite(t)):
+                raise ValueError(f"direction_table must be finite (T>=2, 3), got {t.shape}")
+            object.__setattr__(self, "direction_table", t / np.linalg.norm(t, axis=1, keepdims=True))
+
+    def direction(self, mu: FloatArray | None = None) -> FloatArray:
+        """(..., 3) unit shaft direction in the grip frame at normalised times mu (...,) (or (3,))."""
+        if mu is None or self.direction_table is None:
+            d = np.asarray(self.direction_local, dtype=np.float64)
+            d = d / np.linalg.norm(d)
+            return d if mu is None else np.broadcast_to(d, (*np.shape(mu), 3)).copy()
+        t = self.direction_table
+        u = np.clip(np.asarray(mu, dtype=np.float64), 0.0, 1.0) * (t.shape[0] - 1)
+        i0 = np.minimum(np.floor(u).astype(np.int64), t.shape[0] - 2)
+        w = (u - i0)[..., None]
+        d = (1.0 - w) * t[i0] + w * t[i0 + 1]
+        return np.asarray(d / np.linalg.norm(d, axis=-1, keepdims=True))
 
     def mirrored(self) -> ClubModel:
         """The club of the mirror-image golfer (``skeleton.mirror_clip``): the grip frame's second
         axis is a cross product, so it flips under the reflection."""
+        flip = np.array([1.0, -1.0, 1.0])
         g, d = self.grip_local, self.direction_local
-        return ClubModel(self.length, (g[0], -g[1], g[2]), (d[0], -d[1], d[2]),
+        table = None if self.direction_table is None else self.direction_table * flip
+        return ClubModel(self.length, (g[0], -g[1], g[2]), (d[0], -d[1], d[2]), table,
                          "left" if self.handedness == "right" else "right")
 
 
-def club_points(club: ClubModel, positions: FloatArray) -> FloatArray:
-    """(..., 2, 3) metres: grip and club head points from joint positions (..., J, 3)."""
+def club_points(club: ClubModel, positions: FloatArray, mu: FloatArray | None = None) -> FloatArray:
+    """(..., 2, 3) metres: grip and club head points from joint positions (..., J, 3), optionally at
+    normalised swing times mu (...,) (see ``ClubModel.direction_table``)."""
     p = np.asarray(positions)
     lead = JOINT_INDEX["left_hand" if club.handedness == "right" else "right_hand"]
     w = hands_frame(p, club.handedness)
-    d = np.asarray(club.direction_local, dtype=np.float64)
-    d = d / np.linalg.norm(d)
+    d = club.direction(mu)
     grip = p[..., lead, :] + w @ np.asarray(club.grip_local, dtype=np.float64)
-    head = grip + club.length * (w @ d)
+    head = grip + club.length * np.einsum("...ij,...j->...i", w, d)
     return np.stack([grip, head], axis=-2)

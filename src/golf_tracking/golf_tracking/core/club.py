@@ -53,7 +53,8 @@ class ClubConfig:
     max_pair_width_px: float = 9.0  # widest shaft (incl. mild blur) whose edges are paired
     min_pair_overlap: float = 0.4  # overlap along the shaft / shorter edge length
     single_min_px: float = 30.0  # an unpaired segment this long is a (weaker) hypothesis; 0 = off
-    merge_angle_deg: float = 3.0
+    merge_angle_deg: float = 8.0  # loose: short pieces have noisy angles; the offset test decides
+    merge_gap_px: float = 30.0  # largest gap along the line between merged pieces
     merge_offset_px: float = 3.0
     max_candidates: int = 12  # per frame, best-scored kept
     lookahead: int = 3  # frames; latency of the final estimate
@@ -67,6 +68,7 @@ class ClubConfig:
     init_angle_deg: float = 4.0  # smooth-triple tolerance (second difference) for initialisation
     init_offset_px: float = 6.0
     score_weight: float = 6.0  # DP reward of a fully supported shaft (vs. squared residuals)
+    dp_beam: int = 4  # hypotheses per frame kept as predecessors in the DP
     birth_cost: float = 14.0  # DP cost of re-acquiring the club without the motion prediction
     end_weight: float = 1.0  # DP weight of "the hands end is the one touching the body"
     end_margin_px: float = 15.0  # body-distance difference that decides which end is the hands
@@ -292,10 +294,15 @@ def _merge_collinear(segs: FloatArray, scores: FloatArray, cfg: ClubConfig, s: f
             v = (q - p) / max(float(np.hypot(*(q - p))), 1e-9)
             if abs(float(u @ v)) < cos_tol:
                 continue
-            if abs(float((p - a) @ nrm)) > cfg.merge_offset_px * s or abs(float((q - a) @ nrm)) > cfg.merge_offset_px * s:
+            tol = cfg.merge_offset_px * s
+            if abs(float((p - a) @ nrm)) > tol or abs(float((q - a) @ nrm)) > tol:
+                continue
+            tp, tq = float((p - a) @ u), float((q - a) @ u)
+            gap = max(min(tp, tq) - max(ts), min(ts) - max(tp, tq), 0.0)
+            if gap > cfg.merge_gap_px * s:  # collinear but far apart: another structure
                 continue
             used[j] = True
-            ts += [float((p - a) @ u), float((q - a) @ u)]
+            ts += [tp, tq]
             score += scores[j]
         out_s.append(np.concatenate([a + min(ts) * u, a + max(ts) * u]))
         out_c.append(float(score))
@@ -545,7 +552,11 @@ class ClubTracker:
                 if best_node is not None:
                     layer.append(best_node)
             layers.append(layer)
-            prev_layer = layer
+            # Keep the miss node and the cheapest few hypotheses as predecessors of the next layer
+            # (the rest cannot win against them under the same motion model; bounds the DP's cost).
+            keep = sorted(range(1, len(layer)), key=lambda i: layer[i].cost)[: cfg.dp_beam]
+            prev_layer = [layer[0]] + [layer[i] for i in keep]
+            layers[-1] = prev_layer  # back-pointers of the next layer index this pruned list
         k = min(range(len(prev_layer)), key=lambda i: prev_layer[i].cost)
         path: list[_DPNode] = []
         for li in range(len(layers) - 1, -1, -1):
@@ -737,18 +748,21 @@ def _sample(img: NDArray[np.float32], pt: FloatArray) -> float:
 
 def body_distance(mask: NDArray[np.uint8], config: ClubConfig | None = None) -> NDArray[np.float32] | None:
     """Distance (px, (H, W) float32) to the golfer's body: the largest blob of the foreground mask once
-    thin parts (the shaft) are opened away, so the club head is not part of it. None for an empty mask."""
+    thin parts (the shaft) are opened away, so the club head is not part of it. None for an empty mask.
+    Computed at half resolution (it only ranks the two ends of a shaft)."""
     cfg = config or ClubConfig()
-    s = _scale(mask.shape[0])
+    h, w = mask.shape
+    small = cv2.resize((mask > 0).astype(np.uint8), (max(w // 2, 1), max(h // 2, 1)), interpolation=cv2.INTER_NEAREST)
+    s = _scale(h) / 2.0
     k = max(3, int(round(cfg.body_open_px * s)) | 1)
-    body = cv2.morphologyEx((mask > 0).astype(np.uint8), cv2.MORPH_OPEN,
-                            cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    body = cv2.morphologyEx(small, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
     n, labels, stats, _ = cv2.connectedComponentsWithStats(body, connectivity=8)
     if n < 2:
         return None
     big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     outside = np.where(labels == big, 0, 255).astype(np.uint8)
-    return np.asarray(cv2.distanceTransform(outside, cv2.DIST_L2, 3), dtype=np.float32)
+    dist = cv2.distanceTransform(outside, cv2.DIST_L2, 3) * 2.0
+    return np.asarray(cv2.resize(dist, (w, h), interpolation=cv2.INTER_NEAREST), dtype=np.float32)
 
 
 def _line_consistent(s1: FloatArray, s2: FloatArray, tol: float) -> bool:

@@ -16,8 +16,9 @@ Per frame (all images ``(H, W, 3) uint8`` BGR, or ``(H, W) uint8`` mono; masks `
    distractors far from the golfer are usually small).
 
 When no clean plate exists, the background can be learned from the frames: ``learn="median"`` keeps an
-approximate running median (each pixel steps towards the frame by a fixed amount, updated only where
-the pixel is background, so a golfer standing still at address is not absorbed quickly) or
+approximate running median (each pixel steps towards the frame by ``learn_step`` grey levels per
+frame, four times slower where the pixel is foreground, so a golfer standing still at address is
+absorbed only slowly while the ghost of whatever was in the first frame fades) or
 ``learn="mog2"`` uses OpenCV's Gaussian-mixture subtractor.
 """
 
@@ -163,8 +164,13 @@ class ForegroundModel:
             gain = np.median(fs / np.maximum(bs, 16.0), axis=0).astype(np.float32)
         d = fs - bs * gain
         # MAD around the median, per channel, pooled: robust noise sigma in grey levels.
-        mad = np.median(np.abs(d - np.median(d, axis=0)), axis=0)
-        sigma = max(float(np.mean(mad)) * 1.4826, cfg.min_sigma)
+        dev = np.abs(d - np.median(d, axis=0))
+        sigma0 = max(float(np.mean(np.median(dev, axis=0))) * 1.4826, 1e-3)
+        # second pass without the samples that are clearly foreground (they bias the MAD upward)
+        bgs = dev[np.all(dev < 3.0 * sigma0, axis=1)]
+        mad = np.median(bgs, axis=0) if len(bgs) > 16 else np.median(dev, axis=0)
+        # MAD of a normal truncated at 3 sigma is 0.6715 sigma (vs 0.6745 untruncated)
+        sigma = max(float(np.mean(mad)) / 0.6715, cfg.min_sigma)
         self.last_sigma = sigma
         self.last_gain = gain.astype(np.float64)
         # The gain-compensated plate is cached in uint8 and refreshed only when the gain moves, so the
@@ -235,7 +241,9 @@ class ForegroundModel:
         assert self._bg is not None
         step = np.float32(self.config.learn_step)
         delta = np.sign(f3.astype(np.float32) - self._bg) * step
-        delta[mask > 0] = 0.0
+        # Foreground pixels update 4x slower: a golfer standing still is absorbed only slowly, while the
+        # ghost of something that was in the first frame still fades.
+        delta[mask > 0] *= 0.25
         self._bg += delta
         self._bg_u8 = None
         self._bg_grid = None

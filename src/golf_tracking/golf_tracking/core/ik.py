@@ -107,7 +107,8 @@ class IkConfig:
     pose_prior: weight (m per rad) pulling rotation vectors to 0 (the reference posture).
     offset_prior: weight (m per m) pulling marker offsets to their first guesses (calibration).
     length_prior: weight (m per unit) pulling bone-length factors to 1 (calibration).
-    calib_frames: frames used in calibration. fit_lengths: estimate bone-length factors.
+    calib_frames: frames used in calibration (cost grows with their square); calib_max_nfev: its
+    iteration budget. fit_lengths: estimate bone-length factors.
     output_rate: Hz of the output clip (the capture is decimated to about this rate).
     """
 
@@ -115,7 +116,8 @@ class IkConfig:
     pose_prior: float = 0.01
     offset_prior: float = 0.5
     length_prior: float = 0.05
-    calib_frames: int = 16
+    calib_frames: int = 8
+    calib_max_nfev: int = 30
     fit_lengths: bool = True
     output_rate: float = 120.0
 
@@ -257,7 +259,8 @@ def fit_markers(
             fac, off, pose = unpack(x)
             pred = prob.predict(pose, prob.offsets(fac), off)
             r = np.where(visible[sel][..., None], pred - obs0[sel], 0.0).reshape(-1)
-            parts = [r, cfg.pose_prior * pose[:, 6:].reshape(-1), cfg.offset_prior * (off - prob.guess).reshape(-1)]
+            parts = [r, cfg.pose_prior * pose[:, 6:].reshape(-1),
+                     cfg.offset_prior * (off - prob.guess).reshape(-1)]
             if ng:
                 parts.append(cfg.length_prior * (fac - 1.0))
             return np.concatenate(parts)
@@ -301,7 +304,7 @@ def fit_markers(
             return jm
 
         n_res = nf * m * 3 + nf * (prob.npose - 6) + 3 * m + ng
-        sol = least_squares(resid, x0, jac=jac, method="lm", x_scale="jac", max_nfev=100)
+        sol = least_squares(resid, x0, jac=jac, method="lm", x_scale="jac", max_nfev=cfg.calib_max_nfev)
         factors, marker_off, _ = unpack(sol.x)
         factors = factors.copy()
     else:
@@ -369,16 +372,51 @@ def club_from_markers(traj: MarkerTrajectories, lead_wrist: str = "LWristTop") -
     return np.stack([grip, head], axis=1)
 
 
-def clip_from_c3d(path: str | Path, config: IkConfig | None = None) -> MotionClip:
+IK_VERSION = 1
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def clip_from_c3d(path: str | Path, config: IkConfig | None = None, cache_dir: str | Path | None = None,
+                  write_cache: bool = False, use_cache: bool = True) -> MotionClip:
     """A GEARS C3D capture as a canonical joint-angle clip (marker frame, not normalised), with the
-    measured club and the RMS marker fit residual."""
-    traj = read_c3d(path)
+    measured club and the RMS marker fit residual.
+
+    IK takes tens of seconds, so results are cached as ``<cache_dir>/<name>.ik.npz`` keyed by the
+    file's sha256 and IK_VERSION (default cache_dir: golf_tracking/data/ik_cache, written by
+    ``golf-swing model build``); a stale or missing cache entry is recomputed.
+    """
+    from golf_tracking.core.motion_model import data_path
+
+    p = Path(path)
+    cdir = Path(cache_dir) if cache_dir is not None else data_path("ik_cache")
+    cfile = cdir / (p.stem + ".ik.npz")
+    digest = _sha256(p)
+    if use_cache and config is None and cfile.is_file():
+        with np.load(cfile, allow_pickle=False) as z:
+            if str(z["sha256"]) == digest and int(z["ik_version"]) == IK_VERSION:
+                sk = Skeleton(offsets=np.asarray(z["offsets"]))
+                return MotionClip(sk, z["root_positions"], z["root_rotations"], z["joint_rotations"],
+                                  float(z["frame_rate"]), str(p), "right", np.asarray(z["club"]),
+                                  float(z["rms_mm"]))
+    traj = read_c3d(p)
     missing = [m.label for m in GEARS_MARKERS if m.label not in traj.labels]
     if missing:
-        raise ValueError(f"{path}: not the GEARS marker set (missing {', '.join(missing)})")
+        raise ValueError(f"{p}: not the GEARS marker set (missing {', '.join(missing)})")
     res = fit_markers(traj, GEARS_MARKERS, config)
     clip = res.clip
     step = max(1, int(round(traj.frame_rate / clip.frame_rate)))
     club = club_from_markers(traj)[::step][: clip.num_frames]
-    return MotionClip(clip.skeleton, clip.root_positions, clip.root_rotations, clip.joint_rotations,
-                      clip.frame_rate, clip.source, clip.handedness, club, res.rms_mm)
+    out = MotionClip(clip.skeleton, clip.root_positions, clip.root_rotations, clip.joint_rotations,
+                     clip.frame_rate, str(p), clip.handedness, club, res.rms_mm)
+    if write_cache and config is None:
+        cdir.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(cfile, sha256=np.str_(digest), ik_version=np.int64(IK_VERSION),
+                            offsets=out.skeleton.offsets, root_positions=out.root_positions,
+                            root_rotations=out.root_rotations, joint_rotations=out.joint_rotations,
+                            frame_rate=np.float64(out.frame_rate), club=club, rms_mm=np.float64(res.rms_mm))
+    return out

@@ -54,8 +54,10 @@ def normalise_to_golfer_frame(clip: MotionClip, address_frame: int) -> MotionCli
     return clip.transformed(r, -r @ origin)
 
 
-def load_clip(path: str | Path) -> MotionClip:
-    """Raw canonical clip of a mocap file (not normalised). Raises ValueError for unsupported files."""
+def load_clip(path: str | Path, write_ik_cache: bool = False, use_ik_cache: bool = True) -> MotionClip:
+    """Raw canonical clip of a mocap file (not normalised). Raises ValueError for unsupported files.
+
+    C3D captures go through IK (cached, see ``ik.clip_from_c3d``; ``write_ik_cache`` stores the result)."""
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"mocap file not found: {p}")
@@ -65,13 +67,14 @@ def load_clip(path: str | Path) -> MotionClip:
     if suffix == ".c3d":
         from golf_tracking.core.ik import clip_from_c3d
 
-        return clip_from_c3d(p)
+        return clip_from_c3d(p, write_cache=write_ik_cache, use_cache=use_ik_cache)
     raise ValueError(f"{p}: unsupported mocap format {suffix!r}; supported: {', '.join(SUPPORTED_SUFFIXES)}")
 
 
-def load_swing(path: str | Path, kind: str = "auto") -> Swing:
+def load_swing(path: str | Path, kind: str = "auto", write_ik_cache: bool = False,
+               use_ik_cache: bool = True) -> Swing:
     """Load a mocap file, find its key postures and normalise it into the golfer frame."""
-    clip = load_clip(path)
+    clip = load_clip(path, write_ik_cache, use_ik_cache)
     keys = find_key_postures(clip, kind)
     if kind == "auto":
         hands_z = 0.5 * (clip.positions()[:, JOINT_INDEX["left_hand"], 2]

@@ -37,6 +37,7 @@ from golf_tracking.core.objective import (
 from golf_tracking.core.motion_model import MotionModel, load_default_model
 from golf_tracking.core.skeleton import BONES, JOINT_INDEX, forward_kinematics
 from golf_tracking.core.solver import SolverConfig, solve
+from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
 from golf_tracking.core.window import (
     FrameEstimate,
     FrameObservation,
@@ -51,6 +52,22 @@ Array = NDArray[np.float64]
 #: Camera-from-golfer rotation of a level face-on camera (looking along golfer +y); a camera at azimuth
 #: theta (see core.camera: 90 deg = down-the-line) is ``_LEVEL_FACE_ON @ Rz(theta)``.
 _LEVEL_FACE_ON = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def _main_silhouette(mask: NDArray[np.bool_], min_fraction: float, opening_px: int) -> NDArray[np.bool_]:
+    """The body part of a foreground mask: thin structures (the club shaft, whether the club tracker
+    found it or not) removed by a morphological opening with an ``opening_px`` square, then connected
+    components smaller than ``min_fraction`` of the largest (distractors, the club head) dropped."""
+    m = mask.astype(np.uint8)
+    if opening_px > 1:
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((opening_px, opening_px), np.uint8))
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    mask = m.astype(bool)
+    if n <= 2 or min_fraction <= 0:
+        return mask
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    keep = np.concatenate([[False], areas >= min_fraction * areas.max()])
+    return np.asarray(keep[labels])
 
 
 def _rot_z(yaw: float) -> Array:
@@ -82,28 +99,16 @@ class ModelPoser:
         self.CLUB_HEAD = self.num_joints + 1
 
     def joint_state(self, alpha: Array, mu: float) -> tuple[tuple[str, ...], Array]:
-        """URDF joint names and angles (rad) of the model pose (golfer frame) at (alpha, mu).
-
-        Uses :func:`golf_tracking.core.urdf.joint_state_from_rotations`; until that exists, each
-        articulated joint's local rotation vector as ``<joint>_rx/ry/rz``."""
+        """URDF joint names and angles (rad, intrinsic XYZ per ball joint) of the model pose at (alpha, mu);
+        the root's pose is published separately (root_pose)."""
         a = np.asarray(alpha, dtype=np.float64) * self.alpha_std
-        p, r, j = self.model.full_pose(a, np.asarray(mu, dtype=np.float64))
-        try:
-            from golf_tracking.core.urdf import joint_state_from_rotations
-        except ImportError:
-            from golf_tracking.core.skeleton import ARTICULATED, ARTICULATED_INDEX
-
-            names = tuple(f"{n}_r{c}" for n in ARTICULATED for c in "xyz")
-            return names, matrix_to_rotvec(j[ARTICULATED_INDEX]).reshape(-1)
-        names, values = joint_state_from_rotations(p, r, j)
-        return tuple(names), np.asarray(values, dtype=np.float64)
+        _, _, j = self.model.full_pose(a, np.asarray(mu, dtype=np.float64))
+        return URDF_JOINT_NAMES, np.asarray(rotations_to_joint_angles(j), dtype=np.float64)
 
     @property
     def angle_names(self) -> tuple[str, ...]:
-        """Names of :meth:`joint_state`'s angles."""
-        if not hasattr(self, "_angle_names"):
-            self._angle_names = self.joint_state(np.zeros(self.n_alpha), 0.0)[0]
-        return self._angle_names
+        """Names of :meth:`joint_state`'s angles (the URDF's revolute joints)."""
+        return URDF_JOINT_NAMES
 
     def world_pose(self, alpha: Array, mu: Array) -> tuple[Array, Array]:
         """Joint positions (N, J, 3) m and frames (N, J, 3, 3) in the model's world frame, unit scale."""
@@ -162,7 +167,9 @@ class FitConfig:
     """Motion fit settings.
 
     window: frames per window (f). silhouette_samples: foreground samples per frame (S).
-    sample_stride: stride (px) of the grid the samples are drawn from. club_exclusion_px: foreground
+    sample_stride: stride (px) of the grid the samples are drawn from. thin_opening_px: side of the
+    opening that removes thin structures (the shaft) before sampling. min_blob_fraction: mask
+    components smaller than this fraction of the largest are ignored. club_exclusion_px: foreground
     pixels closer than this to the observed club shaft are not silhouette samples (the body model has
     no club). refine_scale / refine_focal: estimate a global body scale / focal factor over the first
     ``refine_windows`` windows, then freeze them. scale_guess: body size relative to the model skeleton.
@@ -179,6 +186,8 @@ class FitConfig:
     outside_step: int = 2
     sample_stride: int = 4
     club_exclusion_px: float = 8.0
+    min_blob_fraction: float = 0.15
+    thin_opening_px: int = 3
     refine_scale: bool = True
     refine_focal: bool = False
     refine_windows: int = 12
@@ -316,10 +325,11 @@ class MotionFitter:
         sil = np.zeros((0, 2))
         outside = None
         if fin.mask is not None and fin.mask.any():
-            mask = fin.mask.astype(bool)
+            full = fin.mask.astype(bool)
+            mask = _main_silhouette(full, self.config.min_blob_fraction, self.config.thin_opening_px)
             sil = self._silhouette_samples(mask, fin.club_px)
             st = self.config.outside_step
-            small = mask[::st, ::st]
+            small = full[::st, ::st]
             outside = cv2.distanceTransform((~small).astype(np.uint8), cv2.DIST_L2, 3)
         corr = None
         gray = to_gray(fin.image) if fin.image is not None else None
@@ -406,8 +416,18 @@ class MotionFitter:
                                     priors, self.log_scale, self.log_focal, x0=x0,
                                     candidates=self.config.silhouette_candidates)
         lo, hi = self._bounds(layout)
-        res = solve(objective.problem(self._x_scale(layout), lo, hi), x0, solver)
-        return res.x, objective, res.cost, res.residuals, res.nfev
+        if hist:
+            # normalised swing time never runs backwards (the back- and downswing look alike in 2-D)
+            lo[layout.mu] = min(hist[-1].mu, float(np.min(mu0)))
+        x, cost, r, nfev = self._minimise(objective, x0, self._x_scale(layout), lo, hi, solver)
+        return x, objective, cost, r, nfev
+
+    def _minimise(self, objective: WindowObjective, x0: Array, x_scale: Array, lo: Array, hi: Array,
+                  solver: SolverConfig) -> tuple[Array, float, Array, int]:
+        """Minimise the window objective from x0: (x, cost, residuals, evaluations). The deterministic
+        damped least squares here; benchmarks/particle_filter.py swaps in an annealed particle filter."""
+        res = solve(objective.problem(x_scale, lo, hi), x0, solver)
+        return res.x, res.cost, res.residuals, res.nfev
 
     def _commit(self, x: Array, objective: WindowObjective, cost: float, r: Array, nfev: int,
                 n_new: int) -> tuple[FrameEstimate, dict[str, object]]:
@@ -454,7 +474,10 @@ class MotionFitter:
         pos_new = 2 * last.root_position - prev.root_position
         w = matrix_to_rotvec(last.root_rotation @ prev.root_rotation.T)
         rot_new = rotvec_to_matrix(w) @ last.root_rotation
-        mu_new = obs.mu_init if np.isfinite(obs.mu_init) else float(np.clip(2 * last.mu - prev.mu, 0.0, 1.0))
+        # mu keeps its pace: the club tracker's mu_init can lag a key posture by many frames (it holds
+        # until the next posture is detected), so it is only a weak prior here, not the warm start.
+        mu_new = float(np.clip(2 * last.mu - prev.mu, 0.0, 1.0)) if len(self.history) >= 2 else (
+            obs.mu_init if np.isfinite(obs.mu_init) else last.mu)
         frames = win_hist + []
         mu0 = np.array([h.mu for h in frames] + [mu_new])
         pos0 = np.array([h.root_position for h in frames] + [pos_new])

@@ -20,6 +20,7 @@ Left-handed golfers: the mirror image of a model is again a model (a linear map 
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -29,11 +30,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from golf_tracking.core.body import ClubModel, hands_frame
 from golf_tracking.core.keyposes import KEY_POSTURES
 from golf_tracking.core.mocap import Swing
 from golf_tracking.core.skeleton import (
     ARTICULATED_INDEX,
     DEFAULT_OFFSETS,
+    JOINT_INDEX,
     JOINT_NAMES,
     MIRROR_BODY,
     MIRROR_INDEX,
@@ -87,6 +90,8 @@ class MotionModel:
     (variance of the training alphas along each component, units of Psi^2).
     train_alpha: (n, K) coordinates of the training swings. skeleton: the performer's skeleton.
     sources: training files. n_samples: N.
+    club_direction: optional (N, 3) measured shaft direction in the grip frame per sample (from the
+    training swings with a measured club), see :meth:`club`.
     """
 
     kind: str
@@ -100,6 +105,7 @@ class MotionModel:
     skeleton: Skeleton = field(default_factory=Skeleton)
     sources: tuple[str, ...] = ()
     n_samples: int = 200
+    club_direction: FloatArray | None = None
 
     def __post_init__(self) -> None:
         d = self.n_samples * SAMPLE_DIM
@@ -183,6 +189,16 @@ class MotionModel:
             raise ValueError(f"m={m} > {self.num_components} components")
         return np.asarray((np.asarray(psi, dtype=np.float64) - self.mean) @ self.components[:m].T)
 
+    def club(self, length: float = 1.1) -> ClubModel:
+        """The club for this model's golfer: the measured per-phase shaft direction when the model has
+        one (pass ``mu`` to ``body.club_points``), else the default address direction."""
+        if self.club_direction is None:
+            base = ClubModel(length=length)
+            return base if self.handedness == "right" else base.mirrored()
+        d = self.club_direction[0]
+        return ClubModel(length, (0.0, 0.0, 0.0), (float(d[0]), float(d[1]), float(d[2])),
+                         self.club_direction, self.handedness)
+
     # ---------------------------------------------------------------- mirroring
     def mirrored(self) -> MotionModel:
         """The model of the mirror-image golfer (other handedness); see skeleton.mirror_clip."""
@@ -207,6 +223,7 @@ class MotionModel:
             self.kind, "left" if self.handedness == "right" else "right", self.key_times.copy(), new_ref,
             mirror_vec(self.mean), mirror_vec(self.components), self.explained_variance.copy(),
             self.train_alpha.copy(), mirror_skeleton(self.skeleton), self.sources, self.n_samples,
+            None if self.club_direction is None else self.club_direction * np.array([1.0, -1.0, 1.0]),
         )
 
     # ---------------------------------------------------------------- io
@@ -228,6 +245,7 @@ class MotionModel:
             joint_names=np.array(self.skeleton.names),
             sources=np.array(self.sources, dtype=np.str_),
             root_position_scale=np.float64(ROOT_POSITION_SCALE),
+            club_direction=np.zeros((0, 3)) if self.club_direction is None else self.club_direction,
         )
 
     @staticmethod
@@ -260,6 +278,8 @@ class MotionModel:
                 skeleton=Skeleton(names, PARENTS, np.asarray(z["skeleton_offsets"], dtype=np.float64)),
                 sources=tuple(str(s) for s in z["sources"]),
                 n_samples=int(z["n_samples"]),
+                club_direction=np.asarray(z["club_direction"], dtype=np.float64)
+                if "club_direction" in z and z["club_direction"].size else None,
             )
 
 
@@ -306,7 +326,34 @@ def build_model(
     var = sv[:k] ** 2 / max(len(swings) - 1, 1)
     skel = skeleton or Skeleton(offsets=DEFAULT_OFFSETS)
     return MotionModel(kind, "right", kt, ref, mean, comps, var, alpha, skel,
-                       tuple(Path(s.clip.source).name for s in swings), n_samples)
+                       tuple(Path(s.clip.source).name for s in swings), n_samples,
+                       measured_club_direction(swings, kt, n_samples))
+
+
+def measured_club_direction(swings: Sequence[Swing], key_times: FloatArray, n: int) -> FloatArray | None:
+    """(N, 3) mean unit shaft direction (lead hand -> measured club head) in the grip frame over the
+    swings that carry a measured club, per normalised sample; None when none does."""
+    dirs = []
+    for s in swings:
+        if s.clip.club is None:
+            continue
+        c = normalised_clip(s.clip, s.keys, key_times, n)
+        pos = c.positions()
+        lead = JOINT_INDEX["left_hand"]
+        d = c.club[:, 1] - pos[:, lead]  # type: ignore[index]
+        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+        dirs.append(np.einsum("nji,nj->ni", hands_frame(pos), d))
+    if not dirs:
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # samples where every club is occluded
+        mean = np.nanmean(np.stack(dirs), axis=0)
+    ok = np.all(np.isfinite(mean), axis=1)
+    if not ok.any():
+        return None
+    x = np.arange(n)
+    mean = np.stack([np.interp(x, x[ok], mean[ok, k]) for k in range(3)], axis=1)
+    return np.asarray(mean / np.linalg.norm(mean, axis=1, keepdims=True))
 
 
 # -------------------------------------------------------------------- library
@@ -351,14 +398,17 @@ LIBRARY: dict[str, tuple[str, ...]] = {
 }
 
 
-def load_training_swings(kind: str, files: Sequence[str | Path] | None = None) -> list[Swing]:
+def load_training_swings(
+    kind: str, files: Sequence[str | Path] | None = None, write_ik_cache: bool = False,
+    use_ik_cache: bool = True,
+) -> list[Swing]:
     """Normalised swings of a library kind (default files: LIBRARY[kind] in the package data)."""
     from golf_tracking.core.mocap import load_swing
 
     if kind not in MODEL_KINDS:
         raise ValueError(f"unknown model kind {kind!r}; available: {', '.join(MODEL_KINDS)}")
     paths = [data_path(f) for f in LIBRARY[kind]] if files is None else [Path(f) for f in files]
-    return [load_swing(p, kind) for p in paths]
+    return [load_swing(p, kind, write_ik_cache, use_ik_cache) for p in paths]
 
 
 def swing_joint_positions(swing: Swing, model: MotionModel, psi: FloatArray) -> FloatArray:

@@ -104,11 +104,15 @@ class ObjectiveWeights:
     """Term weights and expected error sizes (sigmas); see the module docstring.
 
     A residual is ``sqrt(weight) * error / sigma``. Sigmas are in the term's unit (m, px, rad, or
-    normalised time); weights are dimensionless.
+    normalised time); weights are dimensionless. ``*_robust`` = c > 0 bounds that term's normalised
+    residuals smoothly, ``e -> c atan(e / c)`` (about e below c, at most c pi / 2 beyond): a stray
+    foreground blob or a 2-D tracker that jumped to the wrong limb cannot drag the whole fit; 0 = off.
     """
 
     silhouette: float = 1.0
     silhouette_sigma_m: float = 0.03
+    silhouette_robust: float = 3.0
+    joints_robust: float = 0.0
     outside: float = 1.0
     outside_sigma_px: float = 6.0
     joints: float = 1.0
@@ -117,7 +121,7 @@ class ObjectiveWeights:
     alpha_prev_sigma: float = 0.5
     alpha_zero_sigma: float = 3.0
     mu_accel_sigma: float = 0.01
-    mu_init_sigma: float = 0.05
+    mu_init_sigma: float = 0.25
     root_vel_sigma_m: float = 0.01
     root_vel_sigma_rad: float = 0.01
     log_scale_sigma: float = 0.1
@@ -125,7 +129,8 @@ class ObjectiveWeights:
 
     def __post_init__(self) -> None:
         for name, v in self.__dict__.items():
-            ok = v >= 0 if name in ("silhouette", "outside", "joints", "correspondences") else v > 0
+            ok = v >= 0 if name in ("silhouette", "outside", "joints", "correspondences", "silhouette_robust",
+                                    "joints_robust") else v > 0
             if not (np.isfinite(v) and ok):
                 raise ValueError(f"ObjectiveWeights.{name} must be {'>= 0' if 'sigma' not in name else '> 0'} "
                                  f"and finite, got {v}")
@@ -454,7 +459,9 @@ class WindowObjective:
             ci = self._cand
             ti = fi[:, None, None]
             dist = ray_ellipsoid_distance_sel(self._rays(focal), cen[:, ti, ci], rot[:, ti, ci], rad[:, ti, ci])
-            parts.append((dist * self._sil_scale).reshape(bsz, -1))
+            e = dist * self._sil_scale
+            c = self.w.silhouette_robust
+            parts.append((c * np.arctan(e / c) if c > 0 else e).reshape(bsz, -1))
         if self._out_maps is not None:
             # points along each ellipsoid's longest axis should fall inside the silhouette
             long_axis = np.argmax(rad, axis=-1)  # (B, f, K)
@@ -467,6 +474,10 @@ class WindowObjective:
         if self._j_obs.shape[1]:
             model = np.matmul(self._mix, body.joints)
             res = (self.project(model, focal) - self._j_obs) * self._j_scale[..., None]
+            c = self.w.joints_robust
+            if c > 0:  # bound the 2-D distance, keep its direction
+                n = np.sqrt((res * res).sum(axis=-1, keepdims=True))
+                res = res * np.where(n > 1e-9, c * np.arctan(n / c) / np.maximum(n, 1e-9), 1.0)
             parts.append(res.reshape(bsz, -1))
         if self._c_part.shape[1]:
             ti = fi[:, None]

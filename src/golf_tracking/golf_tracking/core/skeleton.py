@@ -185,17 +185,19 @@ def forward_kinematics(
             f"joint_rotations {jr.shape}; expected (...,3), (...,3,3), (...,{j},3,3)"
         )
     lead = np.broadcast_shapes(rp.shape[:-1], rr.shape[:-2], jr.shape[:-3])
-    jr = np.broadcast_to(jr, (*lead, j, 3, 3))
-    frames = np.empty((*lead, j, 3, 3))
-    pos = np.empty((*lead, j, 3))
-    frames[..., 0, :, :] = rr @ jr[..., 0, :, :]
-    pos[..., 0, :] = rp
-    off = skeleton.offsets if offsets is None else offsets
+    off = skeleton.offsets if offsets is None else np.asarray(offsets, dtype=np.float64)
+    # homogeneous local transforms [R_j | offset_j], joint axis first so that each depth level is one
+    # gather + one batched matmul
+    tf = np.zeros((j, *lead, 4, 4))
+    tf[..., :3, :3] = np.moveaxis(np.broadcast_to(jr, (*lead, j, 3, 3)), -3, 0)
+    tf[..., :3, 3] = off.reshape(j, *([1] * len(lead)), 3)
+    tf[..., 3, 3] = 1.0
+    tf[0, ..., :3, :3] = rr @ tf[0, ..., :3, :3]
+    tf[0, ..., :3, 3] = rp
     for idx, par in skeleton.levels:
-        wp = frames[..., par, :, :]
-        pos[..., idx, :] = pos[..., par, :] + np.einsum("...kij,kj->...ki", wp, off[idx])
-        frames[..., idx, :, :] = wp @ jr[..., idx, :, :]
-    return pos, frames
+        tf[idx] = tf[par] @ tf[idx]
+    world = np.moveaxis(tf, 0, -3)
+    return world[..., :3, 3], world[..., :3, :3]
 
 
 # --------------------------------------------------------------------------------------------------

@@ -30,9 +30,10 @@ from golf_tracking.core.body import ClubModel, body_model, club_points, ellipsoi
 from golf_tracking.core.camera import CameraPose, PinholeCamera, standard_view, view_azimuth
 from golf_tracking.core.keyposes import KEY_POSTURES
 from golf_tracking.core.mocap import Swing, load_swing
+from golf_tracking.core.motion_model import MotionModel, load_default_model
 from golf_tracking.core.render import Appearance, ClubPose, Ellipsoids, Lighting, Renderer
 from golf_tracking.core.scene import SUN_DIRECTION, Scene, SceneConfig
-from golf_tracking.core.skeleton import JOINT_NAMES, MotionClip, forward_kinematics
+from golf_tracking.core.skeleton import JOINT_NAMES, MotionClip, forward_kinematics, mirror_clip
 from golf_tracking.core.timewarp import mean_key_times, mu_of_frames
 
 FloatArray = NDArray[np.float64]
@@ -57,6 +58,8 @@ class SynthConfig:
     exposure: shutter time, s (motion blur of the club; clamped to the frame interval). Bright
         daylight gives short shutters: 1/250 s blurs a driver head at impact over ~0.2 m.
     max_subframes: cap on club sub-frame samples per frame.
+    drift, distractors: scene non-stationarity (see :class:`~golf_tracking.core.scene.SceneConfig`).
+    handedness: 'right' or 'left' (a right-handed capture is mirrored, and vice versa).
     """
 
     view: str | float = "face-on"
@@ -77,9 +80,12 @@ class SynthConfig:
     max_subframes: int = 21
     drift: float = 0.04
     distractors: bool = True
+    handedness: str = "right"
 
     def __post_init__(self) -> None:
         view_azimuth(self.view)  # raises for unknown views
+        if self.handedness not in ("right", "left"):
+            raise ValueError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
         if not (math.isfinite(self.fps) and 1.0 <= self.fps <= 1000.0):
             raise ValueError(f"fps must be in [1, 1000], got {self.fps}")
         if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
@@ -141,14 +147,27 @@ def parse_range(text: str) -> tuple[int, int]:
     return a, b
 
 
-def _model_key_times(kind: str, swing: Swing) -> FloatArray:
-    """(4,) normalised key times of the shipped motion model for ``kind`` (what the tracker's mu means)."""
+def _shipped_model(kind: str, handedness: str) -> MotionModel | None:
+    """The shipped motion model for ``kind`` (its key times define what the tracker's mu means, and it
+    carries the measured per-phase club direction); None when it is not built."""
     try:
-        from golf_tracking.core.motion_model import load_default_model
+        return load_default_model(kind, handedness)
+    except (OSError, ValueError, KeyError):
+        return None
 
-        return np.asarray(load_default_model(kind).key_times, dtype=np.float64)
-    except (ImportError, OSError, ValueError, KeyError):
-        return mean_key_times([swing.keys])
+
+def _fill_gaps(track: FloatArray) -> FloatArray | None:
+    """(F, ...) trajectory with NaN samples filled by linear interpolation over time (constant at the
+    ends); None when a coordinate is never observed."""
+    x = np.asarray(track, dtype=np.float64).reshape(track.shape[0], -1).copy()
+    t = np.arange(x.shape[0], dtype=np.float64)
+    for c in range(x.shape[1]):
+        ok = np.isfinite(x[:, c])
+        if not ok.any():
+            return None
+        if not ok.all():
+            x[~ok, c] = np.interp(t[~ok], t[ok], x[ok, c])
+    return x.reshape(track.shape)
 
 
 # -- motion resampling ---------------------------------------------------------------------------
@@ -336,6 +355,9 @@ class Synthesizer:
             if not path.is_file():
                 raise FileNotFoundError(f"mocap file not found: {path}")
             swing = load_swing(path)
+        if swing.clip.handedness != cfg.handedness:
+            # the mirror-image golfer (world reflected x -> -x; still faces -y)
+            swing = Swing(mirror_clip(swing.clip), swing.keys, swing.kind)
         self.swing = swing
         clip = swing.clip
         self.source = clip.source
@@ -363,8 +385,15 @@ class Synthesizer:
             if 0 <= k < n:
                 self.phase_frames[name] = k
         self.phase_stamps_ns = {k: int(self.stamps_ns[v]) for k, v in self.phase_frames.items()}
-        self.key_times = _model_key_times(swing.kind, swing)
+        model = _shipped_model(swing.kind, clip.handedness)
+        # without a built model: the swing's own key times and the default (address) club direction
+        self.key_times = (
+            np.asarray(model.key_times, dtype=np.float64)
+            if model is not None
+            else mean_key_times([swing.keys])
+        )
         self._sampler = ClipSampler(clip)
+        self._measured_club = _fill_gaps(clip.club) if clip.club is not None else None
         # body scale: the performer scaled about the golfer-frame origin on the ground
         self.skeleton = clip.skeleton.scaled(cfg.body_scale)
         # cameras
@@ -382,7 +411,10 @@ class Synthesizer:
             self.camera, Lighting(direction=tuple(self.pose.rotation @ SUN_DIRECTION)), seed=cfg.seed
         )
         self.body = body_model(self.skeleton)
-        self.club = ClubModel(handedness=clip.handedness)
+        if model is not None:
+            self.club = model.club()
+        else:
+            self.club = ClubModel() if clip.handedness == "right" else ClubModel().mirrored()
         self.part_names = self.body.names
         self.appearance = golfer_appearance(self.part_names, cfg.seed)
 
@@ -401,9 +433,9 @@ class Synthesizer:
     def _club_at(self, video_times: FloatArray, positions: FloatArray) -> FloatArray:
         """(N, 2, 3) grip and head, golfer frame: the measured club of a C3D capture when the clip has
         one (linearly interpolated; the grip follows the body scale), else the club model on the hands."""
-        measured = self.swing.clip.club
-        if measured is None or not np.all(np.isfinite(measured)):
-            return club_points(self.club, positions)
+        measured = self._measured_club
+        if measured is None:
+            return club_points(self.club, positions, self.mu_at(video_times))
         clip = self.swing.clip
         f = np.clip((self.t_start + video_times) * clip.frame_rate, 0.0, clip.num_frames - 1.0)
         i0 = np.minimum(np.floor(f).astype(np.int64), max(clip.num_frames - 2, 0))

@@ -35,6 +35,7 @@ pixel, float64 px. Images: ``(H, W)`` grey or ``(H, W, 3)`` BGR, uint8 or float.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import cv2
@@ -171,6 +172,7 @@ class _State:
     prev: FloatArray
     prev_ok: BoolArray
     amp_ref: FloatArray
+    bg: BoolArray  # datum matched the background plate at the last update (template coordinates)
 
 
 class _Level:
@@ -195,11 +197,12 @@ class _Level:
         self.kmag = float(np.linalg.norm(self.kvec[0]))
         shape = (n_patches, len(self.kvec), len(self.grid))
         self.state = _State(np.zeros(shape), np.ones(shape), np.zeros((3,) + shape), np.zeros(shape),
-                            np.zeros(shape, bool), np.zeros(shape))
+                            np.zeros(shape, bool), np.zeros(shape), np.zeros(shape, bool))
 
     def take(self, idx: npt.NDArray[np.intp]) -> _State:
         s = self.state
-        return _State(s.mu[idx], s.var[idx], s.mix[:, idx], s.prev[idx], s.prev_ok[idx], s.amp_ref[idx])
+        return _State(s.mu[idx], s.var[idx], s.mix[:, idx], s.prev[idx], s.prev_ok[idx], s.amp_ref[idx],
+                      s.bg[idx])
 
     def put(self, idx: npt.NDArray[np.intp], sub: _State) -> None:
         s = self.state
@@ -209,13 +212,15 @@ class _Level:
         s.prev[idx] = sub.prev
         s.prev_ok[idx] = sub.prev_ok
         s.amp_ref[idx] = sub.amp_ref
+        s.bg[idx] = sub.bg
 
 
 @dataclass
 class _Region:
     resp: npt.NDArray[np.complex64]  # (K, F, S, S) filter responses of the level ROIs
     origin: FloatArray  # (K, 2) full-res px of ROI pixel (0, 0)
-    floor: FloatArray  # (K,) amplitude below which phase is unreliable
+    floor: FloatArray | None = None  # (K,) amplitude below which phase is unreliable (first observe)
+    first: _Observation | None = None  # the motion solve's first observation in this region
 
 
 @dataclass
@@ -223,7 +228,8 @@ class _Observation:
     phase: FloatArray  # (K, F, N)
     amp: FloatArray  # (K, F, N)
     grad: FloatArray  # (K, F, N, 2) rad per full-res px
-    ok: BoolArray  # (K, F, N)
+    ok: BoolArray  # (K, F, N) usable datum
+    raw_ok: BoolArray  # (K, F, N) amplitude, frequency and border tests only (before the plate)
     background: BoolArray | None = None  # (K, F, N) datum matches the background plate
 
 
@@ -309,8 +315,7 @@ class WSLTracker:
                 crop = cv2.pyrDown(crop)
             crops[i] = crop
         resp = filter_regions(crops, self.config.filters)
-        floor = self.config.amplitude_threshold * np.abs(resp).mean(axis=(1, 2, 3))
-        return _Region(resp, origin, floor)
+        return _Region(resp, origin)
 
     def _observe(self, lv: _Level, region: _Region, theta: FloatArray,
                  background: BoolArray | None = None) -> _Observation:
@@ -326,26 +331,34 @@ class WSLTracker:
         ex = grad[..., 0] - lv.kvec[:, 0:1]
         ey = grad[..., 1] - lv.kvec[:, 1:2]
         tol = (self.config.frequency_tolerance * lv.kmag) ** 2
-        ok = (amp > region.floor[:, None, None]) & (ex * ex + ey * ey < tol) & interior[:, None, :]
+        if region.floor is None:  # relative to the patch's mean amplitude at the first look
+            region.floor = self.config.amplitude_threshold * amp.mean(axis=(1, 2))
+        raw = (amp > region.floor[:, None, None]) & (ex * ex + ey * ey < tol) & interior[:, None, :]
         if background is None and self._background is not None:
             background = self._matches_background(lv, pts, phase, amp)
-        if background is not None:
-            ok &= ~background
-        return _Observation(phase, amp, grad / lv.step, ok, background)
+        ok = raw & ~background if background is not None else raw
+        return _Observation(phase, amp, grad / lv.step, ok, raw, background)
 
-    def _reobserve(self, lv: _Level, region: _Region, theta: FloatArray, first: _Observation
-                   ) -> _Observation:
-        """Inner-iteration observation: new phases and amplitudes at the moved points, the phase
-        gradients, frequency test and background test of ``first`` (they only steer Gauss-Newton)."""
-        pl = (_warp_points(lv.grid, theta) - region.origin[:, None, :]) / lv.step
+    def _reobserve(self, lv: _Level, region: _Region, theta: FloatArray, first: _Observation,
+                   fresh_background: bool = False) -> _Observation:
+        """Observation at moved points that keeps the phase gradients and frequency test of
+        ``first`` (they steer Gauss-Newton and flag singular phase, both attached to the structure the
+        template point sits on) and its background test unless ``fresh_background``."""
+        pts = _warp_points(lv.grid, theta)
+        pl = (pts - region.origin[:, None, :]) / lv.step
         val = sample_values(region.resp, pl)
         phase = np.angle(val).astype(np.float64)
         amp = np.abs(val).astype(np.float64)
         lo = lv.support
         hi = region.resp.shape[-1] - 1 - lv.support
         interior = np.all((pl >= lo) & (pl <= hi), axis=-1)
-        ok = first.ok & (amp > region.floor[:, None, None]) & interior[:, None, :]
-        return _Observation(phase, amp, first.grad, ok, first.background)
+        assert region.floor is not None
+        raw = first.raw_ok & (amp > region.floor[:, None, None]) & interior[:, None, :]
+        background = first.background
+        if fresh_background and self._background is not None:
+            background = self._matches_background(lv, pts, phase, amp)
+        ok = raw & ~background if background is not None else raw
+        return _Observation(phase, amp, first.grad, ok, raw, background)
 
     def _matches_background(self, lv: _Level, pts: FloatArray, phase: FloatArray, amp: FloatArray
                             ) -> BoolArray:
@@ -353,10 +366,10 @@ class WSLTracker:
         assert self._background is not None
         plate = self._background[lv.level]
         nk, n = pts.shape[:2]
-        val, dx, dy, _ = sample_bilinear(plate, (pts / lv.step).reshape(1, nk * n, 2))
-        bphase, bamp, _ = phase_data(val, dx, dy)
-        bphase = bphase.reshape(-1, nk, n).transpose(1, 0, 2)
-        bamp = bamp.reshape(-1, nk, n).transpose(1, 0, 2)
+        val = sample_values(plate, (pts / lv.step).reshape(1, nk * n, 2)).reshape(-1, nk, n)
+        val = val.transpose(1, 0, 2)
+        bphase = np.angle(val)
+        bamp = np.abs(val)
         c = self.config
         same_phase = np.abs(wrap_phase(phase - bphase)) < c.background_phase_tolerance
         same_amp = np.abs(np.log((amp + 1e-9) / (bamp + 1e-9))) < c.background_amplitude_tolerance
@@ -388,7 +401,9 @@ class WSLTracker:
         qy = lv.grid[:, 1]
         nk = len(theta)
         busy = np.ones(nk, bool)
-        first = self._observe(lv, region, theta)
+        # The background test of the last update stands in for this frame's (it moves slowly).
+        first = self._observe(lv, region, theta, st.bg if self._background is not None else None)
+        region.first = first
         gx = first.grad[..., 0]
         gy = first.grad[..., 1]
         # Constraint rows: phase gradient times d p / d (tx, ty, a, b); (K, F*N, 4). The gradient of
@@ -400,9 +415,9 @@ class WSLTracker:
             own, r_s, r_w, _ = self._ownership(st, obs)
             w_s = obs.ok * own[1] / st.var
             w_w = (obs.ok & st.prev_ok) * own[0] * (c.wander_weight / sw2)
-            w = (w_s + w_w).reshape(nk, -1, 1)
+            w = (w_s + w_w).reshape(nk, 1, -1)
             wr = (w_s * r_s + w_w * r_w).reshape(nk, -1, 1)
-            hess = (rows_t * np.swapaxes(w, 1, 2)) @ rows + np.diag(lam)
+            hess = (rows_t * w) @ rows + np.diag(lam)
             # Priors: constant-velocity motion and small frame-to-frame similarity change (lam), and
             # scale / rotation relative to the initial patch (a joint keeps its size in the image).
             rhs = -(rows_t @ wr)[..., 0] + lam * (prior - theta)
@@ -424,16 +439,17 @@ class WSLTracker:
         """Add the Gauss-Newton terms of ``(s - 1) / sigma_scale`` and ``angle / sigma_rotation``
         (s, angle of ``A``) to ``hess`` (K, 4, 4) and ``rhs`` (K, 4) in place."""
         c = self.config
-        p = 1.0 + theta[:, 2]
-        q = theta[:, 3]
-        s2 = p * p + q * q
-        s = np.sqrt(s2)
-        js = np.stack([p / s, q / s], axis=1)  # d s / d (a, b)
-        ja = np.stack([-q / s2, p / s2], axis=1)  # d angle / d (a, b)
         ws = 1.0 / c.prior_sigma_scale**2
         wa = 1.0 / c.prior_sigma_rotation**2
-        hess[:, 2:, 2:] += ws * js[:, :, None] * js[:, None, :] + wa * ja[:, :, None] * ja[:, None, :]
-        rhs[:, 2:] -= ws * (s - 1.0)[:, None] * js + wa * np.arctan2(q, p)[:, None] * ja
+        for k, (p, q) in enumerate(zip(1.0 + theta[:, 2], theta[:, 3])):  # K is small: plain floats
+            s2 = float(p * p + q * q)
+            s = math.sqrt(s2)
+            js = (p / s, q / s)  # d s / d (a, b)
+            ja = (-q / s2, p / s2)  # d angle / d (a, b)
+            for i in range(2):
+                for j in range(2):
+                    hess[k, 2 + i, 2 + j] += ws * js[i] * js[j] + wa * ja[i] * ja[j]
+                rhs[k, 2 + i] -= ws * (s - 1.0) * js[i] + wa * math.atan2(q, p) * ja[i]
 
     def _motion(self, gray: npt.NDArray[np.float32], states: list[_State], start: FloatArray,
                 prior: FloatArray) -> tuple[FloatArray, list[_Region]]:
@@ -452,7 +468,10 @@ class WSLTracker:
         conf = np.zeros(len(theta))
         loglik = np.zeros(len(theta))
         for lv, st, region in zip(self._levels, states, regions):
-            obs = self._observe(lv, region, theta)
+            if region.first is not None:
+                obs = self._reobserve(lv, region, theta, region.first, fresh_background=True)
+            else:
+                obs = self._observe(lv, region, theta)
             own, r_s, _, dens = self._ownership(st, obs)
             ok = obs.ok
             if lv.level == 0:
@@ -476,6 +495,8 @@ class WSLTracker:
                 st.mix = np.where(restart[None], np.array(c.mix_init)[:, None, None, None], st.mix)
             st.prev = obs.phase
             st.prev_ok = ok
+            if obs.background is not None:
+                st.bg = obs.background
         return conf, loglik
 
     # ----------------------------------------------------------------------------------------------
@@ -502,9 +523,10 @@ class WSLTracker:
         for lv in self._levels:
             obs = self._observe(lv, self._region(gray, lv, theta[:, :2]), theta)
             shape = obs.phase.shape
+            bg = obs.background if obs.background is not None else np.zeros(shape, bool)
             lv.put(idx, _State(obs.phase, np.full(shape, c.sigma_stable_init**2),
                                np.broadcast_to(np.array(c.mix_init)[:, None, None, None], (3,) + shape),
-                               obs.phase, obs.ok, obs.amp * obs.ok))
+                               obs.phase, obs.ok, obs.amp * obs.ok, bg))
         self._theta[idx] = theta
         self._velocity[idx] = 0.0
         self._active[idx] = True
@@ -545,7 +567,7 @@ class WSLTracker:
             good = idx[~bad]
             for lv, st in zip(self._levels, states):
                 sub = _State(st.mu[~bad], st.var[~bad], st.mix[:, ~bad], st.prev[~bad],
-                             st.prev_ok[~bad], st.amp_ref[~bad])
+                             st.prev_ok[~bad], st.amp_ref[~bad], st.bg[~bad])
                 lv.put(good, sub)
             self._velocity[good] = theta[~bad, :2] - self._theta[good, :2]
             self._theta[good] = theta[~bad]
@@ -586,7 +608,8 @@ class WSLTracker:
         region = self._region(gray, lv, ctr, size)
         resp = region.resp[0]
         amp = np.abs(resp)
-        unit = np.where(amp > region.floor[0], resp / np.maximum(amp, 1e-12), 0)
+        floor = self.config.amplitude_threshold * float(amp.mean())
+        unit = np.where(amp > floor, resp / np.maximum(amp, 1e-12), 0)
         s = lv.support
         inner = np.zeros((size, size), bool)
         inner[s:size - s, s:size - s] = True

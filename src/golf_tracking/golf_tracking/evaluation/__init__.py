@@ -5,5 +5,7 @@
 """
 
 EVALUATORS: list[str] = [
+    "masks_club",
     "joints2d",
+    "pose3d",
 ]

@@ -14,14 +14,18 @@ than ``pace_timeout`` seconds is logged and skipped (counted in ``pace_timeouts`
 Parameters: bag (path, read-only), rate (x real time; 0 = as fast as pacing allows), topics (filter,
 empty = all), loop, start_offset (s), publish_clock, pace_topics, pace_on, max_lead, pace_timeout,
 offline (reliable image QoS), wait_subscribers / wait_timeout (start once the paced topic has that
-many subscribers and every pace topic a publisher). Before reporting done the player waits until every
-reliable message has been acknowledged, so a recorder in another process receives all of them.
+many subscribers and every pace topic a publisher), ack_every (after every n images, wait until every
+subscriber acknowledged them: flow control when nothing paces the player). Before reporting done the
+player waits until every reliable message has been acknowledged, so a recorder in another process
+receives all of them.
 """
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 from rclpy.context import Context
@@ -41,7 +45,6 @@ from golf_tracking.bagio import BagReader, cdr_header_stamp
 from golf_tracking.nodes.common import STRING_ARRAY, declare_param, run_node
 
 Record = tuple[str, str, int, bytes]
-SETTLE_S = 0.3
 ACK_TIMEOUT_S = 10.0
 
 
@@ -70,7 +73,12 @@ class BagPlayerNode(Node):
         self.pace_timeout: float = p["pace_timeout"]
         self.wait_subscribers: int = p["wait_subscribers"]
         self.wait_timeout: float = p["wait_timeout"]
+        self.settle: float = p["settle"]
         self.burst: int = p["burst"]
+        self.ack_every: int = p["ack_every"]
+        self.stats_file: str = p["stats_file"]
+        self._first_pub: float | None = None
+        self.ack_timeouts = 0
         self.offline: bool = p["offline"]
 
         self._pubs: dict[str, Any] = {}
@@ -147,6 +155,14 @@ class BagPlayerNode(Node):
                                   int_range=(0, 1000, 1), read_only=True),
             "wait_timeout": d(self, "wait_timeout", 10.0, "Seconds to wait for wait_subscribers",
                               float_range=(0.0, 3600.0, 0.0), read_only=True),
+            "settle": d(self, "settle", 0.3, "Seconds to let endpoint matching settle once the "
+                        "subscribers are seen (graph discovery runs slightly ahead of it)",
+                        float_range=(0.0, 60.0, 0.0), read_only=True),
+            "ack_every": d(self, "ack_every", 0, "After every n images wait until all subscribers "
+                           "acknowledged them (DDS flow control for unpaced lossless runs; 0 = off)",
+                           int_range=(0, 10000, 1), read_only=True),
+            "stats_file": d(self, "stats_file", "", "Write the playback statistics (JSON) here "
+                            "when done (empty = no file)", read_only=True),
             "burst": d(self, "burst", 1, "Messages published per executor turn (1 = fair to nodes "
                        "sharing the executor)", int_range=(1, 100000, 1)),
         }
@@ -195,10 +211,9 @@ class BagPlayerNode(Node):
         waited = [t for t in self.topics if t == self.pace_on]  # latched topics need no wait
         if all(self.count_subscribers(t) >= self.wait_subscribers for t in waited) and all(
                 self.count_publishers(t) >= 1 for t in self.pace_topics):
-            # Graph discovery runs slightly ahead of endpoint matching: let matching settle.
             if self._seen_ready is None:
                 self._seen_ready = now
-            return now - self._seen_ready >= SETTLE_S
+            return now - self._seen_ready >= self.settle
         if now - self._started_at > self.wait_timeout:
             missing = [t for t in waited if self.count_subscribers(t) < self.wait_subscribers]
             self.get_logger().warning(f"starting without {self.wait_subscribers} subscriber(s) on "
@@ -258,6 +273,8 @@ class BagPlayerNode(Node):
         self._kick.reset()  # yield to the other callbacks on this executor, then continue
 
     def _publish(self, topic: str, stamp: int, data: bytes) -> None:
+        if self._first_pub is None:
+            self._first_pub = time.monotonic()
         if self._clock_pub is not None and stamp > self._last_clock:
             self._clock_pub.publish(Clock(clock=ns_to_stamp(stamp)))
             self._last_clock = stamp
@@ -266,6 +283,11 @@ class BagPlayerNode(Node):
         if topic == self.pace_on:
             hs = cdr_header_stamp(data)
             self.image_stamps.append(hs if hs is not None else stamp)
+            if self.ack_every and len(self.image_stamps) % self.ack_every == 0 and \
+                    not self._pubs[topic].wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+                self.ack_timeouts += 1
+                self.get_logger().warning(f"{topic}: images not acknowledged within "
+                                          f"{ACK_TIMEOUT_S:.0f} s")
 
     def _finish(self) -> None:
         self._timer.cancel()
@@ -276,12 +298,16 @@ class BagPlayerNode(Node):
                     pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
                 self.get_logger().warning(f"{name}: not every message acknowledged after "
                                           f"{ACK_TIMEOUT_S:.0f} s")
-        self.done.set_result(self.stats())
+        stats = self.stats()
+        if self.stats_file:
+            Path(self.stats_file).write_text(json.dumps(stats, indent=1) + "\n")
+        self.done.set_result(stats)
 
     def stats(self) -> dict[str, Any]:
+        """Counts, timeouts, seconds since construction and ``first_publish`` (time.monotonic())."""
         return {"published": dict(self.published), "images": len(self.image_stamps),
-                "pace_timeouts": self.pace_timeouts,
-                "seconds": time.monotonic() - self._started_at}
+                "pace_timeouts": self.pace_timeouts, "ack_timeouts": self.ack_timeouts,
+                "seconds": time.monotonic() - self._started_at, "first_publish": self._first_pub}
 
     def destroy_node(self) -> None:
         self.reader.close()

@@ -9,14 +9,17 @@ SIGINT / SIGTERM too.
 Parameters: output (bag path, read-only), storage (mcap | sqlite3), topics (empty = every contract
 topic except /clock), offline (reliable image QoS), queue_depth, stamp_source (header | receive),
 expect_topics + expect_count (``done`` completes once each of those topics has that many messages
-and then nothing arrived for ``drain`` s, so a pipeline knows when every frame is in), idle_timeout (``done`` also completes after that many
-seconds without a message once something arrived; 0 = never), progress (a progress line on stderr).
+and then nothing arrived for ``drain`` s, so a pipeline knows when every frame is in), idle_timeout
+(``done`` also completes after that many seconds without a message once something arrived; 0 =
+never), progress (a progress line on stderr), stats_file (statistics as JSON when done).
 """
 
 from __future__ import annotations
 
+import json
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 from rclpy.context import Context
@@ -65,6 +68,8 @@ class BagRecorderNode(Node):
                                      float_range=(0.0, 1e6, 0.0), read_only=True)
         self.progress: bool = d(self, "progress", False, "Print a progress line on stderr",
                                 read_only=True)
+        self.stats_file: str = d(self, "stats_file", "", "Write the recording statistics (JSON) "
+                                 "here when done (empty = no file)", read_only=True)
         if not output:
             raise ValueError("parameter 'output' of node 'bag_recorder' must name the bag to write")
         self.topics = list(topics) if topics else list(DEFAULT_TOPICS)
@@ -77,6 +82,7 @@ class BagRecorderNode(Node):
         self._last_header_ns = 0
         self._t0 = time.monotonic()
         self._last_msg_t = 0.0
+        self._first_msg_t: float | None = None
         self._last_progress = 0.0
         self._shown = -1
         self.done: Future = Future()
@@ -113,6 +119,8 @@ class BagRecorderNode(Node):
             self.counts[topic] += 1
             self.last_ns[topic] = stamp
             self._last_msg_t = time.monotonic()
+            if self._first_msg_t is None:
+                self._first_msg_t = self._last_msg_t
             if self.expect_count and self._met_at is None and all(
                     self.counts[t] >= self.expect_count for t in self.expect_topics):
                 self._met_at = self._last_msg_t  # now drain what is still in flight
@@ -147,7 +155,16 @@ class BagRecorderNode(Node):
     def _finish(self) -> None:
         if self.progress:
             self._print_progress(time.monotonic(), end="\n")
-        self.done.set_result(dict(self.counts))
+        stats = self.stats()
+        if self.stats_file:
+            Path(self.stats_file).write_text(json.dumps(stats, indent=1) + "\n")
+        self.done.set_result(stats)
+
+    def stats(self) -> dict[str, Any]:
+        """Counts and the first / last receive times (time.monotonic(), comparable across processes
+        on one machine)."""
+        return {"counts": dict(self.counts), "first_message": self._first_msg_t,
+                "last_message": self._last_msg_t or None}
 
     @property
     def total(self) -> int:

@@ -127,9 +127,9 @@ class MotionOptimizerNode(Node):
         w = {name: d(self, f"weight_{name}", 1.0, f"Weight of the {name} term (0 = off)",
                      float_range=(0.0, 1000.0, 0.0))
              for name in ("silhouette", "outside", "joints", "correspondences")}
-        wait_for = d(self, "wait_for", ["mask", "joints_2d", "club"],
+        wait_for = d(self, "wait_for", ["mask", "joints_2d", "club", "mu_init"],
                      "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)", param_type=STRING_ARRAY)
-        sync_wait = d(self, "sync_wait_s", 1.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0))
+        sync_wait = d(self, "sync_wait_s", 2.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0))
         max_pending = d(self, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
         bad = [k for k in wait_for if k not in INPUT_KEYS]
         if bad:

@@ -1,0 +1,134 @@
+"""Foreground masks, club tracking and swing phases on synthetic swings (issue 4's targets).
+
+Renders every full swing shipped in the package (CMU subject 64) face-on and down-the-line at 30 and
+60 fps (default 640x480) with helper 3's synthesizer, in memory, then runs the same core code the
+nodes run, frame by frame and causally (ForegroundModel -> ClubTracker with its look-ahead ->
+PhaseDetector), and prints per-case and overall figures:
+
+    mask IoU median, ms/frame (mask), shaft angle error median (deg), hands error median (px),
+    coverage, phase errors (frames) and ms/frame (club)
+
+Targets: IoU >= 0.90, mask < 5 ms, angle <= 3 deg, hands <= 6 px at 640x480, phases within 1 frame at
+30 fps, coverage > 95 %.
+
+    python benchmarks/bench_club.py [--size 640x480] [--fps 30 60] [--views face-on down-the-line]
+                                    [--swings 64_08 64_04 ...] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from golf_tracking.core.club import ClubTracker
+from golf_tracking.core.foreground import ForegroundModel, mask_iou
+from golf_tracking.core.phases import PHASES, PhaseDetector
+from golf_tracking.core.synth import SynthConfig, Synthesizer
+
+DATA = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data/cmu_golf"
+SWINGS = {"64_08": DATA / "64_08.bvh", "64_04": DATA / "variant_rig/64_04.bvh",
+          "64_05": DATA / "variant_rig/64_05.bvh", "64_07": DATA / "variant_rig/64_07.bvh"}
+
+
+def run_case(mocap: Path, view: str, fps: float, width: int, height: int, seed: int) -> dict[str, float]:
+    syn = Synthesizer(mocap, SynthConfig(view=view, fps=fps, width=width, height=height, seed=seed))
+    bg = syn.background
+    fg = ForegroundModel(background=bg)
+    tracker = ClubTracker()
+    phases = PhaseDetector(fps, height)
+    truth_club: dict[int, np.ndarray] = {}
+    ious: list[float] = []
+    t_mask = t_club = 0.0
+    estimates = []
+    events = []
+    for fr in syn.frames():
+        t0 = time.perf_counter()
+        mask = fg.apply(fr.image)
+        t1 = time.perf_counter()
+        out = tracker.push(fr.index, fr.stamp_ns, fr.image, mask, bg)
+        for e in out:
+            events += phases.update(e.index, e.stamp_ns, e.hands)
+        t2 = time.perf_counter()
+        t_mask += t1 - t0
+        t_club += t2 - t1
+        ious.append(mask_iou(mask, fr.mask))
+        truth_club[fr.index] = fr.club_px
+        estimates += out
+    t0 = time.perf_counter()
+    rest = tracker.flush()
+    for e in rest:
+        events += phases.update(e.index, e.stamp_ns, e.hands)
+    events += phases.finish_stream()
+    t_club += time.perf_counter() - t0
+    estimates += rest
+    n = len(truth_club)
+    ang, hand = [], []
+    for e in estimates:
+        if not e.valid:
+            continue
+        g = truth_club[e.index]
+        ga = math.atan2(g[1, 1] - g[0, 1], g[1, 0] - g[0, 0])
+        ang.append(abs(math.degrees((e.angle - ga + math.pi) % (2 * math.pi) - math.pi)))
+        hand.append(float(np.linalg.norm(e.hands - g[0])))
+    detected = {ev.phase: ev.index for ev in events}
+    res = {
+        "frames": n,
+        "mask_iou_median": float(np.median(ious)),
+        "mask_ms": 1e3 * t_mask / n,
+        "club_angle_err_deg_median": float(np.median(ang)) if ang else float("nan"),
+        "club_angle_err_deg_p90": float(np.percentile(ang, 90)) if ang else float("nan"),
+        "hands_err_px_median": float(np.median(hand)) if hand else float("nan"),
+        "club_coverage": len(ang) / n,
+        "club_ms": 1e3 * t_club / n,
+    }
+    for ph in PHASES:
+        true = syn.phase_frames.get(ph)
+        res[f"phase_err_frames_{ph}"] = (
+            float(abs(detected[ph] - true)) if ph in detected and true is not None else float("nan")
+        )
+    return res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", default="640x480")
+    ap.add_argument("--fps", type=float, nargs="+", default=[30.0, 60.0])
+    ap.add_argument("--views", nargs="+", default=["face-on", "down-the-line"])
+    ap.add_argument("--swings", nargs="+", default=list(SWINGS), choices=list(SWINGS))
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    a = ap.parse_args()
+    w, h = (int(v) for v in a.size.lower().split("x"))
+    rows = []
+    for sw in a.swings:
+        for view in a.views:
+            for fps in a.fps:
+                r = run_case(SWINGS[sw], view, fps, w, h, a.seed)
+                r.update(swing=sw, view=view, fps=fps)  # type: ignore[arg-type]
+                rows.append(r)
+                if not a.json:
+                    ph = " ".join(f"{r[f'phase_err_frames_{p}']:.0f}" for p in PHASES)
+                    print(f"{sw} {view:13s} {fps:3.0f}fps  IoU {r['mask_iou_median']:.3f} "
+                          f"({r['mask_ms']:.1f} ms)  angle {r['club_angle_err_deg_median']:.2f} deg "
+                          f"(p90 {r['club_angle_err_deg_p90']:.1f})  hands {r['hands_err_px_median']:.1f} px  "
+                          f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms",
+                          flush=True)
+    keys = ["mask_iou_median", "mask_ms", "club_angle_err_deg_median", "hands_err_px_median",
+            "club_coverage", "club_ms"] + [f"phase_err_frames_{p}" for p in PHASES]
+    summary = {k: float(np.nanmedian([r[k] for r in rows])) for k in keys}
+    for p in PHASES:
+        errs = [r[f"phase_err_frames_{p}"] for r in rows if r["fps"] == 30.0]
+        summary[f"phase_within_1_frame_30fps_{p}"] = float(np.mean([e <= 1 for e in errs])) if errs else float("nan")
+    if a.json:
+        print(json.dumps({"cases": rows, "median": summary}, indent=1))
+    else:
+        print("median over cases: " + ", ".join(f"{k} {v:.3g}" for k, v in summary.items()))
+
+
+if __name__ == "__main__":
+    main()

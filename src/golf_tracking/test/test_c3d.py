@@ -1,0 +1,59 @@
+"""C3D reader on the shipped GEARS captures, and the GEARS capture turned into a swing by IK."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from golf_tracking.core.c3d import Y_UP_TO_Z_UP, read_c3d
+from golf_tracking.core.motion_model import data_path
+
+DRIVER = data_path("gears", "C3D_TA_Driver.c3d")
+
+
+def test_read_driver_markers() -> None:
+    m = read_c3d(DRIVER)
+    assert m.num_frames == 654 and m.frame_rate == pytest.approx(360.0)
+    assert len(m.labels) == 38 and m.labels[1] == "WaistLeft" and m.labels[-1] == "Uname*38"
+    # gaps are NaN, as counted in data/SOURCE.md
+    assert int(np.isnan(m.marker("RShoulderTop")[:, 0]).sum()) == 526
+    assert int(np.isnan(m.marker("Marker_2:2:1")[:, 0]).sum()) == 36
+    # z up, metres: head at ~1.6 m, toes a few cm above the floor
+    assert 1.5 < np.nanmedian(m.marker("HeadTop")[:, 2]) < 1.8
+    assert 0.0 < np.nanmedian(m.marker("LToeOut")[:, 2]) < 0.08
+    with pytest.raises(KeyError, match="Nope"):
+        m.marker("Nope")
+
+
+def test_explicit_up_axis_matches_auto() -> None:
+    auto = read_c3d(DRIVER)
+    raw = read_c3d(DRIVER, up="z")  # no conversion: the file's own (Y-up) axes
+    np.testing.assert_allclose(auto.positions[5], raw.positions[5] @ Y_UP_TO_Z_UP.T)
+    with pytest.raises(ValueError, match="up must be"):
+        read_c3d(DRIVER, up="x")
+
+
+def test_bad_files(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.c3d"
+    bad.write_bytes(b"\x00" * 1024)
+    with pytest.raises(ValueError, match="C3D"):
+        read_c3d(bad)
+    with pytest.raises(FileNotFoundError):
+        read_c3d(tmp_path / "missing.c3d")
+
+
+def test_gears_capture_becomes_a_swing() -> None:
+    from golf_tracking.core.mocap import load_swing
+
+    s = load_swing(DRIVER)  # IK result from the shipped cache
+    assert s.kind == "full_swing" and s.clip.frame_rate == pytest.approx(120.0)
+    assert s.clip.fit_residual_mm is not None and s.clip.fit_residual_mm < 12.0
+    k = s.keys
+    # club head near the floor at impact, hands high at the top
+    assert abs(float(s.clip.club[k.impact, 1, 2])) < 0.08  # type: ignore[index]
+    grip_head = np.linalg.norm(s.clip.club[:, 1] - s.clip.club[:, 0], axis=-1)  # type: ignore[index]
+    assert 1.0 < np.nanmedian(grip_head) < 1.2  # a driver
+    pos = s.clip.positions()
+    assert pos[k.top, -1, 2] > pos[k.address, -1, 2] + 0.4
