@@ -1,6 +1,6 @@
 """Motion-model benchmarks: FK / pose / body speed (1, 3, 200 frames) and leave-one-out model quality.
 
-Run: python benchmarks/bench_model.py   (a few seconds; prints one line per figure)
+Run: python benchmarks/bench_model.py [--ik]   (seconds; --ik adds a fresh IK of the GEARS driver, ~1-2 min)
 """
 
 from __future__ import annotations
@@ -29,6 +29,21 @@ def best_of(fn: Callable[[], object], repeat: int = 7, number: int = 50) -> floa
     return float(best)
 
 
+def bench_ik() -> None:
+    from golf_tracking.core.c3d import read_c3d
+    from golf_tracking.core.ik import fit_markers
+    from golf_tracking.core.motion_model import data_path
+
+    traj = read_c3d(data_path("gears", "C3D_TA_Driver.c3d"))
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = fit_markers(traj)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    n = res.clip.num_frames
+    print(f"IK GEARS driver: {n} frames at {res.clip.frame_rate:.0f} Hz, {wall:.1f} s wall / {cpu:.1f} s CPU "
+          f"({cpu / n * 1e3:.0f} ms CPU per frame incl. calibration); marker RMS {res.rms_mm:.1f} mm, "
+          f"per-frame median {np.median(res.per_frame_mm):.1f} / max {res.per_frame_mm.max():.1f} mm")
+
+
 def main() -> None:
     model = load_default_model("full_swing")
     sk = model.skeleton
@@ -43,7 +58,8 @@ def main() -> None:
         t_fk = best_of(partial(forward_kinematics, sk, rp, rr, jr))
         t_pose = best_of(partial(model.full_pose, alpha, mu))
         pos, frames = forward_kinematics(sk, rp, rr, jr)
-        t_body = best_of(partial(ellipsoids, body, pos, frames)) + best_of(partial(club_points, club, pos, mu))
+        t_body = best_of(partial(ellipsoids, body, pos, frames))
+        t_body += best_of(partial(club_points, club, pos, mu))
         print(f"frames={f:3d}: FK {t_fk * 1e6:8.1f} us ({t_fk / f * 1e6:6.2f} us/frame), "
               f"model pose {t_pose * 1e6:8.1f} us, ellipsoids+club {t_body * 1e6:8.1f} us")
     # batch of candidate states as an optimizer's finite differences would use: 40 x 3 frames
@@ -66,4 +82,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    import sys
+
     main()
+    if "--ik" in sys.argv[1:]:
+        bench_ik()

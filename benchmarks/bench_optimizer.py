@@ -1,6 +1,7 @@
 """Motion optimizer accuracy and ablation on synthetic swings the motion model has never seen.
 
-For each CMU full swing (leave-one-out: the PCA model is rebuilt from the OTHER swings) and each view
+For each shipped full swing (4 CMU subject-64 swings, 2 GEARS captures of another golfer; leave-one-out:
+the PCA model is rebuilt from the OTHER five swings, as the shipped model is from all six) and each view
 (face-on, down-the-line), a synthetic video is rendered (:mod:`golf_tracking.core.synth`) with a body size
 and a focal length the tracker is not told (``--body-scale``, ``--focal-error``; CameraInfo carries the
 wrong focal), and the motion fit runs on observations made from it:
@@ -42,7 +43,6 @@ from golf_tracking.core.motion_fit import (  # noqa: E402
     default_table,
 )
 from golf_tracking.core.motion_model import build_model, data_path  # noqa: E402
-from golf_tracking.core.objective import ObjectiveWeights  # noqa: E402
 from golf_tracking.core.skeleton import JOINT_INDEX  # noqa: E402
 from golf_tracking.core.synth import SynthConfig, Synthesizer  # noqa: E402
 
@@ -51,6 +51,8 @@ SWINGS = {
     "64_04": ("cmu_golf", "variant_rig", "64_04.bvh"),
     "64_05": ("cmu_golf", "variant_rig", "64_05.bvh"),
     "64_07": ("cmu_golf", "variant_rig", "64_07.bvh"),
+    "gears_driver": ("gears", "C3D_TA_Driver.c3d"),
+    "gears_iron": ("gears", "C3D_TA_Iron.c3d"),
 }
 WRISTS = (JOINT_INDEX["left_wrist"], JOINT_INDEX["right_wrist"])
 
@@ -70,8 +72,9 @@ class Case:
     poser: ModelPoser
 
 
-def truth_inputs(frames: list, table_names: tuple[str, ...], noise_px: float, mu_bias: float,
-                 seed: int) -> list[FrameInput]:
+def truth_inputs(
+    frames: list, table_names: tuple[str, ...], noise_px: float, mu_bias: float, seed: int
+) -> list[FrameInput]:
     """Observations from the ground truth with pixel noise and a smooth mu_init bias."""
     rng = np.random.default_rng(seed)
     out = []
@@ -103,15 +106,29 @@ def tracker_inputs(syn: Synthesizer, frames: list, table_names: tuple[str, ...])
     return run_trackers(syn, frames, table_names)
 
 
+_SWING_CACHE: dict[str, object] = {}
+
+
+def _swing(key: str):  # type: ignore[no-untyped-def]
+    if key not in _SWING_CACHE:
+        _SWING_CACHE[key] = load_swing(data_path(*SWINGS[key]))
+    return _SWING_CACHE[key]
+
+
 def make_case(key: str, view: str, args: argparse.Namespace) -> Case:
-    train = [load_swing(data_path(*SWINGS[k])) for k in SWINGS if k != key] if args.loo else \
-        [load_swing(data_path(*SWINGS[k])) for k in SWINGS]
+    train = [_swing(k) for k in SWINGS if k != key] if args.loo else [_swing(k) for k in SWINGS]
     model = build_model(train, "full_swing")
     poser = ModelPoser(model)
     table = default_table(poser)
-    cfg = SynthConfig(view=view, fps=args.fps, body_scale=args.body_scale, focal_error=args.focal_error,
-                      seed=args.seed, noise=2.0)
-    syn = Synthesizer(data_path(*SWINGS[key]), cfg)
+    cfg = SynthConfig(
+        view=view,
+        fps=args.fps,
+        body_scale=args.body_scale,
+        focal_error=args.focal_error,
+        seed=args.seed,
+        noise=2.0,
+    )
+    syn = Synthesizer(_swing(key), cfg)  # type: ignore[arg-type]
     frames = list(syn.frames())
     if args.max_frames:
         frames = frames[: args.max_frames]
@@ -120,9 +137,17 @@ def make_case(key: str, view: str, args: argparse.Namespace) -> Case:
     else:
         inputs = tracker_inputs(syn, frames, table.names)
     top = syn.phase_frames.get("top")
-    return Case(key, view, syn.nominal_camera, syn.camera, inputs, np.array([f.joints_cam for f in frames]),
-                np.array([f.joints_px for f in frames]), top if top is not None and top < len(frames) else None,
-                poser)
+    return Case(
+        key,
+        view,
+        syn.nominal_camera,
+        syn.camera,
+        inputs,
+        np.array([f.joints_cam for f in frames]),
+        np.array([f.joints_px for f in frames]),
+        top if top is not None and top < len(frames) else None,
+        poser,
+    )
 
 
 def run_case(case: Case, config: FitConfig) -> dict[str, float]:
@@ -139,11 +164,17 @@ def run_case(case: Case, config: FitConfig) -> dict[str, float]:
         "mpjpe_mm": 1000 * m3.mpjpe(p, case.truth),
         "pa_mpjpe_mm": 1000 * m3.pa_mpjpe(p, case.truth),
         "reproj_px": m3.median_reprojection_error(px, case.truth_px),
-        "wrist_depth_top_mm": (1000 * m3.wrist_depth_error(p[case.top : case.top + 1], case.truth[case.top : case.top + 1],
-                                                          WRISTS) if case.top is not None else float("nan")),
+        "wrist_depth_top_mm": (
+            1000
+            * m3.wrist_depth_error(p[case.top : case.top + 1], case.truth[case.top : case.top + 1], WRISTS)
+            if case.top is not None
+            else float("nan")
+        ),
         "ms_per_frame": 1000 * cpu / len(case.inputs),
         "scale": float(np.exp(fitter.log_scale)),
-        "per_frame_mm": np.round(1000 * np.nanmean(m3.joint_errors(p, case.truth), axis=1)).astype(int).tolist(),
+        "per_frame_mm": np.round(1000 * np.nanmean(m3.joint_errors(p, case.truth), axis=1))
+        .astype(int)
+        .tolist(),
     }
     return out
 
@@ -183,27 +214,39 @@ def main(argv: list[str] | None = None) -> int:
         base = replace(base, solver=replace(base.solver, max_nfev=args.max_nfev))
     cfgs = configs(args.ablation, base)
     rows: dict[str, list[dict]] = {k: [] for k in cfgs}
-    print(f"# motion optimizer accuracy: swings {args.swings}, views {args.views}, "
-          f"{'leave-one-out' if args.loo else 'in-model'}, body scale {args.body_scale}, focal error "
-          f"{args.focal_error:+.0%}, inputs {args.inputs}, {args.fps:g} fps", flush=True)
+    print(
+        f"# motion optimizer accuracy: swings {args.swings}, views {args.views}, "
+        f"{'leave-one-out' if args.loo else 'in-model'}, body scale {args.body_scale}, focal error "
+        f"{args.focal_error:+.0%}, inputs {args.inputs}, {args.fps:g} fps",
+        flush=True,
+    )
     for key in args.swings:
         for view in args.views:
             case = make_case(key, view, args)
             for name, cfg in cfgs.items():
                 r = run_case(case, cfg)
                 rows[name].append(r)
-                print(f"{key:6s} {view:14s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  PA {r['pa_mpjpe_mm']:5.1f} mm  "
-                      f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
-                      f"scale {r['scale']:.3f}  {r['ms_per_frame']:5.1f} ms/frame", flush=True)
+                print(
+                    f"{key:6s} {view:14s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  PA {r['pa_mpjpe_mm']:5.1f} mm  "
+                    f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
+                    f"scale {r['scale']:.3f}  {r['ms_per_frame']:5.1f} ms/frame",
+                    flush=True,
+                )
                 if args.verbose:
                     print("   per-frame MPJPE mm:", r["per_frame_mm"])
-    print("\n| configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) | wrist depth @top (mm) | CPU ms/frame |")
+    print(
+        "\n| configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) | wrist depth @top (mm) | CPU ms/frame |"
+    )
     print("| --- | --- | --- | --- | --- | --- |")
     for name, rs in rows.items():
+
         def mean(k: str) -> float:
             return float(np.nanmean([r[k] for r in rs]))
-        print(f"| {name} | {mean('mpjpe_mm'):.1f} | {mean('pa_mpjpe_mm'):.1f} | {mean('reproj_px'):.2f} | "
-              f"{mean('wrist_depth_top_mm'):.1f} | {mean('ms_per_frame'):.1f} |")
+
+        print(
+            f"| {name} | {mean('mpjpe_mm'):.1f} | {mean('pa_mpjpe_mm'):.1f} | {mean('reproj_px'):.2f} | "
+            f"{mean('wrist_depth_top_mm'):.1f} | {mean('ms_per_frame'):.1f} |"
+        )
     return 0
 
 

@@ -34,10 +34,10 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import bench_optimizer as bo  # noqa: E402
 import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-import bench_optimizer as bo  # noqa: E402
 from golf_tracking.core import metrics3d as m3  # noqa: E402
 from golf_tracking.core.motion_fit import FitConfig, MotionFitter, default_table  # noqa: E402
 from golf_tracking.core.objective import WindowObjective  # noqa: E402
@@ -49,8 +49,16 @@ Array = NDArray[np.float64]
 class AnnealedParticleFitter(MotionFitter):
     """MotionFitter whose window minimiser is an annealed particle filter (initialisation unchanged)."""
 
-    def __init__(self, *args: object, particles: int, layers: int, survival: float, spread: float,
-                 seed: int, **kwargs: object) -> None:
+    def __init__(
+        self,
+        *args: object,
+        particles: int,
+        layers: int,
+        survival: float,
+        spread: float,
+        seed: int,
+        **kwargs: object,
+    ) -> None:
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self.particles = particles
         self.layers = layers
@@ -60,8 +68,15 @@ class AnnealedParticleFitter(MotionFitter):
         self.tracking = False
         self.evaluations = 0
 
-    def _minimise(self, objective: WindowObjective, x0: Array, x_scale: Array, lo: Array, hi: Array,
-                  solver: SolverConfig) -> tuple[Array, float, Array, int]:
+    def _minimise(
+        self,
+        objective: WindowObjective,
+        x0: Array,
+        x_scale: Array,
+        lo: Array,
+        hi: Array,
+        solver: SolverConfig,
+    ) -> tuple[Array, float, Array, int]:
         if not self.tracking:  # the first frame: the same deterministic initialisation as the product
             return super()._minimise(objective, x0, x_scale, lo, hi, solver)
         n, d = self.particles, x0.size
@@ -128,8 +143,11 @@ def run(fitter: MotionFitter, case: bo.Case) -> dict[str, float]:
         preds.append(fitter.process(fin).joints)
     cpu = time.process_time() - t0
     p = np.array(preds)
-    return {"mpjpe": 1000 * m3.mpjpe(p, case.truth), "pa": 1000 * m3.pa_mpjpe(p, case.truth),
-            "ms": 1000 * cpu / len(case.inputs)}
+    return {
+        "mpjpe": 1000 * m3.mpjpe(p, case.truth),
+        "pa": 1000 * m3.pa_mpjpe(p, case.truth),
+        "ms": 1000 * cpu / len(case.inputs),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -143,22 +161,48 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--seed", type=int, default=3)
     args = ap.parse_args(argv)
-    case_args = argparse.Namespace(loo=True, fps=30.0, body_scale=1.06, focal_error=0.05, noise_px=2.0,
-                                   mu_bias=0.03, inputs="truth", max_frames=args.frames, seed=args.seed)
+    case_args = argparse.Namespace(
+        loo=True,
+        fps=30.0,
+        body_scale=1.06,
+        focal_error=0.05,
+        noise_px=2.0,
+        mu_bias=0.03,
+        inputs="truth",
+        max_frames=args.frames,
+        seed=args.seed,
+    )
     case = bo.make_case(args.swing, args.view, case_args)
     table = default_table(case.poser)
     cfg = FitConfig()
-    print(f"# deterministic fit vs annealed particle filter: {args.swing} {args.view}, leave-one-out, "
-          f"{len(case.inputs)} frames, {args.layers} layers, survival {args.survival}", flush=True)
+    print(
+        f"# deterministic fit vs annealed particle filter: {args.swing} {args.view}, leave-one-out, "
+        f"{len(case.inputs)} frames, {args.layers} layers, survival {args.survival}",
+        flush=True,
+    )
     det = run(MotionFitter(case.poser, case.camera_nominal, table, cfg), case)  # type: ignore[arg-type]
     rows = [("deterministic (product)", det)]
-    print(f"deterministic: MPJPE {det['mpjpe']:.1f} mm  PA {det['pa']:.1f} mm  {det['ms']:.1f} ms/frame", flush=True)
+    print(
+        f"deterministic: MPJPE {det['mpjpe']:.1f} mm  PA {det['pa']:.1f} mm  {det['ms']:.1f} ms/frame",
+        flush=True,
+    )
     for n in args.particles:
-        apf = AnnealedParticleFitter(case.poser, case.camera_nominal, table, cfg, particles=n,  # type: ignore[arg-type]
-                                     layers=args.layers, survival=args.survival, spread=args.spread, seed=args.seed)
+        apf = AnnealedParticleFitter(
+            case.poser,
+            case.camera_nominal,
+            table,
+            cfg,
+            particles=n,  # type: ignore[arg-type]
+            layers=args.layers,
+            survival=args.survival,
+            spread=args.spread,
+            seed=args.seed,
+        )
         r = run(apf, case)
         rows.append((f"APF {n} particles x {args.layers} layers", r))
-        print(f"APF N={n}: MPJPE {r['mpjpe']:.1f} mm  PA {r['pa']:.1f} mm  {r['ms']:.1f} ms/frame", flush=True)
+        print(
+            f"APF N={n}: MPJPE {r['mpjpe']:.1f} mm  PA {r['pa']:.1f} mm  {r['ms']:.1f} ms/frame", flush=True
+        )
     print("\n| minimiser | MPJPE (mm) | PA-MPJPE (mm) | CPU ms/frame | CPU vs deterministic |")
     print("| --- | --- | --- | --- | --- |")
     for name, r in rows:

@@ -6,9 +6,14 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicHermiteSpline
 
-from golf_tracking.core.keyposes import KeyPostures, find_key_postures, find_key_postures_from_points
+from golf_tracking.core.keyposes import (
+    KeyPostures,
+    find_key_postures,
+    find_key_postures_from_points,
+    hands_midpoint,
+)
 from golf_tracking.core.mocap import load_swing
-from golf_tracking.core.motion_model import data_path
+from golf_tracking.core.motion_model import LIBRARY, data_path
 
 # Read off hand-height / hand-speed plots (frames after the T-pose frame is dropped): address = takeaway
 # onset (speed leaves zero), top = highest hands, impact = lowest hands right after the fastest hands,
@@ -27,12 +32,16 @@ def test_key_postures_match_eye(name: str) -> None:
     np.testing.assert_allclose(s.keys.as_array(), BY_EYE[name], atol=2)
 
 
-@pytest.mark.parametrize("name", ["64_11.bvh", "variant_rig/64_05.bvh"])
+@pytest.mark.parametrize("name", [f for kind in ("full_swing", "putt") for f in LIBRARY[kind]])
 def test_every_swing_has_ordered_postures(name: str) -> None:
-    s = load_swing(data_path("cmu_golf", *name.split("/")))
+    s = load_swing(data_path(*name.split("/")))
     k = s.keys.as_array()
-    assert np.all(np.diff(k) > 10)
-    assert s.kind == ("putt" if "64_11" in name else "full_swing")
+    gaps = np.diff(k) / s.clip.frame_rate
+    assert np.all(gaps > 0.1) and gaps.sum() < 3.5
+    assert s.kind == ("putt" if name in LIBRARY["putt"] else "full_swing")
+    if s.kind == "full_swing":  # hands: low at address and impact, high at the top and finish
+        z = hands_midpoint(s.clip.positions()[k])[:, 2]
+        assert z[0] < 1.1 and z[2] < 1.2 and z[1] > z[0] + 0.4 and z[3] > z[2] + 0.3
 
 
 def synthetic(fr: float = 120.0) -> tuple[np.ndarray, tuple[int, ...]]:

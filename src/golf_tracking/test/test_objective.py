@@ -114,7 +114,7 @@ def scene() -> dict:
     """A short known motion of the shipped model, rendered with its own body (noise-free)."""
     poser = default_poser()
     table = default_table(poser)
-    alpha = np.array([0.6, -0.4, 0.3])[: poser.n_alpha]
+    alpha = np.resize(np.array([0.6, -0.4, 0.3, 0.2, -0.2]), poser.n_alpha)
     mus = np.array([0.30, 0.32, 0.34, 0.36, 0.38])
     rot = rotvec_to_matrix(np.array([0.05, -0.04, 0.02])) @ _LEVEL_FACE_ON @ _rot_z(0.3)
     pos = np.array([0.05, 0.85, 3.6])
@@ -127,12 +127,21 @@ def scene() -> dict:
         rr = ren.render(Ellipsoids(b.centers[0], b.rotations[0], b.radii[0]), app, bg)
         uv = CAM.project(table.mixing(b.joints.shape[1]) @ b.joints[0])
         frames.append(FrameInput(int(mu * 1e9), rr.image, rr.mask, uv, np.ones(len(table.names)), None, mu))
-    return {"poser": poser, "table": table, "alpha": alpha, "mus": mus, "rot": rot, "pos": pos,
-            "frames": frames, "bodies": [poser(alpha[None], np.array([m]), pos[None], rot[None], np.ones(1))
-                                         for m in mus]}
+    return {
+        "poser": poser,
+        "table": table,
+        "alpha": alpha,
+        "mus": mus,
+        "rot": rot,
+        "pos": pos,
+        "frames": frames,
+        "bodies": [poser(alpha[None], np.array([m]), pos[None], rot[None], np.ones(1)) for m in mus],
+    }
 
 
-def _window(scene: dict, n: int = 2, with_corr: bool = True, drop: str = "") -> tuple[WindowObjective, np.ndarray]:
+def _window(
+    scene: dict, n: int = 2, with_corr: bool = True, drop: str = ""
+) -> tuple[WindowObjective, np.ndarray]:
     """Objective over the first n frames and the true state x*."""
     poser, table = scene["poser"], scene["table"]
     fit = MotionFitter(poser, CAM, table, FitConfig(refine_scale=True))
@@ -140,8 +149,15 @@ def _window(scene: dict, n: int = 2, with_corr: bool = True, drop: str = "") -> 
     prev = None
     for i, fin in enumerate(scene["frames"][:n]):
         if drop == "joints":
-            fin = FrameInput(fin.stamp_ns, fin.image, fin.mask, fin.joint_uv, np.zeros_like(fin.joint_conf), None,
-                             fin.mu_init)
+            fin = FrameInput(
+                fin.stamp_ns,
+                fin.image,
+                fin.mask,
+                fin.joint_uv,
+                np.zeros_like(fin.joint_conf),
+                None,
+                fin.mu_init,
+            )
         if drop == "mask":
             fin = FrameInput(fin.stamp_ns, fin.image, None, fin.joint_uv, fin.joint_conf, None, fin.mu_init)
         b = scene["bodies"][i - 1] if i else None
@@ -166,7 +182,10 @@ def test_residuals_vanish_at_the_true_state(scene: dict) -> None:
     norms = obj.term_norms(np.concatenate([r, obj.lin_a @ x - obj.lin_b]))
     assert norms["joints"] < 0.05  # projections are exact
     assert norms["silhouette"] < 0.5  # every mask pixel's ray meets the body (pixel-centre rays)
-    assert len(scene["frames"][1].image) and obj.term_rows["correspondences"].stop > obj.term_rows["correspondences"].start
+    assert (
+        len(scene["frames"][1].image)
+        and obj.term_rows["correspondences"].stop > obj.term_rows["correspondences"].start
+    )
     # correspondences found by NCC on the rendered texture agree with the true motion to ~1 px
     rc = r[obj.term_rows["correspondences"]].reshape(-1, 2)
     rc = rc[np.abs(rc).sum(axis=1) > 0]
@@ -190,7 +209,9 @@ def test_each_term_jacobian_matches_central_differences(scene: dict, term: str) 
     for j in range(x.size):
         e = np.zeros_like(x)
         e[j] = 1e-6
-        dense[:, j] = (obj.data_residuals((x + e)[None])[0, rows] - obj.data_residuals((x - e)[None])[0, rows]) / 2e-6
+        dense[:, j] = (
+            obj.data_residuals((x + e)[None])[0, rows] - obj.data_residuals((x - e)[None])[0, rows]
+        ) / 2e-6
     err = np.abs(jac[rows] - dense)
     # hinge kinks (silhouette) and bilinear cell edges (outside) make a few entries disagree
     assert np.median(err) < 1e-3 * max(1.0, np.abs(dense).max())
@@ -201,10 +222,17 @@ def test_each_term_jacobian_matches_central_differences(scene: dict, term: str) 
 
 def test_fitter_recovers_known_motion(scene: dict) -> None:
     poser, table = scene["poser"], scene["table"]
-    cfg = FitConfig(root_override=tuple(np.concatenate([scene["pos"] + [0.04, -0.03, 0.1],
-                                                        matrix_to_rotvec(rotvec_to_matrix(np.array([0.0, 0.08, 0.0]))
-                                                                         @ scene["rot"])])),
-                    refine_scale=False)
+    cfg = FitConfig(
+        root_override=tuple(
+            np.concatenate(
+                [
+                    scene["pos"] + [0.04, -0.03, 0.1],
+                    matrix_to_rotvec(rotvec_to_matrix(np.array([0.0, 0.08, 0.0])) @ scene["rot"]),
+                ]
+            )
+        ),
+        refine_scale=False,
+    )
     fit = MotionFitter(poser, CAM, table, cfg)
     for i, fin in enumerate(scene["frames"]):
         res = fit.process(fin)
@@ -218,15 +246,31 @@ def test_fitter_recovers_known_motion(scene: dict) -> None:
 @pytest.mark.parametrize("drop", ["joints", "mask"])
 def test_frame_without_joints_or_mask_is_still_fitted(scene: dict, drop: str) -> None:
     poser, table = scene["poser"], scene["table"]
-    fit = MotionFitter(poser, CAM, table, FitConfig(refine_scale=False, root_override=tuple(
-        np.concatenate([scene["pos"], matrix_to_rotvec(scene["rot"])]))))
+    fit = MotionFitter(
+        poser,
+        CAM,
+        table,
+        FitConfig(
+            refine_scale=False,
+            root_override=tuple(np.concatenate([scene["pos"], matrix_to_rotvec(scene["rot"])])),
+        ),
+    )
     for i, fin in enumerate(scene["frames"]):
         if i == 3:
             if drop == "joints":
-                fin = FrameInput(fin.stamp_ns, fin.image, fin.mask, np.full_like(fin.joint_uv, np.nan),
-                                 np.zeros_like(fin.joint_conf), None, fin.mu_init)
+                fin = FrameInput(
+                    fin.stamp_ns,
+                    fin.image,
+                    fin.mask,
+                    np.full_like(fin.joint_uv, np.nan),
+                    np.zeros_like(fin.joint_conf),
+                    None,
+                    fin.mu_init,
+                )
             else:
-                fin = FrameInput(fin.stamp_ns, fin.image, None, fin.joint_uv, fin.joint_conf, None, fin.mu_init)
+                fin = FrameInput(
+                    fin.stamp_ns, fin.image, None, fin.joint_uv, fin.joint_conf, None, fin.mu_init
+                )
         res = fit.process(fin)
         if i == 3:
             seen = fit._obs[-1]
@@ -246,8 +290,19 @@ def test_bad_input_is_a_clear_error(scene: dict) -> None:
         FitConfig(window=0)
     with pytest.raises(ValueError, match="joint_conf"):
         FrameObservation(0, np.zeros((3, 2)), np.zeros(2), np.zeros((0, 2)))
-    assert match_points(np.zeros((20, 20), np.uint8), np.zeros((20, 20), np.uint8), np.zeros((20, 20), bool),
-                        CAM, np.zeros((1, 3)), np.eye(3)[None], np.ones((1, 3)), MatchConfig()).part.size == 0
+    assert (
+        match_points(
+            np.zeros((20, 20), np.uint8),
+            np.zeros((20, 20), np.uint8),
+            np.zeros((20, 20), bool),
+            CAM,
+            np.zeros((1, 3)),
+            np.eye(3)[None],
+            np.ones((1, 3)),
+            MatchConfig(),
+        ).part.size
+        == 0
+    )
 
 
 def test_rotvec_roundtrip_and_layout() -> None:

@@ -33,7 +33,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from golf_tracking.core import metrics3d as m3
-    from golf_tracking.core.motion_fit import FitConfig, FrameInput, MotionFitter, default_poser, default_table
+    from golf_tracking.core.motion_fit import (
+        FitConfig,
+        FrameInput,
+        MotionFitter,
+        default_poser,
+        default_table,
+    )
     from golf_tracking.core.skeleton import JOINT_INDEX
     from golf_tracking.core.synth import SynthConfig, Synthesizer, parse_size
 
@@ -43,7 +49,9 @@ def run(args: argparse.Namespace) -> int:
         return fail("--repeat must be >= 1")
     try:
         w, h = parse_size(args.size)
-        syn = Synthesizer(args.mocap, SynthConfig(view=args.view, width=w, height=h, fps=args.fps, seed=args.seed))
+        syn = Synthesizer(
+            args.mocap, SynthConfig(view=args.view, width=w, height=h, fps=args.fps, seed=args.seed)
+        )
     except ValueError as exc:
         return fail(str(exc))
     frames = list(syn.frames())
@@ -54,7 +62,13 @@ def run(args: argparse.Namespace) -> int:
     for k, f in enumerate(frames):
         uv = np.full((len(table.names), 2), np.nan)
         for i, name in enumerate(table.names):
-            p = f.club_px[0] if name == "hands" else f.club_px[1] if name == "club_head" else f.joints_px[JOINT_INDEX[name]]
+            p = (
+                f.club_px[0]
+                if name == "hands"
+                else f.club_px[1]
+                if name == "club_head"
+                else f.joints_px[JOINT_INDEX[name]]
+            )
             uv[i] = p + rng.normal(size=2) * 2.0
         conf = np.isfinite(uv).all(axis=1).astype(float)
         mu = float(np.clip(f.mu + 0.03 * np.sin(np.pi * k / max(len(frames) - 1, 1)), 0, 1))
@@ -75,7 +89,9 @@ def run(args: argparse.Namespace) -> int:
         c_all, w_all = time.process_time() - c_all, time.perf_counter() - w_all
         n = len(inputs)
         res = {
-            "cpu_ms": 1000 * c_all / n, "wall_ms": 1000 * w_all / n, "init_ms": 1000 * cpu[0],
+            "cpu_ms": 1000 * c_all / n,
+            "wall_ms": 1000 * w_all / n,
+            "init_ms": 1000 * cpu[0],
             "steady_median_ms": 1000 * float(np.median(cpu[1:])) if n > 1 else float("nan"),
             "steady_p95_ms": 1000 * float(np.percentile(cpu[1:], 95)) if n > 1 else float("nan"),
             "nfev": nfev / n,
@@ -84,13 +100,21 @@ def run(args: argparse.Namespace) -> int:
         if best is None or res["cpu_ms"] < best["cpu_ms"]:
             best = res
     assert best is not None
-    print(f"motion optimizer, {w}x{h}, {len(frames)} frames of {args.mocap.name} ({args.view}), "
-          f"window {config.window}, {config.silhouette_samples} silhouette samples, "
-          f"{config.matching.max_points} correspondences, max_nfev {config.solver.max_nfev}; best of {args.repeat}")
-    print(f"  amortised: {best['cpu_ms']:.1f} ms/frame CPU, {best['wall_ms']:.1f} ms/frame wall "
-          f"(target <= 30 ms)")
-    print(f"  steady state: median {best['steady_median_ms']:.1f} ms, p95 {best['steady_p95_ms']:.1f} ms; "
-          f"initialisation {best['init_ms']:.0f} ms")
-    print(f"  residual evaluations per frame (incl. Jacobians' batches as one): {best['nfev']:.1f}; "
-          f"MPJPE {best['mpjpe_mm']:.1f} mm (sanity check, model swing)")
+    print(
+        f"motion optimizer, {w}x{h}, {len(frames)} frames of {args.mocap.name} ({args.view}), "
+        f"window {config.window}, {config.silhouette_samples} silhouette samples, "
+        f"{config.matching.max_points} correspondences, max_nfev {config.solver.max_nfev}; best of {args.repeat}"
+    )
+    print(
+        f"  amortised: {best['cpu_ms']:.1f} ms/frame CPU, {best['wall_ms']:.1f} ms/frame wall "
+        f"(target <= 30 ms)"
+    )
+    print(
+        f"  steady state: median {best['steady_median_ms']:.1f} ms, p95 {best['steady_p95_ms']:.1f} ms; "
+        f"initialisation {best['init_ms']:.0f} ms"
+    )
+    print(
+        f"  residual evaluations per frame (incl. Jacobians' batches as one): {best['nfev']:.1f}; "
+        f"MPJPE {best['mpjpe_mm']:.1f} mm (sanity check, model swing)"
+    )
     return 0

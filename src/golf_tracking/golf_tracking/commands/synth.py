@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -49,6 +50,7 @@ from golf_msgs_py.types import (
 )
 from golf_tracking.bagio import BagWriter
 from golf_tracking.core.camera import PinholeCamera, view_azimuth
+from golf_tracking.core.mocap import Swing
 from golf_tracking.core.skeleton import JOINT_NAMES
 from golf_tracking.core.synth import SynthConfig, Synthesizer, SynthFrame, parse_range, parse_size
 from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
@@ -120,19 +122,24 @@ def _compressed_writer(out: Path, storage: str) -> BagWriter:
 
 
 def synthesize_to_bag(
-    mocap: str | Path,
+    mocap: str | Path | Swing,
     out: str | Path,
     config: SynthConfig | None = None,
     storage: str = "mcap",
     progress: bool = False,
+    **overrides: Any,
 ) -> SynthSummary:
-    """Render ``mocap`` with ``config`` and write the bag at ``out`` (which must not exist).
+    """Render ``mocap`` (a file path or a loaded :class:`~golf_tracking.core.mocap.Swing`) with
+    ``config`` and write the bag at ``out`` (which must not exist). ``overrides`` replace config
+    fields, e.g. ``synthesize_to_bag(path, out, view="down-the-line", fps=60, body_scale=0.9)``.
 
     Raises FileNotFoundError for a missing mocap file, ValueError for bad settings or an unusable
     mocap file, golf_tracking.bagio.BagError when the bag cannot be written. A bag interrupted by an
     error is closed so that the frames written so far stay readable.
     """
     cfg = config if config is not None else SynthConfig()
+    if overrides:
+        cfg = replace(cfg, **overrides)
     syn = Synthesizer(mocap, cfg)
     out = Path(out)
     st0 = int(syn.stamps_ns[0])

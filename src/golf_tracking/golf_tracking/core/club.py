@@ -55,7 +55,9 @@ class ClubConfig:
     single_min_px: float = 30.0  # an unpaired segment this long is a (weaker) hypothesis; 0 = off
     merge_angle_deg: float = 8.0  # loose: short pieces have noisy angles; the offset test decides
     merge_gap_px: float = 30.0  # largest gap along the line between merged pieces
-    merge_offset_px: float = 3.0
+    merge_fragments: bool = True  # short unpaired edges may extend a hypothesis
+    merge_refit: bool = True  # refit a merged hypothesis' line through all its pieces
+    merge_offset_px: float = 5.0
     max_candidates: int = 12  # per frame, best-scored kept
     lookahead: int = 3  # frames; latency of the final estimate
     angle_sigma_deg: float = 4.0  # residual scale of the constant-velocity angle prediction
@@ -266,26 +268,40 @@ def _pair_segments(seg: FloatArray, d: FloatArray, length: FloatArray, cfg: Club
         return Candidates.empty()
     segs = np.asarray(out_seg)
     scores = np.asarray(out_score)
-    segs, scores = _merge_collinear(segs, scores, cfg, s)
+    # Shorter unpaired edges only extend hypotheses they are collinear with (a shaft over a textured
+    # background breaks into fragments); they never stand alone.
+    frag = ~paired & (length < cfg.single_min_px * s) & (length >= 0.5 * cfg.single_min_px * s)
+    if not cfg.merge_fragments:
+        frag[:] = False
+    segs, scores = _merge_collinear(segs, scores, cfg, s, seg[frag], 0.5 * length[frag])
     order = np.argsort(-scores)[: cfg.max_candidates]
     return Candidates(segs[order], scores[order])
 
 
-def _merge_collinear(segs: FloatArray, scores: FloatArray, cfg: ClubConfig, s: float) -> tuple[FloatArray, FloatArray]:
-    """Greedy merge (best score first) of hypotheses on one line: pieces of a partly occluded shaft."""
+def _merge_collinear(
+    segs: FloatArray, scores: FloatArray, cfg: ClubConfig, s: float,
+    extra: FloatArray | None = None, extra_scores: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Greedy merge (best score first) of hypotheses on one line: pieces of a partly occluded shaft.
+    ``extra`` segments may be merged into a hypothesis but are not hypotheses themselves."""
     order = np.argsort(-scores)
+    n_main = len(segs)
     segs, scores = segs[order], scores[order]
+    if extra is not None and extra_scores is not None and len(extra):
+        segs = np.concatenate([segs, extra])
+        scores = np.concatenate([scores, extra_scores])
     used = np.zeros(len(segs), dtype=bool)
     out_s: list[FloatArray] = []
     out_c: list[float] = []
     cos_tol = math.cos(math.radians(cfg.merge_angle_deg))
-    for i in range(len(segs)):
+    for i in range(n_main):
         if used[i]:
             continue
         a, b = segs[i, :2], segs[i, 2:]
         u = (b - a) / max(float(np.hypot(*(b - a))), 1e-9)
         nrm = np.array([-u[1], u[0]])
         ts = [0.0, float((b - a) @ u)]
+        pts = [a, b]
         score = scores[i]
         for j in range(i + 1, len(segs)):
             if used[j]:
@@ -303,8 +319,19 @@ def _merge_collinear(segs: FloatArray, scores: FloatArray, cfg: ClubConfig, s: f
                 continue
             used[j] = True
             ts += [tp, tq]
+            pts += [p, q]
             score += scores[j]
-        out_s.append(np.concatenate([a + min(ts) * u, a + max(ts) * u]))
+        if len(pts) > 2 and cfg.merge_refit:
+            # refit the merged line through all its pieces' ends (total least squares)
+            arr = np.asarray(pts)
+            c = arr.mean(axis=0)
+            w_dir = np.linalg.svd(arr - c, full_matrices=False)[2][0]
+            if float(w_dir @ u) < 0:
+                w_dir = -w_dir
+            t_all = (arr - c) @ w_dir
+            out_s.append(np.concatenate([c + t_all.min() * w_dir, c + t_all.max() * w_dir]))
+        else:
+            out_s.append(np.concatenate([a + min(ts) * u, a + max(ts) * u]))
         out_c.append(float(score))
     return np.asarray(out_s), np.asarray(out_c)
 

@@ -2,12 +2,13 @@
 
 Each marker is rigid in one segment's frame (the frame of a skeleton joint) at an unknown offset.
 Pose parameters per frame: root position (m), root rotation vector (rad) and, for each *active*
-joint, a rotation vector ``v`` with ``R_j = Ref_j exp([v])`` (``Ref_j``: the motion model's reference
-rotations, a mean golf posture). Joints with no marker below them (toes, wrists) stay at ``Ref_j``.
+joint, a rotation vector ``v`` with ``R_j = Ref_j exp([v])`` (``Ref_j``: the mean local rotation over
+the CMU full swings, a mean golf posture). Joints with no marker below them (toes, wrists) stay at
+``Ref_j``.
 
 1. Calibration (once per capture): marker offsets, bone-length factors (per limb group, shared
    left/right) and the poses of ``calib_frames`` frames spread over the capture are solved together
-   (sparse Jacobian), with weak priors pulling offsets to their anatomical guesses, factors to 1 and
+   (Levenberg-Marquardt, batched finite-difference Jacobian), with weak priors pulling offsets to their anatomical guesses, factors to 1 and
    rotations to ``Ref``.
 2. Tracking: every frame separately (offsets and lengths fixed), warm-started from the previous one.
 
@@ -214,8 +215,7 @@ def fit_markers(
 
     traj: markers in metres, z up (labels must include every ``markers`` label).
     frames: capture frames to fit (default: decimated to ``config.output_rate``).
-    reference: (J, 3, 3) reference local rotations (default: the shipped full-swing model's mean posture
-        reference; identity where not articulated).
+    reference: (J, 3, 3) reference local rotations (default: :func:`default_reference`).
     calibration: known (marker offsets (M, 3), length factors (G,)) to skip step 1.
     """
     cfg = config or IkConfig()
@@ -347,15 +347,25 @@ def fit_markers(
 
 
 def default_reference() -> FloatArray:
-    """(J, 3, 3) reference local rotations from the shipped full-swing model (identity elsewhere)."""
-    from golf_tracking.core.motion_model import data_path, model_filename
+    """(J, 3, 3) reference local rotations: per joint, the mean rotation over the address..finish frames
+    of the CMU full swings of the model library (identity where not articulated). Computed from the BVH
+    files only, so IK results do not depend on a previously built model."""
+    from scipy.spatial.transform import Rotation
+
+    from golf_tracking.core.mocap import load_swing
+    from golf_tracking.core.motion_model import LIBRARY, data_path
     from golf_tracking.core.skeleton import ARTICULATED_INDEX
 
+    rots = []
+    for f in LIBRARY["full_swing"]:
+        if f.endswith(".bvh"):
+            s = load_swing(data_path(f), "full_swing")
+            rots.append(s.clip.joint_rotations[s.keys.address: s.keys.finish + 1])
     ref = np.tile(np.eye(3), (NUM_JOINTS, 1, 1))
-    p = data_path(model_filename("full_swing"))
-    if p.is_file():
-        with np.load(p) as z:
-            ref[ARTICULATED_INDEX] = z["reference"][1:]
+    if rots:
+        allr = np.concatenate(rots)
+        for j in ARTICULATED_INDEX:
+            ref[j] = Rotation.from_matrix(allr[:, j]).mean().as_matrix()
     return ref
 
 
@@ -372,7 +382,7 @@ def club_from_markers(traj: MarkerTrajectories, lead_wrist: str = "LWristTop") -
     return np.stack([grip, head], axis=1)
 
 
-IK_VERSION = 1
+IK_VERSION = 2
 
 
 def _sha256(path: Path) -> str:

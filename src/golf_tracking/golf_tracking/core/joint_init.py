@@ -121,8 +121,8 @@ def address_templates(
     width: int = 640,
     height: int = 480,
     focal_px: float | None = None,
-    distance_m: float = 3.6,
-    camera_height_m: float = 1.0,
+    distance_m: float = 4.0,
+    camera_height_m: float = 1.1,
     azimuths_deg: Sequence[float] = DEFAULT_AZIMUTHS,
     handedness: str = "right",
 ) -> list[AddressTemplate]:
@@ -211,12 +211,18 @@ def fit_address(
     min_height_px: int = 40,
     shift_frac: float = 0.15,
     shaft_px: int | None = None,
+    stretches: Sequence[float] = (0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15),
+    part_stretches: Sequence[float] = (0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15),
+    part_margin_px: int = 3,
 ) -> AddressFit:
     """Fit the address templates to a foreground mask (H, W); see the module docstring.
 
-    Each template is scaled to the observed body height and slid horizontally by up to ``shift_frac``
-    of the body width (vertically by a few px); the best IoU wins. Raises ValueError when there is
-    no usable silhouette (smaller than ``min_height_px``) or no template.
+    Each template is scaled to the observed body height, stretched horizontally by each of
+    ``stretches`` and slid horizontally by up to ``shift_frac`` of the body width (vertically by a few
+    px); the best IoU wins. The head band (top 22 %) and the leg band (bottom 45 %) of the winning
+    template are then placed again on their own (stretch ``part_stretches``; the legs with
+    ``part_margin_px`` of vertical slack) and move the joints inside them. Raises ValueError when
+    there is no usable silhouette (smaller than ``min_height_px``) or no template.
     """
     if not templates:
         raise ValueError("fit_address needs at least one template")
@@ -229,34 +235,63 @@ def fit_address(
     w = x1 - x0 + 1
     if h < min_height_px:
         raise ValueError(f"silhouette is only {h} px tall (need >= {min_height_px})")
-    pad_x = int(np.ceil(shift_frac * w)) + 2
+    pad_x = int(np.ceil((shift_frac + 0.1) * w)) + 2
     pad_y = 3
     crop = body[max(y0 - pad_y, 0):y1 + pad_y + 1, max(x0 - pad_x, 0):x1 + pad_x + 1].astype(np.float32)
     ox = x0 - max(x0 - pad_x, 0)
     oy = y0 - max(y0 - pad_y, 0)
-    best: tuple[float, float, FloatArray] | None = None
+    cx = x0 - ox  # image column of crop column 0
+    cy = y0 - oy
+    best: tuple[float, AddressTemplate, npt.NDArray[np.float32], int, int] | None = None
     for t in templates:
         th, tw = t.silhouette.shape
-        s = h / th
-        nw = max(int(round(tw * s)), 1)
-        if nw + 2 >= crop.shape[1] + 2 * pad_x or nw > crop.shape[1]:
-            continue
-        tm = cv2.resize(t.silhouette.astype(np.float32), (nw, h), interpolation=cv2.INTER_AREA)
-        if tm.shape[0] > crop.shape[0]:
-            continue
-        # IoU for every placement: overlap by correlation; union = |A| + |B| - overlap.
-        inter = cv2.matchTemplate(crop, tm, cv2.TM_CCORR)
-        area_c = cv2.matchTemplate(crop, np.ones_like(tm), cv2.TM_CCORR)
-        total = float(body.sum())
-        outside = total - area_c  # observed pixels outside the template's window
-        iou = inter / (tm.sum() + area_c - inter + outside)
-        iy, ix = np.unravel_index(int(np.argmax(iou)), iou.shape)
-        score = float(iou[iy, ix])
-        if best is None or score > best[0]:
-            # Template placed with its top-left at crop (ix, iy); scale stretches x to the resized width.
-            sx = nw / tw
-            uv = (t.joints + 0.5) * [sx, s] - 0.5 + [x0 - ox + ix, y0 - oy + iy]
-            best = (score, t.azimuth_deg, uv)
+        base = np.asarray(cv2.resize(t.silhouette.astype(np.float32), (max(int(round(tw * h / th)), 1), h),
+                                     interpolation=cv2.INTER_AREA), np.float32)
+        # Golfers differ in build and stance width more than in height: stretch horizontally.
+        found = _place(crop, base, stretches, float(body.sum()))
+        if found is not None and (best is None or found[0] > best[0]):
+            best = (found[0], t, found[1], found[2], found[3])
     if best is None:
         raise ValueError("no template fits the silhouette's size")
-    return AddressFit(best[2], best[1], best[0], box)
+    score, t, tm, ix, iy = best
+    th, tw = t.silhouette.shape
+    uv_t = (t.joints + 0.5) * [tm.shape[1] / tw, h / th] - 0.5  # joints in the fitted template
+    uv = uv_t + [cx + ix, cy + iy]
+    # Refine the head and the legs on their own bands: the mean posture's stance width and head
+    # carriage differ from any one golfer's more than the whole silhouette's shape does.
+    # The head band slides sideways only (the silhouette's top row fixes its height); the legs get
+    # ``part_margin_px`` of vertical slack for the knee flex.
+    bands = ((0.0, 0.22, uv_t[:, 1] < 0.3 * h, 0), (0.55, 1.0, uv_t[:, 1] > 0.5 * h, part_margin_px))
+    for lo, hi, sel, m in bands:
+        if not sel.any():
+            continue
+        a, b = int(lo * h), int(round(hi * h))
+        r0 = max(iy + a - m, 0)
+        band = crop[r0:iy + b + m]
+        part = _place(band, tm[a:b], part_stretches, float(band.sum()))
+        if part is None:
+            continue
+        _, ptm, px, py = part
+        k = ptm.shape[1] / tm.shape[1]
+        uv[sel] = (uv_t[sel] - [0.0, a] + 0.5) * [k, 1.0] - 0.5 + [cx + px, cy + r0 + py]
+    return AddressFit(uv, t.azimuth_deg, score, box)
+
+
+def _place(crop: npt.NDArray[np.float32], template: npt.NDArray[np.float32], stretches: Sequence[float],
+           total: float) -> tuple[float, npt.NDArray[np.float32], int, int] | None:
+    """Best IoU placement of ``template`` stretched horizontally by one of ``stretches`` inside
+    ``crop`` (``total`` = foreground pixels it holds): (iou, stretched template, col, row) or None."""
+    best: tuple[float, npt.NDArray[np.float32], int, int] | None = None
+    h, w = template.shape
+    for k in stretches:
+        nw = max(int(round(w * k)), 1)
+        if nw > crop.shape[1] or h > crop.shape[0] or h < 1:
+            continue
+        tm = template if nw == w else np.asarray(
+            cv2.resize(template, (nw, h), interpolation=cv2.INTER_AREA), np.float32)
+        inter = cv2.matchTemplate(crop, tm, cv2.TM_CCORR)  # overlap of every placement
+        iou = inter / (float(tm.sum()) + total - inter)
+        iy, ix = np.unravel_index(int(np.argmax(iou)), iou.shape)
+        if best is None or float(iou[iy, ix]) > best[0]:
+            best = (float(iou[iy, ix]), tm, int(ix), int(iy))
+    return best

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from golf_tracking.core.body import ClubModel, body_model, club_points, ellipsoids
 from golf_tracking.core.camera import PinholeCamera
 from golf_tracking.core.correspondences import MatchConfig, match_points, to_gray
+from golf_tracking.core.motion_model import MotionModel, load_default_model
 from golf_tracking.core.objective import (
     TERMS,
     BodyBatch,
@@ -34,7 +35,6 @@ from golf_tracking.core.objective import (
     PriorContext,
     WindowObjective,
 )
-from golf_tracking.core.motion_model import MotionModel, load_default_model
 from golf_tracking.core.skeleton import BONES, JOINT_INDEX, forward_kinematics
 from golf_tracking.core.solver import SolverConfig, solve
 from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
@@ -116,7 +116,9 @@ class ModelPoser:
         p, r, j = self.model.full_pose(a, np.asarray(mu, dtype=np.float64))
         return forward_kinematics(self.skeleton, p, r, j)
 
-    def __call__(self, alpha: Array, mu: Array, g_position: Array, g_rotation: Array, scale: Array) -> BodyBatch:
+    def __call__(
+        self, alpha: Array, mu: Array, g_position: Array, g_rotation: Array, scale: Array
+    ) -> BodyBatch:
         pos, frames = self.world_pose(alpha, mu)
         cen, rot, rad = ellipsoids(self.body, pos, frames)
         s = np.asarray(scale, dtype=np.float64)[:, None, None]
@@ -176,7 +178,9 @@ class FitConfig:
     init_yaws: number of orientations of the model's world frame tried about the vertical at
     initialisation (0 = face-on first). default_mu: mu used when no mu_init arrived for the first frame.
     root_override: (6,) G to start from (the model world frame's pose in the camera: translation m,
-    rotation vector rad) instead of the silhouette guess, or None. x scales: typical per-iteration changes used for
+    rotation vector rad) instead of the silhouette guess, or None. view_prior: keep G's rotation about
+    the vertical near the standard view (multiple of 360/init_yaws degrees) chosen at initialisation
+    (``ObjectiveWeights.view_yaw_sigma_rad``). x scales: typical per-iteration changes used for
     finite-difference steps and trust-region scaling.
     """
 
@@ -195,6 +199,7 @@ class FitConfig:
     init_yaws: int = 8
     default_mu: float = 0.0
     root_override: tuple[float, ...] | None = None
+    view_prior: bool = True
     alpha_bound: float = 3.0
     weights: ObjectiveWeights = field(default_factory=ObjectiveWeights)
     solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=1))
@@ -280,7 +285,9 @@ class FrameResult:
 class MotionFitter:
     """Sequential sliding-window fitter; feed frames in stamp order with :meth:`process`."""
 
-    def __init__(self, poser: Poser, camera: PinholeCamera, table: ObservationTable, config: FitConfig) -> None:
+    def __init__(
+        self, poser: Poser, camera: PinholeCamera, table: ObservationTable, config: FitConfig
+    ) -> None:
         self.poser = poser
         self.camera = camera
         self.table = table
@@ -293,6 +300,7 @@ class MotionFitter:
         self.log_scale = float(np.log(config.scale_guess))
         self.log_focal = 0.0
         self._last_body: BodyBatch | None = None
+        self._view: Array | None = None  # the standard view (G rotation) chosen at initialisation
 
     def reset(self) -> None:
         """Forget the track (the next frame re-initialises)."""
@@ -333,15 +341,36 @@ class MotionFitter:
             outside = cv2.distanceTransform((~small).astype(np.uint8), cv2.DIST_L2, 3)
         corr = None
         gray = to_gray(fin.image) if fin.image is not None else None
-        if (corr_body is not None and gray is not None and self._prev_gray is not None
-                and self._prev_mask is not None and self.config.weights.correspondences > 0):
-            corr = match_points(self._prev_gray, gray, self._prev_mask, self._camera(self.log_focal),
-                                corr_body.centers, corr_body.rotations, corr_body.radii, self.config.matching)
+        if (
+            corr_body is not None
+            and gray is not None
+            and self._prev_gray is not None
+            and self._prev_mask is not None
+            and self.config.weights.correspondences > 0
+        ):
+            corr = match_points(
+                self._prev_gray,
+                gray,
+                self._prev_mask,
+                self._camera(self.log_focal),
+                corr_body.centers,
+                corr_body.rotations,
+                corr_body.radii,
+                self.config.matching,
+            )
         self._prev_gray = gray
         self._prev_mask = fin.mask.astype(bool) if fin.mask is not None else None
         kwargs = {} if corr is None else {"corr": corr}
-        return FrameObservation(fin.stamp_ns, fin.joint_uv, fin.joint_conf, sil, outside,
-                                self.config.outside_step, mu_init=float(fin.mu_init), **kwargs)
+        return FrameObservation(
+            fin.stamp_ns,
+            fin.joint_uv,
+            fin.joint_conf,
+            sil,
+            outside,
+            self.config.outside_step,
+            mu_init=float(fin.mu_init),
+            **kwargs,
+        )
 
     def _camera(self, log_focal: float) -> PinholeCamera:
         return self.camera.scaled_focal(float(np.exp(log_focal)))
@@ -351,8 +380,10 @@ class MotionFitter:
         """Fit the window ending at this frame; returns this frame's result."""
         t0 = time.process_time()
         if len(self.history) and fin.stamp_ns <= self.history.frames[-1].stamp_ns:
-            raise ValueError(f"MotionFitter.process: stamp {fin.stamp_ns} is not after the previous "
-                             f"frame's {self.history.frames[-1].stamp_ns}")
+            raise ValueError(
+                f"MotionFitter.process: stamp {fin.stamp_ns} is not after the previous "
+                f"frame's {self.history.frames[-1].stamp_ns}"
+            )
         prev_body = self._last_body if len(self.history) else None
         obs = self._observation(fin, prev_body)
         initialised = not len(self.history)
@@ -398,23 +429,53 @@ class MotionFitter:
             lo[layout.focal_index], hi[layout.focal_index] = np.log(0.5), np.log(2.0)
         return lo, hi
 
-    def _solve(self, obs: list[FrameObservation], alpha0: Array, mu0: Array, pos0: Array, rot0: Array,
-               r_ref: Array, hist: list[FrameEstimate], alpha_prev: Array | None,
-               solver: SolverConfig) -> tuple[Array, WindowObjective, float, Array, int]:
+    def _solve(
+        self,
+        obs: list[FrameObservation],
+        alpha0: Array,
+        mu0: Array,
+        pos0: Array,
+        rot0: Array,
+        r_ref: Array,
+        hist: list[FrameEstimate],
+        alpha_prev: Array | None,
+        solver: SolverConfig,
+    ) -> tuple[Array, WindowObjective, float, Array, int]:
         f = len(obs)
         free_s, free_f = self._globals_free()
         layout = StateLayout(self.poser.n_alpha, f, free_s, free_f)
         w_ref = matrix_to_rotvec(rot0 @ r_ref.T)
         g0 = np.concatenate([pos0, w_ref], axis=-1)
         mu_h = np.array([h.mu for h in hist])
-        g_h = np.array([np.concatenate([h.root_position, matrix_to_rotvec(h.root_rotation @ r_ref.T)])
-                        for h in hist]).reshape(-1, 6)
-        priors = PriorContext(alpha_prev, mu_h, g_h, log_scale_prior=float(np.log(self.config.scale_guess)),
-                              log_focal_prior=0.0)
+        g_h = np.array(
+            [np.concatenate([h.root_position, matrix_to_rotvec(h.root_rotation @ r_ref.T)]) for h in hist]
+        ).reshape(-1, 6)
+        view = None
+        if self._view is not None and self.config.view_prior:
+            view = (matrix_to_rotvec(self._view @ r_ref.T), r_ref[:, 2])
+        priors = PriorContext(
+            alpha_prev,
+            mu_h,
+            g_h,
+            log_scale_prior=float(np.log(self.config.scale_guess)),
+            log_focal_prior=0.0,
+            view=view,
+        )
         x0 = layout.pack(alpha0, mu0, g0, self.log_scale, self.log_focal)
-        objective = WindowObjective(self.poser, self.camera, self.table, self.config.weights, layout, obs, r_ref,
-                                    priors, self.log_scale, self.log_focal, x0=x0,
-                                    candidates=self.config.silhouette_candidates)
+        objective = WindowObjective(
+            self.poser,
+            self.camera,
+            self.table,
+            self.config.weights,
+            layout,
+            obs,
+            r_ref,
+            priors,
+            self.log_scale,
+            self.log_focal,
+            x0=x0,
+            candidates=self.config.silhouette_candidates,
+        )
         lo, hi = self._bounds(layout)
         if hist:
             # normalised swing time never runs backwards (the back- and downswing look alike in 2-D)
@@ -422,45 +483,81 @@ class MotionFitter:
         x, cost, r, nfev = self._minimise(objective, x0, self._x_scale(layout), lo, hi, solver)
         return x, objective, cost, r, nfev
 
-    def _minimise(self, objective: WindowObjective, x0: Array, x_scale: Array, lo: Array, hi: Array,
-                  solver: SolverConfig) -> tuple[Array, float, Array, int]:
+    def _minimise(
+        self,
+        objective: WindowObjective,
+        x0: Array,
+        x_scale: Array,
+        lo: Array,
+        hi: Array,
+        solver: SolverConfig,
+    ) -> tuple[Array, float, Array, int]:
         """Minimise the window objective from x0: (x, cost, residuals, evaluations). The deterministic
         damped least squares here; benchmarks/particle_filter.py swaps in an annealed particle filter."""
         res = solve(objective.problem(x_scale, lo, hi), x0, solver)
         return res.x, res.cost, res.residuals, res.nfev
 
-    def _commit(self, x: Array, objective: WindowObjective, cost: float, r: Array, nfev: int,
-                n_new: int) -> tuple[FrameEstimate, dict[str, object]]:
+    def _commit(
+        self, x: Array, objective: WindowObjective, cost: float, r: Array, nfev: int, n_new: int
+    ) -> tuple[FrameEstimate, dict[str, object]]:
         """Store the window's estimates in the history and build the newest frame's result."""
         lay = objective.layout
         alpha, mu, g, ls, lf = lay.unpack(x[None], self.log_scale, self.log_focal)
         self.log_scale, self.log_focal = float(ls[0]), float(lf[0])
         rot = objective.root_rotations(g[0])
-        ests = [FrameEstimate(o.stamp_ns, alpha[0].copy(), float(mu[0, t]), g[0, t, :3].copy(), rot[t],
-                              self.log_scale, self.log_focal) for t, o in enumerate(objective.frames)]
+        ests = [
+            FrameEstimate(
+                o.stamp_ns,
+                alpha[0].copy(),
+                float(mu[0, t]),
+                g[0, t, :3].copy(),
+                rot[t],
+                self.log_scale,
+                self.log_focal,
+            )
+            for t, o in enumerate(objective.frames)
+        ]
         refined = len(ests) - n_new
         if refined:
             self.history.replace_tail(ests[:refined])
         for e in ests[refined:]:
             self.history.push(e)
-        self._obs = (self._obs + list(objective.frames[refined:]))[-(self.config.window - 1):] \
-            if self.config.window > 1 else []
+        self._obs = (
+            (self._obs + list(objective.frames[refined:]))[-(self.config.window - 1) :]
+            if self.config.window > 1
+            else []
+        )
         self._windows += 1
         body, _ = objective.body(x[None])
         assert body.frames is not None
-        last = BodyBatch(body.joints[0, -1], body.centers[0, -1], body.rotations[0, -1], body.radii[0, -1],
-                         body.frames[0, -1])
+        last = BodyBatch(
+            body.joints[0, -1],
+            body.centers[0, -1],
+            body.rotations[0, -1],
+            body.radii[0, -1],
+            body.frames[0, -1],
+        )
         self._last_body = last
         terms = objective.term_norms(r)
         e = ests[-1]
         nj = body.frames.shape[-3]
         return e, {
-            "stamp_ns": e.stamp_ns, "joints": last.joints[:nj], "joint_frames": last.frames,
-            "root_position": last.joints[0], "root_rotation": last.frames[0], "g_position": e.root_position,
-            "g_rotation": e.root_rotation, "club": last.joints[nj : nj + 2] if last.joints.shape[0] >= nj + 2
-            else np.full((2, 3), np.nan), "alpha": e.alpha, "mu": e.mu,
-            "scale": float(np.exp(self.log_scale)), "focal_px": float(self.camera.fx * np.exp(self.log_focal)),
-            "body": last, "terms": {k: terms.get(k, 0.0) for k in TERMS + ("total",)}, "cost": cost, "nfev": nfev,
+            "stamp_ns": e.stamp_ns,
+            "joints": last.joints[:nj],
+            "joint_frames": last.frames,
+            "root_position": last.joints[0],
+            "root_rotation": last.frames[0],
+            "g_position": e.root_position,
+            "g_rotation": e.root_rotation,
+            "club": last.joints[nj : nj + 2] if last.joints.shape[0] >= nj + 2 else np.full((2, 3), np.nan),
+            "alpha": e.alpha,
+            "mu": e.mu,
+            "scale": float(np.exp(self.log_scale)),
+            "focal_px": float(self.camera.fx * np.exp(self.log_focal)),
+            "body": last,
+            "terms": {k: terms.get(k, 0.0) for k in TERMS + ("total",)},
+            "cost": cost,
+            "nfev": nfev,
         }
 
     def _fit_window(self, obs: FrameObservation) -> tuple[FrameEstimate, dict[str, object]]:
@@ -474,18 +571,27 @@ class MotionFitter:
         pos_new = 2 * last.root_position - prev.root_position
         w = matrix_to_rotvec(last.root_rotation @ prev.root_rotation.T)
         rot_new = rotvec_to_matrix(w) @ last.root_rotation
-        # mu keeps its pace: the club tracker's mu_init can lag a key posture by many frames (it holds
-        # until the next posture is detected), so it is only a weak prior here, not the warm start.
-        mu_new = float(np.clip(2 * last.mu - prev.mu, 0.0, 1.0)) if len(self.history) >= 2 else (
-            obs.mu_init if np.isfinite(obs.mu_init) else last.mu)
+        # mu keeps at least its pace: the club tracker's mu_init can lag by many frames (it holds at a key
+        # posture until the next one is detected), but when it is ahead of the prediction it is right.
+        mu_new = float(np.clip(2 * last.mu - prev.mu, 0.0, 1.0)) if len(self.history) >= 2 else last.mu
+        if np.isfinite(obs.mu_init):
+            mu_new = max(mu_new, float(obs.mu_init))
         frames = win_hist + []
         mu0 = np.array([h.mu for h in frames] + [mu_new])
         pos0 = np.array([h.root_position for h in frames] + [pos_new])
         rot0 = np.array([h.root_rotation for h in frames] + [rot_new])
         r_ref = last.root_rotation
         x, objective, cost, r, nfev = self._solve(
-            self._obs[len(self._obs) - n_keep :] + [obs], last.alpha, mu0, pos0, rot0, r_ref, before,
-            last.alpha, c.early_solver if self._windows < c.refine_windows else c.solver)
+            self._obs[len(self._obs) - n_keep :] + [obs],
+            last.alpha,
+            mu0,
+            pos0,
+            rot0,
+            r_ref,
+            before,
+            last.alpha,
+            c.early_solver if self._windows < c.refine_windows else c.solver,
+        )
         return self._commit(x, objective, cost, r, nfev, 1)
 
     # -- initialisation ---------------------------------------------------------------------------
@@ -504,8 +610,13 @@ class MotionFitter:
     def _place_root(self, obs: FrameObservation, mu: float, rot: Array, cam: PinholeCamera) -> Array:
         """G translation (3,) that puts the model's image over the silhouette (or the joints) at ``rot``:
         depth from the image height of the model vs the silhouette's, then image position re-centred."""
-        body = self.poser(np.zeros((1, self.poser.n_alpha)), np.array([mu]), np.zeros((1, 3)), rot[None],
-                          np.array([np.exp(self.log_scale)]))
+        body = self.poser(
+            np.zeros((1, self.poser.n_alpha)),
+            np.array([mu]),
+            np.zeros((1, 3)),
+            rot[None],
+            np.array([np.exp(self.log_scale)]),
+        )
         rel = body.joints[0, : body.frames.shape[-3] if body.frames is not None else None]
         if obs.sil_px.shape[0] >= 10:
             pts = obs.sil_px
@@ -533,18 +644,30 @@ class MotionFitter:
         alpha0 = np.zeros(self.poser.n_alpha)
         best = None
         # Every orientation gets a few iterations; the best is then fitted properly.
+        self._view = None
         for pos, rot in self._root_guesses(obs, mu):
-            sol = self._solve([obs], alpha0, np.array([mu]), pos[None], rot[None], rot, [], None,
-                              c.init_probe_solver)
+            sol = self._solve(
+                [obs], alpha0, np.array([mu]), pos[None], rot[None], rot, [], None, c.init_probe_solver
+            )
             if best is None or sol[2] < best[2]:
-                best = sol
+                best, view = sol, rot
+        self._view = view if c.root_override is None else None
         assert best is not None
         x, objective = best[0], best[1]
         _, mu1, g1, ls1, _ = objective.layout.unpack(x[None], self.log_scale, self.log_focal)
         self.log_scale = float(ls1[0])
         rot1 = objective.root_rotations(g1[0])
-        best = self._solve([obs], objective.layout.unpack(x[None])[0][0], mu1[0], g1[0, :, :3], rot1, rot1[0],
-                           [], None, c.init_solver)
+        best = self._solve(
+            [obs],
+            objective.layout.unpack(x[None])[0][0],
+            mu1[0],
+            g1[0, :, :3],
+            rot1,
+            rot1[0],
+            [],
+            None,
+            c.init_solver,
+        )
         assert best is not None
         x, objective, cost, r, nfev = best
         self._windows = 0

@@ -20,6 +20,7 @@ Left-handed golfers: the mirror image of a model is again a model (a linear map 
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -370,8 +371,11 @@ def data_path(*parts: str) -> Path:
     return Path(str(resources.files("golf_tracking").joinpath("data", *parts)))
 
 
+@functools.lru_cache(maxsize=8)
 def load_default_model(kind: str = "full_swing", handedness: str = "right") -> MotionModel:
-    """The shipped model of a kind ('full_swing' or 'putt') for a handedness ('right' or 'left')."""
+    """The shipped model of a kind ('full_swing' or 'putt') for a handedness ('right' or 'left').
+
+    Cached: every caller shares one instance (treat its arrays as read-only)."""
     if kind not in MODEL_KINDS:
         raise ValueError(f"unknown model kind {kind!r}; available: {', '.join(MODEL_KINDS)}")
     if handedness not in ("right", "left"):

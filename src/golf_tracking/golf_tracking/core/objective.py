@@ -64,8 +64,9 @@ class Poser(Protocol):
 
     n_alpha: int
 
-    def __call__(self, alpha: Array, mu: Array, g_position: Array, g_rotation: Array,
-                 scale: Array) -> BodyBatch:
+    def __call__(
+        self, alpha: Array, mu: Array, g_position: Array, g_rotation: Array, scale: Array
+    ) -> BodyBatch:
         """alpha (N, m), mu (N,), G = pose of the model's world (``golfer``) frame in the camera:
         g_position (N, 3) m, g_rotation (N, 3, 3); scale (N,) body size factor -> BodyBatch with leading
         dim (N,), camera frame."""
@@ -112,7 +113,7 @@ class ObjectiveWeights:
     silhouette: float = 1.0
     silhouette_sigma_m: float = 0.03
     silhouette_robust: float = 3.0
-    joints_robust: float = 0.0
+    joints_robust: float = 4.0
     outside: float = 1.0
     outside_sigma_px: float = 6.0
     joints: float = 1.0
@@ -121,19 +122,33 @@ class ObjectiveWeights:
     alpha_prev_sigma: float = 0.5
     alpha_zero_sigma: float = 3.0
     mu_accel_sigma: float = 0.01
-    mu_init_sigma: float = 0.25
+    mu_init_sigma: float = 0.15
     root_vel_sigma_m: float = 0.01
     root_vel_sigma_rad: float = 0.01
     log_scale_sigma: float = 0.1
+    view_yaw_sigma_rad: float = 0.1
     log_focal_sigma: float = 0.2
 
     def __post_init__(self) -> None:
         for name, v in self.__dict__.items():
-            ok = v >= 0 if name in ("silhouette", "outside", "joints", "correspondences", "silhouette_robust",
-                                    "joints_robust") else v > 0
+            ok = (
+                v >= 0
+                if name
+                in (
+                    "silhouette",
+                    "outside",
+                    "joints",
+                    "correspondences",
+                    "silhouette_robust",
+                    "joints_robust",
+                )
+                else v > 0
+            )
             if not (np.isfinite(v) and ok):
-                raise ValueError(f"ObjectiveWeights.{name} must be {'>= 0' if 'sigma' not in name else '> 0'} "
-                                 f"and finite, got {v}")
+                raise ValueError(
+                    f"ObjectiveWeights.{name} must be {'>= 0' if 'sigma' not in name else '> 0'} "
+                    f"and finite, got {v}"
+                )
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,6 +160,9 @@ class PriorContext:
     g_hist: (H, 6) their root poses in this window's local parameterisation (translation m, rotvec rad
         relative to ``r_ref``).
     log_scale_prior, log_focal_prior: means of the global priors.
+    view: optional (w_view (3,), axis (3,)): the standard camera view chosen at initialisation as a
+        rotation vector in this window's parameterisation, and the model's vertical axis in the camera;
+        the prior pulls the rotation about that axis toward it (see ``view_yaw_sigma_rad``).
     """
 
     alpha_prev: Array | None
@@ -152,6 +170,7 @@ class PriorContext:
     g_hist: Array
     log_scale_prior: float = 0.0
     log_focal_prior: float = 0.0
+    view: tuple[Array, Array] | None = None
 
 
 def ray_ellipsoid_distances(rays: Array, centers: Array, rotations: Array, radii: Array) -> Array:
@@ -211,8 +230,9 @@ def ray_ellipsoid_distance_sel(rays: Array, centers: Array, rotations: Array, ra
     return np.asarray(d.min(axis=-1))
 
 
-def ray_ellipsoid_hits(rays: Array, centers: Array, rotations: Array, radii: Array) -> tuple[
-        NDArray[np.int64], Array, Array]:
+def ray_ellipsoid_hits(
+    rays: Array, centers: Array, rotations: Array, radii: Array
+) -> tuple[NDArray[np.int64], Array, Array]:
     """Nearest intersection of each ray (S, 3) with K ellipsoids (K, 3)/(K, 3, 3)/(K, 3).
 
     Returns part (S,) int64 (-1 = no hit), depth along the ray (S,) m (inf = no hit), and the hit point in
@@ -280,8 +300,13 @@ def _poser_sizes(poser: Poser) -> tuple[int, int]:
     """(number of ellipsoids K, number of model points P) of a poser (probed once, then cached on it)."""
     cached = getattr(poser, "_objective_sizes", None)
     if cached is None:
-        probe = poser(np.zeros((1, poser.n_alpha)), np.array([0.5]), np.array([[0.0, 0.0, 3.0]]),
-                      np.eye(3)[None], np.ones(1))
+        probe = poser(
+            np.zeros((1, poser.n_alpha)),
+            np.array([0.5]),
+            np.array([[0.0, 0.0, 3.0]]),
+            np.eye(3)[None],
+            np.ones(1),
+        )
         cached = (int(probe.centers.shape[-2]), int(probe.joints.shape[-2]))
         try:
             poser._objective_sizes = cached  # type: ignore[attr-defined]
@@ -368,7 +393,9 @@ class WindowObjective:
         sig = np.asarray(table.sigma_px)
         for t, fr in enumerate(frames):
             if fr.joint_uv.shape[0] != q:
-                raise ValueError(f"WindowObjective: frame {t} has {fr.joint_uv.shape[0]} joint rows, the table {q}")
+                raise ValueError(
+                    f"WindowObjective: frame {t} has {fr.joint_uv.shape[0]} joint rows, the table {q}"
+                )
             self._j_obs[t] = fr.joint_uv
             self._j_scale[t] = np.sqrt(weights.joints * fr.joint_conf) / sig
         if weights.joints == 0 or not self._j_scale.any():
@@ -385,8 +412,9 @@ class WindowObjective:
                 self._c_part[t, :n] = fr.corr.part
                 self._c_local[t, :n] = fr.corr.local
                 self._c_target[t, :n] = fr.corr.target
-                self._c_scale[t, :n] = (np.sqrt(weights.correspondences * fr.corr.weight)
-                                        / weights.correspondence_sigma_px)
+                self._c_scale[t, :n] = (
+                    np.sqrt(weights.correspondences * fr.corr.weight) / weights.correspondence_sigma_px
+                )
         sizes = {"silhouette": s_max, "outside": n_out, "joints": 2 * q, "correspondences": 2 * c_max}
         self.term_rows: dict[str, slice] = {}
         row_frame = []
@@ -407,7 +435,9 @@ class WindowObjective:
         self._cand = np.broadcast_to(np.arange(kk), (f, s_max, kk)).copy()
         if kk < k and s_max:
             body, focal = self.body(np.asarray(x0, dtype=np.float64)[None])
-            d = ray_ellipsoid_distances(self._rays(focal)[0], body.centers[0], body.rotations[0], body.radii[0])
+            d = ray_ellipsoid_distances(
+                self._rays(focal)[0], body.centers[0], body.rotations[0], body.radii[0]
+            )
             self._cand = np.moveaxis(np.argpartition(d, kk - 1, axis=-2)[:, :kk], 1, 2)  # (f, S, kk)
 
     # -- helpers ---------------------------------------------------------------------------------
@@ -430,15 +460,20 @@ class WindowObjective:
         alpha, mu, g, ls, lf = lay.unpack(x, self.fixed_log_scale, self.fixed_log_focal)
         b, f = mu.shape
         body = self.poser(
-            np.repeat(alpha, f, axis=0), mu.reshape(-1), g[..., :3].reshape(-1, 3),
-            self.root_rotations(g).reshape(-1, 3, 3), np.repeat(np.exp(ls), f),
+            np.repeat(alpha, f, axis=0),
+            mu.reshape(-1),
+            g[..., :3].reshape(-1, 3),
+            self.root_rotations(g).reshape(-1, 3, 3),
+            np.repeat(np.exp(ls), f),
         )
 
         def rs(a: Array) -> Array:
             return a.reshape((b, f) + a.shape[1:])
 
         frames = None if body.frames is None else rs(body.frames)
-        return BodyBatch(rs(body.joints), rs(body.centers), rs(body.rotations), rs(body.radii), frames), np.exp(lf)
+        return BodyBatch(
+            rs(body.joints), rs(body.centers), rs(body.rotations), rs(body.radii), frames
+        ), np.exp(lf)
 
     def project(self, pts: Array, focal: Array) -> Array:
         """Camera points (B, ..., 3) -> px (B, ..., 2) with per-batch focal factors (B,)."""
@@ -458,7 +493,9 @@ class WindowObjective:
         if self._sil_base.shape[1]:
             ci = self._cand
             ti = fi[:, None, None]
-            dist = ray_ellipsoid_distance_sel(self._rays(focal), cen[:, ti, ci], rot[:, ti, ci], rad[:, ti, ci])
+            dist = ray_ellipsoid_distance_sel(
+                self._rays(focal), cen[:, ti, ci], rot[:, ti, ci], rad[:, ti, ci]
+            )
             e = dist * self._sil_scale
             c = self.w.silhouette_robust
             parts.append((c * np.arctan(e / c) if c > 0 else e).reshape(bsz, -1))
@@ -482,7 +519,10 @@ class WindowObjective:
         if self._c_part.shape[1]:
             ti = fi[:, None]
             pi = self._c_part
-            pts = cen[:, ti, pi] + np.matmul(rot[:, ti, pi], (rad[:, ti, pi] * self._c_local)[..., None])[..., 0]
+            pts = (
+                cen[:, ti, pi]
+                + np.matmul(rot[:, ti, pi], (rad[:, ti, pi] * self._c_local)[..., None])[..., 0]
+            )
             res = (self.project(pts, focal) - self._c_target) * self._c_scale[..., None]
             parts.append(res.reshape(bsz, -1))
         return np.concatenate(parts, axis=1) if parts else np.zeros((bsz, 0))
@@ -546,6 +586,18 @@ class WindowObjective:
         for t, fr in enumerate(self.frames):
             if np.isfinite(fr.mu_init):
                 add({lay.mu.start + t: 1.0}, fr.mu_init, w.mu_init_sigma, "prior_mu")
+        if p.view is not None:
+            # Golf cameras are set up face-on or down-the-line: the rotation of the model's world frame
+            # about its vertical, the least observable direction in a face-on view, stays near the view.
+            w_view, axis = p.view
+            for t in range(f):
+                g = lay.g(t).start + 3
+                add(
+                    {g + c: float(axis[c]) for c in range(3)},
+                    float(axis @ w_view),
+                    w.view_yaw_sigma_rad,
+                    "prior_root",
+                )
         if lay.scale_index is not None:
             add({lay.scale_index: 1.0}, p.log_scale_prior, w.log_scale_sigma, "prior_global")
         if lay.focal_index is not None:
@@ -563,9 +615,19 @@ class WindowObjective:
         return a, b, slices
 
     # -- solver glue ------------------------------------------------------------------------------
-    def problem(self, x_scale: Array, lower: Array | None = None, upper: Array | None = None) -> LeastSquaresProblem:
-        return LeastSquaresProblem(self.data_residuals, self.sparsity, x_scale, self.lin_a, self.lin_b,
-                                   lower, upper, self.column_groups())
+    def problem(
+        self, x_scale: Array, lower: Array | None = None, upper: Array | None = None
+    ) -> LeastSquaresProblem:
+        return LeastSquaresProblem(
+            self.data_residuals,
+            self.sparsity,
+            x_scale,
+            self.lin_a,
+            self.lin_b,
+            lower,
+            upper,
+            self.column_groups(),
+        )
 
     def column_groups(self) -> list[NDArray[np.intp]]:
         """Jacobian column groups from the window's structure (no colouring needed): each shared column

@@ -5,16 +5,17 @@ The key postures are defined on the image trajectory of the hands (the club trac
 way :mod:`golf_tracking.core.keyposes` defines them on mocap, so that image and model agree: with the
 hands' image height ``y = -v`` and speed ``s`` (px/s), both smoothed over ~50 ms,
 
-* impact: lowest hands within 0.1 s of the peak hand speed, where the shaft is back near its address
-  angle at high angular speed;
+* impact: lowest hands after the top (in 3-D: within 0.1 s of the peak hand speed; the image speed
+  peak is not used, since down the line much of the hands' motion is along the line of sight), where
+  the shaft is back near its address angle at high angular speed;
 * top: highest hands in the 1.5 s before impact (the shaft's rotation reverses there);
 * address: takeaway onset, the last frame before the backswing's fastest hands where ``s`` is below
   5 % of the peak speed (the club is still behind the ball);
 * finish: slowest hands 0.25 .. 0.9 s after impact (the rotation stops).
 
 Streaming: :meth:`PhaseDetector.update` takes the final club estimates in frame order and returns the
-events it can decide. Impact is confirmed once the hands speed has fallen well below its peak and
-0.1 s has passed (address and top are emitted with it); finish 0.9 s after impact or at
+events it can decide. Impact is confirmed once the hands have risen again after their lowest point
+(a few frames after impact; address and top are emitted with it); finish 0.9 s after impact or at
 :meth:`PhaseDetector.finish_stream`. After a finish the detector re-arms for the next swing.
 
 ``mu``: :func:`mu_from_keys` interpolates a monotone cubic (PCHIP) through the detected key postures'
@@ -52,9 +53,9 @@ class PhaseConfig:
     top_window_s: float = 1.5
     still_fraction: float = 0.05  # address: speed below this fraction of the peak
     finish_window_s: tuple[float, float] = (0.25, 0.9)
-    min_peak_speed: float = 0.8  # image heights / s; slower motion is not a swing
-    confirm_drop: float = 0.6  # impact confirmed once the speed is below this fraction of the peak
-    min_drop: float = 0.12  # image heights the hands fall from the top to impact
+    takeaway_speed: float = 0.08  # image heights / s: hands faster than this have left address
+    min_drop: float = 0.12  # image heights the hands rise to the top and fall from it to impact
+    rise_confirm: float = 0.04  # image heights the hands rise after impact before it is decided
     nominal_swing_s: float = 2.0  # address -> finish, for mu before the next key is seen
 
     def __post_init__(self) -> None:
@@ -64,11 +65,11 @@ class PhaseConfig:
         lo, hi = self.finish_window_s
         if not 0 < lo < hi:
             raise ValueError(f"finish_window_s must be 0 < lo < hi, got {self.finish_window_s}")
-        for name in ("smooth_s", "impact_window_s", "top_window_s", "min_peak_speed", "nominal_swing_s"):
+        for name in ("smooth_s", "impact_window_s", "top_window_s", "takeaway_speed", "nominal_swing_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PhaseConfig.{name} must be > 0, got {getattr(self, name)}")
-        if not 0 < self.still_fraction < 1 or not 0 < self.confirm_drop < 1 or not 0 < self.min_drop < 1:
-            raise ValueError("still_fraction, confirm_drop and min_drop must be in (0, 1)")
+        if not 0 < self.still_fraction < 1 or not 0 < self.rise_confirm < 1 or not 0 < self.min_drop < 1:
+            raise ValueError("still_fraction, rise_confirm and min_drop must be in (0, 1)")
 
 
 @dataclass(frozen=True)
@@ -168,33 +169,19 @@ class PhaseDetector:
             return []
         out: list[PhaseDetection] = []
         if "impact" not in self.keys:
-            i_v = int(np.argmax(v))
-            peak = float(v[i_v])
             if self._takeaway is None:
-                moving = np.nonzero(v > max(0.1 * cfg.min_peak_speed, 0.0))[0]
+                moving = np.nonzero(v > cfg.takeaway_speed)[0]
                 if moving.size:
                     self._takeaway = max(0, int(moving[0]) - 1)
-            after = n - 1 - i_v
-            confirmed = (
-                peak >= cfg.min_peak_speed
-                and after >= self._sec(cfg.impact_window_s) + 1
-                and (v[-1] < cfg.confirm_drop * peak or final)
-            )
-            if not confirmed and not (final and peak >= cfg.min_peak_speed):
+            ev = self._top_impact(hs, v, final)
+            if ev is None:
                 return out
-            height = -hs[:, 1]
-            w = self._sec(cfg.impact_window_s)
-            lo, hi = max(0, i_v - w), min(n, i_v + w + 1)
-            impact = lo + int(np.argmin(height[lo:hi]))
-            lo = max(0, impact - self._sec(cfg.top_window_s))
-            if impact - lo < 2:
-                return out
-            top = lo + int(np.argmax(height[lo:impact]))
-            if height[top] - height[impact] < cfg.min_drop * self.height:
-                # the fastest motion so far is not a downswing (no top above it yet)
-                return out
+            top, impact = ev
+            # address: takeaway onset, the last still frame before the backswing's fastest hands
+            peak = float(v[: impact + self._sec(cfg.impact_window_s) + 1].max())
             thr = cfg.still_fraction * peak
-            i_back = lo + int(np.argmax(v[lo:top])) if top > lo else lo
+            lo = max(0, impact - self._sec(cfg.top_window_s))
+            i_back = lo + int(np.argmax(v[lo:top])) if top > lo else top
             still = np.nonzero(v[:i_back] < thr)[0]
             address = int(still[-1]) if still.size else 0
             out += [self._event("address", address), self._event("top", top), self._event("impact", impact)]
@@ -212,6 +199,35 @@ class PhaseDetector:
                 self.keys = {}
                 self._takeaway = None
         return out
+
+    def _top_impact(self, hs: FloatArray, v: FloatArray, final: bool) -> tuple[int, int] | None:
+        """(top, impact) positions once the downswing is over, else None.
+
+        The image speed peak is not a reliable impact cue (down the line the hands move partly along
+        the line of sight, and the follow-through can be faster in the image), so the image height
+        decides: impact is the lowest hands after the highest point, confirmed once the hands have
+        fallen by ``min_drop`` image heights from the top and risen again by ``rise_confirm``."""
+        cfg = self.config
+        height = -hs[:, 1]
+        n = len(height)
+        # the top: highest hands so far that are clearly above where the swing started
+        top = int(np.argmax(height))
+        if height[top] - height[0] < cfg.min_drop * self.height or top >= n - 2:
+            return None
+        low = top + int(np.argmin(height[top:]))
+        if height[top] - height[low] < cfg.min_drop * self.height:
+            return None
+        rise = float(height[low:].max() - height[low])
+        if rise < cfg.rise_confirm * self.height and not (final and low > top):
+            return None
+        w = self._sec(cfg.impact_window_s)
+        # refine on the speed: impact is at the lowest hands within the window around the downswing's
+        # fastest frame when that frame is near the low point (face-on), else the low point itself
+        lo, hi = max(top, low - w), min(n, low + w + 1)
+        impact = lo + int(np.argmin(height[lo:hi]))
+        lo_t = max(0, impact - self._sec(cfg.top_window_s))
+        top = lo_t + int(np.argmax(height[lo_t:impact]))
+        return top, impact
 
     def mu_for(self, index: int) -> float:
         """Initial normalised time of frame ``index`` (already pushed) from what is known now."""
@@ -236,10 +252,10 @@ class PhaseDetector:
         if pts:
             base_pos, base_mu = pts[-1]
             nxt = kt[len(pts)]
-        elif self._takeaway is not None:
+        elif self._takeaway is not None and not self.history:
             base_pos, base_mu, nxt = self._start + self._takeaway, kt[0], kt[1]
-        else:
-            return float(kt[0])
+        else:  # before a takeaway: address; after a swing: its finish until the next one is found
+            return float(kt[3] if self.history else kt[0])
         mu = base_mu + max(0, p - base_pos) * rate
         return float(min(mu, base_mu + 0.98 * (nxt - base_mu)))
 

@@ -194,7 +194,7 @@ class Renderer:
         ell: Ellipsoids,
         app: Appearance,
         image: NDArray[np.uint8],
-        zbuf: NDArray[np.float64],
+        zbuf: NDArray[np.float32],
         part: NDArray[np.int16],
     ) -> None:
         boxes, ok = ellipsoid_bboxes(self.camera, ell)
@@ -228,36 +228,43 @@ class Renderer:
             starts = np.repeat(lo - (np.cumsum(n) - n), n)
             cols = starts + np.arange(total)
             fi = rows * width + cols
-            u = cols.astype(np.float64)
-            v = rows.astype(np.float64)
-            ax = g[0, 0] * u + g[0, 1] * v + g[0, 2]
-            ay = g[1, 0] * u + g[1, 1] * v + g[1, 2]
-            az = g[2, 0] * u + g[2, 1] * v + g[2, 2]
+            # per-pixel work in float32 (half the memory traffic; depth error ~1e-6 relative)
+            g32 = g.astype(np.float32)
+            b32 = b.astype(np.float32)
+            r32 = rad.astype(np.float32)
+            bb1 = float(b @ b - 1.0)
+            u = cols.astype(np.float32)
+            v = rows.astype(np.float32)
+            ax = g32[0, 0] * u + g32[0, 1] * v + g32[0, 2]
+            ay = g32[1, 0] * u + g32[1, 1] * v + g32[1, 2]
+            az = g32[2, 0] * u + g32[2, 1] * v + g32[2, 2]
             aa = ax * ax + ay * ay + az * az
-            ab = ax * b[0] + ay * b[1] + az * b[2]
-            z = (ab - np.sqrt(np.maximum(ab * ab - aa * (b @ b - 1.0), 0.0))) / aa
+            ab = ax * b32[0] + ay * b32[1] + az * b32[2]
+            z = (ab - np.sqrt(np.maximum(ab * ab - aa * bb1, 0.0))) / aa
             win = z < zflat[fi]
             if not win.all():
                 fi, z, ax, ay, az = fi[win], z[win], ax[win], ay[win], az[win]
                 if fi.size == 0:
                     continue
             # hit point on the unit sphere (local frame); the outward normal there is R diag(1/r) s
-            sx = z * ax - b[0]
-            sy = z * ay - b[1]
-            sz = z * az - b[2]
-            w = (rot.T @ self._light) / rad
-            nx, ny, nz = sx / rad[0], sy / rad[1], sz / rad[2]
+            sx = z * ax - b32[0]
+            sy = z * ay - b32[1]
+            sz = z * az - b32[2]
+            w = ((rot.T @ self._light) / rad).astype(np.float32)
+            inv = (1.0 / rad).astype(np.float32)
+            nx, ny, nz = sx * inv[0], sy * inv[1], sz * inv[2]
             ndotl = (sx * w[0] + sy * w[1] + sz * w[2]) / np.sqrt(nx * nx + ny * ny + nz * nz)
             shade = lt.ambient + lt.diffuse * np.maximum(ndotl, 0.0)
             tex_amp = float(app.texture[k])
             stripes = float(app.stripes[k])
             if tex_amp > 0.0 or stripes > 0.0:
                 shade = shade * self._texture(
-                    int(k), sx * rad[0], sy * rad[1], sz * rad[2], tex_amp, stripes, app.cell
+                    int(k), sx * r32[0], sy * r32[1], sz * r32[2], tex_amp, stripes, app.cell
                 )
             zflat[fi] = z
             pflat[fi] = k
-            iflat[fi] = np.clip(shade[:, None] * app.colors[k][None, :], 0.0, 255.0).astype(np.uint8)
+            col = app.colors[k].astype(np.float32)
+            iflat[fi] = np.clip(shade[:, None] * col[None, :], 0.0, 255.0).astype(np.uint8)
 
     def _texture(
         self, k: int, px: FloatArray, py: FloatArray, pz: FloatArray, amp: float, stripes: float, cell: float
@@ -294,7 +301,7 @@ class Renderer:
         self,
         club: ClubPose,
         image: NDArray[np.uint8],
-        zbuf: NDArray[np.float64],
+        zbuf: NDArray[np.float32],
         part: NDArray[np.int16],
         mask: NDArray[np.bool_],
     ) -> None:
@@ -406,13 +413,13 @@ class Renderer:
                 f"appearance has {appearance.colors.shape[0]} parts for {len(ellipsoids)} ellipsoids"
             )
         image = background.copy()
-        zbuf = np.full((cam.height, cam.width), np.inf)
+        zbuf = np.full((cam.height, cam.width), np.inf, np.float32)  # float32: um precision at 4 m
         part = np.full((cam.height, cam.width), -1, np.int16)
         self._draw_body(ellipsoids, appearance, image, zbuf, part)
         mask = part >= 0
         if club is not None:
             self._draw_club(club, image, zbuf, part, mask)
-        return RenderResult(image, mask, zbuf.astype(np.float32), part)
+        return RenderResult(image, mask, zbuf, part)
 
 
 def render(

@@ -98,6 +98,8 @@ class Scene:
             if self.config.noise > 0
             else []
         )
+        # sign-flipped copies double the bank for free at run time
+        self._noise_bank += [np.negative(b) for b in self._noise_bank]
         self._noise_rng = np.random.default_rng([self.config.seed, 8])
 
     # -- static plate -----------------------------------------------------------------------------
@@ -248,7 +250,7 @@ class Scene:
             bank = self._noise_bank[int(r.integers(len(self._noise_bank)))]
             dy, dx = (int(x) for x in r.integers(0, self._pad, 2))
             n = bank[dy : dy + self.camera.height, dx : dx + self.camera.width]
-            out = cv2.add(out, n if r.uniform() < 0.5 else np.negative(n), dtype=cv2.CV_8U)
+            out = cv2.add(out, n, dtype=cv2.CV_8U)
         return np.asarray(out, dtype=np.uint8)
 
 

@@ -83,7 +83,7 @@ class WSLConfig:
     prior_sigma_similarity: float = 0.03
     prior_sigma_scale: float = 0.05
     prior_sigma_rotation: float = 0.35
-    velocity_damping: float = 0.5
+    velocity_damping: float = 0.25
     max_scale_change: float = 0.5
     lost_confidence: float = 0.0
     lost_log_likelihood: float = 0.1

@@ -14,7 +14,8 @@ Latency contract: the club estimate of image k is published once image k + ``loo
 processed (the tracker's fixed-lag smoother, default 3 frames), or after ``flush_timeout_s`` without
 a new image (end of a bag or a pause of the camera): then every pending image is finalised. An image
 waits for its mask until ``mask_wait_frames`` newer images have arrived (then it is processed without
-one). The graph row declares ``delay_frames = lookahead + mask_wait_frames`` so the player's lead covers it.
+one); offline (``offline:=true``) it waits for every mask, so a run's result does not depend on
+callback timing. The graph row declares ``delay_frames = lookahead`` so the player's lead covers it.
 
 Bad input never stalls the stream: an image with an unsupported encoding or a mask whose size differs
 from the image is reported (error log + diagnostics) and its club message is NaN with confidence 0.
@@ -84,7 +85,11 @@ class ClubTrackerNode(Node):
         self.use_background: bool = d(self, "use_background", True, "Use the background plate for shaft "
                                       "evidence when it is published", read_only=True)
         self.mask_wait: int = d(self, "mask_wait_frames", 2, "Newer images after which an image is "
-                                "processed without its mask", int_range=(0, 100, 1), read_only=True)
+                                "processed without its mask (live runs; offline runs wait for every "
+                                "mask, up to flush_timeout_s, so results do not depend on timing)",
+                                int_range=(0, 100, 1), read_only=True)
+        if self.offline:
+            self.mask_wait = 1 << 30
         self.flush_timeout: float = d(self, "flush_timeout_s", 0.5, "Seconds without a new image after "
                                       "which every pending image is finalised", float_range=(0.05, 60.0, 0.0))
         self.fps_param: float = d(self, "fps", 0.0, "Frame rate for phase timing, Hz (0 = from the "
@@ -142,6 +147,8 @@ class ClubTrackerNode(Node):
             self._background = bgr_from_image(msg)
         except ValueError as exc:
             self.get_logger().error(f"background plate rejected: {exc}")
+            return
+        self._drain()
 
     def _on_image(self, msg: Any) -> None:
         stamp = stamp_to_ns(msg.header.stamp)
@@ -193,6 +200,8 @@ class ClubTrackerNode(Node):
     # -- processing ---------------------------------------------------------------------------------
     def _drain(self, force: bool = False) -> None:
         """Process pending images in arrival order while the oldest has its mask (or waited enough)."""
+        if self.offline and self.use_background and self._background is None and not force:
+            return  # offline: the plate is latched and comes first; wait for it (bounded by the timer)
         while self._pending:
             stamp, p = next(iter(self._pending.items()))
             newer = len(self._pending) - 1

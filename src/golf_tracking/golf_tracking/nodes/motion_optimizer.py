@@ -40,8 +40,8 @@ from golf_msgs_py.convert import (
 )
 from golf_msgs_py.image import bgr_from_image, image_to_array
 from golf_msgs_py.qos import qos_for
-from golf_msgs_py.typestore import msg_class
 from golf_msgs_py.types import JointAngles, NamedScalars, Points3D, Pose
+from golf_msgs_py.typestore import msg_class
 from golf_tracking.core.camera import PinholeCamera
 from golf_tracking.core.motion_fit import (
     FitConfig,
@@ -69,8 +69,9 @@ _TOPIC_OF = {
 class MotionOptimizerNode(Node):
     """Thin ROS wrapper around :class:`MotionFitter`; see the module docstring."""
 
-    def __init__(self, *, context: Context | None = None,
-                 parameter_overrides: list[Parameter] | None = None) -> None:
+    def __init__(
+        self, *, context: Context | None = None, parameter_overrides: list[Parameter] | None = None
+    ) -> None:
         super().__init__("motion_optimizer", context=context, parameter_overrides=parameter_overrides)
         p = self._declare()
         self.fit_config = p["fit"]
@@ -80,8 +81,9 @@ class MotionOptimizerNode(Node):
         self.fitter: MotionFitter | None = None
         self.camera: PinholeCamera | None = None
         wait_for = tuple(p["wait_for"])
-        self.sync = StampSync(SyncConfig("image", wait_for, wait_ns=int(p["sync_wait_s"] * 1e9),
-                                         max_pending=p["max_pending"]))
+        self.sync = StampSync(
+            SyncConfig("image", wait_for, wait_ns=int(p["sync_wait_s"] * 1e9), max_pending=p["max_pending"])
+        )
         self._mu_cache: dict[int, float] = {}
         self.diag = Diagnostics(self, period_s=0.5)
         self._wall_first: float | None = None
@@ -95,41 +97,96 @@ class MotionOptimizerNode(Node):
         self._pub_state = self._pub(contract.MODEL_STATE)
         self._pub_res = self._pub(contract.RESIDUALS)
         for key, topic in _TOPIC_OF.items():
-            self.create_subscription(msg_class(topic.msgtype), topic.name, self._input_cb(key),
-                                     qos_for(topic, offline=self.offline))
-        self.create_subscription(msg_class(contract.CAMERA_INFO.msgtype), contract.CAMERA_INFO.name,
-                                 self._camera_cb, qos_for(contract.CAMERA_INFO))
+            self.create_subscription(
+                msg_class(topic.msgtype),
+                topic.name,
+                self._input_cb(key),
+                qos_for(topic, offline=self.offline),
+            )
+        self.create_subscription(
+            msg_class(contract.CAMERA_INFO.msgtype),
+            contract.CAMERA_INFO.name,
+            self._camera_cb,
+            qos_for(contract.CAMERA_INFO),
+        )
         self.create_timer(0.02, self._poll)
 
     # -- parameters -------------------------------------------------------------------------------
     def _declare(self) -> dict[str, Any]:
         d = declare_param
-        offline = d(self, "offline", False, "Reliable QoS on the image topic (lossless offline runs)",
-                    read_only=True)
+        offline = d(
+            self, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
+        )
         window = d(self, "window", 3, "Frames per sliding window (f)", int_range=(1, 10, 1), read_only=True)
-        samples = d(self, "silhouette_samples", 80, "Foreground samples per frame for the silhouette term",
-                    int_range=(0, 2000, 1))
-        corr = d(self, "correspondence_points", 40, "Most point correspondences per frame pair (0 = off)",
-                 int_range=(0, 500, 1))
+        samples = d(
+            self,
+            "silhouette_samples",
+            80,
+            "Foreground samples per frame for the silhouette term",
+            int_range=(0, 2000, 1),
+        )
+        corr = d(
+            self,
+            "correspondence_points",
+            40,
+            "Most point correspondences per frame pair (0 = off)",
+            int_range=(0, 500, 1),
+        )
         refine_scale = d(self, "refine_scale", True, "Estimate a global body scale over the first windows")
         refine_focal = d(self, "refine_focal", False, "Estimate a focal-length factor over the first windows")
-        refine_windows = d(self, "refine_windows", 12, "Windows over which scale/focal are refined",
-                           int_range=(0, 10000, 1))
-        scale_guess = d(self, "scale_guess", 1.0, "Body size relative to the model skeleton (1.70 m)",
-                        float_range=(0.5, 2.0, 0.0))
+        refine_windows = d(
+            self, "refine_windows", 12, "Windows over which scale/focal are refined", int_range=(0, 10000, 1)
+        )
+        scale_guess = d(
+            self,
+            "scale_guess",
+            1.0,
+            "Body size relative to the model skeleton (1.70 m)",
+            float_range=(0.5, 2.0, 0.0),
+        )
         init_yaws = d(self, "init_yaws", 8, "Root orientations tried at initialisation", int_range=(1, 72, 1))
-        root = d(self, "root_override", [0.0] * 0, "Initial root pose [x, y, z (m), rx, ry, rz (rad)] in "
-                 "camera_optical instead of the silhouette guess; empty = automatic",
-                 param_type=ParameterType.PARAMETER_DOUBLE_ARRAY)
-        default_mu = d(self, "default_mu", 0.0, "Normalised time of the first frame when no mu_init arrived",
-                       float_range=(0.0, 1.0, 0.0))
-        max_nfev = d(self, "max_nfev", 2, "Residual evaluations (trust-region iterations) per window", int_range=(1, 1000, 1))
-        w = {name: d(self, f"weight_{name}", 1.0, f"Weight of the {name} term (0 = off)",
-                     float_range=(0.0, 1000.0, 0.0))
-             for name in ("silhouette", "outside", "joints", "correspondences")}
-        wait_for = d(self, "wait_for", ["mask", "joints_2d", "club", "mu_init"],
-                     "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)", param_type=STRING_ARRAY)
-        sync_wait = d(self, "sync_wait_s", 2.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0))
+        root = d(
+            self,
+            "root_override",
+            [0.0] * 0,
+            "Initial root pose [x, y, z (m), rx, ry, rz (rad)] in "
+            "camera_optical instead of the silhouette guess; empty = automatic",
+            param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+        )
+        default_mu = d(
+            self,
+            "default_mu",
+            0.0,
+            "Normalised time of the first frame when no mu_init arrived",
+            float_range=(0.0, 1.0, 0.0),
+        )
+        max_nfev = d(
+            self,
+            "max_nfev",
+            2,
+            "Residual evaluations (trust-region iterations) per window",
+            int_range=(1, 1000, 1),
+        )
+        w = {
+            name: d(
+                self,
+                f"weight_{name}",
+                1.0,
+                f"Weight of the {name} term (0 = off)",
+                float_range=(0.0, 1000.0, 0.0),
+            )
+            for name in ("silhouette", "outside", "joints", "correspondences")
+        }
+        wait_for = d(
+            self,
+            "wait_for",
+            ["mask", "joints_2d", "club", "mu_init"],
+            "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)",
+            param_type=STRING_ARRAY,
+        )
+        sync_wait = d(
+            self, "sync_wait_s", 2.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0)
+        )
         max_pending = d(self, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
         bad = [k for k in wait_for if k not in INPUT_KEYS]
         if bad:
@@ -137,15 +194,26 @@ class MotionOptimizerNode(Node):
         if len(root) not in (0, 6):
             raise ValueError(f"parameter 'root_override' must have 0 or 6 values, got {len(root)}")
         fit = FitConfig(
-            window=window, silhouette_samples=samples, refine_scale=refine_scale, refine_focal=refine_focal,
-            refine_windows=refine_windows, scale_guess=scale_guess, init_yaws=init_yaws, default_mu=default_mu,
+            window=window,
+            silhouette_samples=samples,
+            refine_scale=refine_scale,
+            refine_focal=refine_focal,
+            refine_windows=refine_windows,
+            scale_guess=scale_guess,
+            init_yaws=init_yaws,
+            default_mu=default_mu,
             root_override=tuple(float(v) for v in root) if root else None,
             weights=ObjectiveWeights(**w),
             solver=SolverConfig(max_nfev=max_nfev),
         )
         fit = fit.with_matching(corr)
-        return {"offline": offline, "fit": fit, "wait_for": wait_for, "sync_wait_s": sync_wait,
-                "max_pending": max_pending}
+        return {
+            "offline": offline,
+            "fit": fit,
+            "wait_for": wait_for,
+            "sync_wait_s": sync_wait,
+            "max_pending": max_pending,
+        }
 
     def _pub(self, topic: contract.Topic) -> Any:
         return self.create_publisher(msg_class(topic.msgtype), topic.name, qos_for(topic))
@@ -173,10 +241,12 @@ class MotionOptimizerNode(Node):
             if key == "image":
                 # Wait only for inputs someone publishes: a graph without, say, the club tracker must
                 # not cost the bounded wait on every frame.
-                self.sync.set_expected([k for k in self.sync.config.expected
-                                        if self.count_publishers(_TOPIC_OF[k].name) > 0])
+                self.sync.set_expected(
+                    [k for k in self.sync.config.expected if self.count_publishers(_TOPIC_OF[k].name) > 0]
+                )
             for frame in self.sync.add(key, stamp, msg, time.monotonic_ns()):
                 self._process(frame)
+
         return cb
 
     def _store_mu(self, stamp: int, msg: Any) -> None:
@@ -203,13 +273,17 @@ class MotionOptimizerNode(Node):
         stamp = frame.stamp_ns
         image = bgr_from_image(frame.get("image"))
         if image.shape[:2] != (camera.height, camera.width):
-            raise ValueError(f"image is {image.shape[1]}x{image.shape[0]} but camera_info says "
-                             f"{camera.width}x{camera.height}")
+            raise ValueError(
+                f"image is {image.shape[1]}x{image.shape[0]} but camera_info says "
+                f"{camera.width}x{camera.height}"
+            )
         mask = None
         if frame.get("mask") is not None:
             m = image_to_array(frame.get("mask"))
             if m.shape[:2] != image.shape[:2]:
-                raise ValueError(f"mask is {m.shape[1]}x{m.shape[0]}, image {image.shape[1]}x{image.shape[0]}")
+                raise ValueError(
+                    f"mask is {m.shape[1]}x{m.shape[0]}, image {image.shape[1]}x{image.shape[0]}"
+                )
             mask = (m if m.ndim == 2 else m[..., 0]) > 127
         q = len(self.table.names)
         uv = np.full((q, 2), np.nan)
@@ -263,27 +337,43 @@ class MotionOptimizerNode(Node):
     def _publish(self, stamp: int, r: FrameResult | None) -> None:
         names = self.poser.angle_names
         if r is None:
-            self._pub_js.publish(joint_angles_to_msg(JointAngles(stamp, contract.GOLFER_FRAME, names,
-                                                                 np.full(len(names), np.nan))))
+            self._pub_js.publish(
+                joint_angles_to_msg(
+                    JointAngles(stamp, contract.GOLFER_FRAME, names, np.full(len(names), np.nan))
+                )
+            )
             self.frames_out += 1
             return
         cam = contract.CAMERA_FRAME
-        self._pub_js.publish(joint_angles_to_msg(JointAngles(stamp, contract.GOLFER_FRAME, names,
-                                                             self.poser.joint_state(r.alpha, r.mu)[1])))
+        self._pub_js.publish(
+            joint_angles_to_msg(
+                JointAngles(stamp, contract.GOLFER_FRAME, names, self.poser.joint_state(r.alpha, r.mu)[1])
+            )
+        )
         self.frames_out += 1
-        self._pub_root.publish(pose_to_msg(Pose(stamp, cam, r.root_position,
-                                                rotation_to_quaternion(r.root_rotation))))
-        self._pub_j3.publish(points3d_to_msg(Points3D(stamp, cam, r.joints,
-                                                      rotation_to_quaternion(r.joint_frames))))
-        self._pub_markers.publish(markers_from_body(stamp, cam, r.joints, self.poser.bones, r.body.centers,
-                                                    r.body.rotations, r.body.radii, r.club))
+        self._pub_root.publish(
+            pose_to_msg(Pose(stamp, cam, r.root_position, rotation_to_quaternion(r.root_rotation)))
+        )
+        self._pub_j3.publish(
+            points3d_to_msg(Points3D(stamp, cam, r.joints, rotation_to_quaternion(r.joint_frames)))
+        )
+        self._pub_markers.publish(
+            markers_from_body(
+                stamp, cam, r.joints, self.poser.bones, r.body.centers, r.body.rotations, r.body.radii, r.club
+            )
+        )
         state_names = tuple(f"alpha_{i}" for i in range(len(r.alpha))) + ("mu", "scale", "focal_px")
-        self._pub_state.publish(scalars_to_msg(NamedScalars(
-            stamp, cam, state_names, np.concatenate([r.alpha, [r.mu, r.scale, r.focal_px]]))))
+        self._pub_state.publish(
+            scalars_to_msg(
+                NamedScalars(stamp, cam, state_names, np.concatenate([r.alpha, [r.mu, r.scale, r.focal_px]]))
+            )
+        )
         res_names = TERMS + ("total",)
-        self._pub_res.publish(scalars_to_msg(NamedScalars(
-            stamp, cam, res_names, np.array([r.terms.get(k, 0.0) for k in res_names]))))
-
+        self._pub_res.publish(
+            scalars_to_msg(
+                NamedScalars(stamp, cam, res_names, np.array([r.terms.get(k, 0.0) for k in res_names]))
+            )
+        )
 
     def destroy_node(self) -> None:
         try:

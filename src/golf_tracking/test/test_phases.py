@@ -1,0 +1,95 @@
+"""Swing phases from the hands' image trajectory (rendered swing, true club hands), streaming order,
+re-arming, the mu interpolation, and bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from golf_tracking.core.phases import PHASES, PhaseConfig, PhaseDetector, mu_from_keys
+from golf_tracking.core.synth import SynthConfig, Synthesizer
+
+DATA = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf"
+
+
+@pytest.fixture(scope="module", params=[("64_08.bvh", "face-on"), ("variant_rig/64_05.bvh", "down-the-line")])
+def swing(request: pytest.FixtureRequest) -> tuple[np.ndarray, np.ndarray, dict[str, int], int]:
+    """True 'hands' px per frame of a rendered 30 fps swing, stamps, true key frames, image height."""
+    mocap, view = request.param
+    syn = Synthesizer(DATA / mocap, SynthConfig(view=view, width=320, height=240, fps=30, seed=0))
+    hands = np.array([fr.club_px[0] for fr in syn.frames()])
+    return hands, syn.stamps_ns, dict(syn.phase_frames), 240
+
+
+def _run(hands: np.ndarray, stamps: np.ndarray, height: int) -> tuple[PhaseDetector, list]:
+    det = PhaseDetector(30.0, height)
+    events = []
+    for i, (h, s) in enumerate(zip(hands, stamps, strict=True)):
+        got = det.update(i, int(s), h)
+        for ev in got:
+            assert ev.detected_index == i  # decided while streaming, stamped with the deciding frame
+        events += got
+    return det, events + det.finish_stream()
+
+
+def test_key_postures_within_one_frame(swing: tuple[np.ndarray, np.ndarray, dict[str, int], int]) -> None:
+    hands, stamps, truth, height = swing
+    _, events = _run(hands, stamps, height)
+    got = {ev.phase: ev.index for ev in events}
+    assert [ev.phase for ev in events] == list(PHASES)  # each once, in order
+    for ph in PHASES:
+        assert abs(got[ph] - truth[ph]) <= 1, (ph, got[ph], truth[ph])
+        assert events[PHASES.index(ph)].stamp_ns == int(stamps[got[ph]])
+    assert all(ev.detected_index >= ev.index for ev in events)
+
+
+def test_mu_is_monotone_and_hits_the_key_times(swing: tuple[np.ndarray, np.ndarray, dict[str, int], int]) -> None:
+    hands, stamps, _, height = swing
+    det = PhaseDetector(30.0, height)
+    live = []
+    for i, (h, s) in enumerate(zip(hands, stamps, strict=True)):
+        det.update(i, int(s), h)
+        live.append(det.mu_for(i))  # what the node publishes for frame i
+    det.finish_stream()
+    live_a = np.array(live)
+    assert np.all((live_a >= 0) & (live_a <= 1))
+    assert np.all(np.diff(live_a[: det.keys.get("impact", det.history[2]).index]) >= -0.05)
+    final = np.array([det.mu_for(i) for i in range(len(hands))])  # after the swing: the full spline
+    assert np.all(np.diff(final) >= -1e-9)
+    kt = det.config.key_times
+    for ev in det.history:
+        assert final[ev.index] == pytest.approx(kt[PHASES.index(ev.phase)], abs=1e-9)
+
+
+def test_no_swing_no_events_and_rearm() -> None:
+    rng = np.random.default_rng(0)
+    still = np.array([160.0, 120.0]) + rng.normal(0, 0.3, (60, 2))
+    det = PhaseDetector(30.0, 240)
+    ev = [e for i, h in enumerate(still) for e in det.update(i, i, h)] + det.finish_stream()
+    assert ev == []
+    assert det.mu_for(10) == det.config.key_times[0]
+    assert np.isnan(det.mu_for(1000))
+
+
+def test_mu_from_keys() -> None:
+    kf = np.array([10.0, 40.0, 55.0, 75.0])
+    km = np.array([0.0, 0.45, 0.7, 1.0])
+    f = np.arange(0.0, 90.0)
+    mu = mu_from_keys(f, kf, km)
+    assert np.all(np.diff(mu) >= 0)
+    assert np.allclose(mu_from_keys(kf, kf, km), km)
+    assert mu[0] == 0.0 and mu[-1] == 1.0
+    assert np.allclose(mu_from_keys(f, kf[:2], km[:2])[10:41], np.linspace(0, 0.45, 31))
+    with pytest.raises(ValueError, match="increasing"):
+        mu_from_keys(f, np.array([1.0, 1.0, 2.0]), np.array([0.0, 0.5, 1.0]))
+
+
+def test_bad_configuration() -> None:
+    with pytest.raises(ValueError, match="key_times"):
+        PhaseConfig(key_times=(0.0, 0.8, 0.7, 1.0))
+    with pytest.raises(ValueError, match="fps"):
+        PhaseDetector(0.0, 240)
+    with pytest.raises(ValueError, match="image_height"):
+        PhaseDetector(30.0, 0)

@@ -1,0 +1,61 @@
+"""foreground_masking + club_tracker on a bundled synthetic bag, through DDS: bag_player -> the two
+nodes -> bag_recorder (golf_tracking.pipeline, in-process, private context), then the masks_club
+evaluator against the bag's ground truth: one mask / club / mu_init message per image, the four
+phase events, and the accuracy bounds."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from golf_msgs_py import contract
+from golf_tracking.evaluation.data import RunData, TruthData
+from golf_tracking.evaluation.masks_club import evaluate
+from golf_tracking.graph import GRAPH_NODES
+from golf_tracking.pipeline import run_graph
+
+ROOT = Path(__file__).resolve().parents[1]
+BUNDLED = ROOT / "bags" / "face_on_driver"
+MINE = ("golf_tracking.nodes.foreground_masking", "golf_tracking.nodes.club_tracker")
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The bundled face-on example bag, or the same recipe rendered here if it is not built yet."""
+    if (BUNDLED / "metadata.yaml").is_file():
+        return BUNDLED
+    from golf_tracking.commands.synth import synthesize_to_bag
+    from golf_tracking.core.synth import SynthConfig
+
+    out = tmp_path_factory.mktemp("club") / "face_on"
+    mocap = ROOT / "src/golf_tracking/golf_tracking/data/cmu_golf/64_08.bvh"
+    synthesize_to_bag(mocap, out, SynthConfig(view="face-on", width=320, height=240, seed=1))
+    return out
+
+
+@pytest.mark.dds
+def test_bag_through_masking_and_club_nodes(bag: Path, tmp_path: Path) -> None:
+    nodes = [row for row in GRAPH_NODES if row.module in MINE]
+    assert [r.module for r in nodes] == list(MINE)
+    result = run_graph(bag, tmp_path / "run", nodes=nodes, progress=False, timeout_s=300)
+    truth = TruthData(bag)
+    frames = len(truth.frame_stamps())
+    assert result.frames == frames
+    for topic in (contract.FOREGROUND_MASK.name, contract.CLUB.name, contract.MU_INIT.name):
+        assert result.counts[topic] == frames, topic
+    run = RunData(tmp_path / "run")
+    club = run.topic(contract.CLUB.name)
+    assert sorted(club) == truth.frame_stamps()  # every output carries its source image's stamp
+    mu = [run.topic(contract.MU_INIT.name)[s].values[0] for s in truth.frame_stamps()]
+    assert all(0.0 <= m <= 1.0 for m in mu) and mu[0] == 0.0 and mu[-1] == pytest.approx(1.0)
+    assert set(run.phases()) == set(contract.PHASES)
+    m = evaluate(run, truth)
+    assert m["mask_iou_median"] >= 0.88
+    assert m["club_coverage"] >= 0.95
+    assert m["club_angle_err_deg_median"] <= 3.0
+    assert m["hands_err_px_median"] <= 6.0
+    for ph in contract.PHASES:
+        err = m[f"phase_err_frames_{ph}"]
+        assert not math.isnan(err) and err <= 2, (ph, err)
