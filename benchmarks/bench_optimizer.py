@@ -4,12 +4,12 @@ For each shipped full swing (4 CMU subject-64 swings, 2 GEARS captures of anothe
 the PCA model is rebuilt from the OTHER five swings, as the shipped model is from all six) and each view
 (face-on, down-the-line), a synthetic video is rendered (:mod:`golf_tracking.core.synth`) with a body size
 and a focal length the tracker is not told (``--body-scale``, ``--focal-error``; CameraInfo carries the
-wrong focal), and the motion fit runs on observations made from it:
-
-* ``--inputs truth``: the ground-truth silhouette, 2-D joints (head, knees, ankles) and club points with
-  Gaussian pixel noise (``--noise-px``) and a smooth bias on mu_init (``--mu-bias``): what the fit can do
-  with ideal trackers;
-* ``--inputs trackers``: the suite's own foreground, club and joint trackers (core modules) on the video.
+wrong focal), and the motion fit runs on observations made from its ground truth: the silhouette,
+the 2-D joints (head, knees, ankles) and club points with Gaussian pixel noise (``--noise-px``) and a
+smooth bias on mu_init (``--mu-bias``) -- what the fit does with good trackers. (The whole graph with
+the suite's own trackers is measured end to end by ``golf-swing track`` + ``golf-swing eval`` on the
+bundled bags, see docs/BENCHMARKS.md.) Per swing, the model's floor is printed too: the best PCA
+reconstruction of the swing posed on the model's skeleton, at the true normalised times.
 
 Printed per configuration (mean over swings and views): MPJPE after root alignment, PA-MPJPE (Procrustes),
 median 2-D reprojection error of all joints, the wrists' root-relative depth error at the top of the
@@ -17,7 +17,7 @@ backswing, and CPU ms per frame (fit only). Ablation (the paper's Fig. 6): joint
 / + silhouette (= the default, all terms).
 
 Usage: python benchmarks/bench_optimizer.py [--views face-on down-the-line] [--swings 64_04 ...]
-       [--ablation] [--inputs truth|trackers] [--fps 30]
+       [--ablation] [--fps 30] [--max-frames N] [--verbose]
 """
 
 from __future__ import annotations
@@ -99,13 +99,6 @@ def truth_inputs(
     return out
 
 
-def tracker_inputs(syn: Synthesizer, frames: list, table_names: tuple[str, ...]) -> list[FrameInput]:
-    """Observations from the suite's own trackers (foreground, club, joints) run on the video."""
-    from golf_tracking.core.tracker_inputs import run_trackers  # type: ignore[import-not-found]
-
-    return run_trackers(syn, frames, table_names)
-
-
 _SWING_CACHE: dict[str, object] = {}
 
 
@@ -113,6 +106,22 @@ def _swing(key: str):  # type: ignore[no-untyped-def]
     if key not in _SWING_CACHE:
         _SWING_CACHE[key] = load_swing(data_path(*SWINGS[key]))
     return _SWING_CACHE[key]
+
+
+def oracle_mpjpe_mm(key: str, loo: bool) -> float:
+    """The model's floor for a swing: its best PCA reconstruction (projection on the components) at the
+    true normalised times, posed on the MODEL skeleton (the tracker's), against the swing on its own
+    skeleton, root-aligned, over the normalised swing (address..finish)."""
+    from golf_tracking.core.motion_model import swing_psi
+    from golf_tracking.core.timewarp import normalised_clip
+
+    model = build_model([_swing(k) for k in SWINGS if k != key or not loo], "full_swing")
+    sw = _swing(key)
+    psi = swing_psi(sw, model.key_times, model.reference, model.n_samples).reshape(-1)  # type: ignore[arg-type]
+    truth = normalised_clip(sw.clip, sw.keys, model.key_times, model.n_samples).positions()  # type: ignore[attr-defined]
+    mu = np.linspace(0.0, 1.0, model.n_samples)
+    pred = model.joint_positions(model.project(psi, model.num_components), mu)
+    return 1000 * m3.mpjpe(pred, truth)
 
 
 def make_case(key: str, view: str, args: argparse.Namespace) -> Case:
@@ -132,10 +141,7 @@ def make_case(key: str, view: str, args: argparse.Namespace) -> Case:
     frames = list(syn.frames())
     if args.max_frames:
         frames = frames[: args.max_frames]
-    if args.inputs == "truth":
-        inputs = truth_inputs(frames, table.names, args.noise_px, args.mu_bias, args.seed)
-    else:
-        inputs = tracker_inputs(syn, frames, table.names)
+    inputs = truth_inputs(frames, table.names, args.noise_px, args.mu_bias, args.seed)
     top = syn.phase_frames.get("top")
     return Case(
         key,
@@ -179,6 +185,11 @@ def run_case(case: Case, config: FitConfig) -> dict[str, float]:
     return out
 
 
+def _mean(values: list[float]) -> float:
+    v = np.asarray(values, dtype=np.float64)
+    return float(v[np.isfinite(v)].mean()) if np.isfinite(v).any() else float("nan")
+
+
 def configs(ablation: bool, base: FitConfig) -> dict[str, FitConfig]:
     if not ablation:
         return {"all terms": base}
@@ -202,7 +213,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--focal-error", type=float, default=0.05)
     ap.add_argument("--noise-px", type=float, default=2.0)
     ap.add_argument("--mu-bias", type=float, default=0.03)
-    ap.add_argument("--inputs", choices=("truth", "trackers"), default="truth")
     ap.add_argument("--ablation", action="store_true")
     ap.add_argument("--max-frames", type=int, default=0)
     ap.add_argument("--seed", type=int, default=3)
@@ -217,36 +227,37 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"# motion optimizer accuracy: swings {args.swings}, views {args.views}, "
         f"{'leave-one-out' if args.loo else 'in-model'}, body scale {args.body_scale}, focal error "
-        f"{args.focal_error:+.0%}, inputs {args.inputs}, {args.fps:g} fps",
+        f"{args.focal_error:+.0%}, ground-truth inputs + {args.noise_px:g} px noise, {args.fps:g} fps",
         flush=True,
     )
     for key in args.swings:
+        print(f"{key:12s} model floor (best PCA fit, model skeleton, true mu): MPJPE "
+              f"{oracle_mpjpe_mm(key, args.loo):.1f} mm", flush=True)
         for view in args.views:
             case = make_case(key, view, args)
             for name, cfg in cfgs.items():
                 r = run_case(case, cfg)
                 rows[name].append(r)
                 print(
-                    f"{key:6s} {view:14s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  PA {r['pa_mpjpe_mm']:5.1f} mm  "
+                    f"{key:12s} {view:14s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  "
+                    f"PA {r['pa_mpjpe_mm']:5.1f} mm  "
                     f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
                     f"scale {r['scale']:.3f}  {r['ms_per_frame']:5.1f} ms/frame",
                     flush=True,
                 )
+                r["group"] = "GEARS (other golfer)" if key.startswith("gears") else "CMU subject 64"
                 if args.verbose:
                     print("   per-frame MPJPE mm:", r["per_frame_mm"])
-    print(
-        "\n| configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) | wrist depth @top (mm) | CPU ms/frame |"
-    )
-    print("| --- | --- | --- | --- | --- | --- |")
-    for name, rs in rows.items():
-
-        def mean(k: str) -> float:
-            return float(np.nanmean([r[k] for r in rs]))
-
-        print(
-            f"| {name} | {mean('mpjpe_mm'):.1f} | {mean('pa_mpjpe_mm'):.1f} | {mean('reproj_px'):.2f} | "
-            f"{mean('wrist_depth_top_mm'):.1f} | {mean('ms_per_frame'):.1f} |"
-        )
+    print("\n| swings | configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) "
+          "| wrist depth @top (mm) | CPU ms/frame |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for name, all_rows in rows.items():
+        for group in sorted({r["group"] for r in all_rows}):
+            sel = [r for r in all_rows if r["group"] == group]
+            m = {k: _mean([r[k] for r in sel]) for k in
+                 ("mpjpe_mm", "pa_mpjpe_mm", "reproj_px", "wrist_depth_top_mm", "ms_per_frame")}
+            print(f"| {group} ({len(sel)} videos) | {name} | {m['mpjpe_mm']:.1f} | {m['pa_mpjpe_mm']:.1f} | "
+                  f"{m['reproj_px']:.2f} | {m['wrist_depth_top_mm']:.1f} | {m['ms_per_frame']:.1f} |")
     return 0
 
 

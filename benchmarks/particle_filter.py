@@ -19,8 +19,8 @@ overhead.
 Printed: MPJPE, PA-MPJPE and CPU ms per frame for the deterministic fit and the APF at several particle
 counts, side by side in one run (same machine load), on one leave-one-out swing and view.
 
-Usage: python benchmarks/particle_filter.py [--swing 64_08] [--view face-on] [--particles 25 100 400]
-       [--layers 5] [--frames 40]
+Usage: python benchmarks/particle_filter.py [--swing 64_08] [--view face-on] [--particles 50 200 600]
+       [--layers 8] [--spread 0.3] [--frames 30]
 """
 
 from __future__ import annotations
@@ -154,11 +154,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--swing", default="64_08", choices=list(bo.SWINGS))
     ap.add_argument("--view", default="face-on")
-    ap.add_argument("--particles", type=int, nargs="+", default=[25, 100, 400])
-    ap.add_argument("--layers", type=int, default=5)
+    ap.add_argument("--particles", type=int, nargs="+", default=[50, 200, 600])
+    ap.add_argument("--layers", type=int, default=8)
     ap.add_argument("--survival", type=float, default=0.5)
-    ap.add_argument("--spread", type=float, default=1.0, help="prediction diffusion, in x_scale units")
-    ap.add_argument("--frames", type=int, default=40)
+    ap.add_argument("--spread", type=float, default=0.3, help="prediction diffusion, in x_scale units")
+    ap.add_argument("--frames", type=int, default=30)
     ap.add_argument("--seed", type=int, default=3)
     args = ap.parse_args(argv)
     case_args = argparse.Namespace(

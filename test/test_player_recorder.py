@@ -67,8 +67,8 @@ def test_in_process_lossless(tmp_path: Path, kind: str) -> None:
     rclpy.init(context=ctx, domain_id=11)
     try:
         rec = BagRecorderNode(context=ctx, parameter_overrides=_params(
-            output=str(tmp_path / "out"), offline=True, topics=[contract.IMAGE.name,
-                                                                 contract.CAMERA_INFO.name],
+            output=str(tmp_path / "out"), offline=True,
+            topics=[contract.IMAGE.name, contract.CAMERA_INFO.name, contract.DIAGNOSTICS.name],
             expect_topics=[contract.IMAGE.name], expect_count=40))
         player = BagPlayerNode(context=ctx, parameter_overrides=_params(
             bag=str(src), rate=0.0, offline=True, wait_subscribers=1))
@@ -80,6 +80,12 @@ def test_in_process_lossless(tmp_path: Path, kind: str) -> None:
     finally:
         rclpy.try_shutdown(context=ctx)
     _check_copy(src, tmp_path / "out", 40)
+    with BagReader(tmp_path / "out") as r:
+        (_, eos), = r.read(contract.DIAGNOSTICS.name)
+    st = eos.status[0]
+    assert st.name == contract.END_OF_STREAM and st.message == "end of stream"
+    assert {kv.key: kv.value for kv in st.values} == {"images": "40",
+                                                       "last_image_stamp_ns": str(image_stamp(39))}
 
 
 def test_rate_topics_offset_clock(tmp_path: Path) -> None:

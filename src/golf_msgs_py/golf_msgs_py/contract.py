@@ -122,9 +122,15 @@ METRICS = Topic(
     "/golf/swing_metrics", "sensor_msgs/msg/JointState", QosProfile.RESULT, GOLFER_FRAME,
     "Named scalars: swing metrics (e.g. tempo ratio, hand speed), SI units.",
 )
+# DiagnosticStatus.name of the end-of-stream marker that bag_player publishes on /diagnostics when a bag
+# is exhausted; its values hold 'images' (count) and 'last_image_stamp_ns'. Offline nodes may flush on it
+# (once they have seen that image) instead of on wall-clock silence, which depends on machine load.
+END_OF_STREAM = "bag_player/end_of_stream"
+
 DIAGNOSTICS = Topic(
     "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QosProfile.RESULT, "",
-    "Per-node status: processing time, rates, detection rates.",
+    "Per-node status: processing time, rates, detection rates. bag_player's end-of-stream marker: "
+    "status name END_OF_STREAM, values images and last_image_stamp_ns.",
 )
 CLOCK = Topic(
     "/clock", "rosgraph_msgs/msg/Clock", QosProfile.RESULT, "",

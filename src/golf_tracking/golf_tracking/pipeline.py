@@ -27,6 +27,7 @@ from typing import Any
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from golf_msgs_py import contract
 from golf_tracking.bagio import BagError, BagReader
@@ -179,7 +180,9 @@ def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dic
     saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"  # read by rcl at init: this context only
     try:
-        rclpy.init(context=ctx)
+        # No rclpy signal handlers: Ctrl-C raises KeyboardInterrupt between spins, and the nodes are
+        # destroyed (flushing what they hold, closing the bag) while the context is still valid.
+        rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     finally:
         if saved is None:
             os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)

@@ -51,7 +51,9 @@ def test_procrustes_excludes_reflection() -> None:
 
 def test_reprojection_median_and_wrist_depth() -> None:
     gt_px = np.zeros((2, 3, 2))
-    pred_px = gt_px + np.array([[[3.0, 4.0], [0.0, 1.0], [6.0, 8.0]], [[0.0, 2.0], [np.nan, 0.0], [0.0, 0.0]]])
+    pred_px = gt_px + np.array(
+        [[[3.0, 4.0], [0.0, 1.0], [6.0, 8.0]], [[0.0, 2.0], [np.nan, 0.0], [0.0, 0.0]]]
+    )
     assert m3.median_reprojection_error(pred_px, gt_px) == pytest.approx(2.0)
     gt = _poses(n=2, j=4)
     pred = gt.copy()

@@ -58,23 +58,47 @@ class _Harness:
         self.pub_mu = pub(JointState, contract.MU_INIT.name, qos_for(contract.MU_INIT))
         self.got: dict[str, list[Any]] = {"js": [], "j3": [], "state": [], "res": [], "markers": []}
         sub = self.io.create_subscription
-        sub(JointState, contract.JOINT_STATES.name, lambda m: self.got["js"].append(msg_to_joint_angles(m)),
-            qos_for(contract.JOINT_STATES))
+        sub(
+            JointState,
+            contract.JOINT_STATES.name,
+            lambda m: self.got["js"].append(msg_to_joint_angles(m)),
+            qos_for(contract.JOINT_STATES),
+        )
         from geometry_msgs.msg import PoseArray
         from visualization_msgs.msg import MarkerArray
 
-        sub(PoseArray, contract.JOINTS_3D.name, lambda m: self.got["j3"].append(msg_to_points3d(m)),
-            qos_for(contract.JOINTS_3D))
-        sub(JointState, contract.MODEL_STATE.name, lambda m: self.got["state"].append(msg_to_scalars(m)),
-            qos_for(contract.MODEL_STATE))
-        sub(JointState, contract.RESIDUALS.name, lambda m: self.got["res"].append(msg_to_scalars(m)),
-            qos_for(contract.RESIDUALS))
-        sub(MarkerArray, contract.MARKERS.name, lambda m: self.got["markers"].append(m), qos_for(contract.MARKERS))
+        sub(
+            PoseArray,
+            contract.JOINTS_3D.name,
+            lambda m: self.got["j3"].append(msg_to_points3d(m)),
+            qos_for(contract.JOINTS_3D),
+        )
+        sub(
+            JointState,
+            contract.MODEL_STATE.name,
+            lambda m: self.got["state"].append(msg_to_scalars(m)),
+            qos_for(contract.MODEL_STATE),
+        )
+        sub(
+            JointState,
+            contract.RESIDUALS.name,
+            lambda m: self.got["res"].append(msg_to_scalars(m)),
+            qos_for(contract.RESIDUALS),
+        )
+        sub(
+            MarkerArray,
+            contract.MARKERS.name,
+            lambda m: self.got["markers"].append(m),
+            qos_for(contract.MARKERS),
+        )
         self.ex = make_executor(ctx)
         self.ex.add_node(node)
         self.ex.add_node(self.io)
         deadline = time.monotonic() + 10
-        while self.pub_img.get_subscription_count() < 1 or self.io.count_publishers(contract.JOINT_STATES.name) < 1:
+        while (
+            self.pub_img.get_subscription_count() < 1
+            or self.io.count_publishers(contract.JOINT_STATES.name) < 1
+        ):
             self.ex.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline, "discovery timed out"
 
@@ -94,8 +118,10 @@ def _run(domain: int, params: dict[str, Any], body: Any) -> None:
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     try:
-        node = MotionOptimizerNode(context=ctx, parameter_overrides=[
-            Parameter(k, value=v) for k, v in {"offline": True, **params}.items()])
+        node = MotionOptimizerNode(
+            context=ctx,
+            parameter_overrides=[Parameter(k, value=v) for k, v in {"offline": True, **params}.items()],
+        )
         h = _Harness(ctx, node)
         try:
             body(h)
@@ -107,7 +133,9 @@ def _run(domain: int, params: dict[str, Any], body: Any) -> None:
 
 def _observations(f: Any) -> tuple[Keypoints, Keypoints]:
     names = contract.JOINTS_2D
-    joints = Keypoints(f.stamp_ns, CAM, names, f.joints_px[[JOINT_INDEX[n] for n in names]], np.ones(len(names)))
+    joints = Keypoints(
+        f.stamp_ns, CAM, names, f.joints_px[[JOINT_INDEX[n] for n in names]], np.ones(len(names))
+    )
     club = Keypoints(f.stamp_ns, CAM, contract.CLUB_KEYPOINTS, f.club_px, np.ones(2))
     return joints, club
 
@@ -117,8 +145,9 @@ def test_one_joint_state_per_image_and_accurate_joints(video: tuple[Synthesizer,
     cam = syn.nominal_camera
 
     def body(h: _Harness) -> None:
-        h.pub_info.publish(intrinsics_to_msg(CameraIntrinsics(cam.width, cam.height, cam.fx, cam.fy, cam.cx,
-                                                              cam.cy, CAM)))
+        h.pub_info.publish(
+            intrinsics_to_msg(CameraIntrinsics(cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy, CAM))
+        )
         for _ in range(5):
             h.ex.spin_once(timeout_sec=0.02)
         for k, f in enumerate(frames):
@@ -136,12 +165,17 @@ def test_one_joint_state_per_image_and_accurate_joints(video: tuple[Synthesizer,
         stamps = [f.stamp_ns for f in frames]
         assert [m.stamp_ns for m in h.got["js"]] == stamps
         assert [m.stamp_ns for m in h.got["j3"]] == stamps
-        assert all(np.isfinite(m.positions).all() and m.frame_id == contract.GOLFER_FRAME for m in h.got["js"])
+        assert all(
+            np.isfinite(m.positions).all() and m.frame_id == contract.GOLFER_FRAME for m in h.got["js"]
+        )
         pred = np.array([m.positions for m in h.got["j3"]])
         truth = np.array([f.joints_cam for f in frames])
         assert pred.shape == truth.shape
         assert m3.mpjpe(pred, truth) < 0.06
-        assert m3.median_reprojection_error(syn.camera.project(pred), np.array([f.joints_px for f in frames])) < 6.0
+        assert (
+            m3.median_reprojection_error(syn.camera.project(pred), np.array([f.joints_px for f in frames]))
+            < 6.0
+        )
         st = h.got["state"][-1]
         assert st.names[-3:] == ("mu", "scale", "focal_px") and abs(st.as_dict()["mu"] - frames[-1].mu) < 0.1
         assert set(h.got["res"][-1].names) >= {"silhouette", "joints", "correspondences", "priors", "total"}
@@ -171,7 +205,9 @@ def test_bad_parameters_are_named() -> None:
         with pytest.raises(ValueError, match="wait_for"):
             MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("wait_for", value=["masks"])])
         with pytest.raises(ValueError, match="root_override"):
-            MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("root_override", value=[1.0, 2.0])])
+            MotionOptimizerNode(
+                context=ctx, parameter_overrides=[Parameter("root_override", value=[1.0, 2.0])]
+            )
         with pytest.raises(ValueError, match="window"):
             MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("window", value=0)])
     finally:

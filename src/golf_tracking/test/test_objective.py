@@ -316,3 +316,17 @@ def test_rotvec_roundtrip_and_layout() -> None:
     a, mu, g, ls, lf = lay.unpack(x[None])
     assert a.tolist() == [[1, 2, 3]] and mu.tolist() == [[0.1, 0.2]] and g[0, 1, 0] == 6.0 and ls[0] == 0.5
     assert lf[0] == 0.0 and lay.n == 3 + 2 + 12 + 1
+
+
+def test_bench_command_prints_figures(capsys: pytest.CaptureFixture[str], tmp_path: object) -> None:
+    import argparse
+
+    from golf_tracking.commands import bench
+
+    p = argparse.ArgumentParser()
+    bench.add_arguments(p)
+    assert bench.run(p.parse_args(["--size", "160x120", "--repeat", "1", "--fps", "8"])) == 0
+    out = capsys.readouterr().out
+    assert "ms/frame CPU" in out and "MPJPE" in out
+    assert bench.run(p.parse_args(["--mocap", "/nonexistent.bvh"])) == 1
+    assert bench.run(p.parse_args(["--size", "10x"])) == 1

@@ -130,3 +130,21 @@ def test_mirror_clip_mirrors_positions() -> None:
     np.testing.assert_allclose(q, p[:, swap] @ MIRROR_WORLD, atol=1e-12)
     back = mirror_clip(mir)
     np.testing.assert_allclose(back.joint_rotations, clip.joint_rotations, atol=1e-12)
+
+
+@pytest.mark.parametrize("variant", ["64_04.bvh", "64_05.bvh", "64_07.bvh"])
+def test_variant_rig_swings_look_like_the_cgspeed_one(variant: str) -> None:
+    """Same golfer, same motion, two rigs: after normalisation the time-aligned joint positions of every
+    variant-rig swing stay within a few cm of the cgspeed swing (arms included)."""
+    from golf_tracking.core.mocap import load_swing
+    from golf_tracking.core.timewarp import normalised_clip
+
+    kt = np.array([0.0, 0.45, 0.7, 1.0])
+    a = load_swing(data_path("cmu_golf", "64_08.bvh"))
+    b = load_swing(data_path("cmu_golf", "variant_rig", variant))
+    pa = normalised_clip(a.clip, a.keys, kt, 100).positions()
+    pb = normalised_clip(b.clip, b.keys, kt, 100).positions()
+    err = np.linalg.norm(pa - pb, axis=-1)
+    assert err.mean() < 0.06
+    arms = [JOINT_INDEX[n] for n in ("left_elbow", "right_elbow", "left_wrist", "right_wrist")]
+    assert err[:, arms].mean() < 0.12

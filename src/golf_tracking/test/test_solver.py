@@ -65,11 +65,12 @@ def test_grouped_jacobian_matches_dense_finite_differences() -> None:
     np.testing.assert_allclose(jac, dense, atol=1e-4)
 
 
-@pytest.mark.parametrize("method", ["trf", "lm"])
+@pytest.mark.parametrize("method", ["lm-budget", "trf", "lm"])
 def test_solve_recovers_truth(method: str) -> None:
     prob, truth = _toy(3)
     x0 = truth + np.random.default_rng(4).normal(size=truth.size) * 0.1
-    res = solve(prob, x0, SolverConfig(method=method, max_nfev=100, ftol=1e-12, xtol=1e-12, gtol=1e-12))
+    cfg = SolverConfig(method=method, max_nfev=100, max_njev=60, ftol=1e-14, xtol=1e-12, gtol=1e-14)
+    res = solve(prob, x0, cfg)
     np.testing.assert_allclose(res.x, truth, atol=1e-5)
     assert res.cost < 1e-12 and res.success
 
@@ -84,3 +85,15 @@ def test_bad_input() -> None:
         SolverConfig(method="lm", loss="huber")
     with pytest.raises(ValueError, match="sparsity must be"):
         group_columns(np.zeros(3, dtype=bool))
+
+
+def test_lm_budget_respects_its_jacobian_budget_and_bounds() -> None:
+    prob, truth = _toy(5)
+    x0 = truth + 0.2
+    one = solve(prob, x0, SolverConfig(max_njev=1))
+    assert one.njev == 1 and one.cost < 0.5 * float(prob.residuals(x0) @ prob.residuals(x0))
+    lo = np.full(truth.size, -np.inf)
+    lo[0] = truth[0] + 0.1  # the optimum is outside: the solution sits on the bound
+    prob.lower, prob.upper = lo, np.full(truth.size, np.inf)
+    res = solve(prob, x0, SolverConfig(max_njev=20))
+    assert res.x[0] == pytest.approx(lo[0]) and res.success

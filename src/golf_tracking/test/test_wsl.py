@@ -146,6 +146,8 @@ def test_bad_input() -> None:
     assert est.lost[1] and np.isnan(est.center[1]).all()  # uninitialised patch reports nothing
     with pytest.raises(ValueError, match="differs"):
         tr.track(np.zeros((100, 100), np.float32))
+    with pytest.raises(ValueError, match="background size"):
+        tr.set_background(np.zeros((100, 100), np.float32))
     with pytest.raises(ValueError, match="WSLConfig: forgetting"):
         WSLConfig(forgetting=1.5)
     with pytest.raises(ValueError, match="image"):

@@ -74,47 +74,40 @@ def run(args: argparse.Namespace) -> int:
         mu = float(np.clip(f.mu + 0.03 * np.sin(np.pi * k / max(len(frames) - 1, 1)), 0, 1))
         inputs.append(FrameInput(f.stamp_ns, f.image, f.mask, uv, conf, f.club_px, mu))
     config = FitConfig()
-    best: dict[str, float] | None = None
-    for _ in range(args.repeat):
+    n = len(inputs)
+    cpu = np.zeros((args.repeat, n))
+    wall = np.zeros((args.repeat, n))
+    totals = []
+    nfev = 0
+    preds: list[np.ndarray] = []
+    for k in range(args.repeat):
         fitter = MotionFitter(poser, syn.nominal_camera, table, config)
-        cpu, wall, nfev, preds = [], [], 0, []
+        nfev, preds = 0, []
         c_all, w_all = time.process_time(), time.perf_counter()
-        for fin in inputs:
+        for i, fin in enumerate(inputs):
             c0, w0 = time.process_time(), time.perf_counter()
             r = fitter.process(fin)
-            cpu.append(time.process_time() - c0)
-            wall.append(time.perf_counter() - w0)
+            cpu[k, i] = time.process_time() - c0
+            wall[k, i] = time.perf_counter() - w0
             nfev += r.nfev
             preds.append(r.joints)
-        c_all, w_all = time.process_time() - c_all, time.perf_counter() - w_all
-        n = len(inputs)
-        res = {
-            "cpu_ms": 1000 * c_all / n,
-            "wall_ms": 1000 * w_all / n,
-            "init_ms": 1000 * cpu[0],
-            "steady_median_ms": 1000 * float(np.median(cpu[1:])) if n > 1 else float("nan"),
-            "steady_p95_ms": 1000 * float(np.percentile(cpu[1:], 95)) if n > 1 else float("nan"),
-            "nfev": nfev / n,
-            "mpjpe_mm": 1000 * m3.mpjpe(np.array(preds), np.array([f.joints_cam for f in frames])),
-        }
-        if best is None or res["cpu_ms"] < best["cpu_ms"]:
-            best = res
-    assert best is not None
+        totals.append((time.process_time() - c_all, time.perf_counter() - w_all))
+    # The machine is shared: each frame's best of the repeats is the least disturbed measurement.
+    best_cpu = cpu.min(axis=0)
+    mpjpe = 1000 * m3.mpjpe(np.array(preds), np.array([f.joints_cam for f in frames]))
     print(
-        f"motion optimizer, {w}x{h}, {len(frames)} frames of {args.mocap.name} ({args.view}), "
+        f"motion optimizer, {w}x{h}, {n} frames of {args.mocap.name} ({args.view}), "
         f"window {config.window}, {config.silhouette_samples} silhouette samples, "
-        f"{config.matching.max_points} correspondences, max_nfev {config.solver.max_nfev}; best of {args.repeat}"
+        f"{config.matching.max_points} correspondences, {config.solver.method} with "
+        f"{config.solver.max_njev} Jacobian(s) per window; {args.repeat} runs"
     )
-    print(
-        f"  amortised: {best['cpu_ms']:.1f} ms/frame CPU, {best['wall_ms']:.1f} ms/frame wall "
-        f"(target <= 30 ms)"
-    )
-    print(
-        f"  steady state: median {best['steady_median_ms']:.1f} ms, p95 {best['steady_p95_ms']:.1f} ms; "
-        f"initialisation {best['init_ms']:.0f} ms"
-    )
-    print(
-        f"  residual evaluations per frame (incl. Jacobians' batches as one): {best['nfev']:.1f}; "
-        f"MPJPE {best['mpjpe_mm']:.1f} mm (sanity check, model swing)"
-    )
+    c_mean = 1000 * float(np.mean([t[0] for t in totals])) / n
+    w_mean = 1000 * float(np.mean([t[1] for t in totals])) / n
+    print(f"  amortised over the swing (initialisation included): {1000 * best_cpu.mean():.1f} ms/frame CPU "
+          f"(per-frame best of {args.repeat}); mean of runs {c_mean:.1f} ms CPU, {w_mean:.1f} ms wall "
+          f"(target <= 30 ms)")
+    print(f"  steady state (frames 2..): median {1000 * np.median(best_cpu[1:]):.1f} ms, "
+          f"p95 {1000 * np.percentile(best_cpu[1:], 95):.1f} ms; initialisation {1000 * best_cpu[0]:.0f} ms")
+    print(f"  residual evaluations per frame (a Jacobian's batch counts once): {nfev / n:.1f}; "
+          f"MPJPE {mpjpe:.1f} mm (sanity check; this swing is in the shipped model)")
     return 0

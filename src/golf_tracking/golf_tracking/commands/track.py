@@ -78,8 +78,9 @@ def run(args: argparse.Namespace) -> int:
             return fail(str(exc))
     nodes = ", ".join(n.cls for n in GRAPH_NODES) or "none yet (replay only)"
     recorded = {t: c for t, c in sorted(res.counts.items()) if c}
+    stream = f", {res.stream_fps:.1f} frames/s after start-up" if res.stream_fps else ""
     print(f"tracked {data['frames']} frames ({data['fps']:.2f} fps video) in {res.seconds:.2f} s "
-          f"= {res.fps:.1f} frames/s [{res.mode}]")
+          f"= {res.fps:.1f} frames/s{stream} [{res.mode}]")
     print(f"graph nodes: {nodes}")
     print(f"phases: {data['phases'] or 'none detected'}")
     print("result bag " + str(res.result_bag) + ": " +

@@ -53,11 +53,11 @@ class ClubConfig:
     max_pair_width_px: float = 9.0  # widest shaft (incl. mild blur) whose edges are paired
     min_pair_overlap: float = 0.4  # overlap along the shaft / shorter edge length
     single_min_px: float = 30.0  # an unpaired segment this long is a (weaker) hypothesis; 0 = off
-    merge_angle_deg: float = 8.0  # loose: short pieces have noisy angles; the offset test decides
+    merge_angle_deg: float = 3.0
     merge_gap_px: float = 30.0  # largest gap along the line between merged pieces
-    merge_fragments: bool = True  # short unpaired edges may extend a hypothesis
-    merge_refit: bool = True  # refit a merged hypothesis' line through all its pieces
-    merge_offset_px: float = 5.0
+    merge_fragments: bool = False  # short unpaired edges may extend a hypothesis (joins limbs: off)
+    merge_refit: bool = False  # refit a merged hypothesis' line through all its pieces
+    merge_offset_px: float = 3.0
     max_candidates: int = 12  # per frame, best-scored kept
     lookahead: int = 3  # frames; latency of the final estimate
     angle_sigma_deg: float = 4.0  # residual scale of the constant-velocity angle prediction
@@ -187,6 +187,14 @@ def shaft_evidence(
         b = background if background.ndim == frame.ndim else (
             cv2.cvtColor(background, cv2.COLOR_BGR2GRAY) if background.ndim == 3 else cv2.cvtColor(background, cv2.COLOR_GRAY2BGR)
         )
+        # compensate global illumination drift first: an uncompensated gain change leaves every
+        # brightness step of the plate (the horizon!) as a long thin ridge in the top-hat
+        fs = frame[::8, ::8].reshape(-1, frame.shape[2] if frame.ndim == 3 else 1).astype(np.float32)
+        bs = b[::8, ::8].reshape(fs.shape).astype(np.float32)
+        gain = np.median(fs / np.maximum(bs, 16.0), axis=0)
+        if np.any(np.abs(gain - 1.0) > 2e-3):
+            lut = np.clip(np.arange(256, dtype=np.float32)[:, None] * gain[None, :] + 0.5, 0, 255).astype(np.uint8)
+            b = cv2.LUT(b, lut.reshape(1, 256, -1)) if b.ndim == 3 else cv2.LUT(b, lut[:, 0])
         diff = cv2.absdiff(frame, b)
         if diff.ndim == 3:
             diff = cv2.max(cv2.max(diff[:, :, 0], diff[:, :, 1]), diff[:, :, 2])
@@ -734,35 +742,40 @@ class ClubTracker:
 
 def _hands_head(
     near: FloatArray, far: FloatArray, u: FloatArray, pred_hands: FloatArray, length: float,
-    mask: NDArray[np.uint8] | None,
+    mask: NDArray[np.uint8] | None, tol: float = 6.0,
 ) -> tuple[FloatArray, FloatArray, float, bool]:
     """Hands point (visible near end, no grip extension), head, updated shaft length and whether the
     hands were measured (False: placed from the prediction), from an oriented hypothesis.
 
-    A hypothesis much shorter than the shaft is a piece of it (motion blur fades the head end first):
-    the hands are then where its line, followed back from the near end, enters the foreground (the
-    golfer's hands and arms), else at the predicted hands' projection on the line."""
+    A hypothesis shorter than the shaft is a piece of it: motion blur fades the head end, and over a
+    textured body the edges break up near the hands. Its near end is the hands when it agrees with
+    the motion model's prediction (within ``tol`` px along the shaft) or lies beyond it; when the
+    prediction is further out, the near end is a break in the edges and the hands go to the
+    prediction's projection on the measured line (unless following the line back from the near end
+    leaves the foreground there: then the hands are where it enters it)."""
     seg_len = float(np.hypot(*(far - near)))
-    if seg_len >= 0.75 * length:
+    if seg_len >= 0.9 * length:
         new_len = 0.7 * length + 0.3 * seg_len if seg_len <= 1.5 * length else seg_len
         return near.copy(), far.copy(), new_len, True
+    along = float((pred_hands - near) @ u)  # > 0: the prediction lies toward the head from near
+    if along >= -tol:
+        # the near end is at or beyond the predicted hands: trust it, foreshortened or not
+        new_len = 0.8 * length + 0.2 * seg_len if seg_len >= 0.6 * length else length
+        return near.copy(), near + u * max(seg_len, new_len) if seg_len < 0.6 * length else far.copy(), new_len, True
     if mask is not None:
-        reach = length - seg_len
-        ks = np.arange(0.0, reach + 1.0)
+        reach = min(length - seg_len, -along + tol)
+        ks = np.arange(0.0, max(reach, 0.0) + 1.0)
         pts = np.rint(near[None, :] - ks[:, None] * u[None, :]).astype(np.int64)
         h, w = mask.shape
         ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
-        hit = np.zeros(len(ks), dtype=bool)
-        hit[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
-        if np.any(hit):
-            k0 = float(ks[int(np.argmax(hit))])
+        inside = np.zeros(len(ks), dtype=bool)
+        inside[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+        if not inside[0] and np.any(inside):
+            # the line leaves the foreground beyond the near end and re-enters it at the hands
+            k0 = float(ks[int(np.argmax(inside))])
             hands = near - u * k0
-            if k0 <= 0.1 * length + 3.0:
-                # the near end touches the body: the whole club is seen, foreshortened (pointing
-                # toward or away from the camera), not a piece of it
-                return hands, far.copy(), 0.5 * length + 0.5 * (seg_len + k0), True
             return hands, hands + u * length, length, True
-    hands = near + u * float((pred_hands - near) @ u)
+    hands = near - u * (-along)
     return hands, hands + u * length, length, False
 
 

@@ -88,7 +88,9 @@ def match_points(
     if config.max_points == 0 or not prev_mask.any():
         return Correspondences.empty()
     if prev_gray.shape != gray.shape or prev_mask.shape != gray.shape:
-        raise ValueError(f"match_points: image sizes differ: {prev_gray.shape}, {gray.shape}, {prev_mask.shape}")
+        raise ValueError(
+            f"match_points: image sizes differ: {prev_gray.shape}, {gray.shape}, {prev_mask.shape}"
+        )
     h, w = gray.shape
     half = config.patch // 2
     margin = half + config.search + 1
@@ -99,8 +101,14 @@ def match_points(
     if u1 - u0 < config.patch or v1 - v0 < config.patch:
         return Correspondences.empty()
     sel = prev_mask[v0:v1, u0:u1].astype(np.uint8)
-    feats = cv2.goodFeaturesToTrack(np.ascontiguousarray(prev_gray[v0:v1, u0:u1]), config.max_points,
-                                    config.quality, config.min_distance, mask=sel, blockSize=5)
+    feats = cv2.goodFeaturesToTrack(
+        np.ascontiguousarray(prev_gray[v0:v1, u0:u1]),
+        config.max_points,
+        config.quality,
+        config.min_distance,
+        mask=sel,
+        blockSize=5,
+    )
     if feats is None:
         return Correspondences.empty()
     pts = feats.reshape(-1, 2).astype(np.float64) + np.array([u0, v0], dtype=np.float64)
@@ -112,8 +120,14 @@ def match_points(
         return Correspondences.empty()
     # Pyramidal Lucas-Kanade proposes each point's position in frame t (one C call for all points);
     # the normalised cross-correlation of the two patches then accepts or rejects the match.
-    nxt, status, _ = cv2.calcOpticalFlowPyrLK(prev_gray, gray, pts.astype(np.float32).reshape(-1, 1, 2), None,
-                                              winSize=(config.patch + 4, config.patch + 4), maxLevel=2)
+    nxt, status, _ = cv2.calcOpticalFlowPyrLK(
+        prev_gray,
+        gray,
+        pts.astype(np.float32).reshape(-1, 1, 2),
+        None,
+        winSize=(config.patch + 4, config.patch + 4),
+        maxLevel=2,
+    )
     targets = nxt.reshape(-1, 2).astype(np.float64)
     ok = (status.reshape(-1) == 1) & np.all(np.abs(targets - pts) <= config.search, axis=1)
     ok &= np.all((targets >= margin) & (targets < np.array([w, h]) - margin), axis=1)
@@ -124,4 +138,6 @@ def match_points(
     if not good.any():
         return Correspondences.empty()
     wgt = (scores[good] - config.min_score) / max(1.0 - config.min_score, 1e-6)
-    return Correspondences(part[good].astype(np.int64), local[good], targets[good], np.clip(0.25 + 0.75 * wgt, 0, 1))
+    return Correspondences(
+        part[good].astype(np.int64), local[good], targets[good], np.clip(0.25 + 0.75 * wgt, 0, 1)
+    )

@@ -8,8 +8,8 @@ the CMU full swings, a mean golf posture). Joints with no marker below them (toe
 
 1. Calibration (once per capture): marker offsets, bone-length factors (per limb group, shared
    left/right) and the poses of ``calib_frames`` frames spread over the capture are solved together
-   (Levenberg-Marquardt, batched finite-difference Jacobian), with weak priors pulling offsets to their anatomical guesses, factors to 1 and
-   rotations to ``Ref``.
+   (Levenberg-Marquardt, batched finite-difference Jacobian), with weak priors pulling offsets to
+   their anatomical guesses, factors to 1 and rotations to ``Ref``.
 2. Tracking: every frame separately (offsets and lengths fixed), warm-started from the previous one.
 
 Residuals are in metres (missing markers contribute zero); the result reports the RMS marker
@@ -105,7 +105,10 @@ class IkConfig:
     """IK settings.
 
     active: joints whose rotation is fitted (others stay at the reference).
-    pose_prior: weight (m per rad) pulling rotation vectors to 0 (the reference posture).
+    pose_prior: weight (m per rad) pulling rotation vectors to 0 (the reference posture). It also picks
+    the solution along directions the markers do not see (upper-arm twist of a straight arm, the split
+    of a bend between spine or neck joints); 0.03 gave the best leave-one-out model error (0.003: 54,
+    0.01: 61, 0.03: 47, 0.06: 57, 0.1: 56 mm at m=1) for 7-8 mm marker RMS.
     offset_prior: weight (m per m) pulling marker offsets to their first guesses (calibration).
     length_prior: weight (m per unit) pulling bone-length factors to 1 (calibration).
     calib_frames: frames used in calibration (cost grows with their square); calib_max_nfev: its
@@ -114,7 +117,7 @@ class IkConfig:
     """
 
     active: tuple[str, ...] = tuple(n for n in ARTICULATED if not n.endswith(("_toe", "_wrist")))
-    pose_prior: float = 0.01
+    pose_prior: float = 0.03
     offset_prior: float = 0.5
     length_prior: float = 0.05
     calib_frames: int = 8
@@ -382,7 +385,7 @@ def club_from_markers(traj: MarkerTrajectories, lead_wrist: str = "LWristTop") -
     return np.stack([grip, head], axis=1)
 
 
-IK_VERSION = 2
+IK_VERSION = 3
 
 
 def _sha256(path: Path) -> str:

@@ -212,17 +212,20 @@ def fit_address(
     shift_frac: float = 0.15,
     shaft_px: int | None = None,
     stretches: Sequence[float] = (0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15),
+    heights: Sequence[float] = (0.82, 0.86, 0.9, 0.94, 0.97, 1.0, 1.03),
     part_stretches: Sequence[float] = (0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15),
-    part_margin_px: int = 3,
+    part_margin_px: int = 0,
 ) -> AddressFit:
     """Fit the address templates to a foreground mask (H, W); see the module docstring.
 
     Each template is scaled to the observed body height, stretched horizontally by each of
-    ``stretches`` and slid horizontally by up to ``shift_frac`` of the body width (vertically by a few
-    px); the best IoU wins. The head band (top 22 %) and the leg band (bottom 45 %) of the winning
-    template are then placed again on their own (stretch ``part_stretches``; the legs with
-    ``part_margin_px`` of vertical slack) and move the joints inside them. Raises ValueError when
-    there is no usable silhouette (smaller than ``min_height_px``) or no template.
+    ``stretches`` and slid horizontally by up to ``shift_frac`` of the body width; the three best
+    azimuths are tried again at each of ``heights`` (fractions of the box height: a club head joined
+    to the feet makes the box too tall); the best IoU wins. The head band (top 22 %) and the leg band
+    (bottom 45 %) of the winning template are then placed again on their own (horizontal shift and
+    stretch ``part_stretches``; the legs with ``part_margin_px`` of vertical slack) and move the joints
+    inside them. Raises ValueError when there is no usable silhouette (smaller than ``min_height_px``) or no
+    template.
     """
     if not templates:
         raise ValueError("fit_address needs at least one template")
@@ -236,31 +239,48 @@ def fit_address(
     if h < min_height_px:
         raise ValueError(f"silhouette is only {h} px tall (need >= {min_height_px})")
     pad_x = int(np.ceil((shift_frac + 0.1) * w)) + 2
-    pad_y = 3
+    pad_y = int(np.ceil(max(0.0, max(heights) - 1.0) * h)) + 3
     crop = body[max(y0 - pad_y, 0):y1 + pad_y + 1, max(x0 - pad_x, 0):x1 + pad_x + 1].astype(np.float32)
     ox = x0 - max(x0 - pad_x, 0)
     oy = y0 - max(y0 - pad_y, 0)
     cx = x0 - ox  # image column of crop column 0
     cy = y0 - oy
-    best: tuple[float, AddressTemplate, npt.NDArray[np.float32], int, int] | None = None
-    for t in templates:
+    total = float(body.sum())
+
+    Fit = tuple[float, AddressTemplate, npt.NDArray[np.float32], int, int]
+
+    def fit(t: AddressTemplate, hh: int) -> Fit | None:
         th, tw = t.silhouette.shape
-        base = np.asarray(cv2.resize(t.silhouette.astype(np.float32), (max(int(round(tw * h / th)), 1), h),
-                                     interpolation=cv2.INTER_AREA), np.float32)
+        size = (max(int(round(tw * hh / th)), 1), hh)
+        base = np.asarray(cv2.resize(t.silhouette.astype(np.float32), size, interpolation=cv2.INTER_AREA),
+                          np.float32)
         # Golfers differ in build and stance width more than in height: stretch horizontally.
-        found = _place(crop, base, stretches, float(body.sum()))
-        if found is not None and (best is None or found[0] > best[0]):
-            best = (found[0], t, found[1], found[2], found[3])
-    if best is None:
+        found = _place(crop, base, stretches, total)
+        return None if found is None else (found[0], t, found[1], found[2], found[3])
+
+    # Every azimuth at the box height, then the best few also at other heights: a club head or a
+    # shadow joined to the feet makes the box taller than the body.
+    first = sorted((f for f in (fit(t, h) for t in templates) if f is not None), key=lambda f: -f[0])
+    if not first:
         raise ValueError("no template fits the silhouette's size")
+    best = first[0]
+    for cand in first[:3]:
+        for hs in heights:
+            hh = int(round(hs * h))
+            if hh == h or hh < 8:
+                continue
+            f = fit(cand[1], hh)
+            if f is not None and f[0] > best[0]:
+                best = f
     score, t, tm, ix, iy = best
     th, tw = t.silhouette.shape
+    h = tm.shape[0]
     uv_t = (t.joints + 0.5) * [tm.shape[1] / tw, h / th] - 0.5  # joints in the fitted template
     uv = uv_t + [cx + ix, cy + iy]
     # Refine the head and the legs on their own bands: the mean posture's stance width and head
     # carriage differ from any one golfer's more than the whole silhouette's shape does.
-    # The head band slides sideways only (the silhouette's top row fixes its height); the legs get
-    # ``part_margin_px`` of vertical slack for the knee flex.
+    # Bands slide sideways only by default: vertical slack biases the IoU toward the band's densest
+    # rows (measured: the legs moved up by the whole slack), and the global fit fixes the heights.
     bands = ((0.0, 0.22, uv_t[:, 1] < 0.3 * h, 0), (0.55, 1.0, uv_t[:, 1] > 0.5 * h, part_margin_px))
     for lo, hi, sel, m in bands:
         if not sel.any():

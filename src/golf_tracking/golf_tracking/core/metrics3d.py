@@ -106,9 +106,7 @@ def depth_errors(pred: Array, gt: Array, joint_indices: tuple[int, ...], root_in
     return np.asarray(dp - dg)
 
 
-def wrist_depth_error(
-    pred: Array, gt: Array, wrist_indices: tuple[int, ...], root_index: int = 0
-) -> float:
+def wrist_depth_error(pred: Array, gt: Array, wrist_indices: tuple[int, ...], root_index: int = 0) -> float:
     """Mean absolute root-relative depth error of the wrists over the given frames, metres."""
     err = np.abs(depth_errors(pred, gt, wrist_indices, root_index))
     return float(np.nanmean(err)) if np.isfinite(err).any() else float("nan")

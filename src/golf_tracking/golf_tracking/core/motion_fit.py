@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import cv2
 import numpy as np
@@ -58,11 +59,12 @@ def _main_silhouette(mask: NDArray[np.bool_], min_fraction: float, opening_px: i
     """The body part of a foreground mask: thin structures (the club shaft, whether the club tracker
     found it or not) removed by a morphological opening with an ``opening_px`` square, then connected
     components smaller than ``min_fraction`` of the largest (distractors, the club head) dropped."""
-    m = mask.astype(np.uint8)
+    m8 = np.asarray(mask, dtype=np.uint8)
     if opening_px > 1:
-        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((opening_px, opening_px), np.uint8))
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
-    mask = m.astype(bool)
+        m8 = np.asarray(cv2.morphologyEx(m8, cv2.MORPH_OPEN, np.ones((opening_px, opening_px), np.uint8)),
+                        dtype=np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m8, connectivity=8)
+    mask = m8.astype(bool)
     if n <= 2 or min_fraction <= 0:
         return mask
     areas = stats[1:, cv2.CC_STAT_AREA]
@@ -338,7 +340,7 @@ class MotionFitter:
             sil = self._silhouette_samples(mask, fin.club_px)
             st = self.config.outside_step
             small = full[::st, ::st]
-            outside = cv2.distanceTransform((~small).astype(np.uint8), cv2.DIST_L2, 3)
+            outside = np.asarray(cv2.distanceTransform((~small).astype(np.uint8), cv2.DIST_L2, 3), np.float32)
         corr = None
         gray = to_gray(fin.image) if fin.image is not None else None
         if (
@@ -499,7 +501,7 @@ class MotionFitter:
 
     def _commit(
         self, x: Array, objective: WindowObjective, cost: float, r: Array, nfev: int, n_new: int
-    ) -> tuple[FrameEstimate, dict[str, object]]:
+    ) -> tuple[FrameEstimate, dict[str, Any]]:
         """Store the window's estimates in the history and build the newest frame's result."""
         lay = objective.layout
         alpha, mu, g, ls, lf = lay.unpack(x[None], self.log_scale, self.log_focal)
@@ -530,12 +532,13 @@ class MotionFitter:
         self._windows += 1
         body, _ = objective.body(x[None])
         assert body.frames is not None
+        frames_last = body.frames[0, -1]
         last = BodyBatch(
             body.joints[0, -1],
             body.centers[0, -1],
             body.rotations[0, -1],
             body.radii[0, -1],
-            body.frames[0, -1],
+            frames_last,
         )
         self._last_body = last
         terms = objective.term_norms(r)
@@ -546,7 +549,7 @@ class MotionFitter:
             "joints": last.joints[:nj],
             "joint_frames": last.frames,
             "root_position": last.joints[0],
-            "root_rotation": last.frames[0],
+            "root_rotation": frames_last[0],
             "g_position": e.root_position,
             "g_rotation": e.root_rotation,
             "club": last.joints[nj : nj + 2] if last.joints.shape[0] >= nj + 2 else np.full((2, 3), np.nan),
@@ -560,7 +563,7 @@ class MotionFitter:
             "nfev": nfev,
         }
 
-    def _fit_window(self, obs: FrameObservation) -> tuple[FrameEstimate, dict[str, object]]:
+    def _fit_window(self, obs: FrameObservation) -> tuple[FrameEstimate, dict[str, Any]]:
         c = self.config
         n_keep = min(c.window - 1, len(self._obs), len(self.history))
         win_hist = self.history.frames[len(self.history) - n_keep :] if n_keep else []
@@ -617,7 +620,8 @@ class MotionFitter:
             rot[None],
             np.array([np.exp(self.log_scale)]),
         )
-        rel = body.joints[0, : body.frames.shape[-3] if body.frames is not None else None]
+        nj = body.frames.shape[-3] if body.frames is not None else body.joints.shape[-2]
+        rel = body.joints[0, :nj]
         if obs.sil_px.shape[0] >= 10:
             pts = obs.sil_px
         elif (obs.joint_conf > 0).sum() >= 2:
@@ -638,7 +642,7 @@ class MotionFitter:
             t[2] *= np.ptp(cam.project(rel + t)[:, 1]) / h_px
         return t
 
-    def _initialise(self, obs: FrameObservation) -> tuple[FrameEstimate, dict[str, object]]:
+    def _initialise(self, obs: FrameObservation) -> tuple[FrameEstimate, dict[str, Any]]:
         c = self.config
         mu = obs.mu_init if np.isfinite(obs.mu_init) else c.default_mu
         alpha0 = np.zeros(self.poser.n_alpha)

@@ -55,6 +55,7 @@ class PhaseConfig:
     finish_window_s: tuple[float, float] = (0.25, 0.9)
     takeaway_speed: float = 0.08  # image heights / s: hands faster than this have left address
     min_drop: float = 0.12  # image heights the hands rise to the top and fall from it to impact
+    rest_factor: float = 0.0  # address: speed also below this multiple of the resting (jitter) level
     rise_confirm: float = 0.04  # image heights the hands rise after impact before it is decided
     nominal_swing_s: float = 2.0  # address -> finish, for mu before the next key is seen
 
@@ -179,7 +180,9 @@ class PhaseDetector:
             top, impact = ev
             # address: takeaway onset, the last still frame before the backswing's fastest hands
             peak = float(v[: impact + self._sec(cfg.impact_window_s) + 1].max())
-            thr = cfg.still_fraction * peak
+            # a tracked point jitters: "still" is also relative to the resting speed level
+            rest = float(np.percentile(v[: max(top, 1)], 20))
+            thr = max(cfg.still_fraction * peak, cfg.rest_factor * rest)
             lo = max(0, impact - self._sec(cfg.top_window_s))
             i_back = lo + int(np.argmax(v[lo:top])) if top > lo else top
             still = np.nonzero(v[:i_back] < thr)[0]

@@ -84,7 +84,9 @@ class SolverConfig:
         if self.method == "lm-budget" and self.loss != "linear":
             raise ValueError("SolverConfig: method 'lm-budget' supports only loss='linear'")
         if self.max_njev < 1 or self.max_tries < 1:
-            raise ValueError(f"SolverConfig: max_njev and max_tries must be >= 1, got {self.max_njev}, {self.max_tries}")
+            raise ValueError(
+                f"SolverConfig: max_njev and max_tries must be >= 1, got {self.max_njev}, {self.max_tries}"
+            )
         if self.loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
             raise ValueError(f"SolverConfig.loss {self.loss!r} is not a scipy least_squares loss")
         if self.method == "lm" and self.loss != "linear":
@@ -196,25 +198,48 @@ def solve(problem: LeastSquaresProblem, x0: Array, config: SolverConfig) -> Solv
         eps = 1e-9 * np.maximum(1.0, np.abs(x0))
         x0 = np.minimum(np.maximum(x0, lo + eps), hi - eps)
         res = least_squares(
-            fun, x0, jac=jac, method="trf", x_scale=problem.x_scale, bounds=(lo, hi),
-            ftol=config.ftol, xtol=config.xtol, gtol=config.gtol, max_nfev=config.max_nfev,
-            loss=config.loss, f_scale=config.f_scale, tr_solver="exact",
+            fun,
+            x0,
+            jac=jac,
+            method="trf",
+            x_scale=problem.x_scale,
+            bounds=(lo, hi),
+            ftol=config.ftol,
+            xtol=config.xtol,
+            gtol=config.gtol,
+            max_nfev=config.max_nfev,
+            loss=config.loss,
+            f_scale=config.f_scale,
+            tr_solver="exact",
         )
     else:
         res = least_squares(
-            fun, x0, jac=jac, method="lm", x_scale=problem.x_scale,
-            ftol=config.ftol, xtol=config.xtol, gtol=config.gtol, max_nfev=config.max_nfev,
+            fun,
+            x0,
+            jac=jac,
+            method="lm",
+            x_scale=problem.x_scale,
+            ftol=config.ftol,
+            xtol=config.xtol,
+            gtol=config.gtol,
+            max_nfev=config.max_nfev,
         )
     r = res.fun
     return SolveResult(
-        x=np.asarray(res.x), cost=0.5 * float(r @ r), residuals=np.asarray(r), nfev=int(res.nfev),
-        njev=int(res.njev or 0), success=bool(res.status > 0), message=str(res.message),
+        x=np.asarray(res.x),
+        cost=0.5 * float(r @ r),
+        residuals=np.asarray(r),
+        nfev=int(res.nfev),
+        njev=int(res.njev or 0),
+        success=bool(res.status > 0),
+        message=str(res.message),
         seconds=time.process_time() - t0,
     )
 
 
-def _lm_budget(problem: LeastSquaresProblem, x0: Array, lo: Array, hi: Array, config: SolverConfig,
-               t0: float) -> SolveResult:
+def _lm_budget(
+    problem: LeastSquaresProblem, x0: Array, lo: Array, hi: Array, config: SolverConfig, t0: float
+) -> SolveResult:
     """Levenberg-Marquardt with Marquardt's diagonal scaling, bounds by projection, at most
     ``max_njev`` Jacobians; every step is accepted only if it lowers the cost."""
     n_fun = problem.sparsity.shape[0]
@@ -260,5 +285,13 @@ def _lm_budget(problem: LeastSquaresProblem, x0: Array, lo: Array, hi: Array, co
         if reduction < config.ftol:
             message = "relative cost reduction below ftol"
             break
-    return SolveResult(x=x, cost=cost, residuals=r, nfev=nfev, njev=njev, success=success, message=message,
-                       seconds=time.process_time() - t0)
+    return SolveResult(
+        x=x,
+        cost=cost,
+        residuals=r,
+        nfev=nfev,
+        njev=njev,
+        success=success,
+        message=message,
+        seconds=time.process_time() - t0,
+    )

@@ -49,7 +49,8 @@ class SynthConfig:
     view: 'face-on', 'down-the-line' or an azimuth in degrees (see :mod:`golf_tracking.core.camera`).
     fps: video rate, Hz. width, height: px. focal: TRUE focal length, px (None: 0.94 * width).
     focal_error: relative error of the nominal focal written to CameraInfo (true * (1 + focal_error)).
-    body_scale: golfer size relative to the mocap performer (skeleton, body and club scale together).
+    body_scale: golfer size relative to the mocap performer (skeleton, body and root path scale
+        together; the club keeps its length).
     seed: scene, texture and noise seed. noise: sensor noise std, grey levels.
     distance: camera distance from the aim point, m (horizontal). camera_height: m.
     aim_height: height of the aim point above the ground, m.
@@ -248,14 +249,13 @@ _REGION_STYLE: dict[str, tuple[tuple[float, float, float], float, float]] = {
     "shirt": ((170.0, 95.0, 45.0), 0.10, 9.0),
     "trousers": ((70.0, 70.0, 80.0), 0.10, 0.0),
     "shoe": ((235.0, 235.0, 235.0), 0.05, 0.0),
-    "cap": ((40.0, 40.0, 40.0), 0.05, 0.0),
 }
 
 
 def _region(name: str) -> str:
     n = name.lower()
     if "head" in n or "neck" in n or "hand" in n or "wrist" in n or "forearm" in n or "elbow" in n:
-        return "cap" if "top" in n else "skin"
+        return "skin"
     if "toe" in n or "foot" in n or "ankle" in n:
         return "shoe"
     if "knee" in n or "hip" in n or "thigh" in n or "shin" in n or "pelvis" in n or "leg" in n:

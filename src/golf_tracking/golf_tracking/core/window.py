@@ -6,7 +6,8 @@ State of a window of ``f`` frames (``n = m + f + 6 f [+ 1] [+ 1]`` float64)::
 
 * ``alpha`` (m,) PCA weights of the motion model, shared by the window;
 * ``mu_t`` normalised swing time of frame t in [0, 1];
-* ``G_t`` (6,) root pose of frame t in the ``camera_optical`` frame: translation (m) then a rotation vector
+* ``G_t`` (6,) pose of the motion model's world (``golfer``) frame in ``camera_optical`` for frame t (the
+  model carries the pelvis motion itself): translation (m) then a rotation vector
   ``w`` (rad) *relative to the window's reference rotation*: ``R_t = exp([w]x) @ R_ref``. Keeping the
   rotation local keeps it small, so priors on it are linear and there is no wrap-around at pi;
 * optional global ``log_scale`` (body size relative to the model's nominal size) and ``log_focal`` (focal
@@ -74,7 +75,9 @@ class StateLayout:
 
     def __post_init__(self) -> None:
         if self.n_alpha < 0 or self.n_frames < 1:
-            raise ValueError(f"StateLayout needs n_alpha >= 0 and n_frames >= 1, got {self.n_alpha}, {self.n_frames}")
+            raise ValueError(
+                f"StateLayout needs n_alpha >= 0 and n_frames >= 1, got {self.n_alpha}, {self.n_frames}"
+            )
 
     @property
     def n(self) -> int:
@@ -109,17 +112,24 @@ class StateLayout:
         cols += [i for i in (self.scale_index, self.focal_index) if i is not None]
         return np.array(cols, dtype=np.intp)
 
-    def pack(self, alpha: Array, mu: Array, g: Array, log_scale: float = 0.0, log_focal: float = 0.0) -> Array:
+    def pack(
+        self, alpha: Array, mu: Array, g: Array, log_scale: float = 0.0, log_focal: float = 0.0
+    ) -> Array:
         """x (n,) from alpha (m,), mu (f,), G (f, 6) and the globals (ignored when not refined)."""
-        parts = [np.asarray(alpha, float).reshape(self.n_alpha), np.asarray(mu, float).reshape(self.n_frames),
-                 np.asarray(g, float).reshape(6 * self.n_frames)]
+        parts = [
+            np.asarray(alpha, float).reshape(self.n_alpha),
+            np.asarray(mu, float).reshape(self.n_frames),
+            np.asarray(g, float).reshape(6 * self.n_frames),
+        ]
         if self.refine_scale:
             parts.append(np.array([log_scale], float))
         if self.refine_focal:
             parts.append(np.array([log_focal], float))
         return np.concatenate(parts)
 
-    def unpack(self, x: Array, log_scale: float = 0.0, log_focal: float = 0.0) -> tuple[Array, Array, Array, Array, Array]:
+    def unpack(
+        self, x: Array, log_scale: float = 0.0, log_focal: float = 0.0
+    ) -> tuple[Array, Array, Array, Array, Array]:
         """Batched x (B, n) -> alpha (B, m), mu (B, f), G (B, f, 6), log_scale (B,), log_focal (B,).
 
         Globals not in the state take the fixed values given."""
@@ -192,8 +202,8 @@ class FrameObservation:
 
 @dataclass(frozen=True, eq=False)
 class FrameEstimate:
-    """The fit of one frame: alpha (m,), mu, root translation (3,) m and rotation (3, 3) in camera_optical,
-    the globals, and the window cost when it was last refined."""
+    """The fit of one frame: alpha (m,), mu, G as ``root_position`` (3,) m and ``root_rotation`` (3, 3)
+    (the model world frame's pose in camera_optical), and the globals (log scale, log focal factor)."""
 
     stamp_ns: int
     alpha: Array

@@ -18,16 +18,17 @@ paper); phase differences are always wrapped. The motion of the patch, a similar
 ``p = t + A q`` with ``A = [[1 + a, -b], [b, 1 + a]]`` (translation, rotation and scale) mapping
 template offsets ``q`` to image points ``p``, is found by maximising the data likelihood with
 EM-style reweighted Gauss-Newton steps on the linearised phase constraints (phase gradient times
-displacement), coarse to fine over the pyramid, under a weak constant-velocity prior. The stable
-component dominates the motion estimate (the wandering term is down-weighted); data whose amplitude
-is small or whose phase gradient is far from the filter tuning (near phase singularities) are
-ignored, as in the paper.
+displacement), coarse to fine over the pyramid, under weak priors (motion, frame-to-frame change,
+scale and rotation relative to the initial patch). The stable component dominates the motion
+estimate (the wandering term's weight is 0 by default); data whose amplitude is small or whose phase
+gradient is far from the filter tuning (near phase singularities) are ignored, as in the paper, and
+so are data that match a clean background plate when one is given (:meth:`WSLTracker.set_background`).
 
 Confidence of a track = amplitude-weighted stable ownership of the finest-level data. A track whose
-confidence or data likelihood (relative to the uniform density) stays low for several frames, or whose
-warp degenerates, is flagged lost; a lost track is
-re-acquired by searching a neighbourhood with the frozen stable template (phase correlation at the
-coarsest level) and accepted when the refined track is confident again.
+data likelihood (relative to the uniform density) or confidence stays low for several frames, or
+whose warp degenerates, is flagged lost; a lost track is re-acquired by searching a neighbourhood
+with the frozen stable template (phase correlation at the coarsest level) and accepted when the
+refined track is confident again.
 
 Coordinates: image pixels ``(u, v) = (x, y)``, u right, v down, origin at the centre of the top-left
 pixel, float64 px. Images: ``(H, W)`` grey or ``(H, W, 3)`` BGR, uint8 or float.
@@ -83,7 +84,10 @@ class WSLConfig:
     prior_sigma_similarity: float = 0.03
     prior_sigma_scale: float = 0.05
     prior_sigma_rotation: float = 0.35
-    velocity_damping: float = 0.25
+    # Constant-velocity prediction gain; 0 = constant position. Head, knees and ankles move a few px
+    # per frame at most, and momentum let a patch ride off with the club shaft that covers the knee
+    # at address (face-on), so the default predicts no motion.
+    velocity_damping: float = 0.0
     max_scale_change: float = 0.5
     lost_confidence: float = 0.0
     lost_log_likelihood: float = 0.1
@@ -410,6 +414,14 @@ class WSLTracker:
         # the first iteration is kept: it only sets the step direction, the residuals are re-sampled.
         rows = np.stack([gx, gy, gx * qx + gy * qy, gy * qx - gx * qy], axis=-1).reshape(nk, -1, 4)
         rows_t = np.swapaxes(rows, 1, 2)
+        # Priors: predicted motion and small frame-to-frame similarity change (lam), and scale /
+        # rotation relative to the initial patch (a joint keeps its size in the image), the latter
+        # linearised once per level at the start: (H0, g0) with g(theta) ~ g0 - H0 (theta - theta0).
+        theta0 = theta.copy()
+        h_prior = np.broadcast_to(np.diag(lam), (nk, 4, 4)).copy()
+        g_prior = np.zeros((nk, 4))
+        self._shape_prior(theta0, h_prior, g_prior)
+        h_shape = h_prior - np.diag(lam)
         for it in range(c.iterations):
             obs = first if it == 0 else self._reobserve(lv, region, theta, first)
             own, r_s, r_w, _ = self._ownership(st, obs)
@@ -417,11 +429,9 @@ class WSLTracker:
             w_w = (obs.ok & st.prev_ok) * own[0] * (c.wander_weight / sw2)
             w = (w_s + w_w).reshape(nk, 1, -1)
             wr = (w_s * r_s + w_w * r_w).reshape(nk, -1, 1)
-            hess = (rows_t * w) @ rows + np.diag(lam)
-            # Priors: constant-velocity motion and small frame-to-frame similarity change (lam), and
-            # scale / rotation relative to the initial patch (a joint keeps its size in the image).
-            rhs = -(rows_t @ wr)[..., 0] + lam * (prior - theta)
-            self._shape_prior(theta, hess, rhs)
+            hess = (rows_t * w) @ rows + h_prior
+            rhs = (-(rows_t @ wr)[..., 0] + lam * (prior - theta) + g_prior
+                   - (h_shape @ (theta - theta0)[..., None])[..., 0])
             try:
                 delta = np.linalg.solve(hess, rhs[..., None])[..., 0]
             except np.linalg.LinAlgError:

@@ -93,7 +93,8 @@ def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:
             out["reproj_err_px_median"] = float(np.nanmedian(e)) if np.isfinite(e).any() else float("nan")
     top = truth.phases().get("top")
     if top is not None and top in est and top in gt:
-        out["wrist_depth_err_mm_top"] = 1000.0 * m3.wrist_depth_error(est[top].positions[None],
-                                                                       gt[top].positions[None], WRISTS)
+        out["wrist_depth_err_mm_top"] = 1000.0 * m3.wrist_depth_error(
+            est[top].positions[None], gt[top].positions[None], WRISTS
+        )
     out["fps"] = graph_fps(run)
     return out

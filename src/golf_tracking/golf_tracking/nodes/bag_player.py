@@ -3,7 +3,9 @@
 Messages are published as the stored CDR bytes, so header stamps and payloads arrive untouched, with
 each topic's contract QoS. The first message of every latched topic (camera info, background plate)
 goes out before anything else. The node finishes by itself: ``done`` (an rclpy Future) completes with
-the playback statistics once the bag is exhausted (never with ``loop``).
+the playback statistics once the bag is exhausted (never with ``loop``), after an end-of-stream
+marker on /diagnostics (status name ``contract.END_OF_STREAM``, values ``images`` and
+``last_image_stamp_ns``).
 
 Pacing (lossless offline runs): with ``pace_topics`` set, image k (k-th message on ``pace_on``) is
 published only once every pace topic has delivered a message stamped at or after the header stamp of
@@ -28,6 +30,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -38,7 +41,7 @@ from rosgraph_msgs.msg import Clock
 
 from golf_msgs_py import contract
 from golf_msgs_py.contract import QosProfile
-from golf_msgs_py.convert import ns_to_stamp
+from golf_msgs_py.convert import diagnostics_msg, ns_to_stamp
 from golf_msgs_py.qos import profile, qos_for
 from golf_msgs_py.typestore import msg_class
 from golf_tracking.bagio import BagReader, cdr_header_stamp
@@ -90,6 +93,8 @@ class BagPlayerNode(Node):
             if row is not None and row.qos is QosProfile.LATCHED:
                 self.latched.append(name)
             self._pubs[name] = self.create_publisher(msg_class(msgtype), name, qos)
+        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS.name,
+                                               qos_for(contract.DIAGNOSTICS))
         self._clock_pub = (self.create_publisher(Clock, contract.CLOCK.name, qos_for(contract.CLOCK))
                            if p["publish_clock"] else None)
         self._last_clock = -1
@@ -298,10 +303,20 @@ class BagPlayerNode(Node):
                     pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
                 self.get_logger().warning(f"{name}: not every message acknowledged after "
                                           f"{ACK_TIMEOUT_S:.0f} s")
+        self._publish_end_of_stream()
         stats = self.stats()
         if self.stats_file:
             Path(self.stats_file).write_text(json.dumps(stats, indent=1) + "\n")
         self.done.set_result(stats)
+
+    def _publish_end_of_stream(self) -> None:
+        """End-of-stream marker on /diagnostics (see contract.END_OF_STREAM): lets nodes flush what
+        they hold back without guessing from wall-clock silence."""
+        last = self.image_stamps[-1] if self.image_stamps else 0
+        self._diag_pub.publish(diagnostics_msg(last, contract.END_OF_STREAM, 0, "end of stream", {
+            "images": len(self.image_stamps), "last_image_stamp_ns": str(last)}))
+        if not self._diag_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+            self.get_logger().warning("end-of-stream marker not acknowledged")
 
     def stats(self) -> dict[str, Any]:
         """Counts, timeouts, seconds since construction and ``first_publish`` (time.monotonic())."""

@@ -8,9 +8,11 @@ Every node module has one Node class with the constructor
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
+from types import FrameType
 from typing import Any, TypeVar
 
 import rclpy
@@ -26,6 +28,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from golf_msgs_py import contract
 from golf_msgs_py.convert import diagnostics_msg
@@ -52,13 +55,23 @@ def make_executor(context: Context | None = None, kind: str = "single") -> Any:
 def run_node(cls: Callable[..., N], args: Sequence[str] | None = None, *,
              executor: str = "single") -> int:
     """Process entry point: init rclpy, build ``cls()``, spin (until ``node.done`` if it has one),
-    and always destroy the node and shut down, also on SIGINT / SIGTERM. Returns the exit code
-    (``node.exit_code`` if set, else 0; 1 when construction failed with a ValueError)."""
-    rclpy.init(args=list(args) if args is not None else None)
+    and always destroy the node and shut down. Returns the exit code (``node.exit_code`` if set,
+    else 0; 1 when construction failed with a ValueError; 0 after SIGINT / SIGTERM).
+
+    SIGINT and SIGTERM only stop the spinning: the context stays valid while ``destroy_node`` runs,
+    so a node can still publish what it holds back (flush pending frames, final diagnostics) and a
+    recorder can close its bag. rclpy's own handlers would shut the context down first.
+    """
+    rclpy.init(args=list(args) if args is not None else None,
+               signal_handler_options=SignalHandlerOptions.NO)
+    stop: list[int] = []
+
+    def _stop(signum: int, frame: FrameType | None) -> None:
+        stop.append(signum)
+
+    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     node: N | None = None
     code = 0
-    # rclpy.init installs SIGINT and SIGTERM handlers that shut the context down; spin then raises
-    # ExternalShutdownException and the finally-block below destroys the node (flushing outputs).
     try:
         try:
             node = cls()
@@ -69,12 +82,11 @@ def run_node(cls: Callable[..., N], args: Sequence[str] | None = None, *,
         ex.add_node(node)
         done = getattr(node, "done", None)
         try:
-            if done is not None:
-                ex.spin_until_future_complete(done)
-                if done.done() and done.exception() is not None:
-                    raise done.exception()  # type: ignore[misc]
-            else:
-                ex.spin()
+            # Short waits so that the Python signal handler gets to run.
+            while not stop and rclpy.ok() and not (done is not None and done.done()):
+                ex.spin_once(timeout_sec=0.1)
+            if done is not None and done.done() and done.exception() is not None:
+                raise done.exception()  # type: ignore[misc]
         finally:
             ex.shutdown()
         code = int(getattr(node, "exit_code", 0) or 0)
@@ -84,6 +96,8 @@ def run_node(cls: Callable[..., N], args: Sequence[str] | None = None, *,
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code
 
 
@@ -196,6 +210,8 @@ class Diagnostics:
         return vals
 
     def publish(self, now: float | None = None) -> None:
+        if not self._node.context.ok():
+            return  # shutting down after the context went: nothing can be sent any more
         now = now if now is not None else time.monotonic()
         self._last_pub = now
         self._pub.publish(diagnostics_msg(self._stamp_ns, self._node.get_fully_qualified_name(),

@@ -1,0 +1,159 @@
+"""club_tracker node over DDS (in-process, private context, domain 42): a rendered swing's images,
+masks and plate in; one /golf/club and one /golf/mu_init per image with the source stamps, the
+bounded latency, the four phase events, bad masks answered with NaN, parameter validation."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image, JointState, TimeReference
+
+from golf_msgs_py import contract
+from golf_msgs_py.convert import msg_to_keypoints, msg_to_phase, msg_to_scalars
+from golf_msgs_py.image import array_to_image
+from golf_msgs_py.qos import qos_for
+from golf_tracking.core.foreground import ForegroundModel
+from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.nodes.club_tracker import ClubTrackerNode
+from golf_tracking.nodes.common import make_executor
+
+pytestmark = pytest.mark.dds
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
+
+
+@pytest.fixture(scope="module")
+def swing() -> tuple[np.ndarray, list, list[np.ndarray], dict[str, int]]:
+    syn = Synthesizer(MOCAP, SynthConfig(view="face-on", width=320, height=240, seed=1))
+    frames = list(syn.frames())
+    fg = ForegroundModel(background=syn.background)
+    masks = [fg.apply(fr.image) for fr in frames]
+    return syn.background, frames, masks, dict(syn.phase_frames)
+
+
+class _Harness:
+    def __init__(self, node: Node, ctx: Context) -> None:
+        self.io = Node("club_test_io", context=ctx)
+        self.pub_img = self.io.create_publisher(Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True))
+        self.pub_mask = self.io.create_publisher(Image, contract.FOREGROUND_MASK.name, qos_for(contract.FOREGROUND_MASK))
+        self.pub_bg = self.io.create_publisher(Image, contract.BACKGROUND.name, qos_for(contract.BACKGROUND))
+        self.club: list = []
+        self.mu: list = []
+        self.phases: list = []
+        self.io.create_subscription(JointState, contract.CLUB.name, lambda m: self.club.append(msg_to_keypoints(m)),
+                                    qos_for(contract.CLUB))
+        self.io.create_subscription(JointState, contract.MU_INIT.name, lambda m: self.mu.append(msg_to_scalars(m)),
+                                    qos_for(contract.MU_INIT))
+        self.io.create_subscription(TimeReference, contract.SWING_PHASE.name,
+                                    lambda m: self.phases.append(msg_to_phase(m)), qos_for(contract.SWING_PHASE))
+        self.ex = make_executor(ctx)
+        self.ex.add_node(node)
+        self.ex.add_node(self.io)
+        deadline = time.monotonic() + 10
+        while (self.pub_img.get_subscription_count() < 1 or self.pub_mask.get_subscription_count() < 1
+               or self.io.count_publishers(contract.CLUB.name) < 1):
+            self.ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline, "discovery timed out"
+
+    def spin_until(self, cond, timeout: float = 30.0) -> None:  # type: ignore[no-untyped-def]
+        deadline = time.monotonic() + timeout
+        while not cond() and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.02)
+        assert cond(), "timed out"
+
+
+def _with_node(params: list[Parameter], body) -> None:  # type: ignore[no-untyped-def]
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=42)
+    node = None
+    try:
+        node = ClubTrackerNode(context=ctx, parameter_overrides=params)
+        h = _Harness(node, ctx)
+        body(h, node)
+        h.ex.shutdown()
+        h.io.destroy_node()
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_swing_through_the_node(swing: tuple[np.ndarray, list, list[np.ndarray], dict[str, int]]) -> None:
+    plate, frames, masks, truth = swing
+
+    def body(h: _Harness, node: ClubTrackerNode) -> None:
+        h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
+        h.spin_until(lambda: node._background is not None)
+        for k, (fr, m) in enumerate(zip(frames, masks, strict=True)):
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+            h.pub_mask.publish(array_to_image(m, "mono8", fr.stamp_ns, contract.CAMERA_FRAME))
+            if k == 5:  # latency: images 0..5 sent, estimates final for 0..2 only (lookahead 3)
+                h.spin_until(lambda: len(h.club) == 3)
+                h.ex.spin_once(timeout_sec=0.1)
+                assert len(h.club) == 3
+        h.spin_until(lambda: len(h.club) == len(frames) == len(h.mu) and len(h.phases) == 4)  # idle flush
+        stamps = [fr.stamp_ns for fr in frames]
+        assert [c.stamp_ns for c in h.club] == stamps
+        assert [m.stamp_ns for m in h.mu] == stamps
+        mu = np.array([m.values[0] for m in h.mu])
+        assert np.all((mu >= 0) & (mu <= 1)) and mu[0] == 0.0 and mu[-1] == pytest.approx(1.0)
+        ang, hands = [], []
+        for c, fr in zip(h.club, frames, strict=True):
+            assert c.names == contract.CLUB_KEYPOINTS
+            if c.confidence[0] <= 0:
+                continue
+            g = fr.club_px
+            d = math.atan2(*(c.uv[1] - c.uv[0])[::-1]) - math.atan2(*(g[1] - g[0])[::-1])
+            ang.append(abs(math.degrees((d + math.pi) % (2 * math.pi) - math.pi)))
+            hands.append(float(np.linalg.norm(c.uv[0] - g[0])))
+        assert len(ang) >= 0.95 * len(frames)
+        assert np.median(ang) <= 3.0 and np.median(hands) <= 6.0
+        got = {p.phase: stamps.index(p.event_stamp_ns) for p in h.phases}
+        assert sorted(got) == sorted(contract.PHASES)
+        for ph, k in got.items():
+            assert abs(k - truth[ph]) <= 3, (ph, k, truth[ph])
+        for p in h.phases:
+            assert p.stamp_ns >= p.event_stamp_ns  # decided at or after the posture
+
+    _with_node([Parameter("offline", value=True)], body)
+
+
+def test_bad_mask_gives_nan_and_the_stream_goes_on(swing: tuple[np.ndarray, list, list[np.ndarray], dict[str, int]]) -> None:
+    plate, frames, masks, _ = swing
+
+    def body(h: _Harness, node: ClubTrackerNode) -> None:
+        for k, (fr, m) in enumerate(zip(frames[:6], masks[:6], strict=True)):
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+            if k == 2:
+                m = np.zeros((10, 10), np.uint8)  # wrong size for this image
+            h.pub_mask.publish(array_to_image(m, "mono8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin_until(lambda: len(h.club) == 6)
+        assert [c.stamp_ns for c in h.club] == [fr.stamp_ns for fr in frames[:6]]
+        bad = h.club[2]
+        assert np.isnan(bad.uv).all() and (bad.confidence == 0).all()
+        assert node.errors == 1
+
+    _with_node([Parameter("offline", value=True), Parameter("use_background", value=False)], body)
+
+
+def test_parameter_validation() -> None:
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=42)
+    try:
+        with pytest.raises(ValueError, match="key_times"):
+            ClubTrackerNode(context=ctx, parameter_overrides=[Parameter("key_times", value=[0.0, 0.5, 1.0])])
+        with pytest.raises(ValueError, match="key_times"):
+            ClubTrackerNode(context=ctx, parameter_overrides=[Parameter("key_times", value=[0.0, 0.8, 0.5, 1.0])])
+        with pytest.raises(ValueError, match="lookahead"):
+            ClubTrackerNode(context=ctx, parameter_overrides=[Parameter("lookahead", value=-2)])
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -1,0 +1,158 @@
+"""foreground_masking node over DDS (in-process, private context, domain 41): one mono8 mask per
+image with the source stamp, images held until the plate arrives, bad input answered with an empty
+mask, parameter validation."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Image
+
+from golf_msgs_py import contract
+from golf_msgs_py.convert import stamp_to_ns
+from golf_msgs_py.image import array_to_image, image_to_array
+from golf_msgs_py.qos import qos_for
+from golf_tracking.core.foreground import mask_iou
+from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.nodes.common import make_executor
+from golf_tracking.nodes.foreground_masking import ForegroundMaskingNode
+
+pytestmark = pytest.mark.dds
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
+
+
+@pytest.fixture(scope="module")
+def scene() -> tuple[np.ndarray, list]:
+    syn = Synthesizer(MOCAP, SynthConfig(view="face-on", width=320, height=240, seed=2))
+    frames = []
+    for fr in syn.frames():
+        if fr.index >= 8:
+            break
+        frames.append(fr)
+    return syn.background, frames
+
+
+class _Harness:
+    def __init__(self, node: Node, ctx: Context) -> None:
+        self.io = Node("fg_test_io", context=ctx)
+        self.pub_img = self.io.create_publisher(Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True))
+        self.pub_bg = self.io.create_publisher(Image, contract.BACKGROUND.name, qos_for(contract.BACKGROUND))
+        self.got: dict[int, np.ndarray] = {}
+        self.order: list[int] = []
+        self.io.create_subscription(Image, contract.FOREGROUND_MASK.name, self._on_mask,
+                                    qos_for(contract.FOREGROUND_MASK))
+        self.ex = make_executor(ctx)
+        self.ex.add_node(node)
+        self.ex.add_node(self.io)
+        deadline = time.monotonic() + 10
+        while self.pub_img.get_subscription_count() < 1 or self.io.count_publishers(contract.FOREGROUND_MASK.name) < 1:
+            self.ex.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline, "discovery timed out"
+
+    def _on_mask(self, msg: Image) -> None:
+        assert msg.encoding == "mono8"
+        s = stamp_to_ns(msg.header.stamp)
+        self.order.append(s)
+        self.got[s] = image_to_array(msg)
+
+    def spin(self, n: int, timeout: float = 20.0) -> None:
+        deadline = time.monotonic() + timeout
+        while len(self.got) < n and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=0.05)
+        assert len(self.got) >= n, f"got {len(self.got)} of {n} masks"
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.02)
+
+
+def _run(params: list[Parameter], body) -> None:  # type: ignore[no-untyped-def]
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=41)
+    node = None
+    try:
+        node = ForegroundMaskingNode(context=ctx, parameter_overrides=params)
+        h = _Harness(node, ctx)
+        body(h, node)
+        h.ex.shutdown()
+        h.io.destroy_node()
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_masks_per_image_after_a_late_plate(scene: tuple[np.ndarray, list]) -> None:
+    plate, frames = scene
+
+    def body(h: _Harness, node: ForegroundMaskingNode) -> None:
+        for fr in frames[:3]:  # before the plate: held, not dropped
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin_for(0.5)
+        assert h.got == {}
+        h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
+        for fr in frames[3:]:
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin(len(frames))
+        assert h.order == [fr.stamp_ns for fr in frames]  # source stamps, in order, once each
+        ious = [mask_iou(h.got[fr.stamp_ns], fr.mask) for fr in frames]
+        assert np.median(ious) >= 0.85
+
+    _run([Parameter("offline", value=True)], body)
+
+
+def test_bad_images_get_empty_masks(scene: tuple[np.ndarray, list]) -> None:
+    plate, frames = scene
+
+    def body(h: _Harness, node: ForegroundMaskingNode) -> None:
+        h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
+        h.spin_for(0.3)
+        good = frames[0]
+        h.pub_img.publish(array_to_image(np.zeros((240, 320), np.uint16), "16UC1", 11, contract.CAMERA_FRAME))
+        h.pub_img.publish(array_to_image(np.zeros((100, 120, 3), np.uint8), "bgr8", 12, contract.CAMERA_FRAME))
+        h.pub_img.publish(array_to_image(good.image, "bgr8", good.stamp_ns, contract.CAMERA_FRAME))
+        h.spin(3)
+        assert h.order == [11, 12, good.stamp_ns]
+        assert not h.got[11].any() and h.got[11].shape == (240, 320)
+        assert not h.got[12].any() and h.got[12].shape == (100, 120)
+        assert h.got[good.stamp_ns].any()
+        assert node.errors == 2
+
+    _run([Parameter("offline", value=True)], body)
+
+
+def test_learned_background_needs_no_plate(scene: tuple[np.ndarray, list]) -> None:
+    _, frames = scene
+
+    def body(h: _Harness, node: ForegroundMaskingNode) -> None:
+        for fr in frames[:4]:
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin(4)
+        assert h.order == [fr.stamp_ns for fr in frames[:4]]
+
+    _run([Parameter("offline", value=True), Parameter("learn", value="median")], body)
+
+
+def test_parameter_validation(tmp_path: Path) -> None:
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=41)
+    try:
+        with pytest.raises(ValueError, match="background_file"):
+            ForegroundMaskingNode(context=ctx, parameter_overrides=[
+                Parameter("background_file", value=str(tmp_path / "missing.png"))])
+        with pytest.raises(ValueError, match="learn"):
+            ForegroundMaskingNode(context=ctx, parameter_overrides=[Parameter("learn", value="magic")])
+        with pytest.raises(ValueError, match="threshold_sigmas"):
+            ForegroundMaskingNode(context=ctx, parameter_overrides=[Parameter("threshold_sigmas", value=-1.0)])
+    finally:
+        rclpy.try_shutdown(context=ctx)
