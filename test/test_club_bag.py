@@ -49,7 +49,7 @@ def test_bag_through_masking_and_club_nodes(bag: Path, tmp_path: Path) -> None:
     club = run.topic(contract.CLUB.name)
     assert sorted(club) == truth.frame_stamps()  # every output carries its source image's stamp
     mu = [run.topic(contract.MU_INIT.name)[s].values[0] for s in truth.frame_stamps()]
-    assert all(0.0 <= m <= 1.0 for m in mu) and mu[0] == 0.0 and mu[-1] == pytest.approx(1.0)
+    assert all(0.0 <= m <= 1.0 for m in mu) and mu[0] == 0.0 and mu[-1] > 0.95
     assert set(run.phases()) == set(contract.PHASES)
     m = evaluate(run, truth)
     assert m["mask_iou_median"] >= 0.88

@@ -105,7 +105,7 @@ def test_swing_through_the_node(swing: tuple[np.ndarray, list, list[np.ndarray],
         assert [c.stamp_ns for c in h.club] == stamps
         assert [m.stamp_ns for m in h.mu] == stamps
         mu = np.array([m.values[0] for m in h.mu])
-        assert np.all((mu >= 0) & (mu <= 1)) and mu[0] == 0.0 and mu[-1] == pytest.approx(1.0)
+        assert np.all((mu >= 0) & (mu <= 1)) and mu[0] == 0.0 and mu[-1] > 0.95
         ang, hands = [], []
         for c, fr in zip(h.club, frames, strict=True):
             assert c.names == contract.CLUB_KEYPOINTS

@@ -47,7 +47,7 @@ class ClubConfig:
     blur_kernel_px: float = 13.0  # top-hat width against the plate (a blurred shaft is wider)
     evidence_gain: float = 3.0
     evidence_floor: int = 18  # evidence (after gain) below this is noise
-    lsd_scale: float = 0.6  # LSD's internal image scale (speed vs. accuracy)
+    lsd_scale: float = 0.6  # LSD's internal image scale at 480 px high (speed vs. accuracy)
     min_segment_px: float = 10.0  # shortest LSD segment considered
     max_pair_angle_deg: float = 5.0  # two edges of one shaft are parallel within this
     max_pair_width_px: float = 9.0  # widest shaft (incl. mild blur) whose edges are paired
@@ -72,6 +72,7 @@ class ClubConfig:
     score_weight: float = 6.0  # DP reward of a fully supported shaft (vs. squared residuals)
     dp_beam: int = 4  # hypotheses per frame kept as predecessors in the DP
     birth_cost: float = 14.0  # DP cost of re-acquiring the club without the motion prediction
+    free_weight: float = 4.0  # DP cost of a hypothesis whose head end does not stick out of the body
     end_weight: float = 1.0  # DP weight of "the hands end is the one touching the body"
     end_margin_px: float = 15.0  # body-distance difference that decides which end is the hands
     attach_px: float = 24.0  # the hands point lies within this of the body (not a line elsewhere)
@@ -139,6 +140,12 @@ def _scale(height: int) -> float:
 
 def _lsd(scale: float = 0.6) -> cv2.LineSegmentDetector:
     return cv2.createLineSegmentDetector(cv2.LSD_REFINE_STD, scale)
+
+
+def lsd_scale_for(cfg: ClubConfig, height: int) -> float:
+    """LSD's internal scale for an image ``height`` px high: ``lsd_scale`` at 480 px, larger for smaller
+    images (a 1-2 px shaft must not be subsampled away), at most 1."""
+    return float(min(1.0, cfg.lsd_scale * 480.0 / max(height, 1)))
 
 
 def _kernel(cfg: ClubConfig, s: float) -> NDArray[np.uint8]:
@@ -223,7 +230,7 @@ def detect_shaft_candidates(
     ev = shaft_evidence(frame, mask, background, cfg)
     h = ev.shape[0]
     s = _scale(h)
-    det = lsd if lsd is not None else _lsd(cfg.lsd_scale)
+    det = lsd if lsd is not None else _lsd(lsd_scale_for(cfg, h))
     lines = det.detect(ev)[0]
     if lines is None or len(lines) == 0:
         return Candidates.empty()
@@ -412,6 +419,7 @@ class ClubTracker:
     def __init__(self, config: ClubConfig | None = None):
         self.config = config or ClubConfig()
         self._lsd = _lsd(self.config.lsd_scale)
+        self._lsd_height = 0
         self._pending: deque[_Frame] = deque()
         self._state: _State | None = None
         self._last_det: _Det | None = None
@@ -431,6 +439,9 @@ class ClubTracker:
         became final, in frame order (one per call once the look-ahead is full)."""
         if frame is not None:
             self._scale = _scale(frame.shape[0])
+            if self._lsd_height != frame.shape[0]:
+                self._lsd = _lsd(lsd_scale_for(self.config, frame.shape[0]))
+                self._lsd_height = frame.shape[0]
             cands = detect_shaft_candidates(frame, mask, self.config, self._lsd, background)
         else:
             cands = Candidates.empty()
@@ -624,6 +635,8 @@ class ClubTracker:
             return None
         ang = p.angle + float(_wrap(math.atan2(far[1] - near[1], far[0] - near[0]) - p.angle))
         cost = p.cost + cfg.birth_cost - self._reward(float(fr.cands.scores[c]))
+        free = max(0.3 * self._ref_len, 10.0 * s)
+        cost += cfg.free_weight * max(0.0, 1.0 - max(da, db) / free) ** 2
         # No motion estimate survives a re-acquisition; gap=2 widens the next gates accordingly.
         return _DPNode(cost, ang, 0.0, near.copy(), np.zeros(2), c, k, 2, fr.index, length, far.copy())
 
@@ -678,8 +691,11 @@ class ClubTracker:
                 dn = _sample(fr.body_dist, hands)
                 if dn > cfg.attach_px * s:
                     continue
-                df = _sample(fr.body_dist, far)
+                df = _sample(fr.body_dist, head)
                 cost += cfg.end_weight * min(max(dn - df, 0.0) / (10.0 * s), 4.0) ** 2
+                # the club head sticks out of the silhouette; an edge of a limb does not
+                free = max(0.3 * self._ref_len, 10.0 * s)
+                cost += cfg.free_weight * max(0.0, 1.0 - df / free) ** 2
             if best is None or cost < best.cost:
                 omega = 0.7 * (ang - p.angle) / dt + 0.3 * p.omega if not foreshortened else p.omega
                 # a hands point placed from the prediction must not feed its own velocity

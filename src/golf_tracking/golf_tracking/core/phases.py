@@ -53,7 +53,7 @@ class PhaseConfig:
     top_window_s: float = 1.5
     still_fraction: float = 0.05  # address: speed below this fraction of the peak
     finish_window_s: tuple[float, float] = (0.25, 0.9)
-    takeaway_speed: float = 0.08  # image heights / s: hands faster than this have left address
+    takeaway_speed: float = 0.2  # image heights / s: hands faster than this have left address
     min_drop: float = 0.12  # image heights the hands rise to the top and fall from it to impact
     rest_factor: float = 0.0  # address: speed also below this multiple of the resting (jitter) level
     rise_confirm: float = 0.04  # image heights the hands rise after impact before it is decided

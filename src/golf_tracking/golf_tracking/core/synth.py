@@ -38,7 +38,7 @@ from golf_tracking.core.timewarp import mean_key_times, mu_of_frames
 
 FloatArray = NDArray[np.float64]
 
-#: Stamp of the first video frame, ns (a fixed date so that bags are reproducible byte for byte).
+#: Stamp of the first video frame, ns (a fixed date so that rebuilt bags hold identical messages).
 STAMP_BASE_NS = 1_700_000_000_000_000_000
 
 
