@@ -31,8 +31,12 @@ from golf_tracking.core.phases import PHASES, PhaseDetector
 from golf_tracking.core.synth import SynthConfig, Synthesizer
 
 DATA = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data/cmu_golf"
-SWINGS = {"64_08": DATA / "64_08.bvh", "64_04": DATA / "variant_rig/64_04.bvh",
-          "64_05": DATA / "variant_rig/64_05.bvh", "64_07": DATA / "variant_rig/64_07.bvh"}
+SWINGS = {
+    "64_08": DATA / "64_08.bvh",
+    "64_04": DATA / "variant_rig/64_04.bvh",
+    "64_05": DATA / "variant_rig/64_05.bvh",
+    "64_07": DATA / "variant_rig/64_07.bvh",
+}
 
 
 def run_case(mocap: Path, view: str, fps: float, width: int, height: int, seed: int) -> dict[str, float]:
@@ -113,17 +117,27 @@ def main() -> None:
                 rows.append(r)
                 if not a.json:
                     ph = " ".join(f"{r[f'phase_err_frames_{p}']:.0f}" for p in PHASES)
-                    print(f"{sw} {view:13s} {fps:3.0f}fps  IoU {r['mask_iou_median']:.3f} "
-                          f"({r['mask_ms']:.1f} ms)  angle {r['club_angle_err_deg_median']:.2f} deg "
-                          f"(p90 {r['club_angle_err_deg_p90']:.1f})  hands {r['hands_err_px_median']:.1f} px  "
-                          f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms",
-                          flush=True)
-    keys = ["mask_iou_median", "mask_ms", "club_angle_err_deg_median", "hands_err_px_median",
-            "club_coverage", "club_ms"] + [f"phase_err_frames_{p}" for p in PHASES]
+                    print(
+                        f"{sw} {view:13s} {fps:3.0f}fps  IoU {r['mask_iou_median']:.3f} "
+                        f"({r['mask_ms']:.1f} ms)  angle {r['club_angle_err_deg_median']:.2f} deg "
+                        f"(p90 {r['club_angle_err_deg_p90']:.1f})  hands {r['hands_err_px_median']:.1f} px  "
+                        f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms",
+                        flush=True,
+                    )
+    keys = [
+        "mask_iou_median",
+        "mask_ms",
+        "club_angle_err_deg_median",
+        "hands_err_px_median",
+        "club_coverage",
+        "club_ms",
+    ] + [f"phase_err_frames_{p}" for p in PHASES]
     summary = {k: float(np.nanmedian([r[k] for r in rows])) for k in keys}
     for p in PHASES:
         errs = [r[f"phase_err_frames_{p}"] for r in rows if r["fps"] == 30.0]
-        summary[f"phase_within_1_frame_30fps_{p}"] = float(np.mean([e <= 1 for e in errs])) if errs else float("nan")
+        summary[f"phase_within_1_frame_30fps_{p}"] = (
+            float(np.mean([e <= 1 for e in errs])) if errs else float("nan")
+        )
     if a.json:
         print(json.dumps({"cases": rows, "median": summary}, indent=1))
     else:

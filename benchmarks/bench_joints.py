@@ -159,10 +159,9 @@ def make_ncc(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
 def make_mil(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
     s = img0.shape[0] / 480.0
     half = max(int(round(HALF * s)), 4)
-    create = cv2.TrackerMIL.create if hasattr(cv2, "TrackerMIL") else cv2.TrackerMIL_create
     trackers = []
     for u, v in uv0:
-        t = create()
+        t = cv2.TrackerMIL.create()  # the pinned opencv-python-headless 5.1 has it
         t.init(img0, (int(round(u)) - half, int(round(v)) - half, 2 * half + 1, 2 * half + 1))
         trackers.append(t)
 

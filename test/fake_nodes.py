@@ -32,12 +32,13 @@ def expected_outputs(bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 class FakeMaskNode(Node):
     DROP_EVERY = 0
+    DELAY_S = 0.0
 
     def __init__(self, *, context: Context | None = None,
                  parameter_overrides: list[Parameter] | None = None) -> None:
         super().__init__("fake_mask", context=context, parameter_overrides=parameter_overrides)
         self.offline = declare_param(self, "offline", False, "reliable image QoS", read_only=True)
-        self.delay_s = declare_param(self, "delay_s", 0.0, "sleep per image (a slow node)",
+        self.delay_s = declare_param(self, "delay_s", self.DELAY_S, "sleep per image (a slow node)",
                                      float_range=(0.0, 10.0, 0.0))
         self.drop_every = declare_param(self, "drop_every", self.DROP_EVERY,
                                         "publish nothing for every n-th image (0 = never)")
@@ -68,6 +69,10 @@ class FakeMaskNode(Node):
 
 class FakeLossyNode(FakeMaskNode):
     DROP_EVERY = 4
+
+
+class FakeSlowNode(FakeMaskNode):
+    DELAY_S = 0.05
 
 
 def main(args: list[str] | None = None) -> int:

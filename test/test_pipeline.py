@@ -170,3 +170,48 @@ def test_lost_frames_are_reported_and_partial_result_kept(tmp_path: Path,
     data = json.loads((tmp_path / "o2" / "swing.json").read_text())
     assert data["frames"] == 8
     assert sum(f["hands_px"] is not None for f in data["per_frame"]) == 6
+
+
+def test_in_process_run_is_isolated_from_other_processes(tmp_path: Path) -> None:
+    """Another player on the same domain (looping a different bag) must not leak into the run."""
+    import subprocess
+    import time
+
+    from golf_tracking.pipeline import _node_cmd
+
+    other = make_bag(tmp_path / "other", n=5, h=16, w=16)
+    env = dict(os.environ, ROS_DOMAIN_ID="18", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    intruder = subprocess.Popen(_node_cmd("golf_tracking.nodes.bag_player", {
+        "bag": str(other), "offline": True, "loop": True, "rate": 50.0}), env=env,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    old = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = "18"
+    try:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.node import Node
+
+        ctx = Context()  # a localhost observer: the intruder must be up and visible
+        rclpy.init(context=ctx, domain_id=18)
+        probe = Node("probe", context=ctx)
+        end = time.monotonic() + 60
+        while probe.count_publishers(contract.IMAGE.name) < 1 and time.monotonic() < end:
+            time.sleep(0.1)
+        assert probe.count_publishers(contract.IMAGE.name) == 1, "intruder never came up"
+        probe.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        time.sleep(0.5)
+        src = make_bag(tmp_path / "in", n=40)  # ~2 s of run: ample time to match an intruder
+        slow = [GraphNode("fake_nodes", "FakeSlowNode", contract.FOREGROUND_MASK.name)]
+        res = run_graph(src, tmp_path / "out", nodes=slow, progress=False, record_images=True,
+                        timeout_s=30)
+    finally:
+        intruder.terminate()
+        intruder.wait(timeout=20)
+        if old is None:
+            os.environ.pop("ROS_DOMAIN_ID")
+        else:
+            os.environ["ROS_DOMAIN_ID"] = old
+    with BagReader(res.result_bag) as r:
+        stamps = [s for s, _ in r.read(contract.IMAGE.name)]
+    assert stamps == [image_stamp(i) for i in range(40)]

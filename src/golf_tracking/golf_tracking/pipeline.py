@@ -100,7 +100,7 @@ def _player_params(bag: Path, pace: list[str], max_lead: int, wait_subscribers: 
     # Node start-up can take tens of seconds on a loaded machine; a node that dies is caught by the
     # pipeline itself, so the player may wait long for its subscribers.
     return {"bag": str(bag), "topics": played, "rate": 0.0, "offline": True, "pace_topics": pace,
-            "max_lead": max_lead, "ack_every": max_lead,
+            "max_lead": max_lead, "ack_every": 0 if pace else max_lead,  # pacing bounds in-flight
             "wait_subscribers": wait_subscribers, "wait_timeout": 120.0,
             "start_offset": start_offset}
 

@@ -26,7 +26,9 @@ def rendered() -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]:
     return syn.background, images, masks
 
 
-def test_rendered_swing_meets_iou_target(rendered: tuple[np.ndarray, list[np.ndarray], list[np.ndarray]]) -> None:
+def test_rendered_swing_meets_iou_target(
+    rendered: tuple[np.ndarray, list[np.ndarray], list[np.ndarray]],
+) -> None:
     plate, images, truth = rendered
     model = ForegroundModel(background=plate)
     ious = [mask_iou(model.apply(im), gt) for im, gt in zip(images, truth, strict=True)]
@@ -93,7 +95,7 @@ def test_background_learned_without_a_plate(learn: str) -> None:
         last = np.zeros((80, 100), bool)
         if k >= 10:  # the scene alone first, then a square moving across it
             x = 2 * (k - 10)
-            last[30:50, x:x + 20] = True
+            last[30:50, x : x + 20] = True
             frame[last] = (240, 20, 20)
         mask = model.apply(frame)
     # MOG2 is still converging after 10 frames of history (it also marks part of the trail)

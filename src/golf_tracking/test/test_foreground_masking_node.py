@@ -44,17 +44,23 @@ def scene() -> tuple[np.ndarray, list]:
 class _Harness:
     def __init__(self, node: Node, ctx: Context) -> None:
         self.io = Node("fg_test_io", context=ctx)
-        self.pub_img = self.io.create_publisher(Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True))
+        self.pub_img = self.io.create_publisher(
+            Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True)
+        )
         self.pub_bg = self.io.create_publisher(Image, contract.BACKGROUND.name, qos_for(contract.BACKGROUND))
         self.got: dict[int, np.ndarray] = {}
         self.order: list[int] = []
-        self.io.create_subscription(Image, contract.FOREGROUND_MASK.name, self._on_mask,
-                                    qos_for(contract.FOREGROUND_MASK))
+        self.io.create_subscription(
+            Image, contract.FOREGROUND_MASK.name, self._on_mask, qos_for(contract.FOREGROUND_MASK)
+        )
         self.ex = make_executor(ctx)
         self.ex.add_node(node)
         self.ex.add_node(self.io)
         deadline = time.monotonic() + 10
-        while self.pub_img.get_subscription_count() < 1 or self.io.count_publishers(contract.FOREGROUND_MASK.name) < 1:
+        while (
+            self.pub_img.get_subscription_count() < 1
+            or self.io.count_publishers(contract.FOREGROUND_MASK.name) < 1
+        ):
             self.ex.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline, "discovery timed out"
 
@@ -119,7 +125,9 @@ def test_bad_images_get_empty_masks(scene: tuple[np.ndarray, list]) -> None:
         h.spin_for(0.3)
         good = frames[0]
         h.pub_img.publish(array_to_image(np.zeros((240, 320), np.uint16), "16UC1", 11, contract.CAMERA_FRAME))
-        h.pub_img.publish(array_to_image(np.zeros((100, 120, 3), np.uint8), "bgr8", 12, contract.CAMERA_FRAME))
+        h.pub_img.publish(
+            array_to_image(np.zeros((100, 120, 3), np.uint8), "bgr8", 12, contract.CAMERA_FRAME)
+        )
         h.pub_img.publish(array_to_image(good.image, "bgr8", good.stamp_ns, contract.CAMERA_FRAME))
         h.spin(3)
         assert h.order == [11, 12, good.stamp_ns]
@@ -148,11 +156,15 @@ def test_parameter_validation(tmp_path: Path) -> None:
     rclpy.init(context=ctx, domain_id=41)
     try:
         with pytest.raises(ValueError, match="background_file"):
-            ForegroundMaskingNode(context=ctx, parameter_overrides=[
-                Parameter("background_file", value=str(tmp_path / "missing.png"))])
+            ForegroundMaskingNode(
+                context=ctx,
+                parameter_overrides=[Parameter("background_file", value=str(tmp_path / "missing.png"))],
+            )
         with pytest.raises(ValueError, match="learn"):
             ForegroundMaskingNode(context=ctx, parameter_overrides=[Parameter("learn", value="magic")])
         with pytest.raises(ValueError, match="threshold_sigmas"):
-            ForegroundMaskingNode(context=ctx, parameter_overrides=[Parameter("threshold_sigmas", value=-1.0)])
+            ForegroundMaskingNode(
+                context=ctx, parameter_overrides=[Parameter("threshold_sigmas", value=-1.0)]
+            )
     finally:
         rclpy.try_shutdown(context=ctx)

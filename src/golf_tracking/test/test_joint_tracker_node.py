@@ -181,3 +181,16 @@ def test_bad_parameters_are_named(tmp_path: Path) -> None:
             JointTrackerNode(context=ctx, parameter_overrides=[Parameter("patch_radius_px", value=1)])
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_unusable_masks_give_one_empty_message_per_image() -> None:
+    def body(h: _Harness) -> None:
+        empty = np.zeros((H, W), np.uint8)
+        for k in range(4):
+            h.image(k, _frame(k))
+            h.pub_mask.publish(array_to_image(empty, "mono8", STAMP0 + k * DT, contract.CAMERA_FRAME))
+            h.spin_until(k + 1)
+        assert [m.stamp_ns for m in h.got] == [STAMP0 + k * DT for k in range(4)]
+        assert all(np.isnan(m.uv).all() and (m.confidence == 0).all() for m in h.got)
+
+    _run(56, {}, body)

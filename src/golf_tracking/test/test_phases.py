@@ -45,7 +45,9 @@ def test_key_postures_within_one_frame(swing: tuple[np.ndarray, np.ndarray, dict
     assert all(ev.detected_index >= ev.index for ev in events)
 
 
-def test_mu_is_monotone_and_hits_the_key_times(swing: tuple[np.ndarray, np.ndarray, dict[str, int], int]) -> None:
+def test_mu_is_monotone_and_hits_the_key_times(
+    swing: tuple[np.ndarray, np.ndarray, dict[str, int], int],
+) -> None:
     hands, stamps, _, height = swing
     det = PhaseDetector(30.0, height)
     live = []

@@ -47,7 +47,8 @@ class ClubConfig:
     blur_kernel_px: float = 13.0  # top-hat width against the plate (a blurred shaft is wider)
     evidence_gain: float = 3.0
     evidence_floor: int = 18  # evidence (after gain) below this is noise
-    lsd_scale: float = 0.6  # LSD's internal image scale at 480 px high (speed vs. accuracy)
+    lsd_scale: float = 0.6  # LSD's internal image scale (speed vs. accuracy)
+    min_height_px: int = 400  # smaller images are upsampled by an integer factor for detection
     min_segment_px: float = 10.0  # shortest LSD segment considered
     max_pair_angle_deg: float = 5.0  # two edges of one shaft are parallel within this
     max_pair_width_px: float = 9.0  # widest shaft (incl. mild blur) whose edges are paired
@@ -65,14 +66,14 @@ class ClubConfig:
     position_sigma_px: float = 8.0  # residual scale of the hands prediction (+ 0.5 |hands step|)
     position_gate_px: float = 40.0
     miss_cost: float = 9.0  # DP cost of declaring a frame a miss (vs. squared normalised residuals)
-    max_gap: int = 10  # frames bridged before the track is declared lost
+    max_gap: int = 20  # frames bridged before the track is declared lost
     grip_extension: float = 0.04  # hands point = visible near end + this * shaft length, outward
     init_angle_deg: float = 4.0  # smooth-triple tolerance (second difference) for initialisation
     init_offset_px: float = 6.0
     score_weight: float = 6.0  # DP reward of a fully supported shaft (vs. squared residuals)
     dp_beam: int = 4  # hypotheses per frame kept as predecessors in the DP
     birth_cost: float = 14.0  # DP cost of re-acquiring the club without the motion prediction
-    free_weight: float = 4.0  # DP cost of a hypothesis whose head end does not stick out of the body
+    free_weight: float = 0.0  # DP cost of a hypothesis whose head end does not stick out of the body
     end_weight: float = 1.0  # DP weight of "the hands end is the one touching the body"
     end_margin_px: float = 15.0  # body-distance difference that decides which end is the hands
     attach_px: float = 24.0  # the hands point lies within this of the body (not a line elsewhere)
@@ -80,9 +81,19 @@ class ClubConfig:
 
     def __post_init__(self) -> None:
         positive = (
-            "roi_margin_px", "min_segment_px", "max_pair_angle_deg", "max_pair_width_px",
-            "merge_angle_deg", "merge_offset_px", "angle_sigma_deg", "angle_gate_deg",
-            "position_sigma_px", "position_gate_px", "miss_cost", "init_angle_deg", "init_offset_px",
+            "roi_margin_px",
+            "min_segment_px",
+            "max_pair_angle_deg",
+            "max_pair_width_px",
+            "merge_angle_deg",
+            "merge_offset_px",
+            "angle_sigma_deg",
+            "angle_gate_deg",
+            "position_sigma_px",
+            "position_gate_px",
+            "miss_cost",
+            "init_angle_deg",
+            "init_offset_px",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -143,14 +154,15 @@ def _lsd(scale: float = 0.6) -> cv2.LineSegmentDetector:
 
 
 def lsd_scale_for(cfg: ClubConfig, height: int) -> float:
-    """LSD's internal scale for an image ``height`` px high: ``lsd_scale`` at 480 px, larger for smaller
-    images (a 1-2 px shaft must not be subsampled away), at most 1."""
-    return float(min(1.0, cfg.lsd_scale * 480.0 / max(height, 1)))
+    """LSD's internal scale for an image ``height`` px high. Fixed: at 0.6 a 1-3 px shaft comes out as
+    one long segment, which pairs or stands alone as a single; at full scale its edges fragment."""
+    del height
+    return float(cfg.lsd_scale)
 
 
 def _kernel(cfg: ClubConfig, s: float) -> NDArray[np.uint8]:
     k = max(3, int(round(cfg.thin_kernel_px * s)) | 1)
-    return cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
+    return np.asarray(cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)), dtype=np.uint8)
 
 
 def shaft_evidence(
@@ -183,7 +195,10 @@ def shaft_evidence(
         if mask.shape != (h, w):
             raise ValueError(f"mask shape {mask.shape} does not match the image {(h, w)}")
         r = max(1, int(round(cfg.roi_margin_px * s)))
-        roi = cv2.dilate((mask > 0).astype(np.uint8) * 255, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+        roi = cv2.dilate(
+            (mask > 0).astype(np.uint8) * 255,
+            cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)),
+        )
         thin = cv2.bitwise_and(thin, roi)
     elif background is not None:
         thin = np.zeros_like(thin)
@@ -191,8 +206,14 @@ def shaft_evidence(
     if background is not None:
         if background.shape[:2] != (h, w):
             raise ValueError(f"background shape {background.shape[:2]} does not match the image {(h, w)}")
-        b = background if background.ndim == frame.ndim else (
-            cv2.cvtColor(background, cv2.COLOR_BGR2GRAY) if background.ndim == 3 else cv2.cvtColor(background, cv2.COLOR_GRAY2BGR)
+        b = (
+            background
+            if background.ndim == frame.ndim
+            else (
+                cv2.cvtColor(background, cv2.COLOR_BGR2GRAY)
+                if background.ndim == 3
+                else cv2.cvtColor(background, cv2.COLOR_GRAY2BGR)
+            )
         )
         # compensate global illumination drift first: an uncompensated gain change leaves every
         # brightness step of the plate (the horizon!) as a long thin ridge in the top-hat
@@ -200,14 +221,18 @@ def shaft_evidence(
         bs = b[::8, ::8].reshape(fs.shape).astype(np.float32)
         gain = np.median(fs / np.maximum(bs, 16.0), axis=0)
         if np.any(np.abs(gain - 1.0) > 2e-3):
-            lut = np.clip(np.arange(256, dtype=np.float32)[:, None] * gain[None, :] + 0.5, 0, 255).astype(np.uint8)
+            lut = np.clip(np.arange(256, dtype=np.float32)[:, None] * gain[None, :] + 0.5, 0, 255).astype(
+                np.uint8
+            )
             b = cv2.LUT(b, lut.reshape(1, 256, -1)) if b.ndim == 3 else cv2.LUT(b, lut[:, 0])
         diff = cv2.absdiff(frame, b)
         if diff.ndim == 3:
             diff = cv2.max(cv2.max(diff[:, :, 0], diff[:, :, 1]), diff[:, :, 2])
         # wider top-hat against the plate: a motion-blurred shaft is a fan several px wide
         kd = max(3, int(round(cfg.blur_kernel_px * s)) | 1)
-        ev = cv2.max(ev, cv2.morphologyEx(diff, cv2.MORPH_TOPHAT, cv2.getStructuringElement(cv2.MORPH_RECT, (kd, kd))))
+        ev = cv2.max(
+            ev, cv2.morphologyEx(diff, cv2.MORPH_TOPHAT, cv2.getStructuringElement(cv2.MORPH_RECT, (kd, kd)))
+        )
     ev = cv2.convertScaleAbs(ev, alpha=cfg.evidence_gain)
     _, ev = cv2.threshold(ev, cfg.evidence_floor, 0, cv2.THRESH_TOZERO)
     return np.asarray(ev, dtype=np.uint8)
@@ -227,6 +252,18 @@ def detect_shaft_candidates(
     sorted by decreasing score.
     """
     cfg = config or ClubConfig()
+    up = 1
+    if frame.shape[0] < cfg.min_height_px:
+        # small images are upsampled first: a 1-px shaft gives LSD no pair of edges to find
+        up = int(math.ceil(cfg.min_height_px / frame.shape[0]))
+        size = (frame.shape[1] * up, frame.shape[0] * up)
+        frame = np.asarray(cv2.resize(frame, size, interpolation=cv2.INTER_LINEAR), dtype=np.uint8)
+        if mask is not None:
+            mask = np.asarray(cv2.resize(mask, size, interpolation=cv2.INTER_NEAREST), dtype=np.uint8)
+        if background is not None:
+            background = np.asarray(
+                cv2.resize(background, size, interpolation=cv2.INTER_LINEAR), dtype=np.uint8
+            )
     ev = shaft_evidence(frame, mask, background, cfg)
     h = ev.shape[0]
     s = _scale(h)
@@ -241,10 +278,15 @@ def detect_shaft_candidates(
     seg, d, length = seg[keep], d[keep], length[keep]
     if len(seg) == 0:
         return Candidates.empty()
-    return _pair_segments(seg, d, length, cfg, s)
+    cands = _pair_segments(seg, d, length, cfg, s)
+    if up > 1:  # back to the input's pixels (centre-of-pixel origin)
+        cands = Candidates((cands.segments + 0.5) / up - 0.5, cands.scores / up)
+    return cands
 
 
-def _pair_segments(seg: FloatArray, d: FloatArray, length: FloatArray, cfg: ClubConfig, s: float) -> Candidates:
+def _pair_segments(
+    seg: FloatArray, d: FloatArray, length: FloatArray, cfg: ClubConfig, s: float
+) -> Candidates:
     n = len(seg)
     dirs = d / length[:, None]
     mids = (seg[:, :2] + seg[:, 2:]) * 0.5
@@ -271,7 +313,9 @@ def _pair_segments(seg: FloatArray, d: FloatArray, length: FloatArray, cfg: Club
         # midline: direction of i, through the mean of the two midpoints; extent = union of both edges
         u = dirs[i]
         c = (mids[i] + mids[j]) * 0.5
-        ts = np.array([(seg[i, :2] - c) @ u, (seg[i, 2:] - c) @ u, (seg[j, :2] - c) @ u, (seg[j, 2:] - c) @ u])
+        ts = np.array(
+            [(seg[i, :2] - c) @ u, (seg[i, 2:] - c) @ u, (seg[j, :2] - c) @ u, (seg[j, 2:] - c) @ u]
+        )
         out_seg.append(np.concatenate([c + ts.min() * u, c + ts.max() * u]))
         out_score.append(float(overlap[i, j]) * 2.0)
         paired[i] = paired[j] = True
@@ -294,8 +338,12 @@ def _pair_segments(seg: FloatArray, d: FloatArray, length: FloatArray, cfg: Club
 
 
 def _merge_collinear(
-    segs: FloatArray, scores: FloatArray, cfg: ClubConfig, s: float,
-    extra: FloatArray | None = None, extra_scores: FloatArray | None = None,
+    segs: FloatArray,
+    scores: FloatArray,
+    cfg: ClubConfig,
+    s: float,
+    extra: FloatArray | None = None,
+    extra_scores: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Greedy merge (best score first) of hypotheses on one line: pieces of a partly occluded shaft.
     ``extra`` segments may be merged into a hypothesis but are not hypotheses themselves."""
@@ -396,6 +444,7 @@ class _Det:
     head: FloatArray
     angle: float
     cand: int
+    measured: bool = True
 
 
 @dataclass
@@ -411,6 +460,7 @@ class _DPNode:
     index: int  # frame index of this node
     length: float  # visible shaft length, px
     head: FloatArray | None = None
+    measured: bool = True  # hands measured (False: placed on the line from the prediction)
 
 
 class ClubTracker:
@@ -431,7 +481,11 @@ class ClubTracker:
 
     # ---- public API ---------------------------------------------------------------------------
     def push(
-        self, index: int, stamp_ns: int, frame: NDArray[np.uint8] | None, mask: NDArray[np.uint8] | None,
+        self,
+        index: int,
+        stamp_ns: int,
+        frame: NDArray[np.uint8] | None,
+        mask: NDArray[np.uint8] | None,
         background: NDArray[np.uint8] | None = None,
     ) -> list[ClubEstimate]:
         """Add a frame ((H, W, 3) BGR or (H, W) grey uint8; None = unusable frame: no hypotheses) with
@@ -451,7 +505,11 @@ class ClubTracker:
         return self.push_candidates(index, stamp_ns, cands, mask, dist)
 
     def push_candidates(
-        self, index: int, stamp_ns: int, cands: Candidates, mask: NDArray[np.uint8] | None = None,
+        self,
+        index: int,
+        stamp_ns: int,
+        cands: Candidates,
+        mask: NDArray[np.uint8] | None = None,
         body_dist: NDArray[np.float32] | None = None,
     ) -> list[ClubEstimate]:
         """Like :meth:`push` with precomputed hypotheses (tests, offline analysis)."""
@@ -515,8 +573,13 @@ class ClubTracker:
         length = max(float(np.hypot(*(det.head - det.hands))), 1.0)
         conf = float(min(1.0, 0.5 + 0.5 * score / (2.0 * length)))
         return ClubEstimate(
-            frame.index, frame.stamp_ns, self._hands_point(det.hands, det.head), det.head.copy(),
-            det.angle, conf, True,
+            frame.index,
+            frame.stamp_ns,
+            self._hands_point(det.hands, det.head),
+            det.head.copy(),
+            det.angle,
+            conf,
+            True,
         )
 
     def _bridge(self, frame: _Frame, path: list[_DPNode]) -> ClubEstimate:
@@ -535,20 +598,27 @@ class ClubTracker:
             h01 = -2 * s**3 + 3 * s**2
             h11 = s**3 - s**2
             ang = h00 * last.angle + h10 * span * st.omega + h01 * nxt.angle + h11 * span * nxt.omega
-            hands = h00 * last.hands + h10 * span * st.hands_vel + h01 * nxt.hands + h11 * span * nxt.hands_vel
+            hands = (
+                h00 * last.hands + h10 * span * st.hands_vel + h01 * nxt.hands + h11 * span * nxt.hands_vel
+            )
             length = (1 - s) * length + s * nxt.length
             conf = 0.5
         else:
             dt = frame.index - last.index
-            ang = last.angle + st.omega * dt
-            hands = last.hands + st.hands_vel * dt
+            # the motion is extrapolated with a decaying velocity: a long gap must not run away
+            r = 0.7
+            dt_eff = (1.0 - r**dt) / (1.0 - r)
+            ang = last.angle + st.omega * dt_eff
+            hands = last.hands + st.hands_vel * dt_eff
             conf = max(0.1, 0.45 - 0.05 * dt)
         head = hands + length * np.array([math.cos(ang), math.sin(ang)])
-        return ClubEstimate(frame.index, frame.stamp_ns, self._hands_point(hands, head), head, float(ang), conf, False)
+        return ClubEstimate(
+            frame.index, frame.stamp_ns, self._hands_point(hands, head), head, float(ang), conf, False
+        )
 
     def _measure(self, frame: _Frame, node: _DPNode) -> _Det:
         assert node.head is not None
-        return _Det(frame.index, node.hands.copy(), node.head.copy(), node.angle, node.cand)
+        return _Det(frame.index, node.hands.copy(), node.head.copy(), node.angle, node.cand, node.measured)
 
     def _update_state(self, det: _Det) -> None:
         st = self._state
@@ -584,8 +654,16 @@ class ClubTracker:
             dtb = fr.index - pb.index
             layer.append(
                 _DPNode(
-                    pb.cost + cfg.miss_cost, pb.angle + pb.omega * dtb, pb.omega,
-                    pb.hands + pb.hands_vel * dtb, pb.hands_vel, -1, best, pb.gap + 1, fr.index, pb.length,
+                    pb.cost + cfg.miss_cost,
+                    pb.angle + pb.omega * dtb,
+                    pb.omega,
+                    pb.hands + pb.hands_vel * dtb,
+                    pb.hands_vel,
+                    -1,
+                    best,
+                    pb.gap + 1,
+                    fr.index,
+                    pb.length,
                 )
             )
             segs = fr.cands.segments
@@ -700,7 +778,7 @@ class ClubTracker:
                 omega = 0.7 * (ang - p.angle) / dt + 0.3 * p.omega if not foreshortened else p.omega
                 # a hands point placed from the prediction must not feed its own velocity
                 hv = 0.7 * (hands - p.hands) / dt + 0.3 * p.hands_vel if measured else 0.5 * p.hands_vel
-                best = _DPNode(cost, ang, omega, hands, hv, c, k, 0, fr.index, length, head)
+                best = _DPNode(cost, ang, omega, hands, hv, c, k, 0, fr.index, length, head, measured)
         return best
 
     def _try_init(self) -> None:
@@ -757,8 +835,13 @@ class ClubTracker:
 
 
 def _hands_head(
-    near: FloatArray, far: FloatArray, u: FloatArray, pred_hands: FloatArray, length: float,
-    mask: NDArray[np.uint8] | None, tol: float = 6.0,
+    near: FloatArray,
+    far: FloatArray,
+    u: FloatArray,
+    pred_hands: FloatArray,
+    length: float,
+    mask: NDArray[np.uint8] | None,
+    tol: float = 6.0,
 ) -> tuple[FloatArray, FloatArray, float, bool]:
     """Hands point (visible near end, no grip extension), head, updated shaft length and whether the
     hands were measured (False: placed from the prediction), from an oriented hypothesis.
@@ -777,7 +860,12 @@ def _hands_head(
     if along >= -tol:
         # the near end is at or beyond the predicted hands: trust it, foreshortened or not
         new_len = 0.8 * length + 0.2 * seg_len if seg_len >= 0.6 * length else length
-        return near.copy(), near + u * max(seg_len, new_len) if seg_len < 0.6 * length else far.copy(), new_len, True
+        return (
+            near.copy(),
+            near + u * max(seg_len, new_len) if seg_len < 0.6 * length else far.copy(),
+            new_len,
+            True,
+        )
     if mask is not None:
         reach = min(length - seg_len, -along + tol)
         ks = np.arange(0.0, max(reach, 0.0) + 1.0)
@@ -808,7 +896,9 @@ def body_distance(mask: NDArray[np.uint8], config: ClubConfig | None = None) -> 
     Computed at half resolution (it only ranks the two ends of a shaft)."""
     cfg = config or ClubConfig()
     h, w = mask.shape
-    small = cv2.resize((mask > 0).astype(np.uint8), (max(w // 2, 1), max(h // 2, 1)), interpolation=cv2.INTER_NEAREST)
+    small = cv2.resize(
+        (mask > 0).astype(np.uint8), (max(w // 2, 1), max(h // 2, 1)), interpolation=cv2.INTER_NEAREST
+    )
     s = _scale(h) / 2.0
     k = max(3, int(round(cfg.body_open_px * s)) | 1)
     body = cv2.morphologyEx(small, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
@@ -846,8 +936,10 @@ class ClubTrack:
 
 
 def track_frames(
-    frames: list[NDArray[np.uint8]], masks: list[NDArray[np.uint8] | None] | None = None,
-    config: ClubConfig | None = None, stamps_ns: list[int] | None = None,
+    frames: list[NDArray[np.uint8]],
+    masks: list[NDArray[np.uint8] | None] | None = None,
+    config: ClubConfig | None = None,
+    stamps_ns: list[int] | None = None,
     background: NDArray[np.uint8] | None = None,
 ) -> list[ClubEstimate]:
     """Run a :class:`ClubTracker` over a whole sequence of grey or BGR frames (offline convenience)."""

@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.body import ClubModel, body_model, club_points, ellipsoids
+from golf_tracking.core.body import body_model, club_points, ellipsoids
 from golf_tracking.core.camera import PinholeCamera
 from golf_tracking.core.correspondences import MatchConfig, match_points, to_gray
 from golf_tracking.core.motion_model import MotionModel, load_default_model
@@ -95,7 +95,7 @@ class ModelPoser:
         self.skeleton = model.skeleton
         self.num_joints = self.skeleton.num_joints
         self.body = body_model(self.skeleton, girth)
-        self.club = ClubModel(handedness=model.handedness)
+        self.club = model.club()  # the measured per-phase shaft direction when the model has one
         self.bones = BONES
         self.GRIP = self.num_joints
         self.CLUB_HEAD = self.num_joints + 1
@@ -124,7 +124,7 @@ class ModelPoser:
         pos, frames = self.world_pose(alpha, mu)
         cen, rot, rad = ellipsoids(self.body, pos, frames)
         s = np.asarray(scale, dtype=np.float64)[:, None, None]
-        club = club_points(self.club, pos)
+        club = club_points(self.club, pos, np.asarray(mu, dtype=np.float64))
         # A club's length does not grow with the golfer: the head stays club.length from the scaled grip.
         club[..., 1, :] = club[..., 0, :] + (club[..., 1, :] - club[..., 0, :]) / s[:, 0]
         pts = np.concatenate([pos, club], axis=-2)
@@ -179,6 +179,11 @@ class FitConfig:
     ``refine_windows`` windows, then freeze them. scale_guess: body size relative to the model skeleton.
     init_yaws: number of orientations of the model's world frame tried about the vertical at
     initialisation (0 = face-on first). default_mu: mu used when no mu_init arrived for the first frame.
+    mu_init_gate: after initialisation, a mu_init further than this from the window's warm start is
+    ignored (a wrong or stale phase detection). retry_cost_ratio: a window whose cost ends above this
+    multiple of the recent median gets ``retry_solver``'s iterations more. Solvers: ``solver`` per
+    window, ``early_solver`` for the first ``refine_windows``, ``init_probe_solver`` / ``init_solver``
+    for the orientation candidates / the chosen one.
     root_override: (6,) G to start from (the model world frame's pose in the camera: translation m,
     rotation vector rad) instead of the silhouette guess, or None. view_prior: keep G's rotation about
     the vertical near the standard view (multiple of 360/init_yaws degrees) chosen at initialisation
@@ -200,6 +205,8 @@ class FitConfig:
     scale_guess: float = 1.0
     init_yaws: int = 8
     default_mu: float = 0.0
+    mu_init_gate: float = 0.1
+    retry_cost_ratio: float = 2.0
     root_override: tuple[float, ...] | None = None
     view_prior: bool = True
     alpha_bound: float = 3.0
@@ -207,7 +214,8 @@ class FitConfig:
     solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=1))
     init_probe_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=3))
     init_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=15))
-    early_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=4))
+    early_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=2))
+    retry_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=4))
     matching: MatchConfig = field(default_factory=MatchConfig)
     xscale_alpha: float = 0.3
     xscale_mu: float = 0.02
@@ -303,6 +311,7 @@ class MotionFitter:
         self.log_focal = 0.0
         self._last_body: BodyBatch | None = None
         self._view: Array | None = None  # the standard view (G rotation) chosen at initialisation
+        self._recent_costs: list[float] = []
 
     def reset(self) -> None:
         """Forget the track (the next frame re-initialises)."""
@@ -311,6 +320,7 @@ class MotionFitter:
         self._prev_gray = None
         self._prev_mask = None
         self._windows = 0
+        self._recent_costs = []
 
     # -- observations -----------------------------------------------------------------------------
     def _silhouette_samples(self, mask: NDArray[np.bool_], club_px: Array | None) -> Array:
@@ -464,6 +474,9 @@ class MotionFitter:
             view=view,
         )
         x0 = layout.pack(alpha0, mu0, g0, self.log_scale, self.log_focal)
+        if hist:  # a mu_init far from the warm start is a wrong phase detection, not evidence
+            obs = [o if not np.isfinite(o.mu_init) or abs(o.mu_init - m) <= self.config.mu_init_gate
+                   else replace(o, mu_init=float("nan")) for o, m in zip(obs, mu0)]
         objective = WindowObjective(
             self.poser,
             self.camera,
@@ -574,11 +587,12 @@ class MotionFitter:
         pos_new = 2 * last.root_position - prev.root_position
         w = matrix_to_rotvec(last.root_rotation @ prev.root_rotation.T)
         rot_new = rotvec_to_matrix(w) @ last.root_rotation
-        # mu keeps at least its pace: the club tracker's mu_init can lag by many frames (it holds at a key
-        # posture until the next one is detected), but when it is ahead of the prediction it is right.
+        # mu keeps its pace. The club tracker's mu_init can lag by many frames (it holds at a key posture
+        # until the next one is detected) or jump on a wrong detection: it replaces the prediction only
+        # when it is a little ahead of it (a lagging prediction at the start of a phase).
         mu_new = float(np.clip(2 * last.mu - prev.mu, 0.0, 1.0)) if len(self.history) >= 2 else last.mu
-        if np.isfinite(obs.mu_init):
-            mu_new = max(mu_new, float(obs.mu_init))
+        if np.isfinite(obs.mu_init) and 0.0 <= obs.mu_init - mu_new <= c.mu_init_gate:
+            mu_new = float(obs.mu_init)
         frames = win_hist + []
         mu0 = np.array([h.mu for h in frames] + [mu_new])
         pos0 = np.array([h.root_position for h in frames] + [pos_new])
@@ -595,6 +609,17 @@ class MotionFitter:
             last.alpha,
             c.early_solver if self._windows < c.refine_windows else c.solver,
         )
+        # A window that ends far worse than the recent ones (fast motion: the downswing) gets more
+        # iterations from where it stopped, instead of being left to lag behind.
+        recent = self._recent_costs[-10:]
+        if len(recent) >= 3 and cost > c.retry_cost_ratio * float(np.median(recent)):
+            lay = objective.layout
+            lo, hi = self._bounds(lay)
+            if before:
+                lo[lay.mu] = min(before[-1].mu, float(np.min(mu0)))
+            x, cost, r, more = self._minimise(objective, x, self._x_scale(lay), lo, hi, c.retry_solver)
+            nfev += more
+        self._recent_costs.append(cost)
         return self._commit(x, objective, cost, r, nfev, 1)
 
     # -- initialisation ---------------------------------------------------------------------------

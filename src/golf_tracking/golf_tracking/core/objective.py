@@ -112,7 +112,7 @@ class ObjectiveWeights:
 
     silhouette: float = 1.0
     silhouette_sigma_m: float = 0.03
-    silhouette_robust: float = 3.0
+    silhouette_robust: float = 1.0
     joints_robust: float = 4.0
     outside: float = 1.0
     outside_sigma_px: float = 6.0
@@ -127,6 +127,7 @@ class ObjectiveWeights:
     root_vel_sigma_rad: float = 0.01
     log_scale_sigma: float = 0.1
     view_yaw_sigma_rad: float = 0.1
+    view_tilt_sigma_rad: float = 0.05
     log_focal_sigma: float = 0.2
 
     def __post_init__(self) -> None:
@@ -587,17 +588,19 @@ class WindowObjective:
             if np.isfinite(fr.mu_init):
                 add({lay.mu.start + t: 1.0}, fr.mu_init, w.mu_init_sigma, "prior_mu")
         if p.view is not None:
-            # Golf cameras are set up face-on or down-the-line: the rotation of the model's world frame
-            # about its vertical, the least observable direction in a face-on view, stays near the view.
-            w_view, axis = p.view
-            for t in range(f):
-                g = lay.g(t).start + 3
-                add(
-                    {g + c: float(axis[c]) for c in range(3)},
-                    float(axis @ w_view),
-                    w.view_yaw_sigma_rad,
-                    "prior_root",
-                )
+            # Golf cameras stand level, face-on or down-the-line: the rotation of the model's world frame
+            # stays near the view chosen at initialisation -- about the vertical (the least observable
+            # direction face-on) and in tilt (leaning toward / away from the camera, also depth).
+            w_view, up = p.view
+            u = up / np.linalg.norm(up)
+            e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(u, e1)
+            tilt = w.view_tilt_sigma_rad
+            for axis, sigma in ((u, w.view_yaw_sigma_rad), (e1, tilt), (e2, tilt)):
+                for t in range(f):
+                    g = lay.g(t).start + 3
+                    add({g + c: float(axis[c]) for c in range(3)}, float(axis @ w_view), sigma, "prior_root")
         if lay.scale_index is not None:
             add({lay.scale_index: 1.0}, p.log_scale_prior, w.log_scale_sigma, "prior_global")
         if lay.focal_index is not None:

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import PchipInterpolator
+from scipy.ndimage import median_filter
 
 FloatArray = NDArray[np.float64]
 
@@ -49,6 +50,7 @@ class PhaseConfig:
 
     key_times: tuple[float, float, float, float] = DEFAULT_KEY_TIMES
     smooth_s: float = 0.05
+    median_s: float = 0.15  # running-median window against tracking outliers (0 = off)
     impact_window_s: float = 0.1  # impact: lowest hands within this of the peak speed
     top_window_s: float = 1.5
     still_fraction: float = 0.05  # address: speed below this fraction of the peak
@@ -146,6 +148,10 @@ class PhaseDetector:
 
     def _series(self) -> tuple[FloatArray, FloatArray]:
         h = _fill_gaps(np.array(self._hands[self._start:]))
+        if self.config.median_s > 0 and len(h) >= 3:
+            # a tracked point has outliers (a frame where the shaft was mistaken): running median first
+            k = max(3, int(round(self.config.median_s * self.fps)) | 1)
+            h = median_filter(h, size=(k, 1), mode="nearest")
         win = max(1, int(round(self.config.smooth_s * self.fps)))
         hs = _smooth(h, win)
         if len(hs) < 2:

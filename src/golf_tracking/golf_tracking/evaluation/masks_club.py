@@ -26,7 +26,9 @@ from golf_msgs_py.types import Keypoints
 from golf_tracking.evaluation.data import RunData, TruthData
 
 
-def mask_metrics(masks: Mapping[int, NDArray[np.generic]], truth: Mapping[int, NDArray[np.generic]]) -> dict[str, float]:
+def mask_metrics(
+    masks: Mapping[int, NDArray[np.generic]], truth: Mapping[int, NDArray[np.generic]]
+) -> dict[str, float]:
     """``mask_iou_median`` of masks {stamp: (H, W)} against truth masks {stamp: (H, W)} (nonzero =
     foreground); {} when there is no truth."""
     if not truth:
@@ -85,7 +87,9 @@ def club_metrics(estimates: Mapping[int, Keypoints], truth: Mapping[int, Keypoin
     }
 
 
-def phase_metrics(detected: Mapping[str, int], truth: Mapping[str, int], frame_stamps: Sequence[int]) -> dict[str, float]:
+def phase_metrics(
+    detected: Mapping[str, int], truth: Mapping[str, int], frame_stamps: Sequence[int]
+) -> dict[str, float]:
     """``phase_err_frames_<phase>`` from {phase: image stamp} dicts; stamps are mapped to frame indices
     through ``frame_stamps`` (sorted; nearest frame for a stamp that is not exactly one of them)."""
     st = np.asarray(sorted(frame_stamps), dtype=np.int64)

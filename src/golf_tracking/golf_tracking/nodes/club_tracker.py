@@ -72,37 +72,92 @@ class _Pending:
 class ClubTrackerNode(Node):
     """Thin ROS wrapper around :class:`ClubTracker` and :class:`PhaseDetector`."""
 
-    def __init__(self, *, context: Context | None = None,
-                 parameter_overrides: list[Parameter] | None = None) -> None:
+    def __init__(
+        self, *, context: Context | None = None, parameter_overrides: list[Parameter] | None = None
+    ) -> None:
         super().__init__("club_tracker", context=context, parameter_overrides=parameter_overrides)
         d = declare_param
-        self.offline: bool = d(self, "offline", False, "Reliable QoS on the image topic (lossless offline "
-                               "runs)", read_only=True)
-        lookahead = d(self, "lookahead", 3, "Frames of look-ahead of the club smoother (its latency)",
-                      int_range=(0, 30, 1), read_only=True)
-        self.use_mask: bool = d(self, "use_mask", True, "Join each image with its foreground mask",
-                                read_only=True)
-        self.use_background: bool = d(self, "use_background", True, "Use the background plate for shaft "
-                                      "evidence when it is published", read_only=True)
-        self.mask_wait: int = d(self, "mask_wait_frames", 2, "Newer images after which an image is "
-                                "processed without its mask (live runs; offline runs wait for every "
-                                "mask, up to flush_timeout_s, so results do not depend on timing)",
-                                int_range=(0, 100, 1), read_only=True)
+        self.offline: bool = d(
+            self, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
+        )
+        lookahead = d(
+            self,
+            "lookahead",
+            3,
+            "Frames of look-ahead of the club smoother (its latency)",
+            int_range=(0, 30, 1),
+            read_only=True,
+        )
+        self.use_mask: bool = d(
+            self, "use_mask", True, "Join each image with its foreground mask", read_only=True
+        )
+        self.use_background: bool = d(
+            self,
+            "use_background",
+            True,
+            "Use the background plate for shaft evidence when it is published",
+            read_only=True,
+        )
+        self.mask_wait: int = d(
+            self,
+            "mask_wait_frames",
+            2,
+            "Newer images after which an image is "
+            "processed without its mask (live runs; offline runs wait for every "
+            "mask, up to flush_timeout_s, so results do not depend on timing)",
+            int_range=(0, 100, 1),
+            read_only=True,
+        )
         if self.offline:
             self.mask_wait = 1 << 30
-        self.flush_timeout: float = d(self, "flush_timeout_s", 0.5, "Seconds without a new image after "
-                                      "which every pending image is finalised", float_range=(0.05, 60.0, 0.0))
-        self.fps_param: float = d(self, "fps", 0.0, "Frame rate for phase timing, Hz (0 = from the "
-                                  "image stamps)", float_range=(0.0, 1000.0, 0.0), read_only=True)
-        kt_param = d(self, "key_times", [0.0] * 0, "Normalised model times of address, top, impact, "
-                     "finish for mu_init (empty = the shipped motion model's)",
-                     param_type=ParameterType.PARAMETER_DOUBLE_ARRAY, read_only=True)
-        grip = d(self, "grip_extension", 0.04, "Hands point = visible shaft end + this x shaft length",
-                 float_range=(0.0, 0.5, 0.0), read_only=True)
-        max_gap = d(self, "max_gap", 10, "Frames bridged without a detection before the track is lost",
-                    int_range=(1, 1000, 1), read_only=True)
-        swing_s = d(self, "nominal_swing_s", 2.0, "Nominal address-to-finish duration, s (mu before the "
-                    "next key posture is seen)", float_range=(0.2, 20.0, 0.0), read_only=True)
+        self.flush_timeout: float = d(
+            self,
+            "flush_timeout_s",
+            0.5,
+            "Seconds without a new image after which every pending image is finalised",
+            float_range=(0.05, 60.0, 0.0),
+        )
+        self.fps_param: float = d(
+            self,
+            "fps",
+            0.0,
+            "Frame rate for phase timing, Hz (0 = from the image stamps)",
+            float_range=(0.0, 1000.0, 0.0),
+            read_only=True,
+        )
+        kt_param = d(
+            self,
+            "key_times",
+            [0.0] * 0,
+            "Normalised model times of address, top, impact, "
+            "finish for mu_init (empty = the shipped motion model's)",
+            param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+            read_only=True,
+        )
+        grip = d(
+            self,
+            "grip_extension",
+            0.04,
+            "Hands point = visible shaft end + this x shaft length",
+            float_range=(0.0, 0.5, 0.0),
+            read_only=True,
+        )
+        max_gap = d(
+            self,
+            "max_gap",
+            20,
+            "Frames bridged without a detection before the track is lost",
+            int_range=(1, 1000, 1),
+            read_only=True,
+        )
+        swing_s = d(
+            self,
+            "nominal_swing_s",
+            2.0,
+            "Nominal address-to-finish duration, s (mu before the next key posture is seen)",
+            float_range=(0.2, 20.0, 0.0),
+            read_only=True,
+        )
         if kt_param and len(kt_param) != 4:
             raise ValueError(f"parameter 'key_times' must have 4 values, got {len(kt_param)}")
         key_times = tuple(float(v) for v in kt_param) if kt_param else model_key_times()
@@ -127,14 +182,18 @@ class ClubTrackerNode(Node):
         self.errors = 0
         self.diag = Diagnostics(self)
         image_t, mask_t, bg_t = contract.IMAGE, contract.FOREGROUND_MASK, contract.BACKGROUND
-        self._pub_club = self.create_publisher(msg_class(contract.CLUB.msgtype), contract.CLUB.name,
-                                               qos_for(contract.CLUB))
-        self._pub_phase = self.create_publisher(msg_class(contract.SWING_PHASE.msgtype),
-                                                contract.SWING_PHASE.name, qos_for(contract.SWING_PHASE))
-        self._pub_mu = self.create_publisher(msg_class(contract.MU_INIT.msgtype), contract.MU_INIT.name,
-                                             qos_for(contract.MU_INIT))
-        self.create_subscription(msg_class(image_t.msgtype), image_t.name, self._on_image,
-                                 qos_for(image_t, offline=self.offline))
+        self._pub_club = self.create_publisher(
+            msg_class(contract.CLUB.msgtype), contract.CLUB.name, qos_for(contract.CLUB)
+        )
+        self._pub_phase = self.create_publisher(
+            msg_class(contract.SWING_PHASE.msgtype), contract.SWING_PHASE.name, qos_for(contract.SWING_PHASE)
+        )
+        self._pub_mu = self.create_publisher(
+            msg_class(contract.MU_INIT.msgtype), contract.MU_INIT.name, qos_for(contract.MU_INIT)
+        )
+        self.create_subscription(
+            msg_class(image_t.msgtype), image_t.name, self._on_image, qos_for(image_t, offline=self.offline)
+        )
         if self.use_mask:
             self.create_subscription(msg_class(mask_t.msgtype), mask_t.name, self._on_mask, qos_for(mask_t))
         if self.use_background:
@@ -215,8 +274,10 @@ class ClubTrackerNode(Node):
         mask = p.mask
         if p.frame is not None and mask is not None and mask.shape != p.frame.shape[:2]:
             if mask.size:  # zero-size = a mask we rejected, already reported
-                p.error = f"mask size {mask.shape[1]}x{mask.shape[0]} differs from the image " \
-                          f"{p.frame.shape[1]}x{p.frame.shape[0]} (stamp {p.stamp})"
+                p.error = (
+                    f"mask size {mask.shape[1]}x{mask.shape[0]} differs from the image "
+                    f"{p.frame.shape[1]}x{p.frame.shape[0]} (stamp {p.stamp})"
+                )
             mask = None
         bg = self._background
         if bg is not None and p.frame is not None and bg.shape != p.frame.shape:
@@ -244,7 +305,7 @@ class ClubTrackerNode(Node):
         if self.fps_param > 0:
             return self.fps_param
         if len(self._stamps) >= 2:
-            dt = np.diff(np.asarray(self._stamps[-min(len(self._stamps), 30):], dtype=np.float64))
+            dt = np.diff(np.asarray(self._stamps[-min(len(self._stamps), 30) :], dtype=np.float64))
             dt = dt[dt > 0]
             if dt.size:
                 return float(1e9 / np.median(dt))
@@ -262,14 +323,18 @@ class ClubTrackerNode(Node):
                 uv = np.stack([est.hands, est.head])
                 conf = np.full(2, est.confidence)
                 self.detected += int(est.detected)
-            self._pub_club.publish(keypoints_to_msg(Keypoints(est.stamp_ns, frame_id, contract.CLUB_KEYPOINTS, uv, conf)))
+            self._pub_club.publish(
+                keypoints_to_msg(Keypoints(est.stamp_ns, frame_id, contract.CLUB_KEYPOINTS, uv, conf))
+            )
             self.published += 1
             if self.phases is None:
                 self.phases = PhaseDetector(self._fps(), self._height, self.phase_config)
             hands = uv[0] if not bad else np.full(2, np.nan)
             self._publish_phases(self.phases.update(est.index, est.stamp_ns, hands))
             mu = self.phases.mu_for(est.index)
-            self._pub_mu.publish(scalars_to_msg(NamedScalars(est.stamp_ns, frame_id, ("mu",), np.array([mu]))))
+            self._pub_mu.publish(
+                scalars_to_msg(NamedScalars(est.stamp_ns, frame_id, ("mu",), np.array([mu])))
+            )
         if estimates:
             self.diag.set("detection_rate", self.detected / max(self.published, 1))
             self.diag.set("published", self.published)

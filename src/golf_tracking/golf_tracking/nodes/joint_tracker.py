@@ -324,14 +324,15 @@ class JointTrackerNode(Node):
         except (ValueError, FileNotFoundError) as exc:
             self.get_logger().warning(f"automatic initialisation at {stamp} failed: {exc}")
             fit = None
-        if fit is None or fit.iou < self.cfg.init_min_iou:
-            if fit is not None:
-                self.get_logger().warning(f"address fit at {stamp} too poor (IoU {fit.iou:.2f})")
-            self._publish_empty(stamp, self._pending.pop(stamp)[1])
-            return
+        # Frames up to this one are settled either way: empty messages, in stamp order.
         for old in sorted(s for s in self._pending if s < stamp):
             self._publish_empty(old, self._pending.pop(old)[1])
         self._pending.pop(stamp)
+        if fit is None or fit.iou < self.cfg.init_min_iou:
+            if fit is not None:
+                self.get_logger().warning(f"address fit at {stamp} too poor (IoU {fit.iou:.2f})")
+            self._publish_empty(stamp, frame_id)
+            return
         self._initialize(image, fit.uv, stamp, frame_id, f"address fit (azimuth {fit.azimuth_deg:g} deg)",
                          fit.iou)
         self.diag.set("init_iou", fit.iou)
@@ -350,6 +351,7 @@ class JointTrackerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     return run_node(JointTrackerNode, args)
+
 
 if __name__ == "__main__":
     raise SystemExit(main())
