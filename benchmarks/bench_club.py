@@ -47,17 +47,19 @@ def run_case(mocap: Path, view: str, fps: float, width: int, height: int, seed: 
     phases = PhaseDetector(fps, height)
     truth_club: dict[int, np.ndarray] = {}
     ious: list[float] = []
-    t_mask = t_club = 0.0
+    t_mask = t_club = c_club = 0.0
     estimates = []
     events = []
     for fr in syn.frames():
         t0 = time.perf_counter()
         mask = fg.apply(fr.image)
         t1 = time.perf_counter()
+        c1 = time.process_time()
         out = tracker.push(fr.index, fr.stamp_ns, fr.image, mask, bg)
         for e in out:
             events += phases.update(e.index, e.stamp_ns, e.hands)
         t2 = time.perf_counter()
+        c_club += time.process_time() - c1
         t_mask += t1 - t0
         t_club += t2 - t1
         ious.append(mask_iou(mask, fr.mask))
@@ -89,6 +91,7 @@ def run_case(mocap: Path, view: str, fps: float, width: int, height: int, seed: 
         "hands_err_px_median": float(np.median(hand)) if hand else float("nan"),
         "club_coverage": len(ang) / n,
         "club_ms": 1e3 * t_club / n,
+        "club_cpu_ms": 1e3 * c_club / n,
     }
     for ph in PHASES:
         true = syn.phase_frames.get(ph)
@@ -121,7 +124,8 @@ def main() -> None:
                         f"{sw} {view:13s} {fps:3.0f}fps  IoU {r['mask_iou_median']:.3f} "
                         f"({r['mask_ms']:.1f} ms)  angle {r['club_angle_err_deg_median']:.2f} deg "
                         f"(p90 {r['club_angle_err_deg_p90']:.1f})  hands {r['hands_err_px_median']:.1f} px  "
-                        f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms",
+                        f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms "
+                    f"(CPU {r['club_cpu_ms']:.1f})",
                         flush=True,
                     )
     keys = [
@@ -131,6 +135,7 @@ def main() -> None:
         "hands_err_px_median",
         "club_coverage",
         "club_ms",
+        "club_cpu_ms",
     ] + [f"phase_err_frames_{p}" for p in PHASES]
     summary = {k: float(np.nanmedian([r[k] for r in rows])) for k in keys}
     for p in PHASES:

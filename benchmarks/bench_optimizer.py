@@ -16,8 +16,12 @@ median 2-D reprojection error of all joints, the wrists' root-relative depth err
 backswing, and CPU ms per frame (fit only). Ablation (the paper's Fig. 6): joints only / + correspondences
 / + silhouette (= the default, all terms).
 
+With ``--replay RUN_DIR TRUTH_BAG`` (repeatable) the fit runs instead on what a ``golf-swing track`` run
+recorded from the suite's own trackers (mask, joints_2d, club, mu_init) with the bag's images, against
+the bag's ground truth (the bag's camera_info is the camera the tracker is told).
+
 Usage: python benchmarks/bench_optimizer.py [--views face-on down-the-line] [--swings 64_04 ...]
-       [--ablation] [--fps 30] [--max-frames N] [--verbose]
+       [--ablation] [--fps 30] [--max-frames N] [--verbose] [--replay RUN_DIR TRUTH_BAG ...]
 """
 
 from __future__ import annotations
@@ -190,6 +194,57 @@ def _mean(values: list[float]) -> float:
     return float(v[np.isfinite(v)].mean()) if np.isfinite(v).any() else float("nan")
 
 
+def replay_case(run_dir: str, truth_bag: str) -> Case:
+    """A Case from a ``golf-swing track`` run: the inputs the motion_optimizer node received (recorded
+    mask, joints_2d, club, mu_init of the suite's own trackers) and the bag's images and ground truth."""
+    from golf_msgs_py import contract
+    from golf_tracking.core.camera import PinholeCamera
+    from golf_tracking.core.motion_fit import default_poser
+    from golf_tracking.evaluation.data import RunData, TruthData
+
+    run, truth = RunData(run_dir), TruthData(truth_bag)
+    k = truth.intrinsics()
+    if k is None:
+        raise SystemExit(f"{truth_bag} has no camera_info")
+    cam = PinholeCamera(k.fx, k.fy, k.cx, k.cy, k.width, k.height)
+    poser = default_poser()
+    table = default_table(poser)
+    images = truth.topic(contract.IMAGE.name)
+    masks = run.topic(contract.FOREGROUND_MASK.name)
+    joints = run.topic(contract.JOINTS_2D_TOPIC.name)
+    club = run.topic(contract.CLUB.name)
+    mu = run.topic(contract.MU_INIT.name)
+    gt = truth.topic(contract.GT_JOINTS_3D.name)
+    gt2 = truth.topic(contract.GT_JOINTS_2D.name)
+    inputs, true3, true2 = [], [], []
+    for s in sorted(images):
+        uv = np.full((len(table.names), 2), np.nan)
+        conf = np.zeros(len(table.names))
+        for src in (joints.get(s), club.get(s)):
+            for a, name in enumerate(src.names if src is not None else ()):
+                if name in table.names:
+                    uv[table.names.index(name)], conf[table.names.index(name)] = src.uv[a], src.confidence[a]
+        cp = np.stack([club[s].get("hands")[0], club[s].get("club_head")[0]]) if s in club else None
+        m = masks.get(s)
+        mi = mu[s].as_dict().get("mu", float("nan")) if s in mu else float("nan")
+        inputs.append(FrameInput(s, images[s], None if m is None else m > 127, uv, conf, cp, mi))
+        true3.append(gt[s].positions)
+        g2 = np.full((len(gt[s].positions), 2), np.nan)
+        for a, name in enumerate(gt2[s].names):
+            if name in JOINT_INDEX and gt2[s].confidence[a] > 0:
+                g2[JOINT_INDEX[name]] = gt2[s].uv[a]
+        true2.append(g2)
+    top_stamp = truth.phases().get("top")
+    stamps = sorted(images)
+    top = stamps.index(top_stamp) if top_stamp in stamps else None
+    true_cam = cam
+    if truth.has("/ground_truth/camera_info"):
+        kt = next(iter(truth.topic("/ground_truth/camera_info").values()))
+        true_cam = PinholeCamera(kt.fx, kt.fy, kt.cx, kt.cy, kt.width, kt.height)
+    return Case(Path(run_dir).name, "recorded", cam, true_cam, inputs, np.array(true3), np.array(true2), top,
+                poser)
+
+
 def configs(ablation: bool, base: FitConfig) -> dict[str, FitConfig]:
     if not ablation:
         return {"all terms": base}
@@ -218,6 +273,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--verbose", action="store_true", help="print per-frame errors")
     ap.add_argument("--max-nfev", type=int, default=0, help="override the solver's max_nfev")
+    ap.add_argument("--replay", nargs=2, action="append", metavar=("RUN_DIR", "TRUTH_BAG"), default=[],
+                    help="instead of rendering: refit a golf-swing track run's recorded tracker outputs")
     args = ap.parse_args(argv)
     base = FitConfig()
     if args.max_nfev:
@@ -230,7 +287,18 @@ def main(argv: list[str] | None = None) -> int:
         f"{args.focal_error:+.0%}, ground-truth inputs + {args.noise_px:g} px noise, {args.fps:g} fps",
         flush=True,
     )
-    for key in args.swings:
+    if args.replay:
+        for run_dir, truth_bag in args.replay:
+            case = replay_case(run_dir, truth_bag)
+            for name, cfg in cfgs.items():
+                r = run_case(case, cfg)
+                r["group"] = "suite's trackers (recorded)"
+                rows[name].append(r)
+                print(f"{case.name:16s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  "
+                      f"PA {r['pa_mpjpe_mm']:5.1f} mm  "
+                      f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
+                      f"scale {r['scale']:.3f}  {r['ms_per_frame']:5.1f} ms/frame", flush=True)
+    for key in [] if args.replay else args.swings:
         print(f"{key:12s} model floor (best PCA fit, model skeleton, true mu): MPJPE "
               f"{oracle_mpjpe_mm(key, args.loo):.1f} mm", flush=True)
         for view in args.views:

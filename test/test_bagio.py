@@ -47,6 +47,7 @@ def test_metadata_for_ros2_bag_info(tmp_path: Path) -> None:
     meta = yaml.safe_load((make_bag(tmp_path / "b", n=3) / "metadata.yaml").read_text())
     info = meta["rosbag2_bagfile_information"]
     assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    assert info["custom_data"] == {}
     assert info["message_count"] == 5 and info["relative_file_paths"] == ["b.mcap"]
     topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
     img = topics[contract.IMAGE.name]
@@ -56,6 +57,9 @@ def test_metadata_for_ros2_bag_info(tmp_path: Path) -> None:
     latched = topics[contract.CAMERA_INFO.name]["topic_metadata"]["offered_qos_profiles"][0]
     assert (latched["reliability"], latched["durability"]) == ("reliable", "transient_local")
     assert img["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
+    text = (tmp_path / "b" / "metadata.yaml").read_text()
+    assert all(line.strip() != "" for line in text.splitlines())
+    assert any(line.strip().startswith("type_description_hash: RIHS01_") for line in text.splitlines())
 
 
 def test_missing_bag(tmp_path: Path) -> None:

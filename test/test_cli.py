@@ -39,9 +39,12 @@ def _video(path: Path, n: int = 12, w: int = 80, h: int = 60, fps: float = 25.0)
 
 
 def test_parser_lists_existing_commands() -> None:
+    from golf_tracking.cli import _load
+
     _, modules = build_parser()
     assert {"ingest", "track", "eval"} <= set(modules) <= set(COMMANDS)
     assert main([]) == 2
+    assert _load("no_such_command") is None  # a command not written yet is left out
 
 
 def test_ingest_video(tmp_path: Path) -> None:

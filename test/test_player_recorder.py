@@ -120,6 +120,34 @@ def test_rate_topics_offset_clock(tmp_path: Path) -> None:
         rclpy.try_shutdown(context=ctx)
 
 
+def test_loop_replays_until_stopped(tmp_path: Path) -> None:
+    src = make_bag(tmp_path / "in", n=4)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=11)
+    try:
+        player = BagPlayerNode(context=ctx, parameter_overrides=_params(
+            bag=str(src), rate=0.0, loop=True, topics=[contract.IMAGE.name]))
+        seen: list[int] = []
+        orig = player._publish
+
+        def spy(topic: str, stamp: int, data: bytes) -> None:
+            seen.append(stamp)
+            orig(topic, stamp, data)
+
+        player._publish = spy  # type: ignore[method-assign]
+        ex = make_executor(ctx)
+        ex.add_node(player)
+        end = time.monotonic() + 10
+        while len(seen) < 10 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        ex.shutdown()
+        assert not player.done.done()  # a looping player never finishes by itself
+        assert seen[:10] == [image_stamp(i % 4) for i in range(10)]
+        player.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def test_pacing_bounds_the_lead(tmp_path: Path) -> None:
     """A slow node on the same executor: the player never runs more than max_lead images ahead."""
     sys.path.insert(0, str(HERE))

@@ -15,6 +15,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any, Literal
 
+import yaml
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.interfaces import Connection
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
@@ -67,6 +68,18 @@ def _storage_of(path: Path) -> str:
     return {".mcap": "mcap", ".db3": "sqlite3"}.get(suffix, "unknown")
 
 
+def _unfold_metadata(path: Path) -> None:
+    """Rewrite metadata.yaml in the plainest form for rosbag2's yaml-cpp reader: no line folding
+    (rosbags wraps the long RIHS01 type hash over two lines) and ``custom_data`` as a map."""
+    data = yaml.safe_load(path.read_text())
+    info = data.get("rosbag2_bagfile_information", {})
+    if info.get("custom_data") is None:
+        info["custom_data"] = {}  # rosbag2 converts this node to a map: an empty map, not null
+    tmp = path.with_suffix(".yaml.tmp")
+    tmp.write_text(yaml.safe_dump(data, default_flow_style=False, sort_keys=False, width=1 << 30))
+    tmp.replace(path)
+
+
 class BagWriter:
     """Write a new rosbag2 bag. Use as a context manager; closing writes metadata.yaml.
 
@@ -107,6 +120,7 @@ class BagWriter:
         if self._open:
             self._open = False
             self._writer.close()
+            _unfold_metadata(self.path / "metadata.yaml")
 
     def _connection(self, topic: str, msgtype: str) -> Connection:
         conn = self._connections.get(topic)

@@ -182,7 +182,7 @@ def test_one_joint_state_per_image_and_accurate_joints(video: tuple[Synthesizer,
         assert len(h.got["markers"]) == len(frames) and len(h.got["markers"][0].markers) > 20
         assert h.node.sync.stats.released_incomplete == 1
 
-    _run(61, {"sync_wait_s": 0.3, "wait_for": ["mask", "joints_2d", "club"]}, body)
+    _run(61, {"sync_wait_s": 0.3, "offline_wait_s": 0.3, "wait_for": ["mask", "joints_2d", "club"]}, body)
 
 
 def test_image_without_camera_info_gives_nan_joint_state(video: tuple[Synthesizer, list]) -> None:
@@ -195,7 +195,7 @@ def test_image_without_camera_info_gives_nan_joint_state(video: tuple[Synthesize
         assert h.got["js"][0].stamp_ns == f.stamp_ns and np.isnan(h.got["js"][0].positions).all()
         assert h.node.failures == 1
 
-    _run(62, {"wait_for": ["club"], "sync_wait_s": 0.2}, body)
+    _run(62, {"wait_for": ["club"], "sync_wait_s": 0.2, "offline_wait_s": 0.2}, body)
 
 
 def test_bad_parameters_are_named() -> None:

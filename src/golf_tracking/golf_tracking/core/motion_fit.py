@@ -203,7 +203,7 @@ class FitConfig:
     refine_focal: bool = False
     refine_windows: int = 12
     scale_guess: float = 1.0
-    init_yaws: int = 8
+    init_yaws: int = 4
     default_mu: float = 0.0
     mu_init_gate: float = 0.1
     retry_cost_ratio: float = 2.0

@@ -114,11 +114,12 @@ class ObjectiveWeights:
     silhouette_sigma_m: float = 0.03
     silhouette_robust: float = 1.0
     joints_robust: float = 4.0
+    correspondences_robust: float = 2.0
     outside: float = 1.0
     outside_sigma_px: float = 6.0
     joints: float = 1.0
     correspondences: float = 1.0
-    correspondence_sigma_px: float = 3.0
+    correspondence_sigma_px: float = 4.0
     alpha_prev_sigma: float = 0.5
     alpha_zero_sigma: float = 3.0
     mu_accel_sigma: float = 0.01
@@ -525,6 +526,10 @@ class WindowObjective:
                 + np.matmul(rot[:, ti, pi], (rad[:, ti, pi] * self._c_local)[..., None])[..., 0]
             )
             res = (self.project(pts, focal) - self._c_target) * self._c_scale[..., None]
+            c = self.w.correspondences_robust
+            if c > 0:  # a wrong match (occlusion, a neighbouring limb) must not drag the fit
+                n = np.sqrt((res * res).sum(axis=-1, keepdims=True))
+                res = res * np.where(n > 1e-9, c * np.arctan(n / c) / np.maximum(n, 1e-9), 1.0)
             parts.append(res.reshape(bsz, -1))
         return np.concatenate(parts, axis=1) if parts else np.zeros((bsz, 0))
 

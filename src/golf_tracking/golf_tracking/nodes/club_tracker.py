@@ -137,7 +137,7 @@ class ClubTrackerNode(Node):
         grip = d(
             self,
             "grip_extension",
-            0.04,
+            ClubConfig().grip_extension,
             "Hands point = visible shaft end + this x shaft length",
             float_range=(0.0, 0.5, 0.0),
             read_only=True,
@@ -145,7 +145,7 @@ class ClubTrackerNode(Node):
         max_gap = d(
             self,
             "max_gap",
-            20,
+            ClubConfig().max_gap,
             "Frames bridged without a detection before the track is lost",
             int_range=(1, 1000, 1),
             read_only=True,

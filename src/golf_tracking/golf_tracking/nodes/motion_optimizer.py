@@ -81,8 +81,10 @@ class MotionOptimizerNode(Node):
         self.fitter: MotionFitter | None = None
         self.camera: PinholeCamera | None = None
         wait_for = tuple(p["wait_for"])
+        # Offline (bag) runs are lossless: every input comes, however loaded the machine, so wait long.
+        wait_s = max(p["sync_wait_s"], p["offline_wait_s"]) if self.offline else p["sync_wait_s"]
         self.sync = StampSync(
-            SyncConfig("image", wait_for, wait_ns=int(p["sync_wait_s"] * 1e9), max_pending=p["max_pending"])
+            SyncConfig("image", wait_for, wait_ns=int(wait_s * 1e9), max_pending=p["max_pending"])
         )
         self._mu_cache: dict[int, float] = {}
         self.diag = Diagnostics(self, period_s=0.5)
@@ -128,7 +130,7 @@ class MotionOptimizerNode(Node):
         corr = d(
             self,
             "correspondence_points",
-            40,
+            24,
             "Most point correspondences per frame pair (0 = off)",
             int_range=(0, 500, 1),
         )
@@ -144,13 +146,14 @@ class MotionOptimizerNode(Node):
             "Body size relative to the model skeleton (1.70 m)",
             float_range=(0.5, 2.0, 0.0),
         )
-        init_yaws = d(self, "init_yaws", 8, "Root orientations tried at initialisation", int_range=(1, 72, 1))
+        init_yaws = d(self, "init_yaws", 4, "Orientations about the vertical tried at initialisation "
+                      "(4 = face-on, down-the-line and their opposites)", int_range=(1, 72, 1))
         root = d(
             self,
             "root_override",
             [0.0] * 0,
-            "Initial root pose [x, y, z (m), rx, ry, rz (rad)] in "
-            "camera_optical instead of the silhouette guess; empty = automatic",
+            "Initial pose of the model's golfer frame in camera_optical [x, y, z (m), rx, ry, rz (rad, "
+            "rotation vector)] instead of the silhouette guess; empty = automatic",
             param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
         )
         default_mu = d(
@@ -160,12 +163,12 @@ class MotionOptimizerNode(Node):
             "Normalised time of the first frame when no mu_init arrived",
             float_range=(0.0, 1.0, 0.0),
         )
-        max_nfev = d(
+        max_jac = d(
             self,
-            "max_nfev",
-            2,
-            "Residual evaluations (trust-region iterations) per window",
-            int_range=(1, 1000, 1),
+            "max_jacobians",
+            1,
+            "Jacobians (Levenberg-Marquardt steps) per window in steady state",
+            int_range=(1, 100, 1),
         )
         w = {
             name: d(
@@ -187,6 +190,13 @@ class MotionOptimizerNode(Node):
         sync_wait = d(
             self, "sync_wait_s", 2.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0)
         )
+        offline_wait = d(
+            self,
+            "offline_wait_s",
+            30.0,
+            "Longest wait for a frame's inputs when offline, s",
+            float_range=(0.0, 600.0, 0.0),
+        )
         max_pending = d(self, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
         bad = [k for k in wait_for if k not in INPUT_KEYS]
         if bad:
@@ -204,7 +214,7 @@ class MotionOptimizerNode(Node):
             default_mu=default_mu,
             root_override=tuple(float(v) for v in root) if root else None,
             weights=ObjectiveWeights(**w),
-            solver=SolverConfig(max_nfev=max_nfev),
+            solver=SolverConfig(max_njev=max_jac),
         )
         fit = fit.with_matching(corr)
         return {
@@ -212,6 +222,7 @@ class MotionOptimizerNode(Node):
             "fit": fit,
             "wait_for": wait_for,
             "sync_wait_s": sync_wait,
+            "offline_wait_s": offline_wait,
             "max_pending": max_pending,
         }
 
