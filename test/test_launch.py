@@ -34,3 +34,10 @@ def test_graph_nodes_are_in_launch() -> None:
     for row in GRAPH_NODES:
         exe = row.module.rsplit(".", 1)[-1]
         assert table.get(exe) == row.per_frame_topic, f"{exe} missing or different in the launch file"
+
+
+def test_launch_max_lead_covers_node_delays() -> None:
+    tree = ast.parse(LAUNCH.read_text())
+    lead = next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
+                and getattr(n.targets[0], "id", "") == "MAX_LEAD")
+    assert lead >= max([3] + [row.delay_frames + 2 for row in GRAPH_NODES])

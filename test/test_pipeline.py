@@ -161,6 +161,10 @@ def test_lost_frames_are_reported_and_partial_result_kept(tmp_path: Path,
     with pytest.raises(PipelineError, match=r"expected 8 .* got \{'/golf/foreground_mask': 6\}") as e:
         run_graph(src, tmp_path / "o1", nodes=lossy, progress=False, idle_timeout_s=1.0)
     assert e.value.result_bag is not None
+    via_params = [GraphNode("fake_nodes", "FakeMaskNode", contract.FOREGROUND_MASK.name,
+                            params=(("drop_every", 4),))]  # the row's params reach the node
+    with pytest.raises(PipelineError, match=r"got \{'/golf/foreground_mask': 6\}"):
+        run_graph(src, tmp_path / "o3", nodes=via_params, progress=False, idle_timeout_s=1.0)
     with BagReader(e.value.result_bag) as r:  # the 6 frames computed are kept
         assert r.topics()[contract.FOREGROUND_MASK.name][1] == 6
     monkeypatch.setattr("golf_tracking.pipeline.GRAPH_NODES", lossy)

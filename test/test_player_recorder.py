@@ -96,7 +96,8 @@ def test_rate_topics_offset_clock(tmp_path: Path) -> None:
     try:
         rec = BagRecorderNode(context=ctx, parameter_overrides=_params(
             output=str(tmp_path / "out"), offline=True,
-            topics=[contract.IMAGE.name, contract.CAMERA_INFO.name, contract.BACKGROUND.name]))
+            topics=[contract.IMAGE.name, contract.CAMERA_INFO.name, contract.BACKGROUND.name],
+            expect_topics=[contract.IMAGE.name], expect_count=9))
         player = BagPlayerNode(context=ctx, parameter_overrides=_params(
             bag=str(src), rate=1.0, offline=True, wait_subscribers=1,
             topics=[contract.IMAGE.name], start_offset=0.1, publish_clock=True))

@@ -91,6 +91,11 @@ JOINTS_2D_TOPIC = Topic(
     "Keypoints table for head, knees, ankles from the appearance tracker; confidence from the stable "
     "component's ownership; a lost joint has NaN u/v and confidence 0.",
 )
+JOINTS_2D_INIT = Topic(
+    "/golf/joints_2d_init", "sensor_msgs/msg/JointState", QosProfile.RESULT, CAMERA_FRAME,
+    "Keypoints table: initial image positions of the 2-D tracked joints (the 'mouse clicks'), px; "
+    "joint_tracker (re)initialises its tracks on the next image. Optional input.",
+)
 JOINT_STATES = Topic(
     "/golf/joint_states", "sensor_msgs/msg/JointState", QosProfile.RESULT, GOLFER_FRAME,
     "Fitted skeleton joint angles, radians, names as in the URDF (urdf/golfer.urdf).",
@@ -169,7 +174,8 @@ GT_PHASES = Topic(
 
 ALL_TOPICS: tuple[Topic, ...] = (
     IMAGE, CAMERA_INFO, BACKGROUND, FOREGROUND_MASK, CLUB, SWING_PHASE, MU_INIT, JOINTS_2D_TOPIC,
-    JOINT_STATES, ROOT_POSE, JOINTS_3D, MARKERS, MODEL_STATE, RESIDUALS, METRICS, DIAGNOSTICS, CLOCK,
+    JOINTS_2D_INIT, JOINT_STATES, ROOT_POSE, JOINTS_3D, MARKERS, MODEL_STATE, RESIDUALS, METRICS,
+    DIAGNOSTICS, CLOCK,
     GT_JOINTS_3D, GT_JOINT_STATES, GT_ROOT_POSE, GT_JOINTS_2D, GT_CLUB, GT_MASK, GT_PHASES,
 )
 BY_NAME: dict[str, Topic] = {t.name: t for t in ALL_TOPICS}

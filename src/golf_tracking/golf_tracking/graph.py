@@ -9,6 +9,7 @@ data-flow order; each engineer adds the row of their node when it works.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -19,6 +20,9 @@ class GraphNode:
     # Frames the node may hold back before publishing for an image (a sliding window); the player's
     # max_lead is set above the largest delay so pacing never waits on a message not yet due.
     delay_frames: int = 0
+    # Extra parameter overrides for this node in `golf-swing track` runs (offline:=true is always set),
+    # as (name, value) pairs, e.g. (("flush_timeout_s", 5.0),).
+    params: tuple[tuple[str, Any], ...] = ()
 
 
 GRAPH_NODES: list[GraphNode] = [

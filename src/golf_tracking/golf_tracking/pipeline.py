@@ -112,6 +112,10 @@ def _recorder_params(result: Path, topics: list[str], expect: list[str], frames:
             "progress": progress}
 
 
+def _node_params(row: GraphNode) -> dict[str, Any]:
+    return {"offline": True, **dict(row.params)}
+
+
 def _overrides(params: dict[str, Any]) -> list[Parameter]:
     # Empty lists are left out: they equal the defaults, and rclpy cannot type an empty list.
     return [Parameter(k, value=v) for k, v in params.items() if not (isinstance(v, list) and not v)]
@@ -195,7 +199,7 @@ def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dic
         built.append(rec)
         for row in nodes:
             cls = getattr(importlib.import_module(row.module), row.cls)
-            built.append(cls(context=ctx, parameter_overrides=[Parameter("offline", value=True)]))
+            built.append(cls(context=ctx, parameter_overrides=_overrides(_node_params(row))))
         player = BagPlayerNode(context=ctx, parameter_overrides=_overrides(player_p))
         built.append(player)
         ex = make_executor(ctx, executor)
@@ -258,7 +262,7 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
     try:
         rec = start("bag_recorder", "golf_tracking.nodes.bag_recorder", rec_p)
         for row in nodes:
-            start(row.cls, row.module, {"offline": True})
+            start(row.cls, row.module, _node_params(row))
         player = start("bag_player", "golf_tracking.nodes.bag_player", player_p)
         deadline = time.monotonic() + timeout_s
         while rec.poll() is None and time.monotonic() < deadline:

@@ -21,6 +21,9 @@ GRAPH = [
     ("joint_tracker", "/golf/joints_2d"),
     ("motion_optimizer", "/golf/joint_states"),
 ]
+# Images the player may run ahead of the slowest node: above every node's delay_frames + 1, as
+# golf_tracking.pipeline chooses it (checked by test/test_launch.py).
+MAX_LEAD = 5
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -42,7 +45,8 @@ def generate_launch_description() -> LaunchDescription:
         package="golf_tracking", executable="bag_player", name="bag_player", output="screen",
         condition=IfCondition(PythonExpression(["'", bag, "' != ''"])),
         parameters=[{"bag": bag, "rate": LaunchConfiguration("rate"), "offline": True,
-                     "pace_topics": [t for _, t in GRAPH], "wait_subscribers": 1}],
+                     "pace_topics": [t for _, t in GRAPH], "max_lead": MAX_LEAD,
+                     "wait_subscribers": 1, "wait_timeout": 120.0}],
     )
     recorder = Node(
         package="golf_tracking", executable="bag_recorder", name="bag_recorder", output="screen",

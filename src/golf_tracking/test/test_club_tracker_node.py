@@ -181,3 +181,20 @@ def test_parameter_validation() -> None:
             ClubTrackerNode(context=ctx, parameter_overrides=[Parameter("lookahead", value=-2)])
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_missing_masks_and_plate_do_not_stall_an_offline_run(
+    swing: tuple[np.ndarray, list, list[np.ndarray], dict[str, int]],
+) -> None:
+    _, frames, _, _ = swing
+
+    def body(h: _Harness, node: ClubTrackerNode) -> None:
+        t0 = time.monotonic()
+        for fr in frames[:12]:  # images only: no foreground node, no plate in this "bag"
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin_until(lambda: len(h.club) == 12 == len(h.mu))
+        assert [c.stamp_ns for c in h.club] == [fr.stamp_ns for fr in frames[:12]]
+        assert time.monotonic() - t0 < 10.0  # one flush timeout, then no more waiting
+        assert node.mask_wait == 2
+
+    _with_node([Parameter("offline", value=True)], body)

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -56,8 +56,6 @@ class ClubConfig:
     single_min_px: float = 30.0  # an unpaired segment this long is a (weaker) hypothesis; 0 = off
     merge_angle_deg: float = 3.0
     merge_gap_px: float = 30.0  # largest gap along the line between merged pieces
-    merge_fragments: bool = False  # short unpaired edges may extend a hypothesis (joins limbs: off)
-    merge_refit: bool = False  # refit a merged hypothesis' line through all its pieces
     merge_offset_px: float = 3.0
     max_candidates: int = 12  # per frame, best-scored kept
     lookahead: int = 3  # frames; latency of the final estimate
@@ -151,13 +149,6 @@ def _scale(height: int) -> float:
 
 def _lsd(scale: float = 0.6) -> cv2.LineSegmentDetector:
     return cv2.createLineSegmentDetector(cv2.LSD_REFINE_STD, scale)
-
-
-def lsd_scale_for(cfg: ClubConfig, height: int) -> float:
-    """LSD's internal scale for an image ``height`` px high. Fixed: at 0.6 a 1-3 px shaft comes out as
-    one long segment, which pairs or stands alone as a single; at full scale its edges fragment."""
-    del height
-    return float(cfg.lsd_scale)
 
 
 def _kernel(cfg: ClubConfig, s: float) -> NDArray[np.uint8]:
@@ -267,7 +258,7 @@ def detect_shaft_candidates(
     ev = shaft_evidence(frame, mask, background, cfg)
     h = ev.shape[0]
     s = _scale(h)
-    det = lsd if lsd is not None else _lsd(lsd_scale_for(cfg, h))
+    det = lsd if lsd is not None else _lsd(cfg.lsd_scale)
     lines = det.detect(ev)[0]
     if lines is None or len(lines) == 0:
         return Candidates.empty()
@@ -327,44 +318,28 @@ def _pair_segments(
         return Candidates.empty()
     segs = np.asarray(out_seg)
     scores = np.asarray(out_score)
-    # Shorter unpaired edges only extend hypotheses they are collinear with (a shaft over a textured
-    # background breaks into fragments); they never stand alone.
-    frag = ~paired & (length < cfg.single_min_px * s) & (length >= 0.5 * cfg.single_min_px * s)
-    if not cfg.merge_fragments:
-        frag[:] = False
-    segs, scores = _merge_collinear(segs, scores, cfg, s, seg[frag], 0.5 * length[frag])
+    segs, scores = _merge_collinear(segs, scores, cfg, s)
     order = np.argsort(-scores)[: cfg.max_candidates]
     return Candidates(segs[order], scores[order])
 
 
 def _merge_collinear(
-    segs: FloatArray,
-    scores: FloatArray,
-    cfg: ClubConfig,
-    s: float,
-    extra: FloatArray | None = None,
-    extra_scores: FloatArray | None = None,
+    segs: FloatArray, scores: FloatArray, cfg: ClubConfig, s: float
 ) -> tuple[FloatArray, FloatArray]:
-    """Greedy merge (best score first) of hypotheses on one line: pieces of a partly occluded shaft.
-    ``extra`` segments may be merged into a hypothesis but are not hypotheses themselves."""
+    """Greedy merge (best score first) of hypotheses on one line: pieces of a partly occluded shaft."""
     order = np.argsort(-scores)
-    n_main = len(segs)
     segs, scores = segs[order], scores[order]
-    if extra is not None and extra_scores is not None and len(extra):
-        segs = np.concatenate([segs, extra])
-        scores = np.concatenate([scores, extra_scores])
     used = np.zeros(len(segs), dtype=bool)
     out_s: list[FloatArray] = []
     out_c: list[float] = []
     cos_tol = math.cos(math.radians(cfg.merge_angle_deg))
-    for i in range(n_main):
+    for i in range(len(segs)):
         if used[i]:
             continue
         a, b = segs[i, :2], segs[i, 2:]
         u = (b - a) / max(float(np.hypot(*(b - a))), 1e-9)
         nrm = np.array([-u[1], u[0]])
         ts = [0.0, float((b - a) @ u)]
-        pts = [a, b]
         score = scores[i]
         for j in range(i + 1, len(segs)):
             if used[j]:
@@ -382,19 +357,8 @@ def _merge_collinear(
                 continue
             used[j] = True
             ts += [tp, tq]
-            pts += [p, q]
             score += scores[j]
-        if len(pts) > 2 and cfg.merge_refit:
-            # refit the merged line through all its pieces' ends (total least squares)
-            arr = np.asarray(pts)
-            c = arr.mean(axis=0)
-            w_dir = np.linalg.svd(arr - c, full_matrices=False)[2][0]
-            if float(w_dir @ u) < 0:
-                w_dir = -w_dir
-            t_all = (arr - c) @ w_dir
-            out_s.append(np.concatenate([c + t_all.min() * w_dir, c + t_all.max() * w_dir]))
-        else:
-            out_s.append(np.concatenate([a + min(ts) * u, a + max(ts) * u]))
+        out_s.append(np.concatenate([a + min(ts) * u, a + max(ts) * u]))
         out_c.append(float(score))
     return np.asarray(out_s), np.asarray(out_c)
 
@@ -469,7 +433,6 @@ class ClubTracker:
     def __init__(self, config: ClubConfig | None = None):
         self.config = config or ClubConfig()
         self._lsd = _lsd(self.config.lsd_scale)
-        self._lsd_height = 0
         self._pending: deque[_Frame] = deque()
         self._state: _State | None = None
         self._last_det: _Det | None = None
@@ -493,9 +456,6 @@ class ClubTracker:
         became final, in frame order (one per call once the look-ahead is full)."""
         if frame is not None:
             self._scale = _scale(frame.shape[0])
-            if self._lsd_height != frame.shape[0]:
-                self._lsd = _lsd(lsd_scale_for(self.config, frame.shape[0]))
-                self._lsd_height = frame.shape[0]
             cands = detect_shaft_candidates(frame, mask, self.config, self._lsd, background)
         else:
             cands = Candidates.empty()
@@ -920,19 +880,6 @@ def _line_consistent(s1: FloatArray, s2: FloatArray, tol: float) -> bool:
         if abs(float(m[0] * u[1] - m[1] * u[0])) > tol:
             return False
     return True
-
-
-@dataclass
-class ClubTrack:
-    """All estimates of a run, in frame order (offline helper for evaluation and phases)."""
-
-    estimates: list[ClubEstimate] = field(default_factory=list)
-
-    def angles(self) -> FloatArray:
-        return np.array([e.angle for e in self.estimates])
-
-    def hands(self) -> FloatArray:
-        return np.array([e.hands for e in self.estimates]).reshape(-1, 2)
 
 
 def track_frames(

@@ -181,9 +181,11 @@ class FitConfig:
     initialisation (0 = face-on first). default_mu: mu used when no mu_init arrived for the first frame.
     mu_init_gate: after initialisation, a mu_init further than this from the window's warm start is
     ignored (a wrong or stale phase detection). retry_cost_ratio: a window whose cost ends above this
-    multiple of the recent median gets ``retry_solver``'s iterations more. Solvers: ``solver`` per
-    window, ``early_solver`` for the first ``refine_windows``, ``init_probe_solver`` / ``init_solver``
-    for the orientation candidates / the chosen one.
+    multiple of the recent median gets ``retry_solver``'s iterations more, after a search of the
+    window's mu ``mu_search_steps`` ahead (kept when its data cost is below ``mu_search_gain`` times the
+    current one). max_mu_step: the most mu advances per frame in the constant-velocity prediction.
+    Solvers: ``solver`` per window, ``early_solver`` for the first ``refine_windows``,
+    ``init_probe_solver`` / ``init_solver`` for the orientation candidates / the chosen one.
     root_override: (6,) G to start from (the model world frame's pose in the camera: translation m,
     rotation vector rad) instead of the silhouette guess, or None. view_prior: keep G's rotation about
     the vertical near the standard view (multiple of 360/init_yaws degrees) chosen at initialisation
@@ -207,6 +209,9 @@ class FitConfig:
     default_mu: float = 0.0
     mu_init_gate: float = 0.1
     retry_cost_ratio: float = 2.0
+    mu_search_steps: tuple[float, ...] = (0.03, 0.06, 0.1, 0.15, 0.2, 0.3)
+    max_mu_step: float = 0.05
+    mu_search_gain: float = 0.7
     root_override: tuple[float, ...] | None = None
     view_prior: bool = True
     alpha_bound: float = 3.0
@@ -215,7 +220,7 @@ class FitConfig:
     init_probe_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=3))
     init_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=15))
     early_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=2))
-    retry_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=4))
+    retry_solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=2))
     matching: MatchConfig = field(default_factory=MatchConfig)
     xscale_alpha: float = 0.3
     xscale_mu: float = 0.02
@@ -323,11 +328,12 @@ class MotionFitter:
         self._recent_costs = []
 
     # -- observations -----------------------------------------------------------------------------
-    def _silhouette_samples(self, mask: NDArray[np.bool_], club_px: Array | None) -> Array:
+    def _silhouette_samples(self, mask: NDArray[np.bool_], club_px: Array | None, step: int = 1) -> Array:
+        """Foreground sample pixels (S, 2), full-resolution px, from a body mask sampled every ``step`` px."""
         c = self.config
-        st = c.sample_stride
+        st = max(1, c.sample_stride // step)
         vv, uu = np.nonzero(mask[::st, ::st])
-        px = np.stack([uu * st, vv * st], axis=-1).astype(np.float64)
+        px = np.stack([uu * st * step, vv * st * step], axis=-1).astype(np.float64)
         if club_px is not None and np.isfinite(club_px).all() and len(px):
             a, b = club_px[0], club_px[1]
             ab = b - a
@@ -590,7 +596,8 @@ class MotionFitter:
         # mu keeps its pace. The club tracker's mu_init can lag by many frames (it holds at a key posture
         # until the next one is detected) or jump on a wrong detection: it replaces the prediction only
         # when it is a little ahead of it (a lagging prediction at the start of a phase).
-        mu_new = float(np.clip(2 * last.mu - prev.mu, 0.0, 1.0)) if len(self.history) >= 2 else last.mu
+        pace = float(np.clip(last.mu - prev.mu, 0.0, c.max_mu_step)) if len(self.history) >= 2 else 0.0
+        mu_new = float(min(last.mu + pace, 1.0))
         if np.isfinite(obs.mu_init) and 0.0 <= obs.mu_init - mu_new <= c.mu_init_gate:
             mu_new = float(obs.mu_init)
         frames = win_hist + []
@@ -617,10 +624,27 @@ class MotionFitter:
             lo, hi = self._bounds(lay)
             if before:
                 lo[lay.mu] = min(before[-1].mu, float(np.min(mu0)))
+            x = self._mu_search(objective, x, hi[lay.mu])
             x, cost, r, more = self._minimise(objective, x, self._x_scale(lay), lo, hi, c.retry_solver)
-            nfev += more
+            nfev += more + len(c.mu_search_steps)
         self._recent_costs.append(cost)
         return self._commit(x, objective, cost, r, nfev, 1)
+
+    def _mu_search(self, objective: WindowObjective, x: Array, mu_hi: Array) -> Array:
+        """Re-anchor a window that lost the swing's pace: the window's mu shifted ahead by each of
+        ``mu_search_steps`` (time only runs forward), judged on the data terms alone in one batched
+        evaluation; the best shift is kept if it explains the images better. The back- and downswing
+        look alike in 2-D, so a fit that stalled at the top is otherwise stuck there."""
+        steps = np.asarray(self.config.mu_search_steps, dtype=np.float64)
+        if steps.size == 0:
+            return x
+        lay = objective.layout
+        cand = np.repeat(x[None], steps.size + 1, axis=0)
+        cand[1:, lay.mu] = np.minimum(cand[1:, lay.mu] + steps[:, None], mu_hi)
+        f = objective.data_residuals(cand)
+        e = (f * f).sum(axis=1)
+        best = int(np.argmin(e))
+        return cand[best] if e[best] < self.config.mu_search_gain * e[0] else x
 
     # -- initialisation ---------------------------------------------------------------------------
     def _root_guesses(self, obs: FrameObservation, mu: float) -> list[tuple[Array, Array]]:

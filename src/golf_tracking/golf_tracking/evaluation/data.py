@@ -35,8 +35,8 @@ from golf_msgs_py.image import image_to_array
 from golf_msgs_py.types import CameraIntrinsics
 from golf_tracking.bagio import BagError, BagNotFoundError, BagReader
 
-KEYPOINT_TOPICS = {contract.CLUB.name, contract.JOINTS_2D_TOPIC.name, contract.GT_JOINTS_2D.name,
-                   contract.GT_CLUB.name}
+KEYPOINT_TOPICS = {contract.CLUB.name, contract.JOINTS_2D_TOPIC.name, contract.JOINTS_2D_INIT.name,
+                   contract.GT_JOINTS_2D.name, contract.GT_CLUB.name}
 SCALAR_TOPICS = {contract.MU_INIT.name, contract.MODEL_STATE.name, contract.RESIDUALS.name,
                  contract.METRICS.name}
 ANGLE_TOPICS = {contract.JOINT_STATES.name, contract.GT_JOINT_STATES.name}

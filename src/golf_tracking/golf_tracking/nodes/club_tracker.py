@@ -108,6 +108,8 @@ class ClubTrackerNode(Node):
             int_range=(0, 100, 1),
             read_only=True,
         )
+        self._mask_wait_live = self.mask_wait
+        self._no_plate = False
         if self.offline:
             self.mask_wait = 1 << 30
         self.flush_timeout: float = d(
@@ -249,6 +251,15 @@ class ClubTrackerNode(Node):
     def _on_timer(self) -> None:
         if self._flushed or time.monotonic() - self._last_image < self.flush_timeout:
             return
+        if self._pending:
+            # the stream stalled on held images: what they wait for is not coming; stop waiting for
+            # it from now on (no plate in this bag, or no foreground node in this graph)
+            if self._background is None:
+                self._no_plate = True
+                self.get_logger().warning("no background plate: club evidence from the image alone")
+            if any(p.mask is None for p in self._pending.values()):
+                self.mask_wait = self._mask_wait_live
+                self.get_logger().warning("foreground masks missing: processing images without them")
         self._drain(force=True)
         self._finalise(self.tracker.flush())
         if self.phases is not None:
@@ -259,7 +270,13 @@ class ClubTrackerNode(Node):
     # -- processing ---------------------------------------------------------------------------------
     def _drain(self, force: bool = False) -> None:
         """Process pending images in arrival order while the oldest has its mask (or waited enough)."""
-        if self.offline and self.use_background and self._background is None and not force:
+        if (
+            self.offline
+            and self.use_background
+            and self._background is None
+            and not self._no_plate
+            and not force
+        ):
             return  # offline: the plate is latched and comes first; wait for it (bounded by the timer)
         while self._pending:
             stamp, p = next(iter(self._pending.items()))
