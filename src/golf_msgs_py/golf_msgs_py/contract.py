@@ -171,12 +171,30 @@ GT_PHASES = Topic(
     "/ground_truth/swing_phase", "sensor_msgs/msg/TimeReference", QosProfile.LATCHED, CAMERA_FRAME,
     "True key postures: source = phase name, time_ref = stamp of the image nearest the posture.",
 )
+GT_CAMERA_INFO = Topic(
+    "/ground_truth/camera_info", "sensor_msgs/msg/CameraInfo", QosProfile.LATCHED, CAMERA_FRAME,
+    "TRUE intrinsics of the synthetic camera (/camera/camera_info carries the nominal guess).",
+)
+GT_CAMERA_POSE = Topic(
+    "/ground_truth/camera_pose", "geometry_msgs/msg/PoseStamped", QosProfile.LATCHED, CAMERA_FRAME,
+    "golfer -> camera_optical transform: position = translation, orientation = rotation (x_cam = R x + t).",
+)
+GT_SYNTH = Topic(
+    "/ground_truth/synth", "sensor_msgs/msg/JointState", QosProfile.LATCHED, CAMERA_FRAME,
+    "Named scalars: generator settings (body_scale, focal_px, nominal_focal_px, fps, azimuth_deg, "
+    "distance_m, camera_height_m, noise, seed).",
+)
+GT_MODEL_STATE = Topic(
+    "/ground_truth/model_state", "sensor_msgs/msg/JointState", QosProfile.RESULT, CAMERA_FRAME,
+    "Named scalars: 'mu' = true normalised swing time of this image.",
+)
 
 ALL_TOPICS: tuple[Topic, ...] = (
     IMAGE, CAMERA_INFO, BACKGROUND, FOREGROUND_MASK, CLUB, SWING_PHASE, MU_INIT, JOINTS_2D_TOPIC,
     JOINTS_2D_INIT, JOINT_STATES, ROOT_POSE, JOINTS_3D, MARKERS, MODEL_STATE, RESIDUALS, METRICS,
     DIAGNOSTICS, CLOCK,
     GT_JOINTS_3D, GT_JOINT_STATES, GT_ROOT_POSE, GT_JOINTS_2D, GT_CLUB, GT_MASK, GT_PHASES,
+    GT_CAMERA_INFO, GT_CAMERA_POSE, GT_SYNTH, GT_MODEL_STATE,
 )
 BY_NAME: dict[str, Topic] = {t.name: t for t in ALL_TOPICS}
 INPUT_TOPICS: tuple[Topic, ...] = (IMAGE, CAMERA_INFO, BACKGROUND)

@@ -18,7 +18,7 @@ from typing import Any, Literal
 import yaml
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.interfaces import Connection
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 
 from golf_msgs_py import contract
 from golf_msgs_py.qos import bag_qos
@@ -87,7 +87,9 @@ class BagWriter:
     ...     bag.write("/camera/image_raw", image_msg, stamp_ns)
     """
 
-    def __init__(self, path: str | Path, storage: Storage = "mcap") -> None:
+    def __init__(self, path: str | Path, storage: Storage = "mcap", *, compress: bool = False) -> None:
+        """``compress``: zstd chunk compression (mcap only; standard MCAP compression that ros2 bag
+        and rosbags read transparently). Worth it for large image bags, costs CPU when recording."""
         if storage not in STORAGES:
             raise BagError(f"bag storage must be one of {STORAGES}, got {storage!r}")
         self.path = Path(path)
@@ -98,6 +100,10 @@ class BagWriter:
         self.storage = storage
         plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=plugin)
+        if compress:
+            if storage != "mcap":
+                raise BagError(f"compression is only supported for mcap bags, not {storage!r}")
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._connections: dict[str, Connection] = {}
         self._open = False
         self.counts: dict[str, int] = {}

@@ -3,14 +3,13 @@
 Python use (benchmarks, tests)::
 
     from golf_tracking.commands.synth import synthesize_to_bag
-    from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
-from golf_tracking.core.synth import SynthConfig
+    from golf_tracking.core.synth import SynthConfig
     summary = synthesize_to_bag("swing.bvh", "out/bag", SynthConfig(view="down-the-line", fps=60))
 
 Topics written (see golf_msgs_py.contract): /camera/image_raw (bgr8), /camera/camera_info (NOMINAL
 intrinsics: the true focal times 1 + focal_error), /camera/background (clean plate), and ground truth:
-/ground_truth/joints_3d, joint_states, root_pose, joints_2d, club, mask, swing_phase; plus four
-ground-truth topics outside the contract table: /ground_truth/camera_info (TRUE intrinsics, once),
+/ground_truth/joints_3d, joint_states, root_pose, joints_2d, club, mask, swing_phase; and four
+synthetic-only ground-truth topics: /ground_truth/camera_info (TRUE intrinsics, once),
 /ground_truth/camera_pose (the golfer -> camera_optical transform: position = translation, orientation
 = rotation, once), /ground_truth/synth (named scalars: body_scale, focal_px, nominal_focal_px, fps,
 azimuth_deg, distance_m, camera_height_m, noise, seed; once) and /ground_truth/model_state (named
@@ -56,10 +55,10 @@ from golf_tracking.core.synth import SynthConfig, Synthesizer, SynthFrame, parse
 from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
 
 CAM = contract.CAMERA_FRAME
-GT_CAMERA_INFO = "/ground_truth/camera_info"
-GT_CAMERA_POSE = "/ground_truth/camera_pose"
-GT_SYNTH = "/ground_truth/synth"
-GT_MODEL_STATE = "/ground_truth/model_state"
+GT_CAMERA_INFO = contract.GT_CAMERA_INFO.name
+GT_CAMERA_POSE = contract.GT_CAMERA_POSE.name
+GT_SYNTH = contract.GT_SYNTH.name
+GT_MODEL_STATE = contract.GT_MODEL_STATE.name
 
 
 @dataclass(frozen=True)
@@ -108,19 +107,6 @@ def _write_frame(bag: BagWriter, f: SynthFrame) -> None:
     bag.write(GT_MODEL_STATE, scalars_to_msg(NamedScalars(st, CAM, ("mu",), np.array([f.mu]))), st)
 
 
-def _compressed_writer(out: Path, storage: str) -> BagWriter:
-    """A BagWriter with zstd chunk compression for mcap (standard MCAP chunk compression, which
-    ros2 bag and rosbags read transparently): synthetic frames are large and compress 1.5-3x."""
-    writer = BagWriter(out, storage=storage)  # type: ignore[arg-type]
-    if storage == "mcap":
-        from rosbags.rosbag2 import CompressionFormat, CompressionMode
-
-        inner = getattr(writer, "_writer", None)
-        if inner is not None and hasattr(inner, "set_compression"):
-            inner.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-    return writer
-
-
 def synthesize_to_bag(
     mocap: str | Path | Swing,
     out: str | Path,
@@ -143,8 +129,8 @@ def synthesize_to_bag(
     syn = Synthesizer(mocap, cfg)
     out = Path(out)
     st0 = int(syn.stamps_ns[0])
-    writer = _compressed_writer(out, storage)
-    with writer as bag:
+    # Synthetic frames are large and compress 1.5-3x with zstd.
+    with BagWriter(out, storage=storage, compress=storage == "mcap") as bag:  # type: ignore[arg-type]
         bag.write(contract.CAMERA_INFO.name, intrinsics_to_msg(_intrinsics(syn.nominal_camera), st0), st0)
         bag.write(contract.BACKGROUND.name, array_to_image(syn.background, "bgr8", st0, CAM), st0)
         bag.write(GT_CAMERA_INFO, intrinsics_to_msg(_intrinsics(syn.camera), st0), st0)
