@@ -281,12 +281,15 @@ def main(argv: list[str] | None = None) -> int:
         base = replace(base, solver=replace(base.solver, max_nfev=args.max_nfev))
     cfgs = configs(args.ablation, base)
     rows: dict[str, list[dict]] = {k: [] for k in cfgs}
-    print(
-        f"# motion optimizer accuracy: swings {args.swings}, views {args.views}, "
-        f"{'leave-one-out' if args.loo else 'in-model'}, body scale {args.body_scale}, focal error "
-        f"{args.focal_error:+.0%}, ground-truth inputs + {args.noise_px:g} px noise, {args.fps:g} fps",
-        flush=True,
-    )
+    if args.replay:
+        print(f"# motion optimizer on recorded tracker outputs: {[r[0] for r in args.replay]}", flush=True)
+    else:
+        print(
+            f"# motion optimizer accuracy: swings {args.swings}, views {args.views}, "
+            f"{'leave-one-out' if args.loo else 'in-model'}, body scale {args.body_scale}, focal error "
+            f"{args.focal_error:+.0%}, ground-truth inputs + {args.noise_px:g} px noise, {args.fps:g} fps",
+            flush=True,
+        )
     if args.replay:
         for run_dir, truth_bag in args.replay:
             case = replay_case(run_dir, truth_bag)

@@ -76,6 +76,16 @@ class ClubConfig:
     end_margin_px: float = 15.0  # body-distance difference that decides which end is the hands
     attach_px: float = 24.0  # the hands point lies within this of the body (not a line elsewhere)
     body_open_px: float = 9.0  # opening that removes the shaft (not the arms) from the mask
+    extend_px: float = 120.0  # hypotheses are followed along their line this far beyond their ends; 0 = off
+    extend_gap_px: float = 3.0  # gaps in the thin-bar profile bridged while following it
+    extend_jump_px: float = 40.0  # longest occlusion (a hand, an arm) bridged toward the hands
+    extend_min_run_px: float = 8.0  # ... when the bar beyond it runs at least this long
+    extend_colour_tol: float = 40.0  # ... and has the colour of the shaft within this (grey levels)
+    extend_fraction: float = 0.35  # the bar goes on while its contrast is above this x its detected median
+    extend_min_contrast: float = 8.0  # grey levels: weaker hypotheses are not followed
+    ridge_half_px: float = 4.0  # centre-to-side distance of the thin-bar profile
+    extend_angle_deg: float = 4.5  # a hypothesis is re-aimed within +- this before it is followed
+    trim_px: float = 8.0  # the hands refinement moves the hands at most this far toward the head
 
     def __post_init__(self) -> None:
         positive = (
@@ -323,6 +333,123 @@ def _pair_segments(
     return Candidates(segs[order], scores[order])
 
 
+def _ridge_profile(
+    img: NDArray[np.float32], origins: FloatArray, dirs: FloatArray, ts: FloatArray, half: float
+) -> tuple[FloatArray, NDArray[np.float32]]:
+    """Thin-bar strength (L, T) and the colour on the line (L, T, C) along L lines ``origins[l] + t dirs[l]`` ((L, 2) px, unit (L, 2)) at
+    ``ts`` (T,) px: for each sample the best, over the colour channels and over centre offsets of
+    -1/0/+1 px across the line, of the smaller contrast of the centre against the two sides ``half``
+    px away, with one sign (brighter or darker than both). An edge (one side like the centre) or a
+    uniform region (the hands, a sleeve) scores ~0."""
+    nrm = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
+    base = origins[:, None, :] + ts[None, :, None] * dirs[:, None, :]  # (L, T, 2)
+    offs = np.array([-half - 1.0, -half, -half + 1.0, -1.0, 0.0, 1.0, half - 1.0, half, half + 1.0])
+    pts = base[:, :, None, :] + offs[None, None, :, None] * nrm[:, None, None, :]  # (L, T, 9, 2)
+    n_l, n_t = base.shape[:2]
+    mx = pts[..., 0].reshape(n_l * n_t, len(offs)).astype(np.float32)
+    my = pts[..., 1].reshape(n_l * n_t, len(offs)).astype(np.float32)
+    smp = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    smp = smp.reshape(n_l * n_t, len(offs), -1)
+    # elementwise max/min over the three samples of each group (reductions over tiny axes are slow)
+    def hi(k: int) -> NDArray[np.float32]:
+        return np.maximum(np.maximum(smp[:, k], smp[:, k + 1]), smp[:, k + 2])
+
+    def lo(k: int) -> NDArray[np.float32]:
+        return np.minimum(np.minimum(smp[:, k], smp[:, k + 1]), smp[:, k + 2])
+
+    c_hi, c_lo = hi(3), lo(3)
+    bar = np.maximum(np.minimum(c_hi - hi(0), c_hi - hi(6)), np.minimum(lo(0) - c_lo, lo(6) - c_lo))
+    best = bar[:, 0]
+    for c in range(1, bar.shape[1]):
+        best = np.maximum(best, bar[:, c])
+    return np.asarray(best, dtype=np.float64).reshape(n_l, n_t), smp[:, 4].reshape(n_l, n_t, -1)
+
+
+def follow_shaft(
+    frame: NDArray[np.uint8], a: FloatArray, b: FloatArray, config: ClubConfig | None = None
+) -> tuple[FloatArray, FloatArray] | None:
+    """The visible extent of the thin bar that a shaft estimate ``a -> b`` ((2,) float64 px each) lies on.
+
+    LSD often finds only part of the shaft (over a textured body its edges break up), and the hands
+    end of a hypothesis is where its edges happened to stop, not where the shaft disappears into the
+    hands. Along the estimate's line, re-aimed within ``extend_angle_deg`` about its midpoint (a short
+    piece's angle is not precise enough to follow far), the thin-bar profile (:func:`_ridge_profile`)
+    is followed outward while it stays above ``extend_fraction`` of its strength on the estimate
+    (gaps of ``extend_gap_px`` bridged). Returns the ends ``(a', b')`` of the longest such run that
+    covers at least half of the estimate (in the order of ``a``, ``b``), or None when the estimate is
+    not on a bar (a limb edge, a blur) or ``extend_px`` is 0. ``frame`` (H, W, 3) or (H, W) uint8."""
+    cfg = config or ClubConfig()
+    if cfg.extend_px <= 0:
+        return None
+    h, w = frame.shape[:2]
+    s = _scale(h)
+    half = max(2.0, cfg.ridge_half_px * s)
+    reach = cfg.extend_px * s
+    gap = max(1, int(round(cfg.extend_gap_px * s)))
+    jump = cfg.extend_jump_px * s
+    min_run = cfg.extend_min_run_px * s
+    length = float(np.hypot(*(b - a)))
+    if length < 1.0:
+        return None
+    img = frame.astype(np.float32) if frame.ndim == 2 else frame.reshape(h, w, -1).astype(np.float32)
+    mid = (a + b) * 0.5
+    base = math.atan2(b[1] - a[1], b[0] - a[0])
+    ts = np.arange(-0.5 * length - reach, 0.5 * length + 1.0, 1.0)  # followed toward ``a`` only
+    on_seg = np.abs(ts) <= 0.5 * length
+    n_seg = int(np.count_nonzero(on_seg))
+    cs = np.concatenate([[0], np.cumsum(on_seg)])
+    # candidate lines: re-aimed about the midpoint and shifted across (an LSD midline can be off by
+    # a px or two and a few degrees), all profiles in one batch
+    deltas = np.radians(np.arange(-cfg.extend_angle_deg, cfg.extend_angle_deg + 1e-6, 0.75))
+    shifts = np.arange(-1.5, 1.51, 1.5) * max(1.0, s)
+    dd, ss = np.meshgrid(deltas, shifts, indexing="ij")
+    dd, ss = dd.ravel(), ss.ravel()
+    dirs = np.stack([np.cos(base + dd), np.sin(base + dd)], axis=1)
+    mids = mid[None, :] + ss[:, None] * np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
+    r, colour = _ridge_profile(img, mids, dirs, ts, half)  # (lines, T), (lines, T, C)
+    pts = mids[:, None, :] + ts[None, :, None] * dirs[:, None, :]
+    inside = (pts[..., 0] >= 0) & (pts[..., 0] <= w - 1) & (pts[..., 1] >= 0) & (pts[..., 1] <= h - 1)
+    r[~inside] = 0.0
+    ref = float(np.max(np.median(r[:, on_seg], axis=1)))
+    if ref < cfg.extend_min_contrast:
+        return None
+    on = r >= max(cfg.extend_fraction * ref, 0.5 * cfg.extend_min_contrast)
+    best: tuple[int, float, float, float, int] | None = None  # (run length, -|delta|-|shift|, t0, t1, line)
+    for li in range(len(dd)):
+        idx = np.nonzero(on[li])[0]
+        if len(idx) == 0:
+            continue
+        breaks = np.nonzero(np.diff(idx) > gap + 1)[0]
+        starts = np.concatenate([[idx[0]], idx[breaks + 1]])
+        ends = np.concatenate([idx[breaks], [idx[-1]]])
+        cover = cs[ends + 1] - cs[starts]
+        j = int(np.argmax(cover))
+        if cover[j] < 0.5 * n_seg:
+            continue
+        # toward the hands the shaft can pass behind a hand, an arm or the head and reappear: a run
+        # of bar long enough not to be a limb crossing the line continues it across a longer gap
+        # (and of the shaft's colour: the dark gap between two forearms is a bar too)
+        first = j
+        own = np.median(colour[li, starts[j] : ends[j] + 1], axis=0)
+        while (
+            first > 0
+            and starts[first] - ends[first - 1] <= jump
+            and ends[first - 1] - starts[first - 1] >= min_run
+            and float(
+                np.max(np.abs(np.median(colour[li, starts[first - 1] : ends[first - 1] + 1], axis=0) - own))
+            )
+            <= cfg.extend_colour_tol
+        ):
+            first -= 1
+        key = (int(ends[j] - starts[first]), -abs(float(dd[li])) - 0.01 * abs(float(ss[li])))
+        if best is None or key > best[:2]:
+            best = (key[0], key[1], float(ts[starts[first]]), float(ts[ends[j]]), li)
+    if best is None:
+        return None
+    m, u = mids[best[4]], dirs[best[4]]
+    return m + best[2] * u, m + best[3] * u
+
+
 def _merge_collinear(
     segs: FloatArray, scores: FloatArray, cfg: ClubConfig, s: float
 ) -> tuple[FloatArray, FloatArray]:
@@ -387,6 +514,7 @@ class _Frame:
     cands: Candidates
     mask: NDArray[np.uint8] | None = None
     body_dist: NDArray[np.float32] | None = None  # distance to the body, px (see body_distance)
+    image: NDArray[np.uint8] | None = None  # kept for the final hands refinement (follow_shaft)
 
 
 @dataclass
@@ -462,7 +590,7 @@ class ClubTracker:
         dist = None
         if mask is not None and frame is not None and np.any(mask):
             dist = body_distance(mask, self.config)
-        return self.push_candidates(index, stamp_ns, cands, mask, dist)
+        return self.push_candidates(index, stamp_ns, cands, mask, dist, frame)
 
     def push_candidates(
         self,
@@ -471,9 +599,11 @@ class ClubTracker:
         cands: Candidates,
         mask: NDArray[np.uint8] | None = None,
         body_dist: NDArray[np.float32] | None = None,
+        image: NDArray[np.uint8] | None = None,
     ) -> list[ClubEstimate]:
-        """Like :meth:`push` with precomputed hypotheses (tests, offline analysis)."""
-        self._pending.append(_Frame(index, stamp_ns, cands, mask, body_dist))
+        """Like :meth:`push` with precomputed hypotheses (tests, offline analysis); ``image`` (the
+        frame) enables the final hands refinement along the shaft."""
+        self._pending.append(_Frame(index, stamp_ns, cands, mask, body_dist, image))
         out: list[ClubEstimate] = []
         while len(self._pending) > self.config.lookahead:
             out.append(self._finalise_next())
@@ -532,10 +662,17 @@ class ClubTracker:
         score = float(frame.cands.scores[det.cand]) if det.cand < len(frame.cands) else 0.0
         length = max(float(np.hypot(*(det.head - det.hands))), 1.0)
         conf = float(min(1.0, 0.5 + 0.5 * score / (2.0 * length)))
+        # the refined hands go to the output only: the motion model keeps following the hypotheses'
+        # own ends, which are consistent from frame to frame
+        hands = (
+            det.hands
+            if frame.image is None
+            else self._refine_hands(frame.image, det.hands, det.head, det.measured)
+        )
         return ClubEstimate(
             frame.index,
             frame.stamp_ns,
-            self._hands_point(det.hands, det.head),
+            self._hands_point(hands, det.head),
             det.head.copy(),
             det.angle,
             conf,
@@ -579,6 +716,25 @@ class ClubTracker:
     def _measure(self, frame: _Frame, node: _DPNode) -> _Det:
         assert node.head is not None
         return _Det(frame.index, node.hands.copy(), node.head.copy(), node.angle, node.cand, node.measured)
+
+    def _refine_hands(
+        self, image: NDArray[np.uint8], hands: FloatArray, head: FloatArray, measured: bool = True
+    ) -> FloatArray:
+        """Hands moved along the shaft line to where the visible bar ends on the hands side
+        (:func:`follow_shaft`): the hypothesis' near end is where its edges stopped, not where the shaft
+        enters the hands. Bounded: at most ``extend_px`` outward; inward ``trim_px`` for measured hands,
+        half the shaft for hands placed from the motion prediction (which can overshoot the grip)."""
+        got = follow_shaft(image, hands, head, self.config)
+        if got is None:
+            return hands
+        length = float(np.hypot(*(head - hands)))
+        u = (head - hands) / max(length, 1e-9)
+        t = float((got[0] - hands) @ u)
+        if t > (self.config.trim_px * self._scale if measured else 0.5 * length):
+            # the bar starts well inside the estimate: a faint (blurred, low-contrast) stretch of the
+            # shaft near the hands, more often than a limb edge merged into the hypothesis
+            return hands
+        return hands + t * u
 
     def _update_state(self, det: _Det) -> None:
         st = self._state

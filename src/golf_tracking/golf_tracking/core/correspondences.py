@@ -29,7 +29,7 @@ class MatchConfig:
     search: largest accepted displacement per frame, px; min_score: lowest accepted NCC;
     min_distance: spacing of the feature points, px; quality: cv2.goodFeaturesToTrack quality level."""
 
-    max_points: int = 24
+    max_points: int = 16
     patch: int = 11
     search: int = 40
     min_score: float = 0.85

@@ -195,7 +195,7 @@ class FitConfig:
 
     window: int = 3
     silhouette_samples: int = 80
-    silhouette_candidates: int = 3
+    silhouette_candidates: int = 2
     outside_step: int = 2
     sample_stride: int = 4
     club_exclusion_px: float = 8.0
@@ -600,10 +600,9 @@ class MotionFitter:
         mu_new = float(min(last.mu + pace, 1.0))
         if np.isfinite(obs.mu_init) and 0.0 <= obs.mu_init - mu_new <= c.mu_init_gate:
             mu_new = float(obs.mu_init)
-        frames = win_hist + []
-        mu0 = np.array([h.mu for h in frames] + [mu_new])
-        pos0 = np.array([h.root_position for h in frames] + [pos_new])
-        rot0 = np.array([h.root_rotation for h in frames] + [rot_new])
+        mu0 = np.array([h.mu for h in win_hist] + [mu_new])
+        pos0 = np.array([h.root_position for h in win_hist] + [pos_new])
+        rot0 = np.array([h.root_rotation for h in win_hist] + [rot_new])
         r_ref = last.root_rotation
         x, objective, cost, r, nfev = self._solve(
             self._obs[len(self._obs) - n_keep :] + [obs],
@@ -627,7 +626,7 @@ class MotionFitter:
             x = self._mu_search(objective, x, hi[lay.mu])
             x, cost, r, more = self._minimise(objective, x, self._x_scale(lay), lo, hi, c.retry_solver)
             nfev += more + len(c.mu_search_steps)
-        self._recent_costs.append(cost)
+        self._recent_costs = self._recent_costs[-19:] + [cost]
         return self._commit(x, objective, cost, r, nfev, 1)
 
     def _mu_search(self, objective: WindowObjective, x: Array, mu_hi: Array) -> Array:

@@ -130,7 +130,7 @@ class MotionOptimizerNode(Node):
         corr = d(
             self,
             "correspondence_points",
-            24,
+            16,
             "Most point correspondences per frame pair (0 = off)",
             int_range=(0, 500, 1),
         )
