@@ -241,8 +241,9 @@ def replay_case(run_dir: str, truth_bag: str) -> Case:
     if truth.has("/ground_truth/camera_info"):
         kt = next(iter(truth.topic("/ground_truth/camera_info").values()))
         true_cam = PinholeCamera(kt.fx, kt.fy, kt.cx, kt.cy, kt.width, kt.height)
-    return Case(Path(run_dir).name, "recorded", cam, true_cam, inputs, np.array(true3), np.array(true2), top,
-                poser)
+    return Case(
+        Path(run_dir).name, "recorded", cam, true_cam, inputs, np.array(true3), np.array(true2), top, poser
+    )
 
 
 def configs(ablation: bool, base: FitConfig) -> dict[str, FitConfig]:
@@ -273,8 +274,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=3)
     ap.add_argument("--verbose", action="store_true", help="print per-frame errors")
     ap.add_argument("--max-nfev", type=int, default=0, help="override the solver's max_nfev")
-    ap.add_argument("--replay", nargs=2, action="append", metavar=("RUN_DIR", "TRUTH_BAG"), default=[],
-                    help="instead of rendering: refit a golf-swing track run's recorded tracker outputs")
+    ap.add_argument(
+        "--replay",
+        nargs=2,
+        action="append",
+        metavar=("RUN_DIR", "TRUTH_BAG"),
+        default=[],
+        help="instead of rendering: refit a golf-swing track run's recorded tracker outputs",
+    )
     args = ap.parse_args(argv)
     base = FitConfig()
     if args.max_nfev:
@@ -297,13 +304,19 @@ def main(argv: list[str] | None = None) -> int:
                 r = run_case(case, cfg)
                 r["group"] = "suite's trackers (recorded)"
                 rows[name].append(r)
-                print(f"{case.name:16s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  "
-                      f"PA {r['pa_mpjpe_mm']:5.1f} mm  "
-                      f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
-                      f"scale {r['scale']:.3f}  {r['ms_per_frame']:5.1f} ms/frame", flush=True)
+                print(
+                    f"{case.name:16s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  "
+                    f"PA {r['pa_mpjpe_mm']:5.1f} mm  "
+                    f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
+                    f"scale {r['scale']:.3f}  {r['ms_per_frame']:5.1f} ms/frame",
+                    flush=True,
+                )
     for key in [] if args.replay else args.swings:
-        print(f"{key:12s} model floor (best PCA fit, model skeleton, true mu): MPJPE "
-              f"{oracle_mpjpe_mm(key, args.loo):.1f} mm", flush=True)
+        print(
+            f"{key:12s} model floor (best PCA fit, model skeleton, true mu): MPJPE "
+            f"{oracle_mpjpe_mm(key, args.loo):.1f} mm",
+            flush=True,
+        )
         for view in args.views:
             case = make_case(key, view, args)
             for name, cfg in cfgs.items():
@@ -319,16 +332,22 @@ def main(argv: list[str] | None = None) -> int:
                 r["group"] = "GEARS (other golfer)" if key.startswith("gears") else "CMU subject 64"
                 if args.verbose:
                     print("   per-frame MPJPE mm:", r["per_frame_mm"])
-    print("\n| swings | configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) "
-          "| wrist depth @top (mm) | CPU ms/frame |")
+    print(
+        "\n| swings | configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) "
+        "| wrist depth @top (mm) | CPU ms/frame |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for name, all_rows in rows.items():
         for group in sorted({r["group"] for r in all_rows}):
             sel = [r for r in all_rows if r["group"] == group]
-            m = {k: _mean([r[k] for r in sel]) for k in
-                 ("mpjpe_mm", "pa_mpjpe_mm", "reproj_px", "wrist_depth_top_mm", "ms_per_frame")}
-            print(f"| {group} ({len(sel)} videos) | {name} | {m['mpjpe_mm']:.1f} | {m['pa_mpjpe_mm']:.1f} | "
-                  f"{m['reproj_px']:.2f} | {m['wrist_depth_top_mm']:.1f} | {m['ms_per_frame']:.1f} |")
+            m = {
+                k: _mean([r[k] for r in sel])
+                for k in ("mpjpe_mm", "pa_mpjpe_mm", "reproj_px", "wrist_depth_top_mm", "ms_per_frame")
+            }
+            print(
+                f"| {group} ({len(sel)} videos) | {name} | {m['mpjpe_mm']:.1f} | {m['pa_mpjpe_mm']:.1f} | "
+                f"{m['reproj_px']:.2f} | {m['wrist_depth_top_mm']:.1f} | {m['ms_per_frame']:.1f} |"
+            )
     return 0
 
 

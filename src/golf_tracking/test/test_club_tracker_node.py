@@ -12,13 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState, TimeReference
 
 from golf_msgs_py import contract
-from golf_msgs_py.convert import msg_to_keypoints, msg_to_phase, msg_to_scalars
+from golf_msgs_py.convert import diagnostics_msg, msg_to_keypoints, msg_to_phase, msg_to_scalars
 from golf_msgs_py.image import array_to_image
 from golf_msgs_py.qos import qos_for
 from golf_tracking.core.foreground import ForegroundModel
@@ -50,6 +51,9 @@ class _Harness:
             Image, contract.FOREGROUND_MASK.name, qos_for(contract.FOREGROUND_MASK)
         )
         self.pub_bg = self.io.create_publisher(Image, contract.BACKGROUND.name, qos_for(contract.BACKGROUND))
+        self.pub_diag = self.io.create_publisher(
+            DiagnosticArray, contract.DIAGNOSTICS.name, qos_for(contract.DIAGNOSTICS)
+        )
         self.club: list = []
         self.mu: list = []
         self.phases: list = []
@@ -82,6 +86,15 @@ class _Harness:
         ):
             self.ex.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline, "discovery timed out"
+
+    def end_of_stream(self, images: int, last_stamp: int) -> None:
+        """bag_player's end-of-stream marker."""
+        self.pub_diag.publish(
+            diagnostics_msg(
+                last_stamp, contract.END_OF_STREAM, 0, "end of stream",
+                {"images": images, "last_image_stamp_ns": str(last_stamp)},
+            )
+        )
 
     def spin_until(self, cond, timeout: float = 30.0) -> None:  # type: ignore[no-untyped-def]
         deadline = time.monotonic() + timeout
@@ -119,7 +132,15 @@ def test_swing_through_the_node(swing: tuple[np.ndarray, list, list[np.ndarray],
                 h.spin_until(lambda: len(h.club) == 3)
                 h.ex.spin_once(timeout_sec=0.1)
                 assert len(h.club) == 3
-        h.spin_until(lambda: len(h.club) == len(frames) == len(h.mu) and len(h.phases) == 4)  # idle flush
+        # offline, the end of the stream is the player's marker, not silence: nothing is flushed
+        # before it (however long the wait), everything right after it
+        h.spin_until(lambda: len(h.club) == len(frames) - 3)
+        t_end = time.monotonic() + 2.0 * node.flush_timeout
+        while time.monotonic() < t_end:
+            h.ex.spin_once(timeout_sec=0.05)
+        assert len(h.club) == len(frames) - 3  # the look-ahead is still held
+        h.end_of_stream(len(frames), frames[-1].stamp_ns)
+        h.spin_until(lambda: len(h.club) == len(frames) == len(h.mu) and len(h.phases) == 4)
         stamps = [fr.stamp_ns for fr in frames]
         assert [c.stamp_ns for c in h.club] == stamps
         assert [m.stamp_ns for m in h.mu] == stamps
@@ -158,6 +179,8 @@ def test_bad_mask_gives_nan_and_the_stream_goes_on(
             if k == 2:
                 m = np.zeros((10, 10), np.uint8)  # wrong size for this image
             h.pub_mask.publish(array_to_image(m, "mono8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin_until(lambda: len(h.club) == 3)
+        h.end_of_stream(6, frames[5].stamp_ns)
         h.spin_until(lambda: len(h.club) == 6)
         assert [c.stamp_ns for c in h.club] == [fr.stamp_ns for fr in frames[:6]]
         bad = h.club[2]
@@ -192,9 +215,11 @@ def test_missing_masks_and_plate_do_not_stall_an_offline_run(
         t0 = time.monotonic()
         for fr in frames[:12]:  # images only: no foreground node, no plate in this "bag"
             h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
-        h.spin_until(lambda: len(h.club) == 12 == len(h.mu))
-        assert [c.stamp_ns for c in h.club] == [fr.stamp_ns for fr in frames[:12]]
+        h.spin_until(lambda: len(h.club) == 12 - 3)  # processed without masks after one timeout
         assert time.monotonic() - t0 < 10.0  # one flush timeout, then no more waiting
         assert node.mask_wait == 2
+        h.end_of_stream(12, frames[11].stamp_ns)
+        h.spin_until(lambda: len(h.club) == 12 == len(h.mu))
+        assert [c.stamp_ns for c in h.club] == [fr.stamp_ns for fr in frames[:12]]
 
     _with_node([Parameter("offline", value=True)], body)

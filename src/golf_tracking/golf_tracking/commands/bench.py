@@ -103,11 +103,17 @@ def run(args: argparse.Namespace) -> int:
     )
     c_mean = 1000 * float(np.mean([t[0] for t in totals])) / n
     w_mean = 1000 * float(np.mean([t[1] for t in totals])) / n
-    print(f"  amortised over the swing (initialisation included): {1000 * best_cpu.mean():.1f} ms/frame CPU "
-          f"(per-frame best of {args.repeat}); mean of runs {c_mean:.1f} ms CPU, {w_mean:.1f} ms wall "
-          f"(target <= 30 ms)")
-    print(f"  steady state (frames 2..): median {1000 * np.median(best_cpu[1:]):.1f} ms, "
-          f"p95 {1000 * np.percentile(best_cpu[1:], 95):.1f} ms; initialisation {1000 * best_cpu[0]:.0f} ms")
-    print(f"  residual evaluations per frame (a Jacobian's batch counts once): {nfev / n:.1f}; "
-          f"MPJPE {mpjpe:.1f} mm (sanity check; this swing is in the shipped model)")
+    print(
+        f"  amortised over the swing (initialisation included): {1000 * best_cpu.mean():.1f} ms/frame CPU "
+        f"(per-frame best of {args.repeat}); mean of runs {c_mean:.1f} ms CPU, {w_mean:.1f} ms wall "
+        f"(target <= 30 ms)"
+    )
+    print(
+        f"  steady state (frames 2..): median {1000 * np.median(best_cpu[1:]):.1f} ms, "
+        f"p95 {1000 * np.percentile(best_cpu[1:], 95):.1f} ms; initialisation {1000 * best_cpu[0]:.0f} ms"
+    )
+    print(
+        f"  residual evaluations per frame (a Jacobian's batch counts once): {nfev / n:.1f}; "
+        f"MPJPE {mpjpe:.1f} mm (sanity check; this swing is in the shipped model)"
+    )
     return 0

@@ -14,6 +14,13 @@ Two stages, as in the paper:
    bridged by cubic Hermite interpolation of the shaft angle and hands point between the
    neighbouring detections. The track starts by itself on the first three frames whose hypotheses
    form a smooth triple (the static club at address, usually); no manual initialisation.
+3. **Hands along the shaft** (:func:`follow_shaft`): the hypotheses' ends are where LSD's edges
+   stopped, which is rarely where the shaft enters the hands (over a textured body the edges break
+   up; the shaft passes behind a hand, an arm or the head). Each final estimate's line is re-aimed
+   within a few degrees and followed in the image with a thin-bar profile toward the hands, across
+   occlusions where the bar reappears with the shaft's colour; the hands go where the bar ends. This
+   moves the output only: the motion model keeps following the hypotheses' own, frame-to-frame
+   consistent ends.
 
 Conventions: pixels ``(u, v)``, u right, v down; the shaft *direction angle* is
 ``atan2(v_head - v_hands, u_head - u_hands)`` in radians, unwrapped over time (so a full swing spans
@@ -114,6 +121,12 @@ class ClubConfig:
             raise ValueError("lsd_scale in [0.1, 1], thin_kernel_px >= 3 and evidence_gain > 0 required")
         if not 0 <= self.evidence_floor < 255:
             raise ValueError(f"evidence_floor must be in [0, 255), got {self.evidence_floor}")
+        if not 0.0 < self.extend_fraction <= 1.0:
+            raise ValueError(f"extend_fraction must be in (0, 1], got {self.extend_fraction}")
+        for name in ("extend_px", "extend_gap_px", "extend_jump_px", "extend_min_run_px", "trim_px",
+                     "extend_angle_deg", "extend_min_contrast", "extend_colour_tol", "ridge_half_px"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"ClubConfig.{name} must be >= 0, got {getattr(self, name)}")
         if self.max_candidates < 1 or self.lookahead < 0 or self.max_gap < 1:
             raise ValueError("max_candidates >= 1, lookahead >= 0 and max_gap >= 1 are required")
 
@@ -336,11 +349,12 @@ def _pair_segments(
 def _ridge_profile(
     img: NDArray[np.float32], origins: FloatArray, dirs: FloatArray, ts: FloatArray, half: float
 ) -> tuple[FloatArray, NDArray[np.float32]]:
-    """Thin-bar strength (L, T) and the colour on the line (L, T, C) along L lines ``origins[l] + t dirs[l]`` ((L, 2) px, unit (L, 2)) at
-    ``ts`` (T,) px: for each sample the best, over the colour channels and over centre offsets of
-    -1/0/+1 px across the line, of the smaller contrast of the centre against the two sides ``half``
-    px away, with one sign (brighter or darker than both). An edge (one side like the centre) or a
-    uniform region (the hands, a sleeve) scores ~0."""
+    """Thin-bar strength (L, T) float64 and the colour on the line (L, T, C) float32 along L lines
+    ``origins[l] + t dirs[l]`` ((L, 2) px, unit (L, 2)) at ``ts`` (T,) px. Strength: for each sample
+    the best, over the colour channels and over centre offsets of -1/0/+1 px across the line, of the
+    smaller contrast of the centre against the two sides ``half`` px away, with one sign (brighter or
+    darker than both). An edge (one side like the centre) or a uniform region (the hands, a sleeve)
+    scores ~0."""
     nrm = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
     base = origins[:, None, :] + ts[None, :, None] * dirs[:, None, :]  # (L, T, 2)
     offs = np.array([-half - 1.0, -half, -half + 1.0, -1.0, 0.0, 1.0, half - 1.0, half, half + 1.0])
@@ -362,7 +376,8 @@ def _ridge_profile(
     best = bar[:, 0]
     for c in range(1, bar.shape[1]):
         best = np.maximum(best, bar[:, c])
-    return np.asarray(best, dtype=np.float64).reshape(n_l, n_t), smp[:, 4].reshape(n_l, n_t, -1)
+    colour = np.asarray(smp[:, 4], dtype=np.float32).reshape(n_l, n_t, -1)
+    return np.asarray(best, dtype=np.float64).reshape(n_l, n_t), colour
 
 
 def follow_shaft(

@@ -61,8 +61,9 @@ def _main_silhouette(mask: NDArray[np.bool_], min_fraction: float, opening_px: i
     components smaller than ``min_fraction`` of the largest (distractors, the club head) dropped."""
     m8 = np.asarray(mask, dtype=np.uint8)
     if opening_px > 1:
-        m8 = np.asarray(cv2.morphologyEx(m8, cv2.MORPH_OPEN, np.ones((opening_px, opening_px), np.uint8)),
-                        dtype=np.uint8)
+        m8 = np.asarray(
+            cv2.morphologyEx(m8, cv2.MORPH_OPEN, np.ones((opening_px, opening_px), np.uint8)), dtype=np.uint8
+        )
     n, labels, stats, _ = cv2.connectedComponentsWithStats(m8, connectivity=8)
     mask = m8.astype(bool)
     if n <= 2 or min_fraction <= 0:
@@ -481,8 +482,12 @@ class MotionFitter:
         )
         x0 = layout.pack(alpha0, mu0, g0, self.log_scale, self.log_focal)
         if hist:  # a mu_init far from the warm start is a wrong phase detection, not evidence
-            obs = [o if not np.isfinite(o.mu_init) or abs(o.mu_init - m) <= self.config.mu_init_gate
-                   else replace(o, mu_init=float("nan")) for o, m in zip(obs, mu0)]
+            obs = [
+                o
+                if not np.isfinite(o.mu_init) or abs(o.mu_init - m) <= self.config.mu_init_gate
+                else replace(o, mu_init=float("nan"))
+                for o, m in zip(obs, mu0)
+            ]
         objective = WindowObjective(
             self.poser,
             self.camera,

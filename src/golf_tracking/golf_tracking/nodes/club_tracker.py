@@ -11,11 +11,16 @@ stamped with the source image's stamp:
 * ``/golf/mu_init``: named scalar ``mu`` per image (see :mod:`golf_tracking.core.phases`).
 
 Latency contract: the club estimate of image k is published once image k + ``lookahead`` has been
-processed (the tracker's fixed-lag smoother, default 3 frames), or after ``flush_timeout_s`` without
-a new image (end of a bag or a pause of the camera): then every pending image is finalised. An image
-waits for its mask until ``mask_wait_frames`` newer images have arrived (then it is processed without
-one); offline (``offline:=true``) it waits for every mask, so a run's result does not depend on
-callback timing. The graph row declares ``delay_frames = lookahead`` so the player's lead covers it.
+processed (the tracker's fixed-lag smoother, default 3 frames), or at the end of the stream, when every
+pending image is finalised. The end of the stream is, live, ``flush_timeout_s`` of wall-clock silence
+(a pause of the camera); offline (``offline:=true``) it is bag_player's end-of-stream marker on
+/diagnostics (``contract.END_OF_STREAM``) once its last image (and that image's mask) has arrived, so
+a run's result never depends on machine load. An image waits for its mask until ``mask_wait_frames``
+newer images have arrived (then it is processed without one); offline it waits for every mask. Only
+a graph that cannot deliver what an offline run waits for (no foreground node, no plate in the bag)
+falls back on the wall clock, with a warning: after ``flush_timeout_s`` of silence the node stops
+waiting for masks / the plate. The graph row declares ``delay_frames = lookahead`` so the player's
+lead covers the latency.
 
 Bad input never stalls the stream: an image with an unsupported encoding or a mask whose size differs
 from the image is reported (error log + diagnostics) and its club message is NaN with confidence 0.
@@ -116,7 +121,9 @@ class ClubTrackerNode(Node):
             self,
             "flush_timeout_s",
             0.5,
-            "Seconds without a new image after which every pending image is finalised",
+            "Live: seconds without a new image after which every pending image is finalised. "
+            "Offline (the stream ends on bag_player's end-of-stream marker): seconds of silence after "
+            "which a graph that never delivered a mask or a plate is processed without them",
             float_range=(0.05, 60.0, 0.0),
         )
         self.fps_param: float = d(
@@ -179,6 +186,8 @@ class ClubTrackerNode(Node):
         self._height = 480  # image height, px (speed normalisation of the phase detector)
         self._last_image = time.monotonic()
         self._flushed = True
+        self._masks_seen = 0
+        self._eos_images: int | None = None  # image count announced by bag_player's end-of-stream marker
         self.published = 0
         self.detected = 0
         self.errors = 0
@@ -200,6 +209,11 @@ class ClubTrackerNode(Node):
             self.create_subscription(msg_class(mask_t.msgtype), mask_t.name, self._on_mask, qos_for(mask_t))
         if self.use_background:
             self.create_subscription(msg_class(bg_t.msgtype), bg_t.name, self._on_background, qos_for(bg_t))
+        if self.offline:
+            diag_t = contract.DIAGNOSTICS
+            self.create_subscription(
+                msg_class(diag_t.msgtype), diag_t.name, self._on_diagnostics, qos_for(diag_t)
+            )
         self.create_timer(0.05, self._on_timer)
 
     # -- inputs -------------------------------------------------------------------------------------
@@ -230,9 +244,11 @@ class ClubTrackerNode(Node):
         if stamp in self._masks:
             p.mask = self._masks.pop(stamp)
         self._drain()
+        self._check_end_of_stream()
 
     def _on_mask(self, msg: Any) -> None:
         stamp = stamp_to_ns(msg.header.stamp)
+        self._masks_seen += 1
         try:
             mask: np.ndarray | None = image_to_array(msg)
             if msg.encoding != "mono8":
@@ -243,29 +259,71 @@ class ClubTrackerNode(Node):
         if stamp in self._pending:
             self._pending[stamp].mask = mask if mask is not None else np.zeros((0, 0), np.uint8)
             self._drain()
+            self._check_end_of_stream()
         else:
             self._masks[stamp] = mask
             while len(self._masks) > 200:  # masks of images never seen: bounded
                 self._masks.popitem(last=False)
 
-    def _on_timer(self) -> None:
-        if self._flushed or time.monotonic() - self._last_image < self.flush_timeout:
+    def _on_diagnostics(self, msg: Any) -> None:
+        for st in msg.status:
+            if st.name != contract.END_OF_STREAM:
+                continue
+            values = {kv.key: kv.value for kv in st.values}
+            try:
+                self._eos_images = int(values.get("images", "0"))
+            except ValueError:
+                self.get_logger().error(f"end-of-stream marker with a bad image count: {values}")
+                self._eos_images = 0
+            self._check_end_of_stream()
+
+    def _check_end_of_stream(self) -> None:
+        """Offline: finalise everything once the player's last image and every held mask are in."""
+        if self._eos_images is None or self._next_index < self._eos_images:
             return
-        if self._pending:
-            # the stream stalled on held images: what they wait for is not coming; stop waiting for
-            # it from now on (no plate in this bag, or no foreground node in this graph)
-            if self._background is None:
-                self._no_plate = True
-                self.get_logger().warning("no background plate: club evidence from the image alone")
-            if any(p.mask is None for p in self._pending.values()):
-                self.mask_wait = self._mask_wait_live
-                self.get_logger().warning("foreground masks missing: processing images without them")
+        waiting = self.use_mask and self.mask_wait > self._mask_wait_live
+        if waiting and any(p.mask is None and p.error is None for p in self._pending.values()):
+            return  # the masks of the last images are still on their way
+        self._eos_images = None
+        self._end_stream()
+
+    def _end_stream(self) -> None:
         self._drain(force=True)
         self._finalise(self.tracker.flush())
         if self.phases is not None:
             self._publish_phases(self.phases.finish_stream())
         self._flushed = True
         self.diag.publish()
+
+    def _on_timer(self) -> None:
+        if self._flushed or time.monotonic() - self._last_image < self.flush_timeout:
+            return
+        if self.offline:
+            # Offline the stream ends on the player's marker; silence only means that something an
+            # offline run waits for is not coming (a graph without masks, a bag without a plate).
+            if self._pending and (
+                (self.use_background and self._background is None and not self._no_plate)
+                or (self.use_mask and self.mask_wait > self._mask_wait_live and not self._masks_seen)
+            ):
+                self._stop_waiting()
+                self._drain(force=True)
+                self._check_end_of_stream()
+            return
+        self._stop_waiting()
+        self._end_stream()
+
+    def _stop_waiting(self) -> None:
+        if self._pending:
+            # the stream stalled on held images: what they wait for is not coming; stop waiting for
+            # it from now on (no plate in this bag, or no foreground node in this graph)
+            if self._background is None:
+                self._no_plate = True
+                self.get_logger().warning("no background plate: club evidence from the image alone")
+            if any(p.mask is None for p in self._pending.values()) and not (
+                self.offline and self._masks_seen
+            ):
+                self.mask_wait = self._mask_wait_live
+                self.get_logger().warning("foreground masks missing: processing images without them")
 
     # -- processing ---------------------------------------------------------------------------------
     def _drain(self, force: bool = False) -> None:

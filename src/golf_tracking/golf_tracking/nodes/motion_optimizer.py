@@ -146,8 +146,14 @@ class MotionOptimizerNode(Node):
             "Body size relative to the model skeleton (1.70 m)",
             float_range=(0.5, 2.0, 0.0),
         )
-        init_yaws = d(self, "init_yaws", 4, "Orientations about the vertical tried at initialisation "
-                      "(4 = face-on, down-the-line and their opposites)", int_range=(1, 72, 1))
+        init_yaws = d(
+            self,
+            "init_yaws",
+            4,
+            "Orientations about the vertical tried at initialisation "
+            "(4 = face-on, down-the-line and their opposites)",
+            int_range=(1, 72, 1),
+        )
         root = d(
             self,
             "root_override",
