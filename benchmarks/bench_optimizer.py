@@ -160,15 +160,20 @@ def make_case(key: str, view: str, args: argparse.Namespace) -> Case:
     )
 
 
-def run_case(case: Case, config: FitConfig) -> dict[str, float]:
-    poser = case.poser
-    fitter = MotionFitter(poser, case.camera_nominal, default_table(poser), config)  # type: ignore[arg-type]
+def track(fitter: MotionFitter, case: Case) -> tuple[np.ndarray, float]:
+    """Feed every frame of the case to the fitter: (predicted joints (T, J, 3) float64 m camera_optical,
+    process CPU seconds of the whole run)."""
     preds = []
     t0 = time.process_time()
     for fin in case.inputs:
         preds.append(fitter.process(fin).joints)
-    cpu = time.process_time() - t0
-    p = np.array(preds)
+    return np.array(preds), time.process_time() - t0
+
+
+def run_case(case: Case, config: FitConfig) -> dict[str, float]:
+    poser = case.poser
+    fitter = MotionFitter(poser, case.camera_nominal, default_table(poser), config)  # type: ignore[arg-type]
+    p, cpu = track(fitter, case)
     px = case.camera_true.project(p)  # type: ignore[attr-defined]
     out = {
         "mpjpe_mm": 1000 * m3.mpjpe(p, case.truth),

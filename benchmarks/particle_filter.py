@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -137,12 +136,7 @@ def _beta_for_survival(e: Array, target: float) -> float:
 
 
 def run(fitter: MotionFitter, case: bo.Case) -> dict[str, float]:
-    preds = []
-    t0 = time.process_time()
-    for fin in case.inputs:
-        preds.append(fitter.process(fin).joints)
-    cpu = time.process_time() - t0
-    p = np.array(preds)
+    p, cpu = bo.track(fitter, case)
     return {
         "mpjpe": 1000 * m3.mpjpe(p, case.truth),
         "pa": 1000 * m3.pa_mpjpe(p, case.truth),

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import time
 from pathlib import Path
 from typing import Any
 
@@ -13,8 +12,8 @@ import cv2
 import numpy as np
 import pytest
 import rclpy
+from node_harness import NodeHarness, run_node
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState
 
@@ -23,7 +22,6 @@ from golf_msgs_py.convert import keypoints_to_msg, msg_to_keypoints
 from golf_msgs_py.image import array_to_image
 from golf_msgs_py.qos import profile, qos_for
 from golf_msgs_py.types import Keypoints
-from golf_tracking.nodes.common import make_executor
 from golf_tracking.nodes.joint_tracker import INIT_TOPIC, JointTrackerNode
 
 pytestmark = pytest.mark.dds
@@ -48,13 +46,11 @@ def _frame(k: int) -> np.ndarray:
     return cv2.cvtColor(g, cv2.COLOR_GRAY2BGR)
 
 
-class _Harness:
+class _Harness(NodeHarness):
     """Publisher of images (+ masks / init messages) and collector of /golf/joints_2d."""
 
     def __init__(self, ctx: Context, node: JointTrackerNode) -> None:
-        self.ctx = ctx
-        self.node = node
-        self.io = Node("joint_tracker_test_io", context=ctx)
+        super().__init__(ctx, node, "joint_tracker_test_io")
         self.pub_img = self.io.create_publisher(Image, contract.IMAGE.name,
                                                 qos_for(contract.IMAGE, offline=True))
         self.pub_mask = self.io.create_publisher(Image, contract.FOREGROUND_MASK.name,
@@ -64,43 +60,18 @@ class _Harness:
         self.io.create_subscription(JointState, contract.JOINTS_2D_TOPIC.name,
                                     lambda m: self.got.append(msg_to_keypoints(m)),
                                     qos_for(contract.JOINTS_2D_TOPIC))
-        self.ex = make_executor(ctx)
-        self.ex.add_node(node)
-        self.ex.add_node(self.io)
-        deadline = time.monotonic() + 10
-        while self.pub_img.get_subscription_count() < 1 or self.io.count_publishers(
-                contract.JOINTS_2D_TOPIC.name) < 1:
-            self.ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline, "discovery timed out"
+        self.start(lambda: self.pub_img.get_subscription_count() >= 1
+                   and self.io.count_publishers(contract.JOINTS_2D_TOPIC.name) >= 1)
 
     def spin_until(self, n: int, timeout: float = 20.0) -> None:
-        deadline = time.monotonic() + timeout
-        while len(self.got) < n and time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.05)
-        assert len(self.got) >= n, f"got {len(self.got)} of {n} messages"
+        self.spin_for_count(lambda: len(self.got), n, timeout, 0.05, "messages")
 
     def image(self, k: int, img: np.ndarray) -> None:
         self.pub_img.publish(array_to_image(img, "bgr8", STAMP0 + k * DT, contract.CAMERA_FRAME))
 
-    def close(self) -> None:
-        self.ex.shutdown()
-        self.io.destroy_node()
-        self.node.destroy_node()
-
 
 def _run(domain: int, params: dict[str, Any], body: Any) -> None:
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    try:
-        node = JointTrackerNode(context=ctx, parameter_overrides=[
-            Parameter(k, value=v) for k, v in {"offline": True, **params}.items()])
-        h = _Harness(ctx, node)
-        try:
-            body(h)
-        finally:
-            h.close()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    run_node(domain, JointTrackerNode, _Harness, params, body)
 
 
 def test_parameter_init_tracks_and_publishes_once_per_image() -> None:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import itertools
 import os
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import rclpy
+from node_harness import NodeHarness, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -30,7 +30,6 @@ from golf_msgs_py.types import CameraIntrinsics, Keypoints, NamedScalars
 from golf_tracking.core import metrics3d as m3
 from golf_tracking.core.skeleton import JOINT_INDEX
 from golf_tracking.core.synth import SynthConfig, Synthesizer
-from golf_tracking.nodes.common import make_executor
 from golf_tracking.nodes.motion_optimizer import MotionOptimizerNode
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -45,10 +44,9 @@ def video() -> tuple[Synthesizer, list]:
     return syn, list(itertools.islice(syn.frames(), 12, 20))
 
 
-class _Harness:
+class _Harness(NodeHarness):
     def __init__(self, ctx: Context, node: MotionOptimizerNode) -> None:
-        self.node = node
-        self.io = rclpy.create_node("mo_test_io", context=ctx)
+        super().__init__(ctx, node, "mo_test_io")
         pub = self.io.create_publisher
         self.pub_info = pub(CameraInfo, contract.CAMERA_INFO.name, qos_for(contract.CAMERA_INFO))
         self.pub_img = pub(Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True))
@@ -91,44 +89,17 @@ class _Harness:
             lambda m: self.got["markers"].append(m),
             qos_for(contract.MARKERS),
         )
-        self.ex = make_executor(ctx)
-        self.ex.add_node(node)
-        self.ex.add_node(self.io)
-        deadline = time.monotonic() + 10
-        while (
-            self.pub_img.get_subscription_count() < 1
-            or self.io.count_publishers(contract.JOINT_STATES.name) < 1
-        ):
-            self.ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline, "discovery timed out"
+        self.start(
+            lambda: self.pub_img.get_subscription_count() >= 1
+            and self.io.count_publishers(contract.JOINT_STATES.name) >= 1
+        )
 
     def spin_until(self, n: int, timeout: float = 30.0) -> None:
-        deadline = time.monotonic() + timeout
-        while len(self.got["js"]) < n and time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.02)
-        assert len(self.got["js"]) >= n, f"got {len(self.got['js'])} of {n} joint_states"
-
-    def close(self) -> None:
-        self.ex.shutdown()
-        self.io.destroy_node()
-        self.node.destroy_node()
+        self.spin_for_count(lambda: len(self.got["js"]), n, timeout, 0.02, "joint_states")
 
 
 def _run(domain: int, params: dict[str, Any], body: Any) -> None:
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    try:
-        node = MotionOptimizerNode(
-            context=ctx,
-            parameter_overrides=[Parameter(k, value=v) for k, v in {"offline": True, **params}.items()],
-        )
-        h = _Harness(ctx, node)
-        try:
-            body(h)
-        finally:
-            h.close()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    run_node(domain, MotionOptimizerNode, _Harness, params, body)
 
 
 def _observations(f: Any) -> tuple[Keypoints, Keypoints]:

@@ -185,8 +185,7 @@ class PhaseDetector:
                 return out
             top, impact = ev
             # address: takeaway onset, the last still frame before the backswing's fastest hands
-            # a robust peak: a few frames of a mistaken hands point must not raise the "still" level
-            peak = float(np.percentile(v[: impact + self._sec(cfg.impact_window_s) + 1], 90))
+            peak = float(v[: impact + self._sec(cfg.impact_window_s) + 1].max())
             # a tracked point jitters: "still" is also relative to the resting speed level
             rest = float(np.percentile(v[: max(top, 1)], 20))
             thr = max(cfg.still_fraction * peak, cfg.rest_factor * rest)
