@@ -39,7 +39,9 @@ SWINGS = {
 }
 
 
-def run_case(mocap: Path, view: str, fps: float, width: int, height: int, seed: int) -> dict[str, float]:
+def run_case(
+    mocap: Path, view: str, fps: float, width: int, height: int, seed: int, dump: list[dict] | None = None
+) -> dict[str, float]:
     syn = Synthesizer(mocap, SynthConfig(view=view, fps=fps, width=width, height=height, seed=seed))
     bg = syn.background
     fg = ForegroundModel(background=bg)
@@ -82,6 +84,11 @@ def run_case(mocap: Path, view: str, fps: float, width: int, height: int, seed: 
         ang.append(abs(math.degrees((e.angle - ga + math.pi) % (2 * math.pi) - math.pi)))
         hand.append(float(np.linalg.norm(e.hands - g[0])))
     detected = {ev.phase: ev.index for ev in events}
+    if dump is not None:  # the tracker's output, to replay the phase detector alone (--replay)
+        dump.append({
+            "fps": fps, "height": height, "truth": dict(syn.phase_frames),
+            "est": [[e.index, e.stamp_ns, *map(float, e.hands), float(e.angle)] for e in estimates],
+        })
     res = {
         "frames": n,
         "mask_iou_median": float(np.median(ious)),
@@ -109,13 +116,15 @@ def main() -> None:
     ap.add_argument("--swings", nargs="+", default=list(SWINGS), choices=list(SWINGS))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    ap.add_argument("--dump", type=Path, help="also write every case's club estimates to this JSON file")
     a = ap.parse_args()
     w, h = (int(v) for v in a.size.lower().split("x"))
     rows = []
+    dump: list[dict] = []
     for sw in a.swings:
         for view in a.views:
             for fps in a.fps:
-                r = run_case(SWINGS[sw], view, fps, w, h, a.seed)
+                r = run_case(SWINGS[sw], view, fps, w, h, a.seed, dump if a.dump else None)
                 r.update(swing=sw, view=view, fps=fps)  # type: ignore[arg-type]
                 rows.append(r)
                 if not a.json:
@@ -128,6 +137,8 @@ def main() -> None:
                     f"(CPU {r['club_cpu_ms']:.1f})",
                         flush=True,
                     )
+    if a.dump:
+        a.dump.write_text(json.dumps(dump))
     keys = [
         "mask_iou_median",
         "mask_ms",

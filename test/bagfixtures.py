@@ -14,6 +14,8 @@ from golf_tracking.bagio import BagWriter
 
 T0 = 1_700_000_000_000_000_000
 FPS = 30.0
+ROOT = Path(__file__).resolve().parents[1]
+BUNDLED_FACE_ON = ROOT / "bags" / "face_on_driver"
 
 
 def frame(i: int, h: int = 48, w: int = 64) -> np.ndarray:
@@ -42,3 +44,15 @@ def make_bag(path: Path, n: int = 20, h: int = 48, w: int = 64, storage: str = "
     return path
 
 
+def face_on_bag(tmp_dir: Path) -> Path:
+    """The bundled face-on example bag, or the same recipe (64_08, face-on, 320x240, seed 1) rendered
+    to ``tmp_dir / "face_on"`` if it is not built yet."""
+    if (BUNDLED_FACE_ON / "metadata.yaml").is_file():
+        return BUNDLED_FACE_ON
+    from golf_tracking.commands.synth import synthesize_to_bag
+    from golf_tracking.core.synth import SynthConfig
+
+    out = tmp_dir / "face_on"
+    mocap = ROOT / "src/golf_tracking/golf_tracking/data/cmu_golf/64_08.bvh"
+    synthesize_to_bag(mocap, out, SynthConfig(view="face-on", width=320, height=240, seed=1))
+    return out

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from bagfixtures import face_on_bag
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -25,23 +26,12 @@ from golf_tracking.nodes.bag_player import BagPlayerNode
 from golf_tracking.nodes.common import make_executor
 from golf_tracking.nodes.joint_tracker import JointTrackerNode
 
-ROOT = Path(__file__).resolve().parents[1]
-BUNDLED = ROOT / "bags" / "face_on_driver"
 NAMES = contract.JOINTS_2D
 
 
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The bundled face-on example bag, or the same recipe rendered here if it is not built yet."""
-    if (BUNDLED / "metadata.yaml").is_file():
-        return BUNDLED
-    from golf_tracking.commands.synth import synthesize_to_bag
-    from golf_tracking.core.synth import SynthConfig
-
-    out = tmp_path_factory.mktemp("jt") / "face_on"
-    mocap = ROOT / "src/golf_tracking/golf_tracking/data/cmu_golf/64_08.bvh"
-    synthesize_to_bag(mocap, out, SynthConfig(view="face-on", width=320, height=240, seed=1))
-    return out
+    return face_on_bag(tmp_path_factory.mktemp("jt"))
 
 
 @pytest.mark.dds

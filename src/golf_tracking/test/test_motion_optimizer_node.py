@@ -4,16 +4,19 @@ from __future__ import annotations
 
 import itertools
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import rclpy
+from geometry_msgs.msg import PoseArray
 from node_harness import NodeHarness, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, JointState
+from visualization_msgs.msg import MarkerArray
 
 from golf_msgs_py import contract
 from golf_msgs_py.convert import (
@@ -55,40 +58,20 @@ class _Harness(NodeHarness):
         self.pub_club = pub(JointState, contract.CLUB.name, qos_for(contract.CLUB))
         self.pub_mu = pub(JointState, contract.MU_INIT.name, qos_for(contract.MU_INIT))
         self.got: dict[str, list[Any]] = {"js": [], "j3": [], "state": [], "res": [], "markers": []}
-        sub = self.io.create_subscription
-        sub(
-            JointState,
-            contract.JOINT_STATES.name,
-            lambda m: self.got["js"].append(msg_to_joint_angles(m)),
-            qos_for(contract.JOINT_STATES),
+        outputs: tuple[tuple[str, type, contract.Topic, Callable[[Any], Any]], ...] = (
+            ("js", JointState, contract.JOINT_STATES, msg_to_joint_angles),
+            ("j3", PoseArray, contract.JOINTS_3D, msg_to_points3d),
+            ("state", JointState, contract.MODEL_STATE, msg_to_scalars),
+            ("res", JointState, contract.RESIDUALS, msg_to_scalars),
+            ("markers", MarkerArray, contract.MARKERS, lambda m: m),
         )
-        from geometry_msgs.msg import PoseArray
-        from visualization_msgs.msg import MarkerArray
-
-        sub(
-            PoseArray,
-            contract.JOINTS_3D.name,
-            lambda m: self.got["j3"].append(msg_to_points3d(m)),
-            qos_for(contract.JOINTS_3D),
-        )
-        sub(
-            JointState,
-            contract.MODEL_STATE.name,
-            lambda m: self.got["state"].append(msg_to_scalars(m)),
-            qos_for(contract.MODEL_STATE),
-        )
-        sub(
-            JointState,
-            contract.RESIDUALS.name,
-            lambda m: self.got["res"].append(msg_to_scalars(m)),
-            qos_for(contract.RESIDUALS),
-        )
-        sub(
-            MarkerArray,
-            contract.MARKERS.name,
-            lambda m: self.got["markers"].append(m),
-            qos_for(contract.MARKERS),
-        )
+        for key, msg_type, topic, convert in outputs:
+            self.io.create_subscription(
+                msg_type,
+                topic.name,
+                lambda m, key=key, convert=convert: self.got[key].append(convert(m)),
+                qos_for(topic),
+            )
         self.start(
             lambda: self.pub_img.get_subscription_count() >= 1
             and self.io.count_publishers(contract.JOINT_STATES.name) >= 1
