@@ -12,7 +12,8 @@ Targets: IoU >= 0.90, mask < 5 ms, angle <= 3 deg, hands <= 6 px at 640x480, pha
 30 fps, coverage > 95 %.
 
     python benchmarks/bench_club.py [--size 640x480] [--fps 30 60] [--views face-on down-the-line]
-                                    [--swings 64_08 64_04 ...] [--json]
+                                    [--swings 64_08 64_04 ...] [--json] [--dump FILE]
+    python benchmarks/bench_club.py --replay FILE   # phases only, on a --dump file's estimates
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ def run_case(
         c1 = time.process_time()
         out = tracker.push(fr.index, fr.stamp_ns, fr.image, mask, bg)
         for e in out:
-            events += phases.update(e.index, e.stamp_ns, e.hands)
+            events += phases.update(e.index, e.stamp_ns, e.hands, e.angle)
         t2 = time.perf_counter()
         c_club += time.process_time() - c1
         t_mask += t1 - t0
@@ -70,7 +71,7 @@ def run_case(
     t0 = time.perf_counter()
     rest = tracker.flush()
     for e in rest:
-        events += phases.update(e.index, e.stamp_ns, e.hands)
+        events += phases.update(e.index, e.stamp_ns, e.hands, e.angle)
     events += phases.finish_stream()
     t_club += time.perf_counter() - t0
     estimates += rest
@@ -85,10 +86,18 @@ def run_case(
         hand.append(float(np.linalg.norm(e.hands - g[0])))
     detected = {ev.phase: ev.index for ev in events}
     if dump is not None:  # the tracker's output, to replay the phase detector alone (--replay)
-        dump.append({
-            "fps": fps, "height": height, "truth": dict(syn.phase_frames),
-            "est": [[e.index, e.stamp_ns, *map(float, e.hands), float(e.angle)] for e in estimates],
-        })
+        dump.append(
+            {
+                "case": f"{mocap.stem} {view} {fps:.0f}",
+                "fps": fps,
+                "height": height,
+                "truth": dict(syn.phase_frames),
+                "est": [
+                    [e.index, e.stamp_ns, *map(float, e.hands), float(e.angle), e.confidence, e.detected]
+                    for e in estimates
+                ],
+            }
+        )
     res = {
         "frames": n,
         "mask_iou_median": float(np.median(ious)),
@@ -108,6 +117,28 @@ def run_case(
     return res
 
 
+def replay(path: Path) -> None:
+    """Phase detection alone on a ``--dump`` file's club estimates (seconds, no rendering): the
+    tracker's output does not depend on the phase detector, so this gives the full run's phase figures."""
+    within: dict[str, list[bool]] = {p: [] for p in PHASES}
+    for case in json.loads(path.read_text()):
+        det = PhaseDetector(case["fps"], case["height"])
+        events = []
+        for row in case["est"]:
+            events += det.update(int(row[0]), int(row[1]), np.array(row[2:4], dtype=np.float64), row[4])
+        events += det.finish_stream()
+        got = {ev.phase: ev.index for ev in events}
+        errs = [abs(got[p] - case["truth"][p]) if p in got and p in case["truth"] else None for p in PHASES]
+        print(
+            f"{case.get('case', '?'):28s} phases a/t/i/f "
+            + " ".join("-" if e is None else str(e) for e in errs)
+        )
+        if case["fps"] == 30.0:
+            for p, e in zip(PHASES, errs, strict=True):
+                within[p].append(e is not None and e <= 1)
+    print("within 1 frame at 30 fps: " + ", ".join(f"{p} {np.mean(v):.2f}" for p, v in within.items() if v))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", default="640x480")
@@ -117,7 +148,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     ap.add_argument("--dump", type=Path, help="also write every case's club estimates to this JSON file")
+    ap.add_argument("--replay", type=Path, help="only re-run the phase detector on a --dump file")
     a = ap.parse_args()
+    if a.replay:
+        replay(a.replay)
+        return
     w, h = (int(v) for v in a.size.lower().split("x"))
     rows = []
     dump: list[dict] = []
@@ -134,7 +169,7 @@ def main() -> None:
                         f"({r['mask_ms']:.1f} ms)  angle {r['club_angle_err_deg_median']:.2f} deg "
                         f"(p90 {r['club_angle_err_deg_p90']:.1f})  hands {r['hands_err_px_median']:.1f} px  "
                         f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms "
-                    f"(CPU {r['club_cpu_ms']:.1f})",
+                        f"(CPU {r['club_cpu_ms']:.1f})",
                         flush=True,
                     )
     if a.dump:

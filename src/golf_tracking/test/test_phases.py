@@ -95,3 +95,26 @@ def test_bad_configuration() -> None:
         PhaseDetector(0.0, 240)
     with pytest.raises(ValueError, match="image_height"):
         PhaseDetector(30.0, 0)
+
+
+@pytest.mark.parametrize("mocap", ["64_08.bvh", "variant_rig/64_04.bvh"])
+def test_impact_on_the_shaft_angle_at_60fps(mocap: str) -> None:
+    """With the shaft angle, impact is the shaft's return to its address angle: within 1 frame of the
+    truth at 60 fps face-on, where the hands' low point alone is 2 frames off on these two swings."""
+    syn = Synthesizer(DATA / mocap, SynthConfig(view="face-on", width=320, height=240, fps=60, seed=0))
+    club = np.array([syn.camera.project(syn.geometry(float(t)).club_cam) for t in syn.times])  # (N, 2, 2)
+    angle = np.unwrap(np.arctan2(club[:, 1, 1] - club[:, 0, 1], club[:, 1, 0] - club[:, 0, 0]))
+    got = {}
+    for with_angle in (False, True):
+        det = PhaseDetector(60.0, 240)
+        events = []
+        for i, s in enumerate(syn.stamps_ns):
+            a = float(angle[i]) if with_angle else float("nan")
+            events += det.update(i, int(s), club[i, 0], a)
+        events += det.finish_stream()
+        got[with_angle] = {ev.phase: ev.index for ev in events}
+    truth = syn.phase_frames
+    assert abs(got[False]["impact"] - truth["impact"]) >= 2
+    assert abs(got[True]["impact"] - truth["impact"]) <= 1
+    for ph in ("address", "top", "finish"):  # the angle only moves impact
+        assert got[True][ph] == got[False][ph]

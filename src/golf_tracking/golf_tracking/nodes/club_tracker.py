@@ -405,7 +405,8 @@ class ClubTrackerNode(Node):
             if self.phases is None:
                 self.phases = PhaseDetector(self._fps(), self._height, self.phase_config)
             hands = uv[0] if not bad else np.full(2, np.nan)
-            self._publish_phases(self.phases.update(est.index, est.stamp_ns, hands))
+            angle = est.angle if not bad else float("nan")
+            self._publish_phases(self.phases.update(est.index, est.stamp_ns, hands, angle))
             mu = self.phases.mu_for(est.index)
             self._pub_mu.publish(
                 scalars_to_msg(NamedScalars(est.stamp_ns, frame_id, ("mu",), np.array([mu])))
