@@ -50,9 +50,10 @@ class KeyPostures:
         return np.array([self.address, self.top, self.impact, self.finish], dtype=np.int64)
 
 
-def _smooth(x: FloatArray, width: int) -> FloatArray:
-    """Moving average along axis 0 with edge padding (odd width)."""
-    if width <= 1:
+def moving_average(x: FloatArray, width: int) -> FloatArray:
+    """Centred moving average of (N, ...) along axis 0, edges padded by repetition; ``width`` is
+    rounded up to odd. Series shorter than 2 samples are returned as they are."""
+    if width <= 1 or len(x) < 2:
         return x
     w = width | 1
     pad = [(w // 2, w // 2)] + [(0, 0)] * (x.ndim - 1)
@@ -86,8 +87,8 @@ def find_key_postures_from_points(
     if not np.all(np.isfinite(h)):
         raise ValueError("hands trajectory has NaN/inf samples; fill gaps first")
     win = max(1, int(round(0.05 * frame_rate)))
-    hs = _smooth(h, win)
-    v = _smooth(np.linalg.norm(np.gradient(hs, axis=0), axis=1) * frame_rate, win)
+    hs = moving_average(h, win)
+    v = moving_average(np.linalg.norm(np.gradient(hs, axis=0), axis=1) * frame_rate, win)
     if kind == "auto":
         kind = "full_swing" if np.ptp(hs[:, 2]) > 0.25 else "putt"
     s = int(round(frame_rate))
@@ -137,7 +138,7 @@ def find_key_postures_from_points(
             if rise.size and -rise.min() > rise.max():
                 sp = -sp
         vel = np.gradient(sp) * frame_rate
-        vs = _smooth(vel, sec(0.1))
+        vs = moving_average(vel, sec(0.1))
         i_fwd = int(np.argmax(vs))
         lo = max(0, i_fwd - sec(1.5))
         top = lo + int(np.argmin(sp[lo: i_fwd + 1]))

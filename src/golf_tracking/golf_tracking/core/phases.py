@@ -35,6 +35,8 @@ from numpy.typing import NDArray
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import median_filter
 
+from golf_tracking.core.keyposes import moving_average
+
 FloatArray = NDArray[np.float64]
 
 PHASES: tuple[str, ...] = ("address", "top", "impact", "finish")
@@ -94,17 +96,6 @@ class PhaseDetection:
     stamp_ns: int
     detected_index: int
     detected_stamp_ns: int
-
-
-def _smooth(x: FloatArray, width: int) -> FloatArray:
-    if width <= 1 or len(x) < 2:
-        return x
-    w = width | 1
-    pad = [(w // 2, w // 2)] + [(0, 0)] * (x.ndim - 1)
-    xp = np.pad(x, pad, mode="edge")
-    c = np.cumsum(xp, axis=0)
-    c = np.concatenate([np.zeros_like(c[:1]), c], axis=0)
-    return np.asarray((c[w:] - c[:-w]) / w)
 
 
 def _fill_gaps(x: FloatArray) -> FloatArray:
@@ -168,11 +159,11 @@ class PhaseDetector:
             k = max(3, int(round(self.config.median_s * self.fps)) | 1)
             h = median_filter(h, size=(k, 1), mode="nearest")
         win = max(1, int(round(self.config.smooth_s * self.fps)))
-        hs = _smooth(h, win)
+        hs = moving_average(h, win)
         if len(hs) < 2:
             return hs, np.zeros(len(hs))
         v = np.linalg.norm(np.gradient(hs, axis=0), axis=1) * self.fps / self.height
-        return hs, _smooth(v, win)
+        return hs, moving_average(v, win)
 
     def _event(self, phase: str, pos: int) -> PhaseDetection:
         p = self._start + pos
