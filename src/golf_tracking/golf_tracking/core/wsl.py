@@ -389,9 +389,12 @@ class WSLTracker:
         p_s = np.exp(-0.5 * r_s**2 / st.var) / np.sqrt(2.0 * np.pi * st.var)
         p_w = np.where(st.prev_ok, np.exp(-0.5 * r_w**2 / sw2) / np.sqrt(2.0 * np.pi * sw2),
                        1.0 / (2.0 * np.pi))
-        num = st.mix * np.stack([p_w, p_s, np.full_like(p_s, 1.0 / (2.0 * np.pi))])
-        tot = num.sum(axis=0)
-        return num / tot, r_s, r_w, tot
+        # Same sums as stacking and reducing over the component axis, without the (3, ...) temporaries.
+        n_w = st.mix[0] * p_w
+        n_s = st.mix[1] * p_s
+        n_l = st.mix[2] * (1.0 / (2.0 * np.pi))
+        tot = n_w + n_s + n_l
+        return np.stack([n_w / tot, n_s / tot, n_l / tot]), r_s, r_w, tot
 
     def _solve_level(self, gray: npt.NDArray[np.float32], lv: _Level, st: _State, theta: FloatArray,
                      prior: FloatArray) -> tuple[FloatArray, _Region]:
@@ -426,9 +429,13 @@ class WSLTracker:
             obs = first if it == 0 else self._reobserve(lv, region, theta, first)
             own, r_s, r_w, _ = self._ownership(st, obs)
             w_s = obs.ok * own[1] / st.var
-            w_w = (obs.ok & st.prev_ok) * own[0] * (c.wander_weight / sw2)
-            w = (w_s + w_w).reshape(nk, 1, -1)
-            wr = (w_s * r_s + w_w * r_w).reshape(nk, -1, 1)
+            if c.wander_weight > 0.0:  # the default 0 needs no wander terms
+                w_w = (obs.ok & st.prev_ok) * own[0] * (c.wander_weight / sw2)
+                w = (w_s + w_w).reshape(nk, 1, -1)
+                wr = (w_s * r_s + w_w * r_w).reshape(nk, -1, 1)
+            else:
+                w = w_s.reshape(nk, 1, -1)
+                wr = (w_s * r_s).reshape(nk, -1, 1)
             hess = (rows_t * w) @ rows + h_prior
             rhs = (-(rows_t @ wr)[..., 0] + lam * (prior - theta) + g_prior
                    - (h_shape @ (theta - theta0)[..., None])[..., 0])
