@@ -214,22 +214,26 @@ def ray_ellipsoid_distance_sel(rays: Array, centers: Array, rotations: Array, ra
     rays: (*L, S, 3); centers (*L, S, k, 3), rotations (*L, S, k, 3, 3), radii (*L, S, k, 3).
     Returns (*L, S) m.
     """
-    inv_r = 1.0 / radii
-    # One matmul gives both R^T c and R^T d per candidate ellipsoid.
-    cd = np.stack([centers, np.broadcast_to(rays[..., None, :], centers.shape)], axis=-1)  # (..., k, 3, 2)
-    rt_cd = np.matmul(np.swapaxes(rotations, -1, -2), cd)
-    b = rt_cd[..., 0] * inv_r
-    a = rt_cd[..., 1] * inv_r
-    aa = (a * a).sum(axis=-1)
-    ab = (a * b).sum(axis=-1)
+    # Component-wise: numpy's stacked 3x3 matmul and reductions over a length-3 axis cost far more per
+    # element than plain elementwise products on the (..., S, k) arrays.
+    inv = 1.0 / radii
+    ir = [inv[..., i] for i in range(3)]
+    c = [centers[..., j] for j in range(3)]
+    d = [rays[..., None, j] for j in range(3)]
+    rot = [[rotations[..., j, i] for i in range(3)] for j in range(3)]  # rot[j][i] = R_ji
+    # Ray z*d in the ellipsoid's unit-sphere frame is z*a - b (a = R^T d / r, b = R^T c / r).
+    b = [(rot[0][i] * c[0] + rot[1][i] * c[1] + rot[2][i] * c[2]) * ir[i] for i in range(3)]
+    a = [(rot[0][i] * d[0] + rot[1][i] * d[1] + rot[2][i] * d[2]) * ir[i] for i in range(3)]
+    aa = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+    ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
     z = ab / aa
-    q = z[..., None] * a - b
-    qn = np.sqrt(np.maximum((q * q).sum(axis=-1), 1e-18))
-    qr = q * radii
-    metric = np.sqrt((qr * qr).sum(axis=-1)) / qn
-    d = np.maximum(qn - 1.0, 0.0) * metric
-    d = np.where(z > 0, d, 1e3)
-    return np.asarray(d.min(axis=-1))
+    q = [z * a[i] - b[i] for i in range(3)]
+    qn = np.sqrt(np.maximum(q[0] * q[0] + q[1] * q[1] + q[2] * q[2], 1e-18))
+    qr = [q[i] * radii[..., i] for i in range(3)]
+    metric = np.sqrt(qr[0] * qr[0] + qr[1] * qr[1] + qr[2] * qr[2]) / qn
+    dist = np.maximum(qn - 1.0, 0.0) * metric
+    dist = np.where(z > 0, dist, 1e3)
+    return np.asarray(dist.min(axis=-1))
 
 
 def ray_ellipsoid_hits(
@@ -433,6 +437,7 @@ class WindowObjective:
         self.lin_a, self.lin_b, self.prior_rows = self._priors()
         # Each silhouette sample is compared with its few nearest ellipsoids at the warm start only:
         # the nearest part does not change within one window's few iterations, and it is K/k times cheaper.
+        self._ray_cache: tuple[float, Array] | None = None
         kk = candidates if x0 is not None and 0 < candidates < k else k
         self._cand = np.broadcast_to(np.arange(kk), (f, s_max, kk)).copy()
         if kk < k and s_max:
@@ -445,6 +450,15 @@ class WindowObjective:
     # -- helpers ---------------------------------------------------------------------------------
     def _rays(self, focal: Array) -> Array:
         """(B, f, S, 3) unit lines of sight of the silhouette samples at focal factors (B,)."""
+        if focal.shape[0] and np.all(focal == focal[0]):
+            # Focal is usually fixed: one set of rays per window, shared by every batch row.
+            f0 = float(focal[0])
+            if self._ray_cache is None or self._ray_cache[0] != f0:
+                self._ray_cache = (f0, self._rays_at(np.array([f0]))[0])
+            return np.broadcast_to(self._ray_cache[1], (focal.shape[0],) + self._ray_cache[1].shape)
+        return self._rays_at(focal)
+
+    def _rays_at(self, focal: Array) -> Array:
         base = self._sil_base
         d = np.empty((focal.shape[0],) + base.shape[:2] + (3,))
         d[..., :2] = base[None] / focal[:, None, None, None]

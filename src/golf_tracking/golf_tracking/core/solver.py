@@ -149,9 +149,8 @@ class LeastSquaresProblem:
         jac = np.zeros((fs.shape[1], n))
         for gi, g in enumerate(self.groups):
             d = fs[gi] - base
-            for j in g:
-                rows = self.sparsity[:, j]
-                jac[rows, j] = d[rows] / h[j]
+            sp = self.sparsity[:, g]
+            jac[:, g] = np.where(sp, d[:, None] / h[g], 0.0)
         return np.vstack([jac, self.lin_a])
 
 
@@ -280,7 +279,8 @@ def _lm_budget(
             lam *= 4.0
         if not accepted:
             message = "no step lowered the cost"
-            success = cost < 0.5 * float(problem.residuals(x0) @ problem.residuals(x0)) or njev > 1
+            r0 = problem.residuals(x0)
+            success = cost < 0.5 * float(r0 @ r0) or njev > 1
             break
         if reduction < config.ftol:
             message = "relative cost reduction below ftol"
