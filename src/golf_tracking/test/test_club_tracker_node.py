@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from node_harness import run_node
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -42,7 +43,8 @@ def swing() -> tuple[np.ndarray, list, list[np.ndarray], dict[str, int]]:
 
 
 class _Harness:
-    def __init__(self, node: Node, ctx: Context) -> None:
+    def __init__(self, ctx: Context, node: Node) -> None:
+        self.node = node
         self.io = Node("club_test_io", context=ctx)
         self.pub_img = self.io.create_publisher(
             Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True)
@@ -102,27 +104,17 @@ class _Harness:
             self.ex.spin_once(timeout_sec=0.02)
         assert cond(), "timed out"
 
-
-def _with_node(params: list[Parameter], body) -> None:  # type: ignore[no-untyped-def]
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=42)
-    node = None
-    try:
-        node = ClubTrackerNode(context=ctx, parameter_overrides=params)
-        h = _Harness(node, ctx)
-        body(h, node)
-        h.ex.shutdown()
-        h.io.destroy_node()
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.io.destroy_node()
+        self.node.destroy_node()
 
 
 def test_swing_through_the_node(swing: tuple[np.ndarray, list, list[np.ndarray], dict[str, int]]) -> None:
     plate, frames, masks, _ = swing
 
-    def body(h: _Harness, node: ClubTrackerNode) -> None:
+    def body(h: _Harness) -> None:
+        node = h.node
         h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
         h.spin_until(lambda: node._background is not None)
         for k, (fr, m) in enumerate(zip(frames, masks, strict=True)):
@@ -165,7 +157,7 @@ def test_swing_through_the_node(swing: tuple[np.ndarray, list, list[np.ndarray],
         for p in h.phases:
             assert p.stamp_ns >= p.event_stamp_ns  # decided at or after the posture
 
-    _with_node([Parameter("offline", value=True)], body)
+    run_node(42, ClubTrackerNode, _Harness, {}, body)
 
 
 def test_bad_mask_gives_nan_and_the_stream_goes_on(
@@ -173,7 +165,8 @@ def test_bad_mask_gives_nan_and_the_stream_goes_on(
 ) -> None:
     plate, frames, masks, _ = swing
 
-    def body(h: _Harness, node: ClubTrackerNode) -> None:
+    def body(h: _Harness) -> None:
+        node = h.node
         for k, (fr, m) in enumerate(zip(frames[:6], masks[:6], strict=True)):
             h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
             if k == 2:
@@ -187,7 +180,7 @@ def test_bad_mask_gives_nan_and_the_stream_goes_on(
         assert np.isnan(bad.uv).all() and (bad.confidence == 0).all()
         assert node.errors == 1
 
-    _with_node([Parameter("offline", value=True), Parameter("use_background", value=False)], body)
+    run_node(42, ClubTrackerNode, _Harness, {"use_background": False}, body)
 
 
 def test_parameter_validation() -> None:
@@ -211,7 +204,8 @@ def test_missing_masks_and_plate_do_not_stall_an_offline_run(
 ) -> None:
     _, frames, _, _ = swing
 
-    def body(h: _Harness, node: ClubTrackerNode) -> None:
+    def body(h: _Harness) -> None:
+        node = h.node
         t0 = time.monotonic()
         for fr in frames[:12]:  # images only: no foreground node, no plate in this "bag"
             h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
@@ -222,4 +216,4 @@ def test_missing_masks_and_plate_do_not_stall_an_offline_run(
         h.spin_until(lambda: len(h.club) == 12 == len(h.mu))
         assert [c.stamp_ns for c in h.club] == [fr.stamp_ns for fr in frames[:12]]
 
-    _with_node([Parameter("offline", value=True)], body)
+    run_node(42, ClubTrackerNode, _Harness, {}, body)

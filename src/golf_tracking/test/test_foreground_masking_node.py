@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from node_harness import run_node
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -42,7 +43,8 @@ def scene() -> tuple[np.ndarray, list]:
 
 
 class _Harness:
-    def __init__(self, node: Node, ctx: Context) -> None:
+    def __init__(self, ctx: Context, node: Node) -> None:
+        self.node = node
         self.io = Node("fg_test_io", context=ctx)
         self.pub_img = self.io.create_publisher(
             Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True)
@@ -81,27 +83,16 @@ class _Harness:
         while time.monotonic() < end:
             self.ex.spin_once(timeout_sec=0.02)
 
-
-def _run(params: list[Parameter], body) -> None:  # type: ignore[no-untyped-def]
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=41)
-    node = None
-    try:
-        node = ForegroundMaskingNode(context=ctx, parameter_overrides=params)
-        h = _Harness(node, ctx)
-        body(h, node)
-        h.ex.shutdown()
-        h.io.destroy_node()
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.io.destroy_node()
+        self.node.destroy_node()
 
 
 def test_masks_per_image_after_a_late_plate(scene: tuple[np.ndarray, list]) -> None:
     plate, frames = scene
 
-    def body(h: _Harness, node: ForegroundMaskingNode) -> None:
+    def body(h: _Harness) -> None:
         for fr in frames[:3]:  # before the plate: held, not dropped
             h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
         h.spin_for(0.5)
@@ -114,13 +105,14 @@ def test_masks_per_image_after_a_late_plate(scene: tuple[np.ndarray, list]) -> N
         ious = [mask_iou(h.got[fr.stamp_ns], fr.mask) for fr in frames]
         assert np.median(ious) >= 0.85
 
-    _run([Parameter("offline", value=True)], body)
+    run_node(41, ForegroundMaskingNode, _Harness, {}, body)
 
 
 def test_bad_images_get_empty_masks(scene: tuple[np.ndarray, list]) -> None:
     plate, frames = scene
 
-    def body(h: _Harness, node: ForegroundMaskingNode) -> None:
+    def body(h: _Harness) -> None:
+        node = h.node
         h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
         h.spin_for(0.3)
         good = frames[0]
@@ -136,19 +128,19 @@ def test_bad_images_get_empty_masks(scene: tuple[np.ndarray, list]) -> None:
         assert h.got[good.stamp_ns].any()
         assert node.errors == 2
 
-    _run([Parameter("offline", value=True)], body)
+    run_node(41, ForegroundMaskingNode, _Harness, {}, body)
 
 
 def test_learned_background_needs_no_plate(scene: tuple[np.ndarray, list]) -> None:
     _, frames = scene
 
-    def body(h: _Harness, node: ForegroundMaskingNode) -> None:
+    def body(h: _Harness) -> None:
         for fr in frames[:4]:
             h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
         h.spin(4)
         assert h.order == [fr.stamp_ns for fr in frames[:4]]
 
-    _run([Parameter("offline", value=True), Parameter("learn", value="median")], body)
+    run_node(41, ForegroundMaskingNode, _Harness, {"learn": "median"}, body)
 
 
 def test_parameter_validation(tmp_path: Path) -> None:
