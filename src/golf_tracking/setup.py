@@ -12,6 +12,7 @@ NODES = [
     "club_tracker",
     "joint_tracker",
     "motion_optimizer",
+    "swing_metrics",
 ]
 
 setup(

@@ -30,4 +30,5 @@ GRAPH_NODES: list[GraphNode] = [
     GraphNode("golf_tracking.nodes.club_tracker", "ClubTrackerNode", "/golf/club", delay_frames=3),
     GraphNode("golf_tracking.nodes.joint_tracker", "JointTrackerNode", "/golf/joints_2d"),
     GraphNode("golf_tracking.nodes.motion_optimizer", "MotionOptimizerNode", "/golf/joint_states"),
+    GraphNode("golf_tracking.nodes.swing_metrics", "SwingMetricsNode", "/golf/swing_metrics"),
 ]

@@ -20,6 +20,7 @@ GRAPH = [
     ("club_tracker", "/golf/club"),
     ("joint_tracker", "/golf/joints_2d"),
     ("motion_optimizer", "/golf/joint_states"),
+    ("swing_metrics", "/golf/swing_metrics"),
 ]
 # Images the player may run ahead of the slowest node: above every node's delay_frames + 1, as
 # golf_tracking.pipeline chooses it (checked by test/test_launch.py).

@@ -8,4 +8,5 @@ EVALUATORS: list[str] = [
     "masks_club",
     "joints2d",
     "pose3d",
+    "swing_metrics",
 ]

@@ -1,0 +1,40 @@
+"""Swing metrics of a run against the same metrics computed from the ground truth.
+
+The truth side is :func:`golf_tracking.core.swing_metrics.compute_metrics` on the truth bag's
+/ground_truth/joints_3d and /ground_truth/phases; the run side is the last /golf/swing_metrics message
+(what swing.json reports). Keys: ``<metric>_err`` = |run - truth| for every swing-level metric
+(``tempo_ratio_err``, ``backswing_s_err``, ``hand_speed_peak_mps_err``, ``x_factor_top_deg_err``, ...);
+NaN where either side lacks it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from golf_msgs_py import contract
+from golf_tracking.core.swing_metrics import METRIC_NAMES, compute_metrics
+from golf_tracking.evaluation.data import RunData, TruthData
+
+# The latest frame's speed is not a property of the swing.
+SWING_LEVEL = tuple(n for n in METRIC_NAMES if n != "hand_speed_mps")
+
+
+def truth_metrics(truth: TruthData) -> dict[str, float]:
+    """The metrics of the true swing ({} when the truth bag has no 3-D joints)."""
+    if not truth.has(contract.GT_JOINTS_3D.name):
+        return {}
+    gt = truth.topic(contract.GT_JOINTS_3D.name)
+    stamps = np.array(sorted(gt), dtype=np.int64)
+    return compute_metrics(stamps, np.array([gt[s].positions for s in stamps]), truth.phases())
+
+
+def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:
+    """``<metric>_err`` keys; {} when the run has no metrics or the truth no 3-D joints."""
+    if not run.has(contract.METRICS.name):
+        return {}
+    true = truth_metrics(truth)
+    if not true:
+        return {}
+    msgs = run.topic(contract.METRICS.name)
+    last = msgs[max(msgs)].as_dict()
+    return {f"{n}_err": abs(float(last.get(n, np.nan)) - true[n]) for n in SWING_LEVEL}
