@@ -21,6 +21,21 @@ from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.nodes.common import EXECUTORS
 from golf_tracking.pipeline import PipelineError, run_graph
 
+# (key, label, format) of the swing metrics shown on the console; swing.json has them all.
+_SHOWN = (
+    ("tempo_ratio", "tempo", "{:.2f}"),
+    ("backswing_s", "backswing", "{:.2f} s"),
+    ("downswing_s", "downswing", "{:.2f} s"),
+    ("hand_speed_peak_mps", "peak hand speed", "{:.1f} m/s"),
+    ("shoulder_turn_top_deg", "shoulder turn", "{:.0f} deg"),
+    ("hip_turn_top_deg", "hip turn", "{:.0f} deg"),
+    ("x_factor_top_deg", "X-factor", "{:.0f} deg"),
+)
+
+
+def _metrics_line(metrics: dict[str, float | None]) -> str:
+    shown = [f"{label} {fmt.format(metrics[k])}" for k, label, fmt in _SHOWN if metrics.get(k) is not None]
+    return ", ".join(shown) or "none (no 3-D fit or no phases)"
 
 def is_bag(path: Path) -> bool:
     return (path.is_dir() and (path / "metadata.yaml").is_file()) or path.suffix in (".mcap", ".db3")
@@ -82,7 +97,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"tracked {data['frames']} frames ({data['fps']:.2f} fps video) in {res.seconds:.2f} s "
           f"= {res.fps:.1f} frames/s{stream} [{res.mode}]")
     print(f"graph nodes: {nodes}")
-    print(f"phases: {data['phases'] or 'none detected'}")
+    phases = {p: v["frame"] for p, v in data["phases"].items()}
+    print(f"phases (frame): {phases or 'none detected'}")
+    print(f"metrics: {_metrics_line(data['metrics'])}")
     print("result bag " + str(res.result_bag) + ": " +
           ", ".join(f"{t} x{c}" for t, c in recorded.items()))
     print(f"summary: {args.out / 'swing.json'}")
