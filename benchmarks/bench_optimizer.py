@@ -20,8 +20,12 @@ With ``--replay RUN_DIR TRUTH_BAG`` (repeatable) the fit runs instead on what a 
 recorded from the suite's own trackers (mask, joints_2d, club, mu_init) with the bag's images, against
 the bag's ground truth (the bag's camera_info is the camera the tracker is told).
 
+``--refine-focal both`` runs the fit with the focal length fixed at the CameraInfo guess and refined
+(``FitConfig.refine_focal``) side by side; the fitted focal over the true one is printed.
+
 Usage: python benchmarks/bench_optimizer.py [--views face-on down-the-line] [--swings 64_04 ...]
        [--ablation] [--fps 30] [--max-frames N] [--verbose] [--replay RUN_DIR TRUTH_BAG ...]
+       [--focal-error E] [--refine-focal default|off|on|both]
 """
 
 from __future__ import annotations
@@ -187,6 +191,10 @@ def run_case(case: Case, config: FitConfig) -> dict[str, float]:
         ),
         "ms_per_frame": 1000 * cpu / len(case.inputs),
         "scale": float(np.exp(fitter.log_scale)),
+        # fitted focal length over the true one (1 = right; the tracker starts from the nominal one)
+        "focal_ratio": float(
+            case.camera_nominal.fx * np.exp(fitter.log_focal) / case.camera_true.fx  # type: ignore[attr-defined]
+        ),
         "per_frame_mm": np.round(1000 * np.nanmean(m3.joint_errors(p, case.truth), axis=1))
         .astype(int)
         .tolist(),
@@ -280,6 +288,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--verbose", action="store_true", help="print per-frame errors")
     ap.add_argument("--max-nfev", type=int, default=0, help="override the solver's max_nfev")
     ap.add_argument(
+        "--refine-focal",
+        choices=("default", "off", "on", "both"),
+        default="default",
+        help="FitConfig.refine_focal: the default, forced off or on, or both side by side",
+    )
+    ap.add_argument(
         "--replay",
         nargs=2,
         action="append",
@@ -292,6 +306,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_nfev:
         base = replace(base, solver=replace(base.solver, max_nfev=args.max_nfev))
     cfgs = configs(args.ablation, base)
+    if args.refine_focal in ("off", "on"):
+        cfgs = {k: replace(v, refine_focal=args.refine_focal == "on") for k, v in cfgs.items()}
+    elif args.refine_focal == "both":
+        cfgs = {
+            f"{k}, focal {label}": replace(v, refine_focal=on)
+            for k, v in cfgs.items()
+            for label, on in (("fixed", False), ("refined", True))
+        }
     rows: dict[str, list[dict]] = {k: [] for k in cfgs}
     if args.replay:
         print(f"# motion optimizer on recorded tracker outputs: {[r[0] for r in args.replay]}", flush=True)
@@ -313,7 +335,8 @@ def main(argv: list[str] | None = None) -> int:
                     f"{case.name:16s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  "
                     f"PA {r['pa_mpjpe_mm']:5.1f} mm  "
                     f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
-                    f"scale {r['scale']:.3f}  {r['ms_per_frame']:5.1f} ms/frame",
+                    f"scale {r['scale']:.3f}  focal/true {r['focal_ratio']:.3f}  "
+                    f"{r['ms_per_frame']:5.1f} ms/frame",
                     flush=True,
                 )
     for key in [] if args.replay else args.swings:
@@ -331,7 +354,8 @@ def main(argv: list[str] | None = None) -> int:
                     f"{key:12s} {view:14s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  "
                     f"PA {r['pa_mpjpe_mm']:5.1f} mm  "
                     f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
-                    f"scale {r['scale']:.3f}  {r['ms_per_frame']:5.1f} ms/frame",
+                    f"scale {r['scale']:.3f}  focal/true {r['focal_ratio']:.3f}  "
+                    f"{r['ms_per_frame']:5.1f} ms/frame",
                     flush=True,
                 )
                 r["group"] = "GEARS (other golfer)" if key.startswith("gears") else "CMU subject 64"
@@ -339,19 +363,27 @@ def main(argv: list[str] | None = None) -> int:
                     print("   per-frame MPJPE mm:", r["per_frame_mm"])
     print(
         "\n| swings | configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) "
-        "| wrist depth @top (mm) | CPU ms/frame |"
+        "| wrist depth @top (mm) | focal / true | CPU ms/frame |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, all_rows in rows.items():
         for group in sorted({r["group"] for r in all_rows}):
             sel = [r for r in all_rows if r["group"] == group]
             m = {
                 k: _mean([r[k] for r in sel])
-                for k in ("mpjpe_mm", "pa_mpjpe_mm", "reproj_px", "wrist_depth_top_mm", "ms_per_frame")
+                for k in (
+                    "mpjpe_mm",
+                    "pa_mpjpe_mm",
+                    "reproj_px",
+                    "wrist_depth_top_mm",
+                    "focal_ratio",
+                    "ms_per_frame",
+                )
             }
             print(
                 f"| {group} ({len(sel)} videos) | {name} | {m['mpjpe_mm']:.1f} | {m['pa_mpjpe_mm']:.1f} | "
-                f"{m['reproj_px']:.2f} | {m['wrist_depth_top_mm']:.1f} | {m['ms_per_frame']:.1f} |"
+                f"{m['reproj_px']:.2f} | {m['wrist_depth_top_mm']:.1f} | {m['focal_ratio']:.3f} | "
+                f"{m['ms_per_frame']:.1f} |"
             )
     return 0
 

@@ -164,5 +164,12 @@ def test_bad_parameters_are_named() -> None:
             )
         with pytest.raises(ValueError, match="window"):
             MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("window", value=0)])
+        with pytest.raises(ValueError, match="handedness"):
+            MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("handedness", value="both")])
+        node = MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("handedness", value="left")])
+        try:  # a left-handed golfer gets the mirrored model: the club in the right (lead) hand
+            assert node.poser.model.handedness == "left" and node.poser.club.handedness == "left"
+        finally:
+            node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)

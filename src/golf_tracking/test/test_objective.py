@@ -330,3 +330,38 @@ def test_bench_command_prints_figures(capsys: pytest.CaptureFixture[str], tmp_pa
     assert "ms/frame CPU" in out and "MPJPE" in out
     assert bench.run(p.parse_args(["--mocap", "/nonexistent.bvh"])) == 1
     assert bench.run(p.parse_args(["--size", "10x"])) == 1
+
+
+def _synthetic_fit_mpjpe_mm(video: str, model: str) -> float:
+    """Fit of a synthetic swing of a ``video``-handed golfer (CMU 64_08 face-on, mirrored for 'left';
+    320x240, 10 fps, ground-truth observations with 2 px noise) by the ``model``-handed motion model;
+    MPJPE (mm) after root alignment."""
+    from golf_tracking.commands.bench import DEFAULT_MOCAP
+    from golf_tracking.core import metrics3d as m3
+    from golf_tracking.core.skeleton import JOINT_INDEX
+    from golf_tracking.core.synth import SynthConfig, Synthesizer
+
+    syn = Synthesizer(DEFAULT_MOCAP, SynthConfig(width=320, height=240, fps=10.0, seed=3, handedness=video))
+    poser = default_poser(model)
+    table = default_table(poser)
+    rng = np.random.default_rng(4)
+    fit = MotionFitter(poser, syn.nominal_camera, table, FitConfig())
+    pred, truth = [], []
+    for f in syn.frames():
+        point = {"hands": f.club_px[0], "club_head": f.club_px[1]}
+        uv = np.array([point[n] if n in point else f.joints_px[JOINT_INDEX[n]] for n in table.names])
+        uv = uv + rng.normal(size=uv.shape) * 2.0
+        res = fit.process(FrameInput(f.stamp_ns, f.image, f.mask, uv, np.ones(len(uv)), f.club_px, f.mu))
+        pred.append(res.joints)
+        truth.append(f.joints_cam)
+    return 1000 * m3.mpjpe(np.array(pred), np.array(truth))
+
+
+def test_left_handed_swing_is_fitted_as_well_as_the_right_handed_one() -> None:
+    # The left-handed video is the right-handed capture mirrored, fitted by the mirrored model.
+    right = _synthetic_fit_mpjpe_mm("right", "right")  # measured 14.4 mm
+    left = _synthetic_fit_mpjpe_mm("left", "left")  # measured 14.9 mm
+    assert right < 25.0 and left < 25.0, (right, left)
+    assert abs(left - right) < 3.0, (right, left)
+    # the right-handed model cannot follow a left-handed golfer (measured 130 mm): handedness matters
+    assert _synthetic_fit_mpjpe_mm("left", "right") > 4 * left

@@ -23,10 +23,10 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.body import body_model, club_points, ellipsoids
+from golf_tracking.core.body import body_model
 from golf_tracking.core.camera import PinholeCamera
 from golf_tracking.core.correspondences import MatchConfig, match_points, to_gray
-from golf_tracking.core.motion_model import MotionModel, load_default_model
+from golf_tracking.core.motion_model import ROOT_POSITION_SCALE, SAMPLE_DIM, MotionModel, load_default_model
 from golf_tracking.core.objective import (
     TERMS,
     BodyBatch,
@@ -36,7 +36,7 @@ from golf_tracking.core.objective import (
     PriorContext,
     WindowObjective,
 )
-from golf_tracking.core.skeleton import BONES, JOINT_INDEX, forward_kinematics
+from golf_tracking.core.skeleton import ARTICULATED_INDEX, BONES, JOINT_INDEX
 from golf_tracking.core.solver import SolverConfig, solve
 from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
 from golf_tracking.core.window import (
@@ -44,6 +44,7 @@ from golf_tracking.core.window import (
     FrameObservation,
     History,
     StateLayout,
+    cross,
     matrix_to_rotvec,
     rotvec_to_matrix,
 )
@@ -55,11 +56,29 @@ Array = NDArray[np.float64]
 _LEVEL_FACE_ON = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
-def _main_silhouette(mask: NDArray[np.bool_], min_fraction: float, opening_px: int) -> NDArray[np.bool_]:
+def _main_silhouette(
+    mask: NDArray[np.bool_], min_fraction: float, opening_px: int
+) -> tuple[NDArray[np.bool_], tuple[int, int]]:
     """The body part of a foreground mask: thin structures (the club shaft, whether the club tracker
     found it or not) removed by a morphological opening with an ``opening_px`` square, then connected
-    components smaller than ``min_fraction`` of the largest (distractors, the club head) dropped."""
-    m8 = np.asarray(mask, dtype=np.uint8)
+    components smaller than ``min_fraction`` of the largest (distractors, the club head) dropped.
+
+    Returns the body mask over a region of the image (everything outside it is background) and the
+    region's top-left pixel (row, column)."""
+    full = np.asarray(mask, dtype=np.uint8)
+    # Work on the foreground's bounding box plus a margin wider than the opening: the opening and the
+    # component labelling are then exactly those of the whole image, at a fraction of the pixels.
+    x, y, w, h = cv2.boundingRect(full)
+    if w == 0 or h == 0:
+        return np.zeros((0, 0), dtype=bool), (0, 0)
+    pad = max(opening_px, 1) + 1
+    v0, v1 = max(y - pad, 0), min(y + h + pad, full.shape[0])
+    u0, u1 = max(x - pad, 0), min(x + w + pad, full.shape[1])
+    roi = np.ascontiguousarray(full[v0:v1, u0:u1])
+    return _main_silhouette_roi(roi, min_fraction, opening_px), (v0, u0)
+
+
+def _main_silhouette_roi(m8: NDArray[np.uint8], min_fraction: float, opening_px: int) -> NDArray[np.bool_]:
     if opening_px > 1:
         m8 = np.asarray(
             cv2.morphologyEx(m8, cv2.MORPH_OPEN, np.ones((opening_px, opening_px), np.uint8)), dtype=np.uint8
@@ -100,6 +119,26 @@ class ModelPoser:
         self.bones = BONES
         self.GRIP = self.num_joints
         self.CLUB_HEAD = self.num_joints + 1
+        # Posing is called a few times per window on small batches, so its cost is mostly per numpy
+        # call: the constants below let one pose take few, fused calls (same model, same FK).
+        n, m = model.n_samples, self.n_alpha
+        mean = model.mean.reshape(n, SAMPLE_DIM)
+        comps = model.components[:m].reshape(m, n, SAMPLE_DIM) * self.alpha_std[:, None, None]
+        #: (N, 1 + m, 66) per time sample: the mean motion vector, then the whitened components.
+        self._basis = np.ascontiguousarray(np.concatenate([mean[:, None], np.moveaxis(comps, 0, 1)], axis=1))
+        self._rot_joints = np.concatenate([[0], ARTICULATED_INDEX]).astype(np.intp)
+        j = self.num_joints
+        tf0 = np.zeros((j, 1, 4, 4))  # local transforms [R_j | offset_j] at rest, joint axis first
+        tf0[:, 0, :3, :3] = np.eye(3)
+        tf0[:, 0, :3, 3] = self.skeleton.offsets
+        tf0[:, 0, 3, 3] = 1.0
+        self._tf0 = tf0
+        lead, trail = ("left", "right") if self.club.handedness == "right" else ("right", "left")
+        self._club_joints = tuple(
+            JOINT_INDEX[nm] for nm in (f"{lead}_hand", f"{lead}_elbow", f"{lead}_wrist", f"{trail}_wrist")
+        )
+        tab = self.club.direction_table
+        self._club_dirs = self.club.direction()[None] if tab is None else np.asarray(tab, dtype=np.float64)
 
     def joint_state(self, alpha: Array, mu: float) -> tuple[tuple[str, ...], Array]:
         """URDF joint names and angles (rad, intrinsic XYZ per ball joint) of the model pose at (alpha, mu);
@@ -113,36 +152,105 @@ class ModelPoser:
         """Names of :meth:`joint_state`'s angles (the URDF's revolute joints)."""
         return URDF_JOINT_NAMES
 
+    def _transforms(self, alpha: Array, mu: Array) -> Array:
+        """(J, N, 4, 4) world transforms of the joints (model world frame, unit scale), joint axis first:
+        the motion model interpolated at mu (``MotionModel.full_pose``) and forward kinematics
+        (``skeleton.forward_kinematics``), fused."""
+        u = np.clip(np.asarray(mu, dtype=np.float64).reshape(-1), 0.0, 1.0) * (self.model.n_samples - 1)
+        b = u.shape[0]
+        a = np.asarray(alpha, dtype=np.float64).reshape(b, self.n_alpha)
+        i0 = np.minimum(u.astype(np.int64), self.model.n_samples - 2)
+        w = (u - i0)[:, None]
+        coef = np.empty((b, 2, 1 + self.n_alpha))
+        coef[:, 0, :1], coef[:, 1, :1] = 1.0 - w, w
+        coef[:, 0, 1:], coef[:, 1, 1:] = (1.0 - w) * a, w * a
+        basis = self._basis[np.stack([i0, i0 + 1], axis=1)].reshape(b, -1, SAMPLE_DIM)
+        s = np.matmul(coef.reshape(b, 1, -1), basis)[:, 0]  # (N, 66) interpolated motion vector
+        v = s[:, 3:].reshape(b, -1, 3).transpose(1, 0, 2)  # (R, N, 3) rotation vectors, rad
+        x, y, z = v[..., 0], v[..., 1], v[..., 2]
+        xx, yy, zz = x * x, y * y, z * z
+        th2 = xx + yy + zz
+        small = th2 < 1e-16
+        th = np.sqrt(np.where(small, 1.0, th2))
+        sa = np.where(small, 1.0 - th2 / 6.0, np.sin(th) / th)
+        sb = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(th)) / (th * th))
+        # Rodrigues, R = I + a [v]x + b [v]x^2 with [v]x^2 = v v^T - |v|^2 I
+        bxy, bxz, byz = sb * x * y, sb * x * z, sb * y * z
+        ax, ay, az = sa * x, sa * y, sa * z
+        rot = np.empty(v.shape + (3,))
+        rot[..., 0, 0], rot[..., 0, 1], rot[..., 0, 2] = 1.0 - sb * (yy + zz), bxy - az, bxz + ay
+        rot[..., 1, 0], rot[..., 1, 1], rot[..., 1, 2] = bxy + az, 1.0 - sb * (xx + zz), byz - ax
+        rot[..., 2, 0], rot[..., 2, 1], rot[..., 2, 2] = bxz - ay, byz + ax, 1.0 - sb * (xx + yy)
+        tf = np.repeat(self._tf0, b, axis=1)
+        # the root rotation (rot 0) is the root's world frame; the leaves keep identity
+        tf[self._rot_joints, :, :3, :3] = self.model.reference[:, None] @ rot
+        tf[0, :, :3, 3] = s[:, :3] * ROOT_POSITION_SCALE
+        for idx, par in self.skeleton.levels:
+            tf[idx] = tf[par] @ tf[idx]
+        return tf
+
     def world_pose(self, alpha: Array, mu: Array) -> tuple[Array, Array]:
         """Joint positions (N, J, 3) m and frames (N, J, 3, 3) in the model's world frame, unit scale."""
-        a = np.asarray(alpha, dtype=np.float64) * self.alpha_std
-        p, r, j = self.model.full_pose(a, np.asarray(mu, dtype=np.float64))
-        return forward_kinematics(self.skeleton, p, r, j)
+        tf = self._transforms(alpha, mu)
+        return np.moveaxis(tf[:, :, :3, 3], 0, 1).copy(), np.moveaxis(tf[:, :, :3, :3], 0, 1).copy()
+
+    def _club(self, tf: Array, mu: Array) -> tuple[Array, Array]:
+        """Grip and head (N, 3) m in the model world frame from the joint transforms (J, N, 4, 4):
+        ``body.club_points`` written on components."""
+        hand, elbow, wrist, trail = (tf[i, :, :3, 3] for i in self._club_joints)
+        z = wrist - elbow
+        z = z / np.maximum(np.sqrt((z * z).sum(axis=-1, keepdims=True)), 1e-12)
+        t = trail - wrist
+        x = t - (t * z).sum(axis=-1, keepdims=True) * z
+        x = x / np.maximum(np.sqrt((x * x).sum(axis=-1, keepdims=True)), 1e-12)
+        y = cross(z, x)
+        tab = self._club_dirs
+        if tab.shape[0] == 1:
+            d = np.broadcast_to(tab, x.shape)
+        else:
+            u = np.clip(np.asarray(mu, dtype=np.float64).reshape(-1), 0.0, 1.0) * (tab.shape[0] - 1)
+            i0 = np.minimum(u.astype(np.int64), tab.shape[0] - 2)
+            w = (u - i0)[:, None]
+            d = (1.0 - w) * tab[i0] + w * tab[i0 + 1]
+            d = d / np.sqrt((d * d).sum(axis=-1, keepdims=True))
+        g = self.club.grip_local
+        grip = hand + x * g[0] + y * g[1] + z * g[2]
+        head = grip + self.club.length * (x * d[:, :1] + y * d[:, 1:2] + z * d[:, 2:])
+        return grip, head
 
     def __call__(
         self, alpha: Array, mu: Array, g_position: Array, g_rotation: Array, scale: Array
     ) -> BodyBatch:
-        pos, frames = self.world_pose(alpha, mu)
-        cen, rot, rad = ellipsoids(self.body, pos, frames)
-        s = np.asarray(scale, dtype=np.float64)[:, None, None]
-        club = club_points(self.club, pos, np.asarray(mu, dtype=np.float64))
+        tf = self._transforms(alpha, mu)
+        j, b = tf.shape[:2]
+        bm = self.body
+        k = bm.a.shape[0]
+        s = np.asarray(scale, dtype=np.float64).reshape(b, 1, 1)
+        grip, head = self._club(tf, mu)
+        # model points (joints, grip, head) and ellipsoid centres, placed in the camera in one product
+        pts = np.empty((b, j + 2 + k, 3))
+        pos = tf[:, :, :3, 3]
+        pts[:, :j] = pos.transpose(1, 0, 2)
+        pts[:, j] = grip
         # A club's length does not grow with the golfer: the head stays club.length from the scaled grip.
-        club[..., 1, :] = club[..., 0, :] + (club[..., 1, :] - club[..., 0, :]) / s[:, 0]
-        pts = np.concatenate([pos, club], axis=-2)
+        pts[:, j + 1] = grip + (head - grip) / s[:, 0]
+        pts[:, j + 2 :] = (0.5 * (pos[bm.a] + pos[bm.b])).transpose(1, 0, 2)
         gr = np.asarray(g_rotation, dtype=np.float64)
-        gp = np.asarray(g_position, dtype=np.float64)[:, None, :]
+        cam = (s * pts) @ np.swapaxes(gr, -1, -2) + np.asarray(g_position, dtype=np.float64)[:, None, :]
+        frames = gr[:, None] @ tf[:, :, :3, :3].transpose(1, 0, 2, 3)
         return BodyBatch(
-            joints=(s * pts) @ np.swapaxes(gr, -1, -2) + gp,
-            centers=(s * cen) @ np.swapaxes(gr, -1, -2) + gp,
-            rotations=gr[:, None] @ rot,
-            radii=s * rad,
-            frames=gr[:, None] @ frames,
+            joints=cam[:, : j + 2],
+            centers=cam[:, j + 2 :],
+            rotations=frames[:, bm.frame] @ bm.local_rotation,
+            radii=s * bm.radii,
+            frames=frames,
         )
 
 
-def default_poser() -> ModelPoser:
-    """The shipped right-handed full-swing model with all its components."""
-    return ModelPoser(load_default_model("full_swing", "right"))
+def default_poser(handedness: str = "right") -> ModelPoser:
+    """The shipped full-swing model with all its components, for a right- or left-handed golfer (the
+    left-handed model is the mirror image of the right-handed one, ``MotionModel.mirrored``)."""
+    return ModelPoser(load_default_model("full_swing", handedness))
 
 
 #: 2-D observations the fit uses: the joint tracker's keypoints, then the club tracker's.
@@ -329,12 +437,17 @@ class MotionFitter:
         self._recent_costs = []
 
     # -- observations -----------------------------------------------------------------------------
-    def _silhouette_samples(self, mask: NDArray[np.bool_], club_px: Array | None, step: int = 1) -> Array:
-        """Foreground sample pixels (S, 2), full-resolution px, from a body mask sampled every ``step`` px."""
+    def _silhouette_samples(
+        self, mask: NDArray[np.bool_], origin: tuple[int, int], club_px: Array | None
+    ) -> Array:
+        """Foreground sample pixels (S, 2), full-resolution px, on the image's grid of stride
+        ``sample_stride``, from a body mask over the region whose top-left pixel is ``origin``."""
         c = self.config
-        st = max(1, c.sample_stride // step)
-        vv, uu = np.nonzero(mask[::st, ::st])
-        px = np.stack([uu * st * step, vv * st * step], axis=-1).astype(np.float64)
+        st = max(1, c.sample_stride)
+        v0, u0 = origin
+        i0, j0 = (-v0) % st, (-u0) % st  # first region row / column on the image's grid
+        vv, uu = np.nonzero(mask[i0::st, j0::st])
+        px = np.stack([u0 + j0 + uu * st, v0 + i0 + vv * st], axis=-1).astype(np.float64)
         if club_px is not None and np.isfinite(club_px).all() and len(px):
             a, b = club_px[0], club_px[1]
             ab = b - a
@@ -353,8 +466,8 @@ class MotionFitter:
         outside = None
         if fin.mask is not None and fin.mask.any():
             full = fin.mask.astype(bool)
-            mask = _main_silhouette(full, self.config.min_blob_fraction, self.config.thin_opening_px)
-            sil = self._silhouette_samples(mask, fin.club_px)
+            body, origin = _main_silhouette(full, self.config.min_blob_fraction, self.config.thin_opening_px)
+            sil = self._silhouette_samples(body, origin, fin.club_px)
             st = self.config.outside_step
             small = full[::st, ::st]
             outside = np.asarray(cv2.distanceTransform((~small).astype(np.uint8), cv2.DIST_L2, 3), np.float32)
@@ -463,15 +576,18 @@ class MotionFitter:
         f = len(obs)
         free_s, free_f = self._globals_free()
         layout = StateLayout(self.poser.n_alpha, f, free_s, free_f)
-        w_ref = matrix_to_rotvec(rot0 @ r_ref.T)
-        g0 = np.concatenate([pos0, w_ref], axis=-1)
+        with_view = self._view is not None and self.config.view_prior
+        # the window's, the history's and the view's rotations relative to r_ref, in one call
+        rots = [rot0.reshape(-1, 3, 3)] + [h.root_rotation[None] for h in hist]
+        if with_view:
+            rots.append(np.asarray(self._view)[None])
+        w_all = matrix_to_rotvec(np.concatenate(rots) @ r_ref.T)
+        g0 = np.concatenate([pos0, w_all[:f]], axis=-1)
         mu_h = np.array([h.mu for h in hist])
         g_h = np.array(
-            [np.concatenate([h.root_position, matrix_to_rotvec(h.root_rotation @ r_ref.T)]) for h in hist]
+            [np.concatenate([h.root_position, w]) for h, w in zip(hist, w_all[f : f + len(hist)])]
         ).reshape(-1, 6)
-        view = None
-        if self._view is not None and self.config.view_prior:
-            view = (matrix_to_rotvec(self._view @ r_ref.T), r_ref[:, 2])
+        view = (w_all[-1], r_ref[:, 2]) if with_view else None
         priors = PriorContext(
             alpha_prev,
             mu_h,

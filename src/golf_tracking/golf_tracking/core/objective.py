@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from golf_tracking.core.camera import PinholeCamera
 from golf_tracking.core.solver import LeastSquaresProblem
-from golf_tracking.core.window import FrameObservation, StateLayout, rotvec_to_matrix
+from golf_tracking.core.window import FrameObservation, StateLayout, cross, rotvec_to_matrix
 
 Array = NDArray[np.float64]
 
@@ -175,6 +175,63 @@ class PriorContext:
     view: tuple[Array, Array] | None = None
 
 
+def _ellipsoid_quadrics(centers: Array, rotations: Array, radii: Array) -> Array:
+    """Per ellipsoid, the quadric of its unit-sphere map, component axis first: (14, *L, K) from
+    centers c (*L, K, 3) m, rotations R (*L, K, 3, 3), radii r (*L, K, 3) m.
+
+    With M = diag(1/r) R^T (camera frame -> unit-sphere frame) and A = M^T M (symmetric): A00, A11, A22,
+    2 A01, 2 A02, 2 A12 (6), w = A c (3), c^T A c (1), c (3), |c|^2 (1)."""
+    # A = R diag(1/r^2) R^T on components (stacked 3x3 matmuls are slow at these sizes)
+    rs = rotations * (1.0 / (radii * radii))[..., None, :]
+    r = [[rotations[..., j, i] for i in range(3)] for j in range(3)]
+    s = [[rs[..., j, i] for i in range(3)] for j in range(3)]
+
+    def a(j: int, k: int) -> Array:
+        return np.asarray(s[j][0] * r[k][0] + s[j][1] * r[k][1] + s[j][2] * r[k][2])
+
+    a00, a11, a22, a01, a02, a12 = a(0, 0), a(1, 1), a(2, 2), a(0, 1), a(0, 2), a(1, 2)
+    c0, c1, c2 = centers[..., 0], centers[..., 1], centers[..., 2]
+    out = np.empty((14,) + centers.shape[:-1])
+    out[0], out[1], out[2] = a00, a11, a22
+    out[3], out[4], out[5] = 2.0 * a01, 2.0 * a02, 2.0 * a12
+    out[6] = a00 * c0 + a01 * c1 + a02 * c2
+    out[7] = a01 * c0 + a11 * c1 + a12 * c2
+    out[8] = a02 * c0 + a12 * c1 + a22 * c2
+    out[9] = out[6] * c0 + out[7] * c1 + out[8] * c2
+    out[10], out[11], out[12] = c0, c1, c2
+    out[13] = c0 * c0 + c1 * c1 + c2 * c2
+    return out
+
+
+def _ray_products(d: Array) -> Array:
+    """(10, ...) products of ray direction components d (3, ...): d0^2, d1^2, d2^2, d0 d1, d0 d2, d1 d2,
+    d0, d1, d2, |d|^2 (the ray side of :func:`_ray_gap`)."""
+    out = np.empty((10,) + d.shape[1:])
+    out[0], out[1], out[2] = d[0] * d[0], d[1] * d[1], d[2] * d[2]
+    out[3], out[4], out[5] = d[0] * d[1], d[0] * d[2], d[1] * d[2]
+    out[6:9] = d
+    out[9] = out[0] + out[1] + out[2]
+    return out
+
+
+def _ray_gap(p: Array, q: Array) -> tuple[Array, Array]:
+    """Smooth ray-ellipsoid distance: ``(gap, z)``, gap (m) from the ray's closest approach (in the
+    ellipsoid's unit-sphere frame) in front of the camera, z > 0 where it is in front. p: (10, ...) from
+    :func:`_ray_products`, q: (14, ...) from :func:`_ellipsoid_quadrics`; both broadcast.
+
+    The ray z d is z M d - M c in the unit-sphere frame; its closest approach to the origin is at
+    z = (d^T A c) / (d^T A d), at distance qn with qn^2 = c^T A c - z d^T A c. The gap is (qn - 1)
+    scaled back to metres by |z d - c| / qn (the ellipsoid's radius in that direction). On components,
+    because numpy's stacked 3x3 products cost far more per element than plain ones."""
+    aa = q[0] * p[0] + q[1] * p[1] + q[2] * p[2] + q[3] * p[3] + q[4] * p[4] + q[5] * p[5]
+    ab = q[6] * p[6] + q[7] * p[7] + q[8] * p[8]
+    z = ab / aa
+    qn = np.sqrt(np.maximum(q[9] - z * ab, 1e-18))
+    dc = q[10] * p[6] + q[11] * p[7] + q[12] * p[8]
+    e2 = z * (z * p[9] - 2.0 * dc) + q[13]  # |z d - c|^2, m^2
+    return np.maximum(qn - 1.0, 0.0) * np.sqrt(np.maximum(e2, 0.0)) / qn, z
+
+
 def ray_ellipsoid_distances(rays: Array, centers: Array, rotations: Array, radii: Array) -> Array:
     """Smooth distance (m) from lines of sight through the camera centre to each ellipsoid.
 
@@ -183,23 +240,10 @@ def ray_ellipsoid_distances(rays: Array, centers: Array, rotations: Array, radii
     the ray's closest approach to the ellipsoid in its unit-sphere frame, minus 1, times the ellipsoid's
     radius in the direction of that closest approach.
     """
-    inv_r = 1.0 / radii
-    # Ray z*d in the ellipsoid's unit-sphere frame is z*a - b.
-    b = np.einsum("...kji,...kj->...ki", rotations, centers) * inv_r  # (*L, K, 3)
-    if rays.ndim == 2:
-        a = np.matmul(rays, rotations)  # (*L, K, S, 3): rows R^T d
-    else:
-        a = np.matmul(rays[..., None, :, :], rotations)
-    a = a * inv_r[..., None, :]
-    aa = np.einsum("...i,...i->...", a, a)
-    ab = np.einsum("...i,...i->...", a, b[..., None, :])
-    bb = np.einsum("...i,...i->...", b, b)[..., None]
-    z = ab / aa
-    q = z[..., None] * a - b[..., None, :]  # closest approach in unit-sphere space
-    qn = np.sqrt(np.maximum(np.einsum("...i,...i->...", q, q), 1e-18))
-    metric = np.linalg.norm(q * radii[..., None, :], axis=-1) / qn
-    d = np.maximum(qn - 1.0, 0.0) * metric
-    return np.asarray(np.where(z > 0, d, np.sqrt(np.maximum(bb, 0.0))))  # behind the camera: far
+    q = _ellipsoid_quadrics(centers, rotations, radii)[..., None]  # (14, *L, K, 1)
+    gap, z = _ray_gap(_ray_products(np.moveaxis(rays, -1, 0)[..., None, :]), q)
+    # Behind the camera: the centre's distance in the unit-sphere frame (far, and smooth).
+    return np.asarray(np.where(z > 0, gap, np.sqrt(np.maximum(q[9], 0.0))))
 
 
 def ray_ellipsoid_distance(rays: Array, centers: Array, rotations: Array, radii: Array) -> Array:
@@ -208,32 +252,11 @@ def ray_ellipsoid_distance(rays: Array, centers: Array, rotations: Array, radii:
     return np.asarray(ray_ellipsoid_distances(rays, centers, rotations, radii).min(axis=-2))
 
 
-def ray_ellipsoid_distance_sel(rays: Array, centers: Array, rotations: Array, radii: Array) -> Array:
-    """Like :func:`ray_ellipsoid_distance` with a different set of candidate ellipsoids per ray.
-
-    rays: (*L, S, 3); centers (*L, S, k, 3), rotations (*L, S, k, 3, 3), radii (*L, S, k, 3).
-    Returns (*L, S) m.
-    """
-    # Component-wise: numpy's stacked 3x3 matmul and reductions over a length-3 axis cost far more per
-    # element than plain elementwise products on the (..., S, k) arrays.
-    inv = 1.0 / radii
-    ir = [inv[..., i] for i in range(3)]
-    c = [centers[..., j] for j in range(3)]
-    d = [rays[..., None, j] for j in range(3)]
-    rot = [[rotations[..., j, i] for i in range(3)] for j in range(3)]  # rot[j][i] = R_ji
-    # Ray z*d in the ellipsoid's unit-sphere frame is z*a - b (a = R^T d / r, b = R^T c / r).
-    b = [(rot[0][i] * c[0] + rot[1][i] * c[1] + rot[2][i] * c[2]) * ir[i] for i in range(3)]
-    a = [(rot[0][i] * d[0] + rot[1][i] * d[1] + rot[2][i] * d[2]) * ir[i] for i in range(3)]
-    aa = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-    ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-    z = ab / aa
-    q = [z * a[i] - b[i] for i in range(3)]
-    qn = np.sqrt(np.maximum(q[0] * q[0] + q[1] * q[1] + q[2] * q[2], 1e-18))
-    qr = [q[i] * radii[..., i] for i in range(3)]
-    metric = np.sqrt(qr[0] * qr[0] + qr[1] * qr[1] + qr[2] * qr[2]) / qn
-    dist = np.maximum(qn - 1.0, 0.0) * metric
-    dist = np.where(z > 0, dist, 1e3)
-    return np.asarray(dist.min(axis=-1))
+def _nearest_gap(p: Array, q: Array, axis: int = -1) -> Array:
+    """Distance to the nearest of each ray's candidate ellipsoids: ray products p (10, ...) and
+    quadrics q (14, ...) of the candidates, broadcast; the candidates along ``axis`` of the result."""
+    gap, z = _ray_gap(p, q)
+    return np.asarray(np.where(z > 0, gap, 1e3).min(axis=axis))
 
 
 def ray_ellipsoid_hits(
@@ -285,7 +308,9 @@ def bilinear(img: NDArray[np.float32], uv: Array, index: NDArray[np.intp] | None
     f11 = flat[base + w + 1]
     val = (f00 * (1 - fu) + f01 * fu) * (1 - fv) + (f10 * (1 - fu) + f11 * fu) * fv
     val = val + np.hypot(u - uc, v - vc)
-    return np.asarray(np.where(bad, float(img.max()) if img.size else 0.0, val), dtype=np.float64)
+    if bad.any():
+        val = np.where(bad, float(img.max()) if img.size else 0.0, val)
+    return np.asarray(val, dtype=np.float64)
 
 
 #: Points per ellipsoid used by the ``outside`` term, in the unit-sphere frame along the longest axis.
@@ -438,32 +463,35 @@ class WindowObjective:
         # Each silhouette sample is compared with its few nearest ellipsoids at the warm start only:
         # the nearest part does not change within one window's few iterations, and it is K/k times cheaper.
         self._ray_cache: tuple[float, Array] | None = None
+        self._memo: list[tuple[bytes, tuple[BodyBatch, Array]]] = []
         kk = candidates if x0 is not None and 0 < candidates < k else k
-        self._cand = np.broadcast_to(np.arange(kk), (f, s_max, kk)).copy()
+        # (kk, f, S): the sample axis innermost keeps numpy's inner loops long
+        self._cand = np.broadcast_to(np.arange(kk)[:, None, None], (kk, f, s_max)).copy()
         if kk < k and s_max:
             body, focal = self.body(np.asarray(x0, dtype=np.float64)[None])
-            d = ray_ellipsoid_distances(
-                self._rays(focal)[0], body.centers[0], body.rotations[0], body.radii[0]
-            )
-            self._cand = np.moveaxis(np.argpartition(d, kk - 1, axis=-2)[:, :kk], 1, 2)  # (f, S, kk)
+            quad = _ellipsoid_quadrics(body.centers[0], body.rotations[0], body.radii[0])[..., None]
+            gap, z = _ray_gap(self._rays(focal)[:, 0, 0, :, None], quad)  # (f, K, S)
+            d = np.where(z > 0, gap, 1e3)
+            self._cand = np.moveaxis(np.argpartition(d, kk - 1, axis=-2)[:, :kk], 1, 0)
 
     # -- helpers ---------------------------------------------------------------------------------
     def _rays(self, focal: Array) -> Array:
-        """(B, f, S, 3) unit lines of sight of the silhouette samples at focal factors (B,)."""
+        """Products (see ``_ray_products``) of the unit lines of sight of the silhouette samples at
+        focal factors (B,): (10, B or 1, 1, f, S), broadcasting against the batch and the candidates."""
         if focal.shape[0] and np.all(focal == focal[0]):
             # Focal is usually fixed: one set of rays per window, shared by every batch row.
             f0 = float(focal[0])
             if self._ray_cache is None or self._ray_cache[0] != f0:
-                self._ray_cache = (f0, self._rays_at(np.array([f0]))[0])
-            return np.broadcast_to(self._ray_cache[1], (focal.shape[0],) + self._ray_cache[1].shape)
+                self._ray_cache = (f0, self._rays_at(np.array([f0])))
+            return self._ray_cache[1]
         return self._rays_at(focal)
 
     def _rays_at(self, focal: Array) -> Array:
         base = self._sil_base
-        d = np.empty((focal.shape[0],) + base.shape[:2] + (3,))
-        d[..., :2] = base[None] / focal[:, None, None, None]
-        d[..., 2] = 1.0
-        return np.asarray(d / np.linalg.norm(d, axis=-1, keepdims=True))
+        d = np.empty((3, focal.shape[0]) + base.shape[:2])
+        d[:2] = np.moveaxis(base, -1, 0)[:, None] / focal[:, None, None]
+        d[2] = 1.0
+        return _ray_products(d / np.sqrt((d * d).sum(axis=0)))[:, :, None]
 
     # -- evaluation -------------------------------------------------------------------------------
     def root_rotations(self, g: Array) -> Array:
@@ -471,7 +499,22 @@ class WindowObjective:
         return np.asarray(rotvec_to_matrix(g[..., 3:6]) @ self.r_ref)
 
     def body(self, x: Array) -> tuple[BodyBatch, Array]:
-        """Posed bodies for states x (B, n): BodyBatch with leading (B, f), and focal factors (B,)."""
+        """Posed bodies for states x (B, n): BodyBatch with leading (B, f), and focal factors (B,).
+
+        Single states are remembered (the last few): the solver's first evaluation is the warm start
+        already posed for the candidate selection, and the fitted state (evaluated last) is not posed
+        again for the result. Callers must not modify the returned arrays."""
+        if x.shape[0] == 1:
+            key = x.tobytes()
+            for k, hit in self._memo:
+                if k == key:
+                    return hit
+            out = self._body(x)
+            self._memo = [(key, out)] + self._memo[:3]
+            return out
+        return self._body(x)
+
+    def _body(self, x: Array) -> tuple[BodyBatch, Array]:
         lay = self.layout
         alpha, mu, g, ls, lf = lay.unpack(x, self.fixed_log_scale, self.fixed_log_focal)
         b, f = mu.shape
@@ -496,7 +539,10 @@ class WindowObjective:
         c = self.camera
         z = np.maximum(pts[..., 2], 1e-3)
         fac = focal.reshape((-1,) + (1,) * (pts.ndim - 2))
-        return np.stack([c.fx * fac * pts[..., 0] / z + c.cx, c.fy * fac * pts[..., 1] / z + c.cy], axis=-1)
+        out = np.empty(pts.shape[:-1] + (2,))
+        out[..., 0] = c.fx * fac * pts[..., 0] / z + c.cx
+        out[..., 1] = c.fy * fac * pts[..., 1] / z + c.cy
+        return out
 
     def data_residuals(self, x: Array) -> Array:
         """Batched data residuals (B, n_data) for states x (B, n)."""
@@ -507,20 +553,16 @@ class WindowObjective:
         parts = []
         fi = self._fidx
         if self._sil_base.shape[1]:
-            ci = self._cand
-            ti = fi[:, None, None]
-            dist = ray_ellipsoid_distance_sel(
-                self._rays(focal), cen[:, ti, ci], rot[:, ti, ci], rad[:, ti, ci]
-            )
+            quad = _ellipsoid_quadrics(cen, rot, rad)  # (14, B, f, K)
+            dist = _nearest_gap(self._rays(focal), quad[:, :, fi[:, None], self._cand], axis=1)
             e = dist * self._sil_scale
             c = self.w.silhouette_robust
             parts.append((c * np.arctan(e / c) if c > 0 else e).reshape(bsz, -1))
         if self._out_maps is not None:
             # points along each ellipsoid's longest axis should fall inside the silhouette
-            long_axis = np.argmax(rad, axis=-1)  # (B, f, K)
-            axis_vec = np.take_along_axis(rot, long_axis[..., None, None].repeat(3, -2), axis=-1)[..., 0]
-            ext = np.take_along_axis(rad, long_axis[..., None], axis=-1)  # (B, f, K, 1)
-            pts = cen[..., None, :] + (_OUTSIDE_OFFSETS[:, None] * ext[..., None]) * axis_vec[..., None, :]
+            longest = np.arange(3) == np.argmax(rad, axis=-1)[..., None]  # (B, f, K, 3) one-hot
+            half_axis = (rot * np.where(longest, rad, 0.0)[..., None, :]).sum(axis=-1)  # (B, f, K, 3) m
+            pts = cen[..., None, :] + _OUTSIDE_OFFSETS[:, None] * half_axis[..., None, :]
             uv = self.project(pts.reshape(bsz, len(fi), -1, 3), focal) / self._out_step
             val = bilinear(self._out_maps, uv, fi[:, None])
             parts.append((val * self._out_scale).reshape(bsz, -1))
@@ -612,9 +654,9 @@ class WindowObjective:
             # direction face-on) and in tilt (leaning toward / away from the camera, also depth).
             w_view, up = p.view
             u = up / np.linalg.norm(up)
-            e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+            e1 = cross(u, np.array([1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0]))
             e1 /= np.linalg.norm(e1)
-            e2 = np.cross(u, e1)
+            e2 = cross(u, e1)
             tilt = w.view_tilt_sigma_rad
             for axis, sigma in ((u, w.view_yaw_sigma_rad), (e1, tilt), (e2, tilt)):
                 for t in range(f):

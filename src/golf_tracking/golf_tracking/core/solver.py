@@ -127,6 +127,12 @@ class LeastSquaresProblem:
             raise ValueError(f"lin_a must be ({self.lin_b.shape[0]}, {n}), got {self.lin_a.shape}")
         if not self.groups:
             self.groups = group_columns(self.sparsity)
+        # group of each column (groups partition the columns), to fill the Jacobian in one operation
+        self._column_group = np.full(n, -1, dtype=np.intp)
+        for gi, g in enumerate(self.groups):
+            self._column_group[g] = gi
+        if (self._column_group < 0).any():
+            raise ValueError("LeastSquaresProblem: the column groups do not cover every column")
 
     @property
     def n(self) -> int:
@@ -146,12 +152,12 @@ class LeastSquaresProblem:
             xs[gi, g] += h[g]
         fs = self.fun(xs)
         base = fs[-1] if f0 is None else f0
-        jac = np.zeros((fs.shape[1], n))
-        for gi, g in enumerate(self.groups):
-            d = fs[gi] - base
-            sp = self.sparsity[:, g]
-            jac[:, g] = np.where(sp, d[:, None] / h[g], 0.0)
-        return np.vstack([jac, self.lin_a])
+        out = np.empty((fs.shape[1] + self.lin_a.shape[0], n))
+        # column j is its group's difference, divided by its own step, where its rows may depend on it
+        d = (fs[self._column_group] - base).T / h
+        np.copyto(out[: fs.shape[1]], np.where(self.sparsity, d, 0.0))
+        out[fs.shape[1] :] = self.lin_a
+        return out
 
 
 @dataclass(frozen=True)

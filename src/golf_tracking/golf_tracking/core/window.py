@@ -43,6 +43,19 @@ def rotvec_to_matrix(w: Array) -> Array:
     return np.asarray(eye + a[..., None, None] * k + b[..., None, None] * (k @ k))
 
 
+def cross(a: Array, b: Array) -> Array:
+    """Cross products of 3-vectors (..., 3): np.cross's formula without its per-call overhead (it is
+    called on tiny arrays in the fit's inner loops)."""
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
 def matrix_to_rotvec(r: Array) -> Array:
     """Rotation matrices (..., 3, 3) -> rotation vectors (..., 3) rad, angle in [0, pi]."""
     r = np.asarray(r, dtype=np.float64)

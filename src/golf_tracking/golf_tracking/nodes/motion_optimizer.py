@@ -76,7 +76,7 @@ class MotionOptimizerNode(Node):
         p = self._declare()
         self.fit_config = p["fit"]
         self.offline: bool = p["offline"]
-        self.poser = default_poser()
+        self.poser = default_poser(p["handedness"])
         self.table = default_table(self.poser)
         self.fitter: MotionFitter | None = None
         self.camera: PinholeCamera | None = None
@@ -120,6 +120,14 @@ class MotionOptimizerNode(Node):
             self, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
         )
         window = d(self, "window", 3, "Frames per sliding window (f)", int_range=(1, 10, 1), read_only=True)
+        handedness = d(
+            self,
+            "handedness",
+            "right",
+            "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model",
+            choices=("right", "left"),
+            read_only=True,
+        )
         samples = d(
             self,
             "silhouette_samples",
@@ -225,6 +233,7 @@ class MotionOptimizerNode(Node):
         fit = fit.with_matching(corr)
         return {
             "offline": offline,
+            "handedness": handedness,
             "fit": fit,
             "wait_for": wait_for,
             "sync_wait_s": sync_wait,
