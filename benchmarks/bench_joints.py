@@ -8,6 +8,9 @@ arms and club passing over the knees), or any bags with ground truth given with 
 Trackers (all initialised at the true joint projections of the first frame, the "mouse clicks"):
 
 * ``wsl``: golf_tracking.core.wsl.MultiJointTracker with the background plate (the node's defaults);
+  the joints whose first-frame patch shows a nearer joint (golf_tracking.core.joint_init.
+  hidden_at_address, depth order from the address posture fitted to the first frame's silhouette)
+  are declared hidden, as the node does;
 * ``wsl-auto``: the same, initialised by golf_tracking.core.joint_init.fit_address on the first
   frame's silhouette (what ``golf-swing track`` does);
 * ``ncc``: a fixed 25x25 template of the first frame, best normalised cross-correlation
@@ -18,10 +21,13 @@ Trackers (all initialised at the true joint projections of the first frame, the 
 
 Columns: median / p90 error px over all joints and frames, p90 of the knees in the frames where the
 club shaft or the hands pass within 20 px of the knee ("occl"), losses (joint-frames without an
-estimate), median wall and CPU (process) ms per frame for the five joints (tracking only; OpenCV
-limited to one thread; on a shared machine the CPU time is the steadier figure).
+estimate), "vis p90" (p90 over the confident estimates, confidence >= 0.05: joint_err_px_p90_visible)
+and "hidden" (joint-frames reported with a position but confidence ~0: joint_occluded_frames), median
+wall and CPU (process) ms per frame for the five joints (tracking only; OpenCV limited to one thread;
+on a shared machine the CPU time is the steadier figure).
 
 Usage: python benchmarks/bench_joints.py [--size 640x480] [--frames N] [--bags BAG ...]
+       [--trackers wsl wsl-auto ncc mil]  (a subset: every tracker runs on its own, same rows)
 """
 
 from __future__ import annotations
@@ -37,7 +43,7 @@ import numpy as np
 
 from golf_msgs_py import contract
 from golf_msgs_py.types import Keypoints
-from golf_tracking.core.joint_init import address_templates, fit_address
+from golf_tracking.core.joint_init import address_templates, fit_address, hidden_at_address
 from golf_tracking.core.wsl import MultiJointTracker, WSLConfig, to_gray
 from golf_tracking.evaluation.joints2d import joint_metrics
 
@@ -104,12 +110,13 @@ def bag_sequence(path: Path) -> Sequence:
                     bgr(bg) if bg is not None else None, stamps)
 
 
-# -- trackers: (first image, initial uv (5, 2), sequence) -> step(image) -> uv (5, 2) ----------------
+# -- trackers: (first image, initial uv (5, 2), sequence, address depths (5,) m)
+#    -> step(image) -> (uv (5, 2), confidence (5,)) ------------------------------------------------------
 
-Step = Callable[[np.ndarray], np.ndarray]
+Step = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
-def make_wsl(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
+def make_wsl(img0: np.ndarray, uv0: np.ndarray, seq: Sequence, depth: np.ndarray) -> Step:
     s = img0.shape[0] / 480.0
     base = WSLConfig()
     cfg = base if s == 1.0 else WSLConfig(
@@ -119,11 +126,21 @@ def make_wsl(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
     mt = MultiJointTracker(NAMES, cfg)
     if seq.background is not None:
         mt.tracker.set_background(seq.background)
-    mt.initialize(img0, uv0)
-    return lambda im: mt.step(im).uv
+    mt.initialize(img0, uv0, hidden_at_address(uv0, depth, mt.shared_radius_px))
+
+    def step(im: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        obs = mt.step(im)
+        return obs.uv, obs.confidence
+
+    return step
 
 
-def make_ncc(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
+def _found(uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Baselines have no confidence: 1 where they report a position."""
+    return uv, np.all(np.isfinite(uv), axis=1).astype(np.float64)
+
+
+def make_ncc(img0: np.ndarray, uv0: np.ndarray, seq: Sequence, depth: np.ndarray) -> Step:
     s = img0.shape[0] / 480.0
     half = max(int(round(HALF * s)), 4)
     search = max(int(round(16 * s)), 4)
@@ -131,7 +148,7 @@ def make_ncc(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
     tmpls = [cv2.getRectSubPix(g0, (2 * half + 1, 2 * half + 1), (float(u), float(v))) for u, v in uv0]
     pos = uv0.copy()
 
-    def step(im: np.ndarray) -> np.ndarray:
+    def step(im: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         g = to_gray(im)
         out = np.full_like(pos, np.nan)
         side = 2 * (half + search) + 1
@@ -151,12 +168,12 @@ def make_ncc(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
                 dy = 0.5 * (a - cc) / (a - 2 * b + cc) if a - 2 * b + cc < 0 else 0.0
             pos[j] = c + [ix + dx - search, iy + dy - search]
             out[j] = pos[j]
-        return out
+        return _found(out)
 
     return step
 
 
-def make_mil(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
+def make_mil(img0: np.ndarray, uv0: np.ndarray, seq: Sequence, depth: np.ndarray) -> Step:
     s = img0.shape[0] / 480.0
     half = max(int(round(HALF * s)), 4)
     trackers = []
@@ -165,18 +182,18 @@ def make_mil(img0: np.ndarray, uv0: np.ndarray, seq: Sequence) -> Step:
         t.init(img0, (int(round(u)) - half, int(round(v)) - half, 2 * half + 1, 2 * half + 1))
         trackers.append(t)
 
-    def step(im: np.ndarray) -> np.ndarray:
+    def step(im: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         out = np.full((len(trackers), 2), np.nan)
         for j, t in enumerate(trackers):
             ok, (x, y, w, h) = t.update(im)
             if ok:
                 out[j] = (x + (w - 1) / 2.0, y + (h - 1) / 2.0)
-        return out
+        return _found(out)
 
     return step
 
 
-TRACKERS: dict[str, Callable[[np.ndarray, np.ndarray, Sequence], Step]] = {
+TRACKERS: dict[str, Callable[[np.ndarray, np.ndarray, Sequence, np.ndarray], Step]] = {
     "wsl": make_wsl, "wsl-auto": make_wsl, "ncc": make_ncc, "mil": make_mil,
 }
 
@@ -197,28 +214,31 @@ def occluded_knees(seq: Sequence, radius: float) -> np.ndarray:
     return out
 
 
-def run(seq: Sequence, templates: list) -> list[dict[str, float | str]]:
+def run(seq: Sequence, templates: list, trackers: list[str]) -> list[dict[str, float | str]]:
     rows: list[dict[str, float | str]] = []
     occl = occluded_knees(seq, 20.0 * seq.images[0].shape[0] / 480.0)
-    for name, make in TRACKERS.items():
-        uv0 = seq.truth[0]
-        if name == "wsl-auto":
-            uv0 = fit_address(seq.mask0, templates).uv
-        step = make(seq.images[0], uv0, seq)
+    fit = fit_address(seq.mask0, templates)  # the address posture: wsl-auto's start, depth order
+    for name in trackers:
+        make = TRACKERS[name]
+        uv0 = fit.uv if name == "wsl-auto" else seq.truth[0]
+        step = make(seq.images[0], uv0, seq, fit.depth)
         est = [uv0]
+        confs = [np.ones(len(NAMES))]
         times = []
         cpu = []
         for im in seq.images[1:]:
             t0 = time.perf_counter()
             c0 = time.process_time()
-            est.append(step(im))
+            uv, cf = step(im)
             cpu.append(time.process_time() - c0)
             times.append(time.perf_counter() - t0)
+            est.append(uv)
+            confs.append(cf)
         ms = 1e3 * float(np.median(times))  # the median resists the shared machine's spikes
         cpu_ms = 1e3 * float(np.median(cpu))
         e = np.stack(est)
         ones = np.ones(len(NAMES))
-        m = joint_metrics({s: Keypoints(s, "c", NAMES, u, ones) for s, u in zip(seq.stamps, e)},
+        m = joint_metrics({s: Keypoints(s, "c", NAMES, u, c) for s, u, c in zip(seq.stamps, e, confs)},
                           {s: Keypoints(s, "c", NAMES, g, ones) for s, g in zip(seq.stamps, seq.truth)})
         err = np.linalg.norm(e - seq.truth, axis=2)
         oe = err[occl]
@@ -227,6 +247,7 @@ def run(seq: Sequence, templates: list) -> list[dict[str, float | str]]:
                      "p90": m["joint_err_px_p90"],
                      "occl_p90": float(np.percentile(oe, 90)) if oe.size else float("nan"),
                      "occl_n": float(occl.sum()), "losses": m["joint_losses"], "ms": ms, "cpu_ms": cpu_ms,
+                     "vis_p90": m["joint_err_px_p90_visible"], "hidden": m["joint_occluded_frames"],
                      **{f"p90_{n}": m[f"joint_err_px_p90_{n}"] for n in NAMES}})
     return rows
 
@@ -236,6 +257,8 @@ def main() -> None:
     ap.add_argument("--size", default="640x480", help="synthetic image size WxH")
     ap.add_argument("--frames", type=int, default=0, help="frames per synthetic sequence (0 = all)")
     ap.add_argument("--bags", nargs="*", type=Path, default=[], help="ground-truth bags instead")
+    ap.add_argument("--trackers", nargs="+", choices=list(TRACKERS), default=list(TRACKERS),
+                    help="trackers to run (default all)")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     w, h = (int(v) for v in args.size.lower().split("x"))
@@ -244,7 +267,8 @@ def main() -> None:
     mil = "cv2.TrackerMIL.create" if hasattr(cv2, "TrackerMIL") else "missing"
     print(f"cv2 {cv2.__version__}, TrackerMIL: {mil}, cv2 threads: {cv2.getNumThreads()}")
     head = (f"{'case':34s} {'tracker':9s} {'median':>7s} {'p90':>7s} {'occl p90':>9s} {'losses':>7s} "
-            f"{'ms/frame':>9s} {'cpu ms':>7s}   p90 per joint (" + ", ".join(NAMES) + ")")
+            f"{'vis p90':>8s} {'hidden':>7s} {'ms/frame':>9s} {'cpu ms':>7s}   p90 per joint ("
+            + ", ".join(NAMES) + ")")
     print(head)
     print("-" * len(head))
     templates_cache: dict[tuple[int, int], list] = {}
@@ -252,10 +276,11 @@ def main() -> None:
         hw = seq.images[0].shape[:2]
         if hw not in templates_cache:
             templates_cache[hw] = address_templates(NAMES, width=hw[1], height=hw[0])
-        for r in run(seq, templates_cache[hw]):
+        for r in run(seq, templates_cache[hw], args.trackers):
             per = " ".join(f"{r[f'p90_{n}']:5.1f}" for n in NAMES)
             print(f"{r['case']:34s} {r['tracker']:9s} {r['median']:7.2f} {r['p90']:7.2f} "
-                  f"{r['occl_p90']:9.2f} {int(r['losses']):7d} {r['ms']:9.2f} {r['cpu_ms']:7.2f}   {per}")
+                  f"{r['occl_p90']:9.2f} {int(r['losses']):7d} {r['vis_p90']:8.2f} {int(r['hidden']):7d} "
+                  f"{r['ms']:9.2f} {r['cpu_ms']:7.2f}   {per}")
         print(f"{'':34s} ({len(seq.images)} frames, {int(occluded_knees(seq, 20.0 * hw[0] / 480).sum())} "
               "occluded knee-frames)")
 

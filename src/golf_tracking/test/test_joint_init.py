@@ -14,6 +14,7 @@ from golf_tracking.core.joint_init import (
     body_silhouette,
     fit_address,
     from_mapping,
+    hidden_at_address,
     load_yaml,
     parse_flat,
 )
@@ -95,6 +96,33 @@ def test_fit_on_a_synthetic_address_frame(templates: list) -> None:
         truth = f.joints_px[[JOINT_INDEX[n] for n in JOINTS_2D]]
         err = np.linalg.norm(fit.uv - truth, axis=1)
         assert fit.iou > 0.8 and err.max() < 2.0, (view, err)
+
+
+def test_hidden_at_address_down_the_line(templates: list) -> None:
+    """Down the line the far (left) knee and ankle are behind the near leg at address: the fitted
+    template's depths flag them when their patch overlaps the near joint's; face-on nothing is."""
+    synth = pytest.importorskip("golf_tracking.core.synth")
+    from golf_tracking.core.skeleton import JOINT_INDEX
+
+    expected = {"face-on": [], "down-the-line": ["left_knee", "left_ankle"]}
+    for view, names in expected.items():
+        cfg = synth.SynthConfig(width=320, height=240, view=view, seed=5)
+        f = next(synth.Synthesizer(MOCAP, cfg).frames())
+        fit = fit_address(f.mask, templates)
+        assert fit.depth.shape == (len(JOINTS_2D),)
+        truth = f.joints_px[[JOINT_INDEX[n] for n in JOINTS_2D]]
+        hidden = hidden_at_address(truth, fit.depth, 9.0)  # 1.5 patch radii at 320x240
+        assert [n for n, h in zip(JOINTS_2D, hidden) if h] == names, (view, fit.depth)
+
+
+def test_hidden_at_address_rule() -> None:
+    uv = np.array([[0.0, 0.0], [5.0, 0.0], [30.0, 0.0], [np.nan, np.nan]])
+    z = np.array([4.0, 4.3, 5.0, 1.0])
+    # Only the joint 5 px behind a nearer one is hidden; far apart or without a position, nothing.
+    assert hidden_at_address(uv, z, 10.0).tolist() == [False, True, False, False]
+    assert not hidden_at_address(uv, z, 10.0, min_gap_m=0.5).any()  # 0.3 m is not enough in front
+    with pytest.raises(ValueError, match="depth"):
+        hidden_at_address(uv, z[:2], 10.0)
 
 
 def test_fit_rejects_unusable_masks(templates: list) -> None:

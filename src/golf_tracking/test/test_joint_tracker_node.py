@@ -135,6 +135,35 @@ def test_auto_init_from_mask_at_address() -> None:
     _run(53, {}, body)
 
 
+@pytest.mark.parametrize("report", [True, False])
+def test_report_hidden_down_the_line(report: bool) -> None:
+    """Down the line the far knee is behind the near one at address: with report_hidden it is
+    published with its tracked position and confidence 0 (the default leaves it)."""
+    synth = pytest.importorskip("golf_tracking.core.synth")
+    mocap = Path(synth.__file__).parents[1] / "data/cmu_golf/64_08.bvh"
+    syn = synth.Synthesizer(mocap, synth.SynthConfig(width=W, height=H, view="down-the-line", seed=4))
+    frames = list(itertools.islice(syn.frames(), 6))
+    far = [NAMES.index("left_knee")]
+    ankle = NAMES.index("left_ankle")  # 9.0 px from the near ankle, the rule's radius: either way
+
+    def body(h: _Harness) -> None:
+        for k, f in enumerate(frames):
+            h.image(k, f.image)
+            mask = (f.mask * 255).astype(np.uint8)
+            h.pub_mask.publish(array_to_image(mask, "mono8", STAMP0 + k * DT, contract.CAMERA_FRAME))
+            h.spin_until(k + 1)
+        for m in h.got:
+            assert np.isfinite(m.uv).all()
+            near = [j for j in range(len(NAMES)) if j not in far and j != ankle]
+            assert m.confidence[near].min() > 0.2
+            if report:
+                assert (m.confidence[far] == 0.0).all(), m.confidence
+            else:
+                assert m.confidence[far].min() > 0.2, m.confidence
+
+    _run(24 if report else 25, {"report_hidden": report}, body)
+
+
 def test_bad_parameters_are_named(tmp_path: Path) -> None:
     ctx = Context()
     rclpy.init(context=ctx, domain_id=54)

@@ -6,7 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
+from golf_msgs_py.types import Keypoints
 from golf_tracking.core.wsl import MultiJointTracker, WSLConfig, WSLTracker, to_gray
+from golf_tracking.evaluation.joints2d import joint_metrics
 
 H, W = 240, 320
 CENTER = np.array([160.0, 120.0])
@@ -193,3 +195,48 @@ def test_background_plate_keeps_patch_on_moving_object() -> None:
         errs.append(float(np.linalg.norm(est.center[0] - start[0] - [0.6 * 30, 0.0])))
     without, with_plate = errs
     assert with_plate < 1.0 and with_plate < 0.5 * without, errs
+
+
+def test_hidden_joint_reports_zero_confidence_until_its_patch_separates() -> None:
+    """Two joints initialised 5 px apart (one hidden behind the other) on a texture: while their
+    patches coincide the hidden one is occluded with confidence 0; when its patch is moved away from
+    the other (re-initialised elsewhere, as after separating) it reports its own confidence."""
+    base = _texture(13)
+    names = ("near", "far", "other")
+    mt = MultiJointTracker(names)
+    start = np.array([[150.0, 120.0], [155.0, 120.0], [250.0, 60.0]])
+    mt.initialize(base, start, hidden=[False, True, False])
+    assert mt.shared_radius_px == 1.5 * mt.config.patch_radius_px
+    obs = mt.step(_warp(base, (1.0, 0.5)))
+    np.testing.assert_allclose(obs.uv, start + [1.0, 0.5], atol=0.2)  # tracked all the same
+    assert obs.occluded.tolist() == [False, True, False]
+    assert obs.confidence[1] == 0.0 and obs.confidence[0] > 0.3 and obs.confidence[2] > 0.3
+    # Still declared hidden, but its patch now holds structure of its own (far from every other).
+    mt.initialize(base, np.array([[np.nan, np.nan], [200.0, 180.0], [np.nan, np.nan]]),
+                  hidden=[False, True, False])
+    obs = mt.step(base)
+    assert not obs.occluded.any() and obs.confidence[1] > 0.3
+    assert mt.occluded(np.array([[0.0, 0.0], [10.0, 0.0], [100.0, 0.0]])).tolist() == [False, True, False]
+    with pytest.raises(ValueError, match="hidden"):
+        mt.initialize(base, start, hidden=[True])
+
+
+def test_joint_metrics_split_confident_and_occluded_estimates() -> None:
+    """The visible keys count only confident estimates, the occluded ones the rest; the overall keys
+    keep counting every estimate."""
+    names = ("a", "b")
+    truth = {s: Keypoints(s, "c", names, np.zeros((2, 2)), np.ones(2)) for s in range(10)}
+    est = {}
+    for s in range(10):
+        uv = np.array([[1.0, 0.0], [0.0, 10.0 + s]])  # b is 10-19 px off ...
+        conf = np.array([0.7, 0.0 if s < 6 else 0.5])  # ... and reported hidden in frames 0-5
+        est[s] = Keypoints(s, "c", names, uv, conf)
+    m = joint_metrics(est, truth, names)
+    assert m["joint_occluded_frames"] == 6.0
+    vis = np.r_[np.ones(10), 16.0 + np.arange(4)]
+    assert m["joint_err_px_p90_visible"] == pytest.approx(np.percentile(vis, 90))
+    assert m["joint_err_px_median_visible"] == pytest.approx(1.0)
+    assert m["joint_err_px_p90_occluded"] == pytest.approx(np.percentile(10.0 + np.arange(6), 90))
+    every = np.r_[np.ones(10), 10.0 + np.arange(10)]
+    assert m["joint_err_px_p90"] == pytest.approx(np.percentile(every, 90))
+    assert m["joint_losses"] == 0.0

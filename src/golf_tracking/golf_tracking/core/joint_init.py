@@ -96,23 +96,27 @@ class AddressTemplate:
     """The mean address posture seen from one azimuth.
 
     ``silhouette``: (h, w) bool body silhouette cropped to its bounding box; ``joints``: (N, 2) px of
-    the tracked joints relative to the box's top-left pixel, at the template's scale.
+    the tracked joints relative to the box's top-left pixel, at the template's scale; ``depth``: (N,)
+    m, the joints' distance along the optical axis (which of two overlapping joints is in front).
     """
 
     azimuth_deg: float
     silhouette: BoolArray
     joints: FloatArray
+    depth: FloatArray
 
 
 @dataclass(frozen=True)
 class AddressFit:
     """Result of :func:`fit_address`: ``uv`` (N, 2) px, the chosen template azimuth (deg), the IoU of
-    the fit in [0, 1] and the observed body box ``(x0, y0, x1, y1)`` px (inclusive)."""
+    the fit in [0, 1], the observed body box ``(x0, y0, x1, y1)`` px (inclusive) and the chosen
+    template's joint depths ``depth`` (N,) m."""
 
     uv: FloatArray
     azimuth_deg: float
     iou: float
     box: tuple[int, int, int, int]
+    depth: FloatArray
 
 
 def address_templates(
@@ -164,8 +168,10 @@ def address_templates(
         if box is None:
             continue
         x0, y0, x1, y1 = box
-        uv = cam.project(pose.world_to_camera(pos[idx]))
-        out.append(AddressTemplate(float(az), mask[y0:y1 + 1, x0:x1 + 1].copy(), uv - [x0, y0]))
+        in_cam = pose.world_to_camera(pos[idx])
+        uv = cam.project(in_cam)
+        out.append(AddressTemplate(float(az), mask[y0:y1 + 1, x0:x1 + 1].copy(), uv - [x0, y0],
+                                   np.asarray(in_cam, np.float64)[:, 2].copy()))
     if not out:
         raise ValueError("the address posture is not visible from any template azimuth")
     return out
@@ -294,7 +300,28 @@ def fit_address(
         _, ptm, px, py = part
         k = ptm.shape[1] / tm.shape[1]
         uv[sel] = (uv_t[sel] - [0.0, a] + 0.5) * [k, 1.0] - 0.5 + [cx + px, cy + r0 + py]
-    return AddressFit(uv, t.azimuth_deg, score, box)
+    return AddressFit(uv, t.azimuth_deg, score, box, t.depth.copy())
+
+
+def hidden_at_address(uv: npt.ArrayLike, depth: npt.ArrayLike, radius_px: float,
+                      min_gap_m: float = 0.05) -> BoolArray:
+    """(N,) bool: joints whose image patch at address is another joint's, nearer the camera.
+
+    ``uv`` (N, 2) px initial positions, ``depth`` (N,) m (e.g. :attr:`AddressFit.depth`): a joint is
+    hidden when another joint lies within ``radius_px`` of it in the image (the two patches share
+    most of their pixels) and at least ``min_gap_m`` nearer the camera. Such a patch shows the near
+    joint, so it is no independent evidence of the far one (down-the-line: the far knee and ankle
+    behind the near leg). NaN rows are never hidden and hide nothing.
+    """
+    p = np.asarray(uv, dtype=np.float64)
+    z = np.asarray(depth, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2 or z.shape != (len(p),):
+        raise ValueError(f"uv must be (N, 2) and depth (N,), got {p.shape} and {z.shape}")
+    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
+    in_front = z[None, :] < z[:, None] - min_gap_m  # [i, j]: j is nearer than i
+    close = np.nan_to_num(d, nan=np.inf) < radius_px
+    out: BoolArray = np.any(close & in_front, axis=1)
+    return out
 
 
 def _place(crop: npt.NDArray[np.float32], template: npt.NDArray[np.float32], stretches: Sequence[float],

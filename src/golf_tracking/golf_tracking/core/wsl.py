@@ -5,7 +5,9 @@ IEEE Transactions on Pattern Analysis and Machine Intelligence 25(10):1296-1311,
 
 The appearance of a patch is the vector of phases of complex band-pass filter responses
 (:mod:`golf_tracking.core.wsl_filters`) sampled on a grid of template points, at every level of a
-small image pyramid. Every datum ``d`` (one filter at one template point) has its own three-part
+small image pyramid; the responses of each region of interest are computed in demodulated form on a
+coarser grid (:func:`~golf_tracking.core.wsl_filters.filter_regions_demodulated`: smaller inverse
+transforms, better interpolation). Every datum ``d`` (one filter at one template point) has its own three-part
 mixture:
 
 * **W** (wandering): ``N(d; d_{t-1}, sigma_w^2)``, explains the data from the previous frame alone;
@@ -28,7 +30,9 @@ Confidence of a track = amplitude-weighted stable ownership of the finest-level 
 data likelihood (relative to the uniform density) or confidence stays low for several frames, or
 whose warp degenerates, is flagged lost; a lost track is re-acquired by searching a neighbourhood
 with the frozen stable template (phase correlation at the coarsest level) and accepted when the
-refined track is confident again.
+refined track is confident again. :class:`MultiJointTracker` names the patches and reports a joint
+declared hidden at initialisation (its patch shows a nearer joint) as occluded while the patches
+still coincide.
 
 Coordinates: image pixels ``(u, v) = (x, y)``, u right, v down, origin at the centre of the top-left
 pixel, float64 px. Images: ``(H, W)`` grey or ``(H, W, 3)`` BGR, uint8 or float.
@@ -36,6 +40,7 @@ pixel, float64 px. Images: ``(H, W)`` grey or ``(H, W, 3)`` BGR, uint8 or float.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -44,10 +49,14 @@ import numpy as np
 import numpy.typing as npt
 
 from golf_tracking.core.wsl_filters import (
+    FINE_SPACING,
+    Demodulated,
     FilterBankConfig,
+    band_side,
+    demodulated_phase,
+    demodulated_phase_gradient,
     filter_regions,
-    phase_data,
-    sample_bilinear,
+    filter_regions_demodulated,
     sample_values,
     wrap_phase,
 )
@@ -98,6 +107,9 @@ class WSLConfig:
     reacquire_log_likelihood: float = 0.5
     background_phase_tolerance: float = 0.5
     background_amplitude_tolerance: float = 0.4
+    # Patches whose centres are closer than this many patch radii share most of their pixels
+    # (MultiJointTracker: a hidden joint's patch there is no evidence of it).
+    shared_radius: float = 1.5
 
     def __post_init__(self) -> None:
         checks: list[tuple[bool, str]] = [
@@ -130,6 +142,7 @@ class WSLConfig:
             (0.0 <= self.background_phase_tolerance <= np.pi,
              "background_phase_tolerance must be in [0, pi]"),
             (self.background_amplitude_tolerance >= 0.0, "background_amplitude_tolerance must be >= 0"),
+            (self.shared_radius > 0.0, "shared_radius must be > 0"),
         ]
         for ok, msg in checks:
             if not ok:
@@ -166,6 +179,18 @@ def to_gray(image: npt.NDArray[np.generic]) -> npt.NDArray[np.float32]:
     raise ValueError(f"image must be (H, W) grey or (H, W, 3) BGR, got shape {image.shape}")
 
 
+_Frame = npt.NDArray[np.uint8] | npt.NDArray[np.float32]
+
+
+def _crop_source(image: npt.NDArray[np.generic]) -> _Frame:
+    """The frame the tracker crops its regions from: uint8 grey or BGR as given (each crop is
+    converted to grey on its own, the same pixels as :func:`to_gray` of the whole frame at a fraction
+    of the cost), anything else as :func:`to_gray`."""
+    if image.dtype == np.uint8 and (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)):
+        return image.astype(np.uint8, copy=False)
+    return to_gray(image)
+
+
 @dataclass
 class _State:
     """W/S/L model of ``K`` patches at one level; arrays ``(K, F, N)``, ``mix`` ``(3, K, F, N)``."""
@@ -194,8 +219,15 @@ class _Level:
         k = np.concatenate([-k[:0:-1], k]).astype(np.float64) * self.step
         qx, qy = np.meshgrid(k, k)
         self.grid: FloatArray = np.stack([qx.ravel(), qy.ravel()], axis=1)  # (N, 2) full-res px
+        self.qx: FloatArray = self.grid[:, 0].copy()  # contiguous columns for the warps
+        self.qy: FloatArray = self.grid[:, 1].copy()
         reach = r_lv * 1.25 + margin_px / self.step + f.support_px + 1
-        self.size = int(2 * np.ceil(reach))  # ROI side, level px (even; pocketfft takes any size)
+        self.size = int(2 * np.ceil(reach))  # ROI side, level px
+        # Side of the demodulated response grid: the finest level, which sets the accuracy, at
+        # FINE_SPACING wavelengths (1.5 px at 8 px); coarser levels only have to bring the estimate
+        # within the next level's reach, and 1/4 wavelength (2 px) does that with a smaller transform.
+        spacing = f.wavelength_px * (FINE_SPACING if level == 0 else 0.25)
+        self.band = band_side(self.size, spacing)
         self.support = f.support_px
         self.kvec = f.wave_vectors  # (F, 2) rad per level px
         self.kmag = float(np.linalg.norm(self.kvec[0]))
@@ -204,7 +236,11 @@ class _Level:
                             np.zeros(shape, bool), np.zeros(shape), np.zeros(shape, bool))
 
     def take(self, idx: npt.NDArray[np.intp]) -> _State:
+        """The state of patches ``idx``: copies, or the arrays themselves (in a new :class:`_State`)
+        when ``idx`` is every patch; the update rebinds a state's arrays, never writes into them."""
         s = self.state
+        if len(idx) == len(s.mu):
+            return dataclasses.replace(s)
         return _State(s.mu[idx], s.var[idx], s.mix[:, idx], s.prev[idx], s.prev_ok[idx], s.amp_ref[idx],
                       s.bg[idx])
 
@@ -221,29 +257,53 @@ class _Level:
 
 @dataclass
 class _Region:
-    resp: npt.NDArray[np.complex64]  # (K, F, S, S) filter responses of the level ROIs
+    resp: Demodulated  # filter responses of the (K, S, S) level ROIs
     origin: FloatArray  # (K, 2) full-res px of ROI pixel (0, 0)
+    size: int  # S, ROI side in level px
     floor: FloatArray | None = None  # (K,) amplitude below which phase is unreliable (first observe)
     first: _Observation | None = None  # the motion solve's first observation in this region
+    mixture: _Mixture | None = None  # the state's density constants during the motion solve
+
+
+@dataclass
+class _Mixture:
+    """Per-datum constants ``(K, F, N)`` of the W/S/L densities while a state is fixed (one frame's
+    motion solve and update): the S density is ``s_norm exp(s_coef r_s^2)``, the W density
+    ``w_norm exp(-r_w^2 / (2 sigma_w^2)) + w_flat``, the L density ``l_flat`` (mixing weights in)."""
+
+    s_coef: FloatArray  # -1 / (2 var)
+    s_norm: FloatArray  # m_s / sqrt(2 pi var)
+    inv_var: FloatArray  # 1 / var
+    w_norm: FloatArray  # m_w / sqrt(2 pi sigma_w^2) where the previous datum is usable, else 0
+    w_flat: FloatArray  # m_w / (2 pi) where the previous datum is unusable (uniform), else 0
+    l_flat: FloatArray  # m_l / (2 pi)
+    flat: FloatArray  # w_flat + l_flat
 
 
 @dataclass
 class _Observation:
     phase: FloatArray  # (K, F, N)
     amp: FloatArray  # (K, F, N)
-    grad: FloatArray  # (K, F, N, 2) rad per full-res px
+    gx: FloatArray  # (K, F, N) phase gradient, rad per full-res px
+    gy: FloatArray
     ok: BoolArray  # (K, F, N) usable datum
+    okf: FloatArray  # (K, F, N) ok as 0.0 / 1.0 (float products are several times faster than bool)
     raw_ok: BoolArray  # (K, F, N) amplitude, frequency and border tests only (before the plate)
     background: BoolArray | None = None  # (K, F, N) datum matches the background plate
 
 
-def _warp_points(grid: FloatArray, theta: FloatArray) -> FloatArray:
-    """Image points ``(K, N, 2)`` of template offsets ``grid`` (N, 2) under warps ``theta`` (K, 4)."""
+def _warp_points(lv: _Level, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Image points ``x``, ``y`` (K, N) px of level ``lv``'s template offsets under warps ``theta``
+    (K, 4)."""
     a = 1.0 + theta[:, 2:3]
     b = theta[:, 3:4]
-    qx = grid[None, :, 0]
-    qy = grid[None, :, 1]
-    return np.stack([theta[:, 0:1] + a * qx - b * qy, theta[:, 1:2] + b * qx + a * qy], axis=-1)
+    x = a * lv.qx
+    x += theta[:, 0:1]
+    x -= b * lv.qy
+    y = b * lv.qx
+    y += theta[:, 1:2]
+    y += a * lv.qy
+    return x, y
 
 
 class WSLTracker:
@@ -305,118 +365,159 @@ class WSLTracker:
         self._background = plates
 
     # ----------------------------------------------------------------------------------------------
-    def _region(self, gray: npt.NDArray[np.float32], lv: _Level, centers: FloatArray,
-                size: int | None = None) -> _Region:
-        """Filtered level ROIs (side ``size`` level px, default the level's) centred near ``centers``."""
-        side = lv.size if size is None else size
+    def _region(self, src: _Frame, lv: _Level, centers: FloatArray) -> _Region:
+        """Filtered level ROIs centred near ``centers`` (K, 2) px in ``src``."""
+        crops, origin = self._crops(src, lv, centers, lv.size)
+        resp = filter_regions_demodulated(crops, self.config.filters, (lv.band, lv.band))
+        return _Region(resp, origin, lv.size)
+
+    @staticmethod
+    def _crops(src: _Frame, lv: _Level, centers: FloatArray, side: int
+               ) -> tuple[npt.NDArray[np.float32], FloatArray]:
+        """Grey level ROIs ``(K, side, side)`` float32 centred near ``centers`` (K, 2) px in ``src``
+        (a frame as returned by :func:`_crop_source`) and their origins (K, 2), full-res px of ROI
+        pixel (0, 0)."""
         full = side * (2**lv.level)
         origin = np.round(centers) - full // 2
         crops = np.empty((len(centers), side, side), np.float32)
+        h, w = src.shape[:2]
         for i, o in enumerate(origin):
-            crop = cv2.getRectSubPix(gray, (full, full), (float(o[0]) + (full - 1) / 2.0,
-                                                          float(o[1]) + (full - 1) / 2.0))
+            x0, y0 = int(o[0]), int(o[1])
+            xa, ya, xb, yb = max(x0, 0), max(y0, 0), min(x0 + full, w), min(y0 + full, h)
+            if xa >= xb or ya >= yb:
+                raise ValueError(f"region at {o.tolist()} lies outside the {w}x{h} frame")
+            crop: npt.NDArray[np.generic] = src[ya:yb, xa:xb]
+            if crop.ndim == 3:
+                crop = cv2.cvtColor(src[ya:yb, xa:xb], cv2.COLOR_BGR2GRAY)
+            if (xb - xa, yb - ya) != (full, full):  # off the frame: replicate its border
+                crop = cv2.copyMakeBorder(crop.astype(src.dtype, copy=False), ya - y0, y0 + full - yb,
+                                          xa - x0, x0 + full - xb, cv2.BORDER_REPLICATE)
+            level_crop = crop.astype(np.float32, copy=False)
             for _ in range(lv.level):
-                crop = cv2.pyrDown(crop)
-            crops[i] = crop
-        resp = filter_regions(crops, self.config.filters)
-        return _Region(resp, origin)
+                level_crop = np.asarray(cv2.pyrDown(level_crop), np.float32)
+            crops[i] = level_crop
+        return crops, origin
 
     def _observe(self, lv: _Level, region: _Region, theta: FloatArray,
                  background: BoolArray | None = None) -> _Observation:
         """Phase data at the warped template points. ``background`` (K, F, N): reuse this datum
         background classification instead of recomputing it (inner Gauss-Newton iterations)."""
-        pts = _warp_points(lv.grid, theta)
-        pl = (pts - region.origin[:, None, :]) / lv.step
-        val, dx, dy, _ = sample_bilinear(region.resp, pl)
-        phase, amp, grad = phase_data(val, dx, dy)
-        lo = lv.support
-        hi = region.resp.shape[-1] - 1 - lv.support
-        interior = np.all((pl >= lo) & (pl <= hi), axis=-1)  # (K, N)
-        ex = grad[..., 0] - lv.kvec[:, 0:1]
-        ey = grad[..., 1] - lv.kvec[:, 1:2]
+        px, py = _warp_points(lv, theta)
+        x = (px - region.origin[:, 0:1]) / lv.step
+        y = (py - region.origin[:, 1:2]) / lv.step
+        phase, amp, gx, gy = demodulated_phase_gradient(region.resp, x, y)
+        ex = gx - lv.kvec[:, 0:1]
+        ey = gy - lv.kvec[:, 1:2]
         tol = (self.config.frequency_tolerance * lv.kmag) ** 2
         if region.floor is None:  # relative to the patch's mean amplitude at the first look
             region.floor = self.config.amplitude_threshold * amp.mean(axis=(1, 2))
-        raw = (amp > region.floor[:, None, None]) & (ex * ex + ey * ey < tol) & interior[:, None, :]
+        raw = ((amp > region.floor[:, None, None]) & (ex * ex + ey * ey < tol)
+               & self._interior(lv, region, x, y)[:, None, :])
         if background is None and self._background is not None:
-            background = self._matches_background(lv, pts, phase, amp)
+            background = self._matches_background(lv, px, py, phase, amp)
         ok = raw & ~background if background is not None else raw
-        return _Observation(phase, amp, grad / lv.step, ok, raw, background)
+        inv_step = 1.0 / lv.step
+        return _Observation(phase, amp, gx * inv_step, gy * inv_step, ok, ok.astype(np.float64), raw,
+                            background)
+
+    @staticmethod
+    def _interior(lv: _Level, region: _Region, x: FloatArray, y: FloatArray) -> BoolArray:
+        """(K, N) bool: level ROI points ``x``, ``y`` far enough from the ROI border for the
+        circular filtering to be exact."""
+        lo = lv.support
+        hi = region.size - 1 - lo
+        out: BoolArray = (x >= lo) & (x <= hi) & (y >= lo) & (y <= hi)
+        return out
 
     def _reobserve(self, lv: _Level, region: _Region, theta: FloatArray, first: _Observation,
                    fresh_background: bool = False) -> _Observation:
         """Observation at moved points that keeps the phase gradients and frequency test of
         ``first`` (they steer Gauss-Newton and flag singular phase, both attached to the structure the
         template point sits on) and its background test unless ``fresh_background``."""
-        pts = _warp_points(lv.grid, theta)
-        pl = (pts - region.origin[:, None, :]) / lv.step
-        val = sample_values(region.resp, pl)
-        phase = np.angle(val).astype(np.float64)
-        amp = np.abs(val).astype(np.float64)
-        lo = lv.support
-        hi = region.resp.shape[-1] - 1 - lv.support
-        interior = np.all((pl >= lo) & (pl <= hi), axis=-1)
+        px, py = _warp_points(lv, theta)
+        x = (px - region.origin[:, 0:1]) / lv.step
+        y = (py - region.origin[:, 1:2]) / lv.step
+        phase, amp = demodulated_phase(region.resp, x, y)
         assert region.floor is not None
-        raw = first.raw_ok & (amp > region.floor[:, None, None]) & interior[:, None, :]
+        keep = (amp > region.floor[:, None, None]) & self._interior(lv, region, x, y)[:, None, :]
+        raw = first.raw_ok & keep
         background = first.background
         if fresh_background and self._background is not None:
-            background = self._matches_background(lv, pts, phase, amp)
-        ok = raw & ~background if background is not None else raw
-        return _Observation(phase, amp, first.grad, ok, raw, background)
+            background = self._matches_background(lv, px, py, phase, amp)
+            ok = raw & ~background
+        else:
+            ok = first.ok & keep  # first.ok = first.raw_ok & ~first.background
+        return _Observation(phase, amp, first.gx, first.gy, ok, ok.astype(np.float64), raw, background)
 
-    def _matches_background(self, lv: _Level, pts: FloatArray, phase: FloatArray, amp: FloatArray
-                            ) -> BoolArray:
-        """(K, F, N) bool: the datum equals the background plate's response at that image point."""
+    def _matches_background(self, lv: _Level, px: FloatArray, py: FloatArray, phase: FloatArray,
+                            amp: FloatArray) -> BoolArray:
+        """(K, F, N) bool: the datum at image points ``px``, ``py`` (K, N) equals the background
+        plate's response there."""
         assert self._background is not None
         plate = self._background[lv.level]
-        nk, n = pts.shape[:2]
-        val = sample_values(plate, (pts / lv.step).reshape(1, nk * n, 2)).reshape(-1, nk, n)
-        val = val.transpose(1, 0, 2)
-        bphase = np.angle(val)
-        bamp = np.abs(val)
+        nk, n = px.shape
+        val = sample_values(plate, (px / lv.step).reshape(1, nk * n), (py / lv.step).reshape(1, nk * n))
+        val = val.reshape(-1, nk, n).transpose(1, 0, 2)
         c = self.config
-        same_phase = np.abs(wrap_phase(phase - bphase)) < c.background_phase_tolerance
-        same_amp = np.abs(np.log((amp + 1e-9) / (bamp + 1e-9))) < c.background_amplitude_tolerance
-        out: BoolArray = same_phase & same_amp
+        same_phase = np.abs(wrap_phase(phase - np.angle(val), inplace=True)) < c.background_phase_tolerance
+        # |log(a / b)| < tol  <=>  b exp(-tol) < a < b exp(tol), without the logs.
+        a = amp + 1e-9
+        b = np.abs(val) + 1e-9
+        tol = c.background_amplitude_tolerance
+        out: BoolArray = same_phase & (a > b * math.exp(-tol)) & (a < b * math.exp(tol))
         return out
 
-    def _ownership(self, st: _State, obs: _Observation
-                   ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Ownerships ``(3, K, F, N)`` (W, S, L), stable and wander residuals, mixture density."""
+    def _mixture(self, st: _State) -> _Mixture:
+        """Density constants of state ``st`` (fixed during one frame's motion solve)."""
         sw2 = self.config.sigma_wander**2
-        r_s = wrap_phase(obs.phase - st.mu)
-        r_w = wrap_phase(obs.phase - st.prev)
-        p_s = np.exp(-0.5 * r_s**2 / st.var) / np.sqrt(2.0 * np.pi * st.var)
-        p_w = np.where(st.prev_ok, np.exp(-0.5 * r_w**2 / sw2) / np.sqrt(2.0 * np.pi * sw2),
-                       1.0 / (2.0 * np.pi))
-        # Same sums as stacking and reducing over the component axis, without the (3, ...) temporaries.
-        n_w = st.mix[0] * p_w
-        n_s = st.mix[1] * p_s
-        n_l = st.mix[2] * (1.0 / (2.0 * np.pi))
-        tot = n_w + n_s + n_l
-        return np.stack([n_w / tot, n_s / tot, n_l / tot]), r_s, r_w, tot
+        inv_var = 1.0 / st.var
+        w_norm = np.where(st.prev_ok, st.mix[0] / math.sqrt(2.0 * np.pi * sw2), 0.0)
+        w_flat = np.where(st.prev_ok, 0.0, st.mix[0] * (1.0 / (2.0 * np.pi)))
+        l_flat = st.mix[2] * (1.0 / (2.0 * np.pi))
+        return _Mixture(-0.5 * inv_var, st.mix[1] / np.sqrt(2.0 * np.pi * st.var), inv_var, w_norm,
+                        w_flat, l_flat, w_flat + l_flat)
 
-    def _solve_level(self, gray: npt.NDArray[np.float32], lv: _Level, st: _State, theta: FloatArray,
+    def _densities(self, st: _State, mx: _Mixture, obs: _Observation
+                   ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(n_s, n_w, tot, r_s, r_w)`` (K, F, N): the weighted S density, the Gaussian part of the
+        weighted W density, the mixture density and the stable and wander residuals (rad)."""
+        # In place on temporaries: at these sizes the allocations cost as much as the arithmetic.
+        r_s = wrap_phase(obs.phase - st.mu, inplace=True)
+        r_w = wrap_phase(obs.phase - st.prev, inplace=True)
+        n_s = r_s * r_s
+        n_s *= mx.s_coef
+        np.exp(n_s, out=n_s)
+        n_s *= mx.s_norm
+        n_w = r_w * r_w
+        n_w *= -0.5 / self.config.sigma_wander**2
+        np.exp(n_w, out=n_w)
+        n_w *= mx.w_norm
+        tot = n_s + n_w
+        tot += mx.flat
+        return n_s, n_w, tot, r_s, r_w
+
+    def _solve_level(self, src: _Frame, lv: _Level, st: _State, theta: FloatArray,
                      prior: FloatArray) -> tuple[FloatArray, _Region]:
         """EM-reweighted Gauss-Newton on the linearised phase constraints of one level."""
         c = self.config
-        region = self._region(gray, lv, theta[:, :2])
+        region = self._region(src, lv, theta[:, :2])
         lam = self._prior_precision
         max_step = 0.25 * c.filters.wavelength_px * lv.step
         sw2 = c.sigma_wander**2
-        qx = lv.grid[:, 0]
-        qy = lv.grid[:, 1]
+        qx = lv.qx
+        qy = lv.qy
         nk = len(theta)
         busy = np.ones(nk, bool)
         # The background test of the last update stands in for this frame's (it moves slowly).
         first = self._observe(lv, region, theta, st.bg if self._background is not None else None)
         region.first = first
-        gx = first.grad[..., 0]
-        gy = first.grad[..., 1]
-        # Constraint rows: phase gradient times d p / d (tx, ty, a, b); (K, F*N, 4). The gradient of
+        mx = region.mixture = self._mixture(st)
+        gx = first.gx
+        gy = first.gy
+        # Constraint rows: phase gradient times d p / d (tx, ty, a, b); (K, 4, F*N). The gradient of
         # the first iteration is kept: it only sets the step direction, the residuals are re-sampled.
-        rows = np.stack([gx, gy, gx * qx + gy * qy, gy * qx - gx * qy], axis=-1).reshape(nk, -1, 4)
-        rows_t = np.swapaxes(rows, 1, 2)
+        rows_t = np.stack([gx, gy, gx * qx + gy * qy, gy * qx - gx * qy], axis=1).reshape(nk, 4, -1)
+        rows = np.swapaxes(rows_t, 1, 2)
         # Priors: predicted motion and small frame-to-frame similarity change (lam), and scale /
         # rotation relative to the initial patch (a joint keeps its size in the image), the latter
         # linearised once per level at the start: (H0, g0) with g(theta) ~ g0 - H0 (theta - theta0).
@@ -427,10 +528,12 @@ class WSLTracker:
         h_shape = h_prior - np.diag(lam)
         for it in range(c.iterations):
             obs = first if it == 0 else self._reobserve(lv, region, theta, first)
-            own, r_s, r_w, _ = self._ownership(st, obs)
-            w_s = obs.ok * own[1] / st.var
+            n_s, n_w, tot, r_s, r_w = self._densities(st, mx, obs)
+            w_s = n_s * mx.inv_var  # stable ownership / var on usable data
+            w_s /= tot
+            w_s *= obs.okf
             if c.wander_weight > 0.0:  # the default 0 needs no wander terms
-                w_w = (obs.ok & st.prev_ok) * own[0] * (c.wander_weight / sw2)
+                w_w = n_w / tot * obs.okf * (c.wander_weight / sw2)
                 w = (w_s + w_w).reshape(nk, 1, -1)
                 wr = (w_s * r_s + w_w * r_w).reshape(nk, -1, 1)
             else:
@@ -458,23 +561,22 @@ class WSLTracker:
         c = self.config
         ws = 1.0 / c.prior_sigma_scale**2
         wa = 1.0 / c.prior_sigma_rotation**2
-        for k, (p, q) in enumerate(zip(1.0 + theta[:, 2], theta[:, 3])):  # K is small: plain floats
-            s2 = float(p * p + q * q)
-            s = math.sqrt(s2)
-            js = (p / s, q / s)  # d s / d (a, b)
-            ja = (-q / s2, p / s2)  # d angle / d (a, b)
-            for i in range(2):
-                for j in range(2):
-                    hess[k, 2 + i, 2 + j] += ws * js[i] * js[j] + wa * ja[i] * ja[j]
-                rhs[k, 2 + i] -= ws * (s - 1.0) * js[i] + wa * math.atan2(q, p) * ja[i]
+        p = 1.0 + theta[:, 2]
+        q = theta[:, 3]
+        s2 = p * p + q * q
+        s = np.sqrt(s2)
+        js = np.stack([p / s, q / s], axis=1)  # d s / d (a, b)
+        ja = np.stack([-q / s2, p / s2], axis=1)  # d angle / d (a, b)
+        hess[:, 2:, 2:] += (ws * js[:, :, None]) * js[:, None, :] + (wa * ja[:, :, None]) * ja[:, None, :]
+        rhs[:, 2:] -= (ws * (s - 1.0))[:, None] * js + (wa * np.arctan2(q, p))[:, None] * ja
 
-    def _motion(self, gray: npt.NDArray[np.float32], states: list[_State], start: FloatArray,
+    def _motion(self, src: _Frame, states: list[_State], start: FloatArray,
                 prior: FloatArray) -> tuple[FloatArray, list[_Region]]:
         """Coarse-to-fine warp estimate and the regions filtered at each level (reused for the update)."""
         theta = start.copy()
         regions: list[_Region] = [None] * len(self._levels)  # type: ignore[list-item]
         for lv in reversed(self._levels):
-            theta, regions[lv.level] = self._solve_level(gray, lv, states[lv.level], theta, prior)
+            theta, regions[lv.level] = self._solve_level(src, lv, states[lv.level], theta, prior)
         return theta, regions
 
     def _update_model(self, states: list[_State], regions: list[_Region], theta: FloatArray,
@@ -485,33 +587,37 @@ class WSLTracker:
         conf = np.zeros(len(theta))
         loglik = np.zeros(len(theta))
         for lv, st, region in zip(self._levels, states, regions):
-            if region.first is not None:
-                obs = self._reobserve(lv, region, theta, region.first, fresh_background=True)
-            else:
-                obs = self._observe(lv, region, theta)
-            own, r_s, _, dens = self._ownership(st, obs)
-            ok = obs.ok
+            assert region.first is not None and region.mixture is not None  # set by _solve_level
+            mx = region.mixture
+            obs = self._reobserve(lv, region, theta, region.first, fresh_background=True)
+            n_s, n_w, tot, r_s, _ = self._densities(st, mx, obs)
+            okf = obs.okf
+            inv_tot = 1.0 / tot
+            own_s = n_s * inv_tot * okf  # unreliable data (no stable phase) are owned by L alone
             if lv.level == 0:
                 wsum = np.maximum(st.amp_ref.sum(axis=(1, 2)), 1e-12)
-                conf = np.sum(ok * own[1] * st.amp_ref, axis=(1, 2)) / wsum
-                n_ok = np.maximum(ok.sum(axis=(1, 2)), 1)
-                loglik = np.sum((np.log(dens) - _LOG_UNIFORM) * ok, axis=(1, 2)) / n_ok
+                conf = np.sum(own_s * st.amp_ref, axis=(1, 2)) / wsum
+                n_ok = np.maximum(okf.sum(axis=(1, 2)), 1.0)
+                loglik = np.sum((np.log(tot) - _LOG_UNIFORM) * okf, axis=(1, 2)) / n_ok
             if not learn:
                 continue
-            # Unreliable data (no stable phase) count as owned by the lost component.
-            own = np.where(ok[None], own, np.array([0.0, 0.0, 1.0])[:, None, None, None])
-            st.mix = (1.0 - alpha) * st.mix + alpha * own
-            gain = np.where(ok, alpha * own[1] / st.mix[1], 0.0)
-            st.mu = wrap_phase(st.mu + gain * r_s)
-            st.var = np.maximum((1.0 - gain) * (st.var + gain * r_s**2), c.sigma_stable_min**2)
-            st.amp_ref = (1.0 - alpha) * st.amp_ref + alpha * obs.amp * ok
-            restart = ok & (st.mix[1] < c.stable_restart)
+            own_w = (n_w + mx.w_flat) * inv_tot * okf
+            own_l = np.where(obs.ok, mx.l_flat * inv_tot, 1.0)
+            mix = np.empty_like(st.mix)
+            for i, own in enumerate((own_w, own_s, own_l)):
+                mix[i] = (1.0 - alpha) * st.mix[i] + alpha * own
+            st.mix = mix
+            gain = alpha * own_s / mix[1]
+            st.mu = wrap_phase(st.mu + gain * r_s, inplace=True)
+            st.var = np.maximum((1.0 - gain) * (st.var + gain * (r_s * r_s)), c.sigma_stable_min**2)
+            st.amp_ref = (1.0 - alpha) * st.amp_ref + alpha * obs.amp * okf
+            restart = obs.ok & (mix[1] < c.stable_restart)
             if restart.any():
                 st.mu = np.where(restart, obs.phase, st.mu)
                 st.var = np.where(restart, c.sigma_stable_init**2, st.var)
                 st.mix = np.where(restart[None], np.array(c.mix_init)[:, None, None, None], st.mix)
             st.prev = obs.phase
-            st.prev_ok = ok
+            st.prev_ok = obs.ok
             if obs.background is not None:
                 st.bg = obs.background
         return conf, loglik
@@ -522,8 +628,8 @@ class WSLTracker:
         ctr = np.asarray(centers, dtype=np.float64)
         if ctr.shape != (self.n_patches, 2):
             raise ValueError(f"centers must have shape ({self.n_patches}, 2), got {ctr.shape}")
-        gray = to_gray(image)
-        h, w = gray.shape
+        src = _crop_source(image)
+        h, w = src.shape[:2]
         if self._active.any() and (h, w) != self._image_shape:
             raise ValueError(f"image size {(h, w)} differs from the tracked {self._image_shape}")
         self._image_shape = (h, w)
@@ -538,7 +644,7 @@ class WSLTracker:
         theta = np.zeros((len(idx), 4))
         theta[:, :2] = ctr[idx]
         for lv in self._levels:
-            obs = self._observe(lv, self._region(gray, lv, theta[:, :2]), theta)
+            obs = self._observe(lv, self._region(src, lv, theta[:, :2]), theta)
             shape = obs.phase.shape
             bg = obs.background if obs.background is not None else np.zeros(shape, bool)
             lv.put(idx, _State(obs.phase, np.full(shape, c.sigma_stable_init**2),
@@ -565,9 +671,9 @@ class WSLTracker:
         """Estimate every active patch in the next frame and update the appearance models."""
         if not self._active.any():
             raise RuntimeError("WSLTracker.track called before initialize")
-        gray = to_gray(image)
-        if gray.shape != self._image_shape:
-            raise ValueError(f"image size {gray.shape} differs from the initial {self._image_shape}")
+        src = _crop_source(image)
+        if src.shape[:2] != self._image_shape:
+            raise ValueError(f"image size {src.shape[:2]} differs from the initial {self._image_shape}")
         c = self.config
         nj = self.n_patches
         conf = np.zeros(nj)
@@ -577,12 +683,15 @@ class WSLTracker:
             states = [lv.take(idx) for lv in self._levels]
             prior = self._theta[idx].copy()
             prior[:, :2] += c.velocity_damping * self._velocity[idx]
-            theta, regions = self._motion(gray, states, prior, prior)
+            theta, regions = self._motion(src, states, prior, prior)
             bad = self._degenerate(theta)
             theta[bad] = self._theta[idx][bad]
             k_conf, k_ll = self._update_model(states, regions, theta, learn=True)
             good = idx[~bad]
             for lv, st in zip(self._levels, states):
+                if len(good) == nj:  # every patch updated: the new arrays are the state
+                    lv.state = st
+                    continue
                 sub = _State(st.mu[~bad], st.var[~bad], st.mix[:, ~bad], st.prev[~bad],
                              st.prev_ok[~bad], st.amp_ref[~bad], st.bg[~bad])
                 lv.put(good, sub)
@@ -598,7 +707,7 @@ class WSLTracker:
         for j in np.flatnonzero(self._active & self._lost):
             if j in idx:
                 continue  # lost in this frame: re-acquisition starts with the next one
-            conf[j], loglik[j] = self._reacquire(gray, int(j))
+            conf[j], loglik[j] = self._reacquire(src, int(j))
         center = np.where((self._active & ~self._lost)[:, None], self._theta[:, :2], np.nan)
         conf = np.where(self._active & ~self._lost, conf, 0.0)
         scale = np.hypot(1.0 + self._theta[:, 2], self._theta[:, 3])
@@ -616,14 +725,14 @@ class WSLTracker:
         """
         if not self._active[patch]:
             raise ValueError(f"patch {patch} has not been initialised")
-        gray = to_gray(image)
+        src = _crop_source(image)
         lv = self._levels[-1]
         ctr = np.asarray(center, dtype=np.float64).reshape(1, 2)
         r_lv = lv.radius
         rad_lv = int(np.ceil(radius_px / lv.step))
         size = int(8 * np.ceil(2.0 * (r_lv + rad_lv + lv.support + 1) / 8.0))
-        region = self._region(gray, lv, ctr, size)
-        resp = region.resp[0]
+        crops, origins = self._crops(src, lv, ctr, size)
+        resp = filter_regions(crops, self.config.filters)[0]
         amp = np.abs(resp)
         floor = self.config.amplitude_threshold * float(amp.mean())
         unit = np.where(amp > floor, resp / np.maximum(amp, 1e-12), 0)
@@ -641,7 +750,7 @@ class WSLTracker:
         tpl = np.concatenate([tmpl.real, tmpl.imag]).transpose(1, 2, 0).astype(np.float32)
         score = cv2.matchTemplate(img, tpl, cv2.TM_CCORR)
         ys, xs = np.mgrid[0:score.shape[0], 0:score.shape[1]]
-        origin = region.origin[0]
+        origin = origins[0]
         cx = origin[0] + lv.step * (xs + r_lv)
         cy = origin[1] + lv.step * (ys + r_lv)
         score = np.where(np.hypot(cx - ctr[0, 0], cy - ctr[0, 1]) > radius_px, -np.inf, score)
@@ -649,17 +758,17 @@ class WSLTracker:
         norm = max(float(weight.sum()), 1e-12)
         return np.array([cx[iy, ix], cy[iy, ix]]), float(score[iy, ix]) / norm
 
-    def _reacquire(self, gray: npt.NDArray[np.float32], j: int) -> tuple[float, float]:
+    def _reacquire(self, src: _Frame, j: int) -> tuple[float, float]:
         """Try to re-acquire lost patch ``j``; returns (confidence, loglik), 0 if still lost."""
         c = self.config
-        best, score = self.search(gray, j, self._last_good[j], c.reacquire_radius_px)
+        best, score = self.search(src, j, self._last_good[j], c.reacquire_radius_px)
         if score < c.reacquire_score:
             return 0.0, 0.0
         idx = np.array([j])
         states = [lv.take(idx) for lv in self._levels]
         start = self._theta[idx].copy()
         start[0, :2] = best
-        theta, regions = self._motion(gray, states, start, start)
+        theta, regions = self._motion(src, states, start, start)
         if self._degenerate(theta)[0]:
             return 0.0, 0.0
         conf, loglik = self._update_model(states, regions, theta, learn=False)
@@ -679,16 +788,27 @@ class WSLTracker:
 @dataclass(frozen=True)
 class JointObservations:
     """Per-frame output of :class:`MultiJointTracker`, in its name order: ``uv`` (N, 2) px (NaN when
-    lost or not initialised), ``confidence`` (N,) in [0, 1], ``lost`` (N,) bool."""
+    lost or not initialised), ``confidence`` (N,) in [0, 1], ``lost`` (N,) bool, ``occluded`` (N,)
+    bool (a position is reported but it is not evidence of this joint: confidence 0)."""
 
     names: tuple[str, ...]
     uv: FloatArray
     confidence: FloatArray
     lost: BoolArray
+    occluded: BoolArray
 
 
 class MultiJointTracker:
-    """Named joints tracked by one vectorised :class:`WSLTracker` (one patch per joint)."""
+    """Named joints tracked by one vectorised :class:`WSLTracker` (one patch per joint).
+
+    A joint can be declared *hidden* at initialisation (its patch shows another, nearer joint, e.g.
+    the far knee behind the near one down the line; see
+    :func:`golf_tracking.core.joint_init.hidden_at_address`). Its patch is tracked like any other,
+    but while it stays within :attr:`shared_radius_px` of another joint's patch the two share most of
+    their pixels, so it is no independent evidence: the joint is reported ``occluded`` with
+    confidence 0. Once its patch has moved away from every other one it holds its own structure and
+    reports its confidence again.
+    """
 
     def __init__(self, names: tuple[str, ...], config: WSLConfig | None = None) -> None:
         if not names or len(set(names)) != len(names):
@@ -696,16 +816,41 @@ class MultiJointTracker:
         self.names = tuple(names)
         self.config = config or WSLConfig()
         self.tracker = WSLTracker(len(self.names), self.config)
+        self._hidden = np.zeros(len(self.names), bool)
 
     @property
     def initialized(self) -> bool:
         return bool(self.tracker.active.any())
 
-    def initialize(self, image: npt.NDArray[np.generic], uv: npt.ArrayLike) -> None:
-        """Start tracks at ``uv`` (N, 2) px in name order; rows with NaN are left as they are."""
-        self.tracker.initialize(image, uv)
+    @property
+    def shared_radius_px(self) -> float:
+        """Patch centres closer than this (px) share most of their pixels."""
+        return self.config.shared_radius * self.config.patch_radius_px
+
+    def initialize(self, image: npt.NDArray[np.generic], uv: npt.ArrayLike,
+                   hidden: npt.ArrayLike | None = None) -> None:
+        """Start tracks at ``uv`` (N, 2) px in name order; rows with NaN are left as they are.
+        ``hidden`` (N,) bool: joints whose initial patch shows another joint (default none)."""
+        pts = np.asarray(uv, dtype=np.float64)
+        flags = np.zeros(len(self.names), bool) if hidden is None else np.asarray(hidden, dtype=bool)
+        if flags.shape != (len(self.names),):
+            raise ValueError(f"hidden must have shape ({len(self.names)},), got {flags.shape}")
+        self.tracker.initialize(image, pts)
+        given = np.all(np.isfinite(pts), axis=1)
+        self._hidden[given] = flags[given]
+
+    def occluded(self, uv: npt.ArrayLike) -> BoolArray:
+        """(N,) bool: hidden joints whose position ``uv`` (N, 2) px is within
+        :attr:`shared_radius_px` of another joint's."""
+        p = np.asarray(uv, dtype=np.float64)
+        d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
+        np.fill_diagonal(d, np.inf)
+        out: BoolArray = self._hidden & np.any(np.nan_to_num(d, nan=np.inf) < self.shared_radius_px, axis=1)
+        return out
 
     def step(self, image: npt.NDArray[np.generic]) -> JointObservations:
         """Track every initialised joint in ``image``."""
         est = self.tracker.track(image)
-        return JointObservations(self.names, est.center, est.confidence, est.lost)
+        occluded = self.occluded(est.center)
+        return JointObservations(self.names, est.center, np.where(occluded, 0.0, est.confidence), est.lost,
+                                 occluded)

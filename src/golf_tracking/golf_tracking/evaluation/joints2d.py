@@ -8,7 +8,13 @@ in front of the camera):
 * ``joint_losses``: joint-frames without an estimate (NaN, or no message for that image) after the
   joint's first estimate -- the frames before a tracker initialised itself are not losses;
 * ``joint_lost_events``: transitions from tracked to not tracked;
-* ``joint_coverage``: fraction of truth joint-frames that have an estimate.
+* ``joint_coverage``: fraction of truth joint-frames that have an estimate;
+* ``joint_err_px_median_visible``, ``joint_err_px_p90_visible``: the same error over the *confident*
+  estimates only (confidence >= :data:`VISIBLE_CONFIDENCE`), the ones a consumer should believe;
+* ``joint_occluded_frames``: joint-frames with a position but a confidence below that, i.e. reported
+  as not seen (the WSL tracker gives 0 to a joint hidden behind another one, whose patch shows the
+  other joint), and ``joint_err_px_p90_occluded`` their error (NaN when there are none).
+  ``joint_err_px_median`` / ``_p90`` keep counting every estimate, occluded ones included.
 
 The truth is the projection of the skeleton joint centre; the tracker follows a patch centred there at
 initialisation, so any systematic offset between the two is part of the error.
@@ -24,6 +30,9 @@ from golf_msgs_py import contract
 from golf_msgs_py.types import Keypoints
 from golf_tracking.evaluation.data import RunData, TruthData
 
+#: Confidence at or above which an estimate counts as a confident (visible) observation.
+VISIBLE_CONFIDENCE = 0.05
+
 
 def joint_metrics(estimates: Mapping[int, Keypoints], truth: Mapping[int, Keypoints],
                   names: Sequence[str] = contract.JOINTS_2D) -> dict[str, float]:
@@ -35,6 +44,7 @@ def joint_metrics(estimates: Mapping[int, Keypoints], truth: Mapping[int, Keypoi
     stamps = sorted(truth)
     n = len(names)
     err = np.full((len(stamps), n), np.nan)
+    conf = np.zeros((len(stamps), n))
     has_truth = np.zeros((len(stamps), n), bool)
     for i, s in enumerate(stamps):
         gt = truth[s]
@@ -49,6 +59,7 @@ def joint_metrics(estimates: Mapping[int, Keypoints], truth: Mapping[int, Keypoi
             e = eidx.get(nm)
             if est is not None and e is not None and np.all(np.isfinite(est.uv[e])):
                 err[i, j] = float(np.linalg.norm(est.uv[e] - gt.uv[g]))
+                conf[i, j] = float(est.confidence[e])
     if not has_truth.any():
         return {}
     tracked = np.isfinite(err)
@@ -71,6 +82,13 @@ def joint_metrics(estimates: Mapping[int, Keypoints], truth: Mapping[int, Keypoi
     out["joint_losses"] = float(losses)
     out["joint_lost_events"] = float(events)
     out["joint_coverage"] = float(tracked.sum() / has_truth.sum())
+    visible = tracked & (conf >= VISIBLE_CONFIDENCE)
+    vis_err = err[visible]
+    occ_err = err[tracked & ~visible]
+    out["joint_err_px_median_visible"] = float(np.median(vis_err)) if vis_err.size else float("nan")
+    out["joint_err_px_p90_visible"] = float(np.percentile(vis_err, 90)) if vis_err.size else float("nan")
+    out["joint_occluded_frames"] = float(occ_err.size)
+    out["joint_err_px_p90_occluded"] = float(np.percentile(occ_err, 90)) if occ_err.size else float("nan")
     return out
 
 

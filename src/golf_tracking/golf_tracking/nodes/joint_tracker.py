@@ -5,11 +5,16 @@ or ``mask_topic``, for automatic initialisation only), the background plate (``/
 to keep static scene data out of the patches), the camera info (template focal length) and
 ``/golf/joints_2d_init`` (keypoints table of initial positions, the "mouse clicks"). Publishes
 ``/golf/joints_2d``: exactly one keypoints message per image, stamped with the image's stamp; a joint
-that is lost or not initialised has NaN u/v and confidence 0.
+that is lost or not initialised has NaN u/v and confidence 0; with ``report_hidden``, a joint hidden
+behind another one (its patch shows the other joint, see below) has its tracked u/v and confidence 0.
 
 Initialisation, first available wins: the ``initial_uv`` parameter, the ``init_file`` YAML file, an
 init-topic message (applied to the next image; also re-initialises a running track), else the mean
 address posture fitted to the mask of the same stamp (:func:`golf_tracking.core.joint_init.fit_address`).
+The fitted posture also says which joints are behind others at address
+(:func:`golf_tracking.core.joint_init.hidden_at_address`, down the line: the far knee and ankle);
+with ``report_hidden`` those are reported with confidence 0 while their patch still coincides with
+the nearer joint's. Explicit positions carry no depth, so no joint is declared hidden then.
 While waiting for a mask the node buffers up to ``max_pending`` images; images before the
 initialisation frame get an all-NaN message, so the one-message-per-image rule holds.
 
@@ -59,6 +64,7 @@ class JointTrackerConfig:
     max_pending: int
     mask_wait_s: float
     scale_with_image: bool
+    report_hidden: bool
     wsl: WSLConfig
 
 
@@ -139,6 +145,11 @@ class JointTrackerNode(Node):
                       "image before it is published empty", float_range=(0.0, 60.0, 0.0), read_only=True)
         scale = d(self, "scale_with_image", True, "Pixel sizes below are for 480-line images; scale "
                   "them by image height / 480 (patch, wavelength, margins)", read_only=True)
+        # Off by default: end to end on bags/down_the_line the 3-D fit is better with the hidden
+        # joints' near-leg positions than without them (MPJPE 39.7 mm vs 46.1 mm, BENCHMARKS.md).
+        hidden = d(self, "report_hidden", False, "After an automatic initialisation, publish "
+                   "confidence 0 for joints hidden behind a nearer one at address while their patch "
+                   "still coincides with the nearer joint's", read_only=True)
         wsl = WSLConfig(
             patch_radius_px=d(self, "patch_radius_px", 12, "Half side of the tracked patch, px",
                               int_range=(4, 64, 1), read_only=True),
@@ -162,7 +173,7 @@ class JointTrackerNode(Node):
                                   read_only=True),
         )
         return JointTrackerConfig(joints, initial_t, init_file, auto, mask_topic, min_iou, offline,
-                                  use_bg, pending, mask_wait, scale, wsl)
+                                  use_bg, pending, mask_wait, scale, hidden, wsl)
 
     # -- callbacks ---------------------------------------------------------------------------------------
     def _on_info(self, msg: CameraInfo) -> None:
@@ -290,17 +301,18 @@ class JointTrackerNode(Node):
         self._publish(stamp, frame_id, np.full((n, 2), np.nan), np.zeros(n))
 
     def _initialize(self, image: np.ndarray, uv: np.ndarray, stamp: int, frame_id: str, source: str,
-                    confidence: float) -> None:
+                    confidence: float, hidden: np.ndarray | None = None) -> None:
         assert self.tracker is not None  # created with the first image
         try:
-            self.tracker.initialize(image, uv)
+            self.tracker.initialize(image, uv, hidden)
         except ValueError as exc:
             self.get_logger().error(f"initialisation ({source}) rejected: {exc}")
             self._publish_empty(stamp, frame_id)
             return
         given = np.all(np.isfinite(uv), axis=1)
+        seen = given & ~self.tracker.occluded(uv)
         self._publish(stamp, frame_id, np.where(given[:, None], uv, np.nan),
-                      np.where(given, confidence, 0.0))
+                      np.where(seen, confidence, 0.0))
         self.diag.set("init_source", source)
         self.diag.set("init_stamp_ns", str(stamp))
         self.get_logger().info(f"joints initialised from {source} at stamp {stamp}")
@@ -310,6 +322,7 @@ class JointTrackerNode(Node):
         obs = self.tracker.step(image)
         self._publish(stamp, frame_id, obs.uv, obs.confidence)
         self.diag.set("lost_joints", float(obs.lost.sum()))
+        self.diag.set("occluded_joints", float(obs.occluded.sum()))
         self.diag.set("mean_confidence", float(obs.confidence.mean()))
 
     def _try_auto_init(self, stamp: int) -> None:
@@ -333,8 +346,11 @@ class JointTrackerNode(Node):
                 self.get_logger().warning(f"address fit at {stamp} too poor (IoU {fit.iou:.2f})")
             self._publish_empty(stamp, frame_id)
             return
+        assert self.tracker is not None
+        hidden = joint_init.hidden_at_address(fit.uv, fit.depth, self.tracker.shared_radius_px)
         self._initialize(image, fit.uv, stamp, frame_id, f"address fit (azimuth {fit.azimuth_deg:g} deg)",
-                         fit.iou)
+                         fit.iou, hidden if self.cfg.report_hidden else None)
+        self.diag.set("hidden_at_init", ",".join(n for n, h in zip(self.cfg.joints, hidden) if h) or "none")
         self.diag.set("init_iou", fit.iou)
         for later in sorted(self._pending):
             img, fid = self._pending.pop(later)
