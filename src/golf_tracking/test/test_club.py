@@ -112,6 +112,40 @@ def test_config_and_input_validation() -> None:
         shaft_evidence(np.zeros((10, 10), np.uint8), np.zeros((11, 10), np.uint8))
 
 
+def test_reacquired_club_is_followed_through_a_fast_rotation() -> None:
+    """After a stretch without the shaft (a weak decoy inside the body instead), the club reappears
+    120 deg away and turns 25 deg per frame (a 30 fps downswing): the track re-acquires it and follows
+    it at once, although a re-acquisition carries no angular velocity."""
+    mask = np.zeros((480, 640), np.uint8)
+    cv2.ellipse(mask, (320, 300), (40, 100), 0, 0, 360, 255, -1)
+    dist = body_distance(mask)
+    hands = np.array([358.0, 300.0])  # on the body's edge
+
+    def shaft(deg: float) -> np.ndarray:
+        a = math.radians(deg)
+        return np.concatenate([hands, hands + 180.0 * np.array([math.cos(a), math.sin(a)])])
+
+    decoy = Candidates(np.array([[330.0, 290.0, 345.0, 300.0]]), np.array([25.0]))
+    angles = [60.0] * 8 + [None] * 8 + [-60.0 + 25.0 * k for k in range(5)] + [65.0] * 4
+    cfg = ClubConfig(grip_extension=0.0)
+    for fresh_gate, expect in ((cfg.fresh_gate_deg, True), (1e-3, False)):
+        tracker = ClubTracker(ClubConfig(grip_extension=0.0, fresh_gate_deg=fresh_gate))
+        est = []
+        for i, deg in enumerate(angles):
+            if deg is None:
+                cands = decoy
+            else:  # the decoy stays: following it is cheap, so a re-acquisition must pay off at once
+                cands = Candidates(np.stack([shaft(deg), decoy.segments[0]]), np.array([360.0, 25.0]))
+            est += tracker.push_candidates(i, i, cands, mask, dist)
+        est += tracker.flush()
+        ok = [
+            abs((math.degrees(e.angle) - angles[e.index] + 180) % 360 - 180) < 3.0
+            and float(np.linalg.norm(e.hands - hands)) < 3.0
+            for e in est[17:21]
+        ]
+        assert all(ok) == expect, (fresh_gate, ok)  # the wide first step is what makes it follow
+
+
 def test_follow_shaft_recovers_the_whole_bar_from_a_piece() -> None:
     frame, _, _, truth = _bar_scene(30.0)
     # the scene's bar is 3 px wide in a 240-px image (a 6-px shaft at 480): the profile's sides must
@@ -133,16 +167,29 @@ def test_follow_shaft_recovers_the_whole_bar_from_a_piece() -> None:
     cv2.circle(occl, (int(c[0]), int(c[1])), 7, (70, 110, 200), -1)
     got = follow_shaft(occl, a, b, cfg)
     assert got is not None and np.linalg.norm(got[0] - hands) < 4.0
+    # a stretch of the bar of almost the background's colour (a grey shaft against a pale sky) is
+    # followed only where the foreground mask has it as a thin bar
+    sky = np.full((240, 320, 3), 200, np.uint8)
+    faint = np.full((240, 320, 3), 200, np.uint8)
+    bar_mask = np.zeros((240, 320), np.uint8)
+    for img, lo, colour in ((faint, 0, (206, 206, 206)), (faint, 40, (240, 240, 240)), (bar_mask, 0, 255)):
+        p0, p1 = hands + lo * u, hands + 100.0 * u
+        cv2.line(img, tuple(int(round(v)) for v in p0), tuple(int(round(v)) for v in p1), colour, 3)
+    assert follow_shaft(sky, a, b, cfg) is None  # (no bar at all on a plain plate)
+    got = follow_shaft(faint, a, b, cfg)
+    assert got is not None and float((got[0] - hands) @ u) > 30.0  # stops where the contrast fades
+    got = follow_shaft(faint, a, b, cfg, bar_mask)
+    assert got is not None and np.linalg.norm(got[0] - hands) < 4.0
     # not on a bar (inside the uniform body blob): nothing to follow
     assert follow_shaft(frame, np.array([150.0, 150.0]), np.array([150.0, 190.0]), cfg) is None
     assert follow_shaft(frame, a, b, ClubConfig(ridge_half_px=8.0, extend_px=0.0)) is None
 
 
 # Two views, two seeds (neither the most favourable render): the 640x480 swing of 64_08 through the
-# tracker. Hands bounds are what the tracker achieves (4.5 / 9.8 / 8.8 px measured, issue target 6 px
-# met only on some renders; see docs/BENCHMARKS.md); the tracker before the along-shaft refinement
-# gave 5.7 / 13.5 / 10.8 px and fails them.
-CASES = {"face-on-seed0": ("face-on", 0, 11.0), "down-the-line-seed7": ("down-the-line", 7, 10.0)}
+# tracker. Hands bounds are what the tracker achieves (6.5 / 4.2 px measured; see docs/BENCHMARKS.md);
+# before the re-acquisition, foreground and along-shaft fit of the hands (2026-12-13, second session)
+# it gave 9.8 / 8.8 px and fails them.
+CASES = {"face-on-seed0": ("face-on", 0, 7.5), "down-the-line-seed7": ("down-the-line", 7, 5.5)}
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))

@@ -45,6 +45,19 @@ def test_key_postures_within_one_frame(swing: tuple[np.ndarray, np.ndarray, dict
     assert all(ev.detected_index >= ev.index for ev in events)
 
 
+def test_top_under_tracking_noise(swing: tuple[np.ndarray, np.ndarray, dict[str, int], int]) -> None:
+    """Hands with 1.5 px of tracking noise (10 seeds): the top, the middle of the hands' plateau, stays
+    within 2 frames and within 1.2 on average (measured 1.1 face-on, 0.7 down the line; the highest
+    frame alone, top_plateau=0, gives 1.4 with a 3-frame miss face-on)."""
+    hands, stamps, truth, height = swing
+    errs = []
+    for seed in range(10):
+        noisy = hands + np.random.default_rng(seed).normal(0.0, 1.5, hands.shape)
+        _, events = _run(noisy, stamps, height)
+        errs.append(abs({ev.phase: ev.index for ev in events}["top"] - truth["top"]))
+    assert max(errs) <= 2 and np.mean(errs) <= 1.2, errs
+
+
 def test_mu_is_monotone_and_hits_the_key_times(
     swing: tuple[np.ndarray, np.ndarray, dict[str, int], int],
 ) -> None:
@@ -95,6 +108,8 @@ def test_bad_configuration() -> None:
         PhaseDetector(0.0, 240)
     with pytest.raises(ValueError, match="image_height"):
         PhaseDetector(30.0, 0)
+    with pytest.raises(ValueError, match="top_plateau"):
+        PhaseConfig(top_plateau=-0.1)
 
 
 @pytest.mark.parametrize("mocap", ["64_08.bvh", "variant_rig/64_04.bvh"])

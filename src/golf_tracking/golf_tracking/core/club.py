@@ -13,14 +13,25 @@ Two stages, as in the paper:
    false alarms. Frames with no hypothesis on the path (the shaft is a motion blur near impact) are
    bridged by cubic Hermite interpolation of the shaft angle and hands point between the
    neighbouring detections. The track starts by itself on the first three frames whose hypotheses
-   form a smooth triple (the static club at address, usually); no manual initialisation.
+   form a smooth triple (the static club at address, usually); no manual initialisation. A path may
+   also re-acquire the club on any hypothesis that leaves the body (fixed cost, no motion estimate);
+   its first step after that is gated wide (``fresh_gate_deg``), since at 30 fps the downswing and
+   follow-through turn the shaft by tens of degrees per frame, and a re-acquisition that could not
+   follow them would never beat a track that has slipped onto a slow body edge.
 3. **Hands along the shaft** (:func:`follow_shaft`): the hypotheses' ends are where LSD's edges
    stopped, which is rarely where the shaft enters the hands (over a textured body the edges break
    up; the shaft passes behind a hand, an arm or the head). Each final estimate's line is re-aimed
    within a few degrees and followed in the image with a thin-bar profile toward the hands, across
    occlusions where the bar reappears with the shaft's colour; the hands go where the bar ends. This
    moves the output only: the motion model keeps following the hypotheses' own, frame-to-frame
-   consistent ends.
+   consistent ends. Where the shaft crosses a pale sky its image contrast fades; the foreground mask
+   still has it as a thin bar, which continues the walk. A hands point off the foreground is past
+   the hands (the club ends in them) and goes back onto their edge.
+4. **A robust fit of the hands over time** (:mod:`golf_tracking.core.club_smooth`): the refined hands
+   of the last ``smooth_past`` detections, this frame and the look-ahead path's detections are fitted
+   by a RANSAC quadratic in time; a frame that is an outlier of it (the hands slipped along the shaft
+   onto the trail hand, a limb or a break in the edges) has its hands moved along its own shaft line
+   to the fit. Inside the look-ahead: no extra latency.
 
 Conventions: pixels ``(u, v)``, u right, v down; the shaft *direction angle* is
 ``atan2(v_head - v_hands, u_head - u_hands)`` in radians, unwrapped over time (so a full swing spans
@@ -40,6 +51,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+
+from golf_tracking.core.club_smooth import correct_along_shaft, evaluate_quadratic, robust_quadratic
 
 FloatArray = NDArray[np.float64]
 
@@ -72,12 +85,14 @@ class ClubConfig:
     position_gate_px: float = 40.0
     miss_cost: float = 9.0  # DP cost of declaring a frame a miss (vs. squared normalised residuals)
     max_gap: int = 20  # frames bridged before the track is declared lost
-    grip_extension: float = 0.04  # hands point = visible near end + this * shaft length, outward
+    grip_extension: float = 0.04  # hands = visible near end + this * shaft length (kept on the foreground)
     init_angle_deg: float = 4.0  # smooth-triple tolerance (second difference) for initialisation
     init_offset_px: float = 6.0
     score_weight: float = 6.0  # DP reward of a fully supported shaft (vs. squared residuals)
     dp_beam: int = 4  # hypotheses per frame kept as predecessors in the DP
     birth_cost: float = 14.0  # DP cost of re-acquiring the club without the motion prediction
+    fresh_gate_deg: float = 60.0  # angle gate of the first step after a re-acquisition (sigma: 1/4 of it)
+    fresh_gate_px: float = 60.0  # hands gate of that step
     free_weight: float = 0.0  # DP cost of a hypothesis whose head end does not stick out of the body
     end_weight: float = 1.0  # DP weight of "the hands end is the one touching the body"
     end_margin_px: float = 15.0  # body-distance difference that decides which end is the hands
@@ -85,7 +100,7 @@ class ClubConfig:
     body_open_px: float = 9.0  # opening that removes the shaft (not the arms) from the mask
     extend_px: float = 120.0  # hypotheses are followed along their line this far beyond their ends; 0 = off
     extend_gap_px: float = 3.0  # gaps in the thin-bar profile bridged while following it
-    extend_jump_px: float = 40.0  # longest occlusion (a hand, an arm) bridged toward the hands
+    extend_jump_px: float = 30.0  # longest occlusion (a hand, an arm) bridged toward the hands
     extend_min_run_px: float = 8.0  # ... when the bar beyond it runs at least this long
     extend_colour_tol: float = 40.0  # ... and has the colour of the shaft within this (grey levels)
     extend_fraction: float = 0.35  # the bar goes on while its contrast is above this x its detected median
@@ -93,6 +108,9 @@ class ClubConfig:
     ridge_half_px: float = 4.0  # centre-to-side distance of the thin-bar profile
     extend_angle_deg: float = 4.5  # a hypothesis is re-aimed within +- this before it is followed
     trim_px: float = 8.0  # the hands refinement moves the hands at most this far toward the head
+    smooth_past: int = 4  # past frames in the robust hands fit along the shaft (with the look-ahead); 0 = off
+    smooth_tol_px: float = 8.0  # inlier distance of the robust hands fit
+    smooth_min_inliers: int = 4  # frames that must agree before a hands point is moved to the fit
 
     def __post_init__(self) -> None:
         positive = (
@@ -109,6 +127,8 @@ class ClubConfig:
             "miss_cost",
             "init_angle_deg",
             "init_offset_px",
+            "fresh_gate_deg",
+            "fresh_gate_px",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -127,6 +147,8 @@ class ClubConfig:
                      "extend_angle_deg", "extend_min_contrast", "extend_colour_tol", "ridge_half_px"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"ClubConfig.{name} must be >= 0, got {getattr(self, name)}")
+        if self.smooth_past < 0 or self.smooth_tol_px <= 0 or self.smooth_min_inliers < 3:
+            raise ValueError("smooth_past >= 0, smooth_tol_px > 0 and smooth_min_inliers >= 3 are required")
         if self.max_candidates < 1 or self.lookahead < 0 or self.max_gap < 1:
             raise ValueError("max_candidates >= 1, lookahead >= 0 and max_gap >= 1 are required")
 
@@ -381,7 +403,11 @@ def _ridge_profile(
 
 
 def follow_shaft(
-    frame: NDArray[np.uint8], a: FloatArray, b: FloatArray, config: ClubConfig | None = None
+    frame: NDArray[np.uint8],
+    a: FloatArray,
+    b: FloatArray,
+    config: ClubConfig | None = None,
+    mask: NDArray[np.uint8] | None = None,
 ) -> tuple[FloatArray, FloatArray] | None:
     """The visible extent of the thin bar that a shaft estimate ``a -> b`` ((2,) float64 px each) lies on.
 
@@ -392,7 +418,10 @@ def follow_shaft(
     is followed outward while it stays above ``extend_fraction`` of its strength on the estimate
     (gaps of ``extend_gap_px`` bridged). Returns the ends ``(a', b')`` of the longest such run that
     covers at least half of the estimate (in the order of ``a``, ``b``), or None when the estimate is
-    not on a bar (a limb edge, a blur) or ``extend_px`` is 0. ``frame`` (H, W, 3) or (H, W) uint8."""
+    not on a bar (a limb edge, a blur) or ``extend_px`` is 0. ``frame`` (H, W, 3) or (H, W) uint8;
+    ``mask`` (H, W) uint8 foreground or None: where it is a thin foreground bar on the line (foreground
+    at the centre, background on both sides) the shaft goes on too, however faint its contrast in the
+    image (a grey shaft against a pale sky)."""
     cfg = config or ClubConfig()
     if cfg.extend_px <= 0:
         return None
@@ -406,7 +435,6 @@ def follow_shaft(
     length = float(np.hypot(*(b - a)))
     if length < 1.0:
         return None
-    img = frame.astype(np.float32) if frame.ndim == 2 else frame.reshape(h, w, -1).astype(np.float32)
     mid = (a + b) * 0.5
     base = math.atan2(b[1] - a[1], b[0] - a[0])
     ts = np.arange(-0.5 * length - reach, 0.5 * length + 1.0, 1.0)  # followed toward ``a`` only
@@ -421,14 +449,33 @@ def follow_shaft(
     dd, ss = dd.ravel(), ss.ravel()
     dirs = np.stack([np.cos(base + dd), np.sin(base + dd)], axis=1)
     mids = mid[None, :] + ss[:, None] * np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
-    r, colour = _ridge_profile(img, mids, dirs, ts, half)  # (lines, T), (lines, T, C)
     pts = mids[:, None, :] + ts[None, :, None] * dirs[:, None, :]
+    # only the image around the lines is converted (the whole frame costs more than the profiles)
+    pad = half + 3.0
+    x0 = int(max(0, math.floor(float(pts[..., 0].min()) - pad)))
+    y0 = int(max(0, math.floor(float(pts[..., 1].min()) - pad)))
+    x1 = int(min(w, math.ceil(float(pts[..., 0].max()) + pad) + 1))
+    y1 = int(min(h, math.ceil(float(pts[..., 1].max()) + pad) + 1))
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        return None
+    crop = frame[y0:y1, x0:x1]
+    img = crop.astype(np.float32) if crop.ndim == 2 else crop.reshape(y1 - y0, x1 - x0, -1).astype(np.float32)
+    r, colour = _ridge_profile(img, mids - np.array([x0, y0]), dirs, ts, half)  # (lines, T), (lines, T, C)
     inside = (pts[..., 0] >= 0) & (pts[..., 0] <= w - 1) & (pts[..., 1] >= 0) & (pts[..., 1] <= h - 1)
     r[~inside] = 0.0
     ref = float(np.max(np.median(r[:, on_seg], axis=1)))
     if ref < cfg.extend_min_contrast:
         return None
     on = r >= max(cfg.extend_fraction * ref, 0.5 * cfg.extend_min_contrast)
+    if mask is not None and mask.shape == (h, w):
+        nrm = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)[:, None, :]
+
+        def fg(off: float) -> NDArray[np.bool_]:
+            q = np.rint(pts + off * nrm).astype(np.int64)
+            qx, qy = np.clip(q[..., 0], 0, w - 1), np.clip(q[..., 1], 0, h - 1)
+            return np.asarray(mask[qy, qx] > 0)
+
+        on |= fg(0.0) & ~fg(-half - 1.0) & ~fg(half + 1.0) & inside
     best: tuple[int, float, float, float, int] | None = None  # (run length, -|delta|-|shift|, t0, t1, line)
     for li in range(len(dd)):
         idx = np.nonzero(on[li])[0]
@@ -542,6 +589,7 @@ class _State:
     hands: FloatArray
     hands_vel: FloatArray  # px / frame
     length: float  # visible shaft length, px (smoothed)
+    fresh: bool = False  # re-acquired without a motion estimate (omega, hands_vel unknown)
 
 
 @dataclass
@@ -552,6 +600,7 @@ class _Det:
     angle: float
     cand: int
     measured: bool = True
+    fresh: bool = False  # from a re-acquisition (the state's velocities restart at zero)
 
 
 @dataclass
@@ -568,6 +617,7 @@ class _DPNode:
     length: float  # visible shaft length, px
     head: FloatArray | None = None
     measured: bool = True  # hands measured (False: placed on the line from the prediction)
+    fresh: bool = False  # a re-acquisition (or misses after one): no motion estimate on this path yet
 
 
 class ClubTracker:
@@ -584,6 +634,10 @@ class ClubTracker:
         self._ref_len = 0.0  # longest recent visible shaft, px (foreshortening reference)
         self.frames_detected = 0
         self.frames_total = 0
+        # refined hands of recent detected frames (before the robust fit moved them), for that fit
+        self._hands_hist: deque[tuple[int, FloatArray]] = deque(maxlen=max(self.config.smooth_past, 1))
+        # (frame index, hypothesis) -> [DP hands (2), refined hands (2)] px, reused across look-aheads
+        self._refined: dict[tuple[int, int], FloatArray] = {}
 
     # ---- public API ---------------------------------------------------------------------------
     def push(
@@ -656,7 +710,7 @@ class ClubTracker:
         if path and path[0].cand >= 0:
             det = self._measure(frame, path[0])
             self._update_state(det)
-            return self._emit_det(frame, det)
+            return self._emit_det(frame, det, path[1:])
         self._gap += 1
         if self._gap > self.config.max_gap:
             self._state = None
@@ -672,27 +726,71 @@ class ClubTracker:
     def _hands_point(self, near: FloatArray, far: FloatArray) -> FloatArray:
         return near - (far - near) * self.config.grip_extension
 
-    def _emit_det(self, frame: _Frame, det: _Det) -> ClubEstimate:
+    def _emit_det(self, frame: _Frame, det: _Det, ahead: list[_DPNode]) -> ClubEstimate:
         self.frames_detected += 1
         score = float(frame.cands.scores[det.cand]) if det.cand < len(frame.cands) else 0.0
         length = max(float(np.hypot(*(det.head - det.hands))), 1.0)
         conf = float(min(1.0, 0.5 + 0.5 * score / (2.0 * length)))
         # the refined hands go to the output only: the motion model keeps following the hypotheses'
         # own ends, which are consistent from frame to frame
-        hands = (
-            det.hands
-            if frame.image is None
-            else self._refine_hands(frame.image, det.hands, det.head, det.measured)
-        )
+        hands = self._refined_at(frame, det.cand, det.hands, det.head, det.measured)
+        hands = self._smooth_hands(frame.index, hands, det.head, ahead)
         return ClubEstimate(
             frame.index,
             frame.stamp_ns,
-            self._hands_point(hands, det.head),
+            hands,
             det.head.copy(),
             det.angle,
             conf,
             True,
         )
+
+    def _refined_at(
+        self, frame: _Frame, cand: int, hands: FloatArray, head: FloatArray, measured: bool
+    ) -> FloatArray:
+        """Output hands point ((2,) px) of hypothesis ``cand`` of ``frame`` with DP hands ``hands``:
+        refined along the shaft (:meth:`_refine_hands`), then the grip extension, or back onto the
+        foreground when the refined point is off it. Cached per (frame, hypothesis): a look-ahead
+        frame's path node is usually the same hypothesis (its hands within a few px on the same line)
+        when the frame itself is finalised, and the bar's end barely depends on where the walk starts."""
+        if frame.image is None:
+            return self._hands_point(hands, head)
+        key = (frame.index, cand)
+        hit = self._refined.get(key)
+        if hit is not None and float(np.hypot(*(hit[:2] - hands))) <= 3.0 * self._scale:
+            return hit[2:].copy()
+        got = self._refine_hands(frame.image, hands, head, measured, frame.mask)
+        inside = _onto_foreground(frame.mask, got, head)
+        # the grip is inside the hands, beyond the visible end of the shaft; but a point off the
+        # foreground is past the hands already (the club ends in them): it goes back onto their edge
+        got = inside if inside is not None else self._hands_point(got, head)
+        self._refined[key] = np.concatenate([hands, got])
+        return got
+
+    def _smooth_hands(
+        self, index: int, hands: FloatArray, head: FloatArray, ahead: list[_DPNode]
+    ) -> FloatArray:
+        """Hands moved along their shaft line to a robust quadratic fit of the hands over the last
+        ``smooth_past`` detected frames, this one and the look-ahead path's detections, when this
+        frame is an outlier of it (see :mod:`golf_tracking.core.club_smooth`)."""
+        cfg = self.config
+        if cfg.smooth_past == 0:
+            return hands
+        for k in [k for k in self._refined if k[0] < index]:
+            del self._refined[k]
+        obs = [(i, h) for i, h in self._hands_hist if index - i <= cfg.smooth_past]
+        self._hands_hist.append((index, hands.copy()))
+        obs.append((index, hands))
+        cur = len(obs) - 1
+        tol = cfg.smooth_tol_px * self._scale
+        for node, fr in zip(ahead, list(self._pending), strict=False):
+            if node.cand >= 0 and node.head is not None:
+                obs.append((fr.index, self._refined_at(fr, node.cand, node.hands, node.head, node.measured)))
+        t = np.array([float(i) for i, _ in obs])
+        fit = robust_quadratic(t, np.array([h for _, h in obs]), tol, cfg.smooth_min_inliers)
+        if fit is None or fit[1][cur]:
+            return hands
+        return correct_along_shaft(hands, head, evaluate_quadratic(fit[0], t, float(index)))
 
     def _bridge(self, frame: _Frame, path: list[_DPNode]) -> ClubEstimate:
         """Estimate for a frame without a detection: cubic Hermite interpolation between the last
@@ -730,16 +828,24 @@ class ClubTracker:
 
     def _measure(self, frame: _Frame, node: _DPNode) -> _Det:
         assert node.head is not None
-        return _Det(frame.index, node.hands.copy(), node.head.copy(), node.angle, node.cand, node.measured)
+        return _Det(
+            frame.index, node.hands.copy(), node.head.copy(), node.angle, node.cand, node.measured,
+            node.fresh,
+        )
 
     def _refine_hands(
-        self, image: NDArray[np.uint8], hands: FloatArray, head: FloatArray, measured: bool = True
+        self,
+        image: NDArray[np.uint8],
+        hands: FloatArray,
+        head: FloatArray,
+        measured: bool = True,
+        mask: NDArray[np.uint8] | None = None,
     ) -> FloatArray:
         """Hands moved along the shaft line to where the visible bar ends on the hands side
         (:func:`follow_shaft`): the hypothesis' near end is where its edges stopped, not where the shaft
         enters the hands. Bounded: at most ``extend_px`` outward; inward ``trim_px`` for measured hands,
         half the shaft for hands placed from the motion prediction (which can overshoot the grip)."""
-        got = follow_shaft(image, hands, head, self.config)
+        got = follow_shaft(image, hands, head, self.config, mask)
         if got is None:
             return hands
         length = float(np.hypot(*(head - hands)))
@@ -754,14 +860,14 @@ class ClubTracker:
     def _update_state(self, det: _Det) -> None:
         st = self._state
         length = float(np.hypot(*(det.head - det.hands)))
-        if st is None or self._last_det is None:
+        if st is None or self._last_det is None or det.fresh:
             omega, hv, length_s = 0.0, np.zeros(2), length
         else:
             dt = max(det.index - st.index, 1)
             omega = 0.7 * (det.angle - st.angle) / dt + 0.3 * st.omega
             hv = 0.7 * (det.hands - st.hands) / dt + 0.3 * st.hands_vel
             length_s = 0.7 * st.length + 0.3 * length
-        self._state = _State(det.index, det.angle, omega, det.hands, hv, length_s)
+        self._state = _State(det.index, det.angle, omega, det.hands, hv, length_s, det.fresh)
         self._ref_len = max(0.995 * self._ref_len, length_s)
         self._last_det = det
         self._gap = 0
@@ -775,7 +881,8 @@ class ClubTracker:
         sig_a = math.radians(cfg.angle_sigma_deg)
         layers: list[list[_DPNode]] = []
         root = _DPNode(
-            0.0, st.angle, st.omega, st.hands, st.hands_vel, -1, -1, self._gap, st.index, st.length
+            0.0, st.angle, st.omega, st.hands, st.hands_vel, -1, -1, self._gap, st.index, st.length,
+            fresh=st.fresh,
         )
         prev_layer = [root]
         for fr in list(self._pending)[: cfg.lookahead + 1]:
@@ -795,6 +902,7 @@ class ClubTracker:
                     pb.gap + 1,
                     fr.index,
                     pb.length,
+                    fresh=pb.fresh,
                 )
             )
             segs = fr.cands.segments
@@ -846,8 +954,11 @@ class ClubTracker:
         cost = p.cost + cfg.birth_cost - self._reward(float(fr.cands.scores[c]))
         free = max(0.3 * self._ref_len, 10.0 * s)
         cost += cfg.free_weight * max(0.0, 1.0 - max(da, db) / free) ** 2
-        # No motion estimate survives a re-acquisition; gap=2 widens the next gates accordingly.
-        return _DPNode(cost, ang, 0.0, near.copy(), np.zeros(2), c, k, 2, fr.index, length, far.copy())
+        # No motion estimate survives a re-acquisition; gap=2 widens the next gates, and ``fresh``
+        # opens the next step's angle and hands gates to ``fresh_gate_*`` (see _transition).
+        return _DPNode(
+            cost, ang, 0.0, near.copy(), np.zeros(2), c, k, 2, fr.index, length, far.copy(), fresh=True
+        )
 
     def _transition(self, fr: _Frame, c: int, k: int, p: _DPNode, sig_a: float) -> _DPNode | None:
         """DP node for hypothesis ``c`` of ``fr`` reached from ``p`` (None when gated out). Both
@@ -866,10 +977,17 @@ class ClubTracker:
         sig_ang = sig_a * (1.0 + 0.5 * p.gap) + 0.25 * step_a
         if foreshortened:
             gate_a, sig_ang = math.pi, max(sig_ang, math.radians(45.0))
+        elif p.fresh:
+            # no angular velocity yet after a re-acquisition: the fast downswing / follow-through
+            # turns the shaft by tens of degrees per frame at 30 fps
+            wide = math.radians(cfg.fresh_gate_deg)
+            gate_a, sig_ang = max(gate_a, wide), max(sig_ang, 0.25 * wide)
         pred_h = p.hands + p.hands_vel * dt
         step_h = float(np.hypot(*(p.hands_vel * dt)))
         gate_p = cfg.position_gate_px * s * (1 + 0.25 * p.gap) + step_h
         sig_p = cfg.position_sigma_px * s + 0.5 * step_h
+        if p.fresh:
+            gate_p, sig_p = max(gate_p, cfg.fresh_gate_px * s), max(sig_p, 0.25 * cfg.fresh_gate_px * s)
         best: _DPNode | None = None
         a0, b0 = seg[:2], seg[2:]
         options = [(a0, b0), (b0, a0)]
@@ -1012,6 +1130,29 @@ def _hands_head(
             return hands, hands + u * length, length, True
     hands = near - u * (-along)
     return hands, hands + u * length, length, False
+
+
+def _onto_foreground(
+    mask: NDArray[np.uint8] | None, hands: FloatArray, head: FloatArray
+) -> FloatArray | None:
+    """(2,) px: ``hands`` moved along the shaft toward ``head`` onto the first foreground pixel, when it
+    lies off the foreground ``mask`` ((H, W) uint8, nonzero = foreground); None when it is on it (or
+    there is no mask, or no foreground within half the shaft)."""
+    if mask is None or mask.size == 0:
+        return None
+    h, w = mask.shape
+    d = head - hands
+    length = float(np.hypot(*d))
+    if length < 1.0:
+        return None
+    ks = np.arange(0.0, 0.5 * length)
+    pts = np.rint(hands[None, :] + ks[:, None] * (d / length)[None, :]).astype(np.int64)
+    ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
+    fg = np.zeros(len(ks), dtype=bool)
+    fg[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+    if fg[0] or not fg.any():
+        return None
+    return np.asarray(hands + float(ks[int(np.argmax(fg))]) * (d / length), dtype=np.float64)
 
 
 def _sample(img: NDArray[np.float32], pt: FloatArray) -> float:

@@ -9,7 +9,8 @@ hands' image height ``y = -v`` and speed ``s`` (px/s), both smoothed over ~50 ms
   peak is not used, since down the line much of the hands' motion is along the line of sight), then,
   when the shaft angle is given, moved to the nearest frame (within 0.1 s) where the shaft is back at
   its address angle (the crossing interpolated), which on the true club is within 1 frame of impact;
-* top: highest hands in the 1.5 s before impact (the shaft's rotation reverses there);
+* top: highest hands in the 1.5 s before impact (the shaft's rotation reverses there), taken as the
+  middle of the plateau of frames within 3 % of the image height of the highest;
 * address: takeaway onset, the last frame before the backswing's fastest hands where ``s`` is below
   5 % of the peak speed (the club is still behind the ball);
 * finish: slowest hands 0.25 .. 0.9 s after impact (the rotation stops).
@@ -56,6 +57,7 @@ class PhaseConfig:
     median_s: float = 0.15  # running-median window against tracking outliers (0 = off)
     impact_window_s: float = 0.1  # impact: lowest hands within this of the peak speed
     top_window_s: float = 1.5
+    top_plateau: float = 0.03  # image heights below the highest hands that still count as the top
     still_fraction: float = 0.05  # address: speed below this fraction of the peak
     finish_window_s: tuple[float, float] = (0.25, 0.9)
     takeaway_speed: float = 0.2  # image heights / s: hands faster than this have left address
@@ -82,6 +84,8 @@ class PhaseConfig:
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PhaseConfig.{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.top_plateau < 1.0:
+            raise ValueError(f"top_plateau must be in [0, 1), got {self.top_plateau}")
         if not 0 < self.still_fraction < 1 or not 0 < self.rise_confirm < 1 or not 0 < self.min_drop < 1:
             raise ValueError("still_fraction, rise_confirm and min_drop must be in (0, 1)")
 
@@ -245,7 +249,15 @@ class PhaseDetector:
         impact = lo + int(np.argmin(height[lo:hi]))
         lo_t = max(0, impact - self._sec(cfg.top_window_s))
         top = lo_t + int(np.argmax(height[lo_t:impact]))
-        return top, impact
+        # the hands dwell at the top: the middle of the plateau within ``top_plateau`` of the highest
+        # point is less at the mercy of a few px of tracking noise than the highest frame itself
+        thr = height[top] - cfg.top_plateau * self.height
+        lo, hi = top, top
+        while lo > lo_t and height[lo - 1] >= thr:
+            lo -= 1
+        while hi < impact - 1 and height[hi + 1] >= thr:
+            hi += 1
+        return int(round(0.5 * (lo + hi))), impact
 
     def _impact_on_angle(self, address: int, top: int, impact: int) -> int:
         """Impact refined on the shaft angle: the frame nearest the shaft's return to its address angle
