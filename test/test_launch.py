@@ -1,9 +1,16 @@
-"""The launch file parses and names exactly the nodes that exist as console scripts."""
+"""The launch file parses and names exactly the nodes that exist as console scripts; graph rows agree
+with their nodes."""
 
 from __future__ import annotations
 
 import ast
+import importlib
+import os
 from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.context import Context
 
 from golf_tracking.graph import GRAPH_NODES
 
@@ -41,3 +48,22 @@ def test_launch_max_lead_covers_node_delays() -> None:
     lead = next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
                 and getattr(n.targets[0], "id", "") == "MAX_LEAD")
     assert lead >= max([3] + [row.delay_frames + 2 for row in GRAPH_NODES])
+
+
+@pytest.mark.dds
+def test_graph_delays_cover_each_nodes_latency() -> None:
+    """A row's delay_frames must cover the latency its node declares by default (the club tracker's
+    ``lookahead``), else the player's pacing would wait on a message that is not due yet."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=96)
+    try:
+        for row in GRAPH_NODES:
+            node = getattr(importlib.import_module(row.module), row.cls)(context=ctx)
+            try:
+                if node.has_parameter("lookahead"):
+                    assert row.delay_frames >= node.get_parameter("lookahead").value, row.cls
+            finally:
+                node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
