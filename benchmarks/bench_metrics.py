@@ -38,7 +38,7 @@ def report(run_dir: Path, bag: Path) -> None:
     est = msgs[max(msgs)].as_dict() if msgs else {}
     true = truth_metrics(truth)
     scores = runner.evaluate(run, truth, ["pose3d", "masks_club"])
-    shown = {k: math.nan if scores.get(k) is None else float(scores[k]) for k in CONTEXT}  # type: ignore[arg-type]
+    shown = {k: math.nan if (v := scores.get(k)) is None else v for k in CONTEXT}
     print(f"\n{bag.name}: " + ", ".join(f"{k} {_fmt(v)}" for k, v in shown.items()))
     print(f"  {'metric':<24} {'graph':>8} {'truth':>8} {'|error|':>8}")
     for k in SWING_LEVEL:
