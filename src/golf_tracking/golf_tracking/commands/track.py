@@ -46,7 +46,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--processes", action="store_true", help="one process per node")
     p.add_argument("--executor", choices=EXECUTORS, default="single",
-                   help="in-process executor (default single)")
+                   help="in-process executor: single (default) or events (rclpy's experimental "
+                   "EventsExecutor: faster for replay and recording alone, but it stalls the full "
+                   "tracking graph in rclpy 7.1.6; docs/BENCHMARKS.md)")
     p.add_argument("--record-images", action="store_true",
                    help="copy the input images into the result bag too")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
