@@ -377,28 +377,21 @@ def _ridge_profile(
     smaller contrast of the centre against the two sides ``half`` px away, with one sign (brighter or
     darker than both). An edge (one side like the centre) or a uniform region (the hands, a sleeve)
     scores ~0."""
-    nrm = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
-    base = origins[:, None, :] + ts[None, :, None] * dirs[:, None, :]  # (L, T, 2)
+    n_l, n_t = len(origins), len(ts)
     offs = np.array([-half - 1.0, -half, -half + 1.0, -1.0, 0.0, 1.0, half - 1.0, half, half + 1.0])
-    pts = base[:, :, None, :] + offs[None, None, :, None] * nrm[:, None, None, :]  # (L, T, 9, 2)
-    n_l, n_t = base.shape[:2]
-    mx = pts[..., 0].reshape(n_l * n_t, len(offs)).astype(np.float32)
-    my = pts[..., 1].reshape(n_l * n_t, len(offs)).astype(np.float32)
-    smp = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    smp = smp.reshape(n_l * n_t, len(offs), -1)
-    # elementwise max/min over the three samples of each group (reductions over tiny axes are slow)
-    def hi(k: int) -> NDArray[np.float32]:
-        return np.maximum(np.maximum(smp[:, k], smp[:, k + 1]), smp[:, k + 2])
-
-    def lo(k: int) -> NDArray[np.float32]:
-        return np.minimum(np.minimum(smp[:, k], smp[:, k + 1]), smp[:, k + 2])
-
-    c_hi, c_lo = hi(3), lo(3)
-    bar = np.maximum(np.minimum(c_hi - hi(0), c_hi - hi(6)), np.minimum(lo(0) - c_lo, lo(6) - c_lo))
-    best = bar[:, 0]
-    for c in range(1, bar.shape[1]):
-        best = np.maximum(best, bar[:, c])
-    colour = np.asarray(smp[:, 4], dtype=np.float32).reshape(n_l, n_t, -1)
+    # sample maps laid out offset-major, (9 L, T): each offset's samples are contiguous below
+    bx = origins[:, 0, None] + ts[None, :] * dirs[:, 0, None]  # (L, T)
+    by = origins[:, 1, None] + ts[None, :] * dirs[:, 1, None]
+    mx = (bx[None] + offs[:, None, None] * -dirs[None, :, 1, None]).astype(np.float32)  # (9, L, T)
+    my = (by[None] + offs[:, None, None] * dirs[None, :, 0, None]).astype(np.float32)
+    smp = cv2.remap(
+        img, mx.reshape(-1, n_t), my.reshape(-1, n_t), cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    )
+    g = smp.reshape(3, 3, n_l * n_t, -1)  # (side -, centre, side +) x (-1, 0, +1 px) x samples x C
+    hi, lo = g.max(axis=1), g.min(axis=1)
+    bar = np.maximum(np.minimum(hi[1] - hi[0], hi[1] - hi[2]), np.minimum(lo[0] - lo[1], lo[2] - lo[1]))
+    best = bar.max(axis=1)
+    colour = np.asarray(g[1, 1], dtype=np.float32).reshape(n_l, n_t, -1)
     return np.asarray(best, dtype=np.float64).reshape(n_l, n_t), colour
 
 
@@ -476,40 +469,55 @@ def follow_shaft(
             return np.asarray(mask[qy, qx] > 0)
 
         on |= fg(0.0) & ~fg(-half - 1.0) & ~fg(half + 1.0) & inside
-    best: tuple[int, float, float, float, int] | None = None  # (run length, -|delta|-|shift|, t0, t1, line)
-    for li in range(len(dd)):
-        idx = np.nonzero(on[li])[0]
-        if len(idx) == 0:
-            continue
-        breaks = np.nonzero(np.diff(idx) > gap + 1)[0]
-        starts = np.concatenate([[idx[0]], idx[breaks + 1]])
-        ends = np.concatenate([idx[breaks], [idx[-1]]])
-        cover = cs[ends + 1] - cs[starts]
-        j = int(np.argmax(cover))
-        if cover[j] < 0.5 * n_seg:
-            continue
+    # runs of bar on every line at once (gaps of ``gap`` bridged); per line the run that covers most
+    # of the estimate (the first of equals)
+    li, ix = np.nonzero(on)
+    if len(li) == 0:
+        return None
+    brk = np.nonzero((np.diff(ix) > gap + 1) | (np.diff(li) != 0))[0]
+    r_line = li[np.concatenate([[0], brk + 1])]
+    r_start = ix[np.concatenate([[0], brk + 1])]
+    r_end = ix[np.concatenate([brk, [len(ix) - 1]])]
+    cover = cs[r_end + 1] - cs[r_start]
+    order = np.lexsort((-cover, r_line))  # stable: by line, then most cover first
+    top = np.concatenate([[True], r_line[order][1:] != r_line[order][:-1]])
+    line_first = np.searchsorted(r_line, r_line)  # index of each run's line's first run
+    cand = order[top]
+    cand = cand[cover[cand] >= 0.5 * n_seg]
+    if len(cand) == 0:
+        return None
+    # the key of a line is (bar length, -|delta| - 0.01 |shift|, -line): the longest bar wins, then the
+    # least re-aimed line, then the first line; a line's bar is at most its chosen run extended over
+    # all its earlier runs, so the lines are tried in the order of that bound, until none can win
+    tie = -np.abs(dd) - 0.01 * np.abs(ss)
+    bound = r_end[cand] - r_start[line_first[cand]]
+    best: tuple[int, float, int, int, int] | None = None  # (length, tie, -line, first run, chosen run)
+    for j in cand[np.lexsort((r_line[cand], -tie[r_line[cand]], -bound))].tolist():
+        lj = int(r_line[j])
+        if best is not None and (int(r_end[j] - r_start[line_first[j]]), float(tie[lj]), -lj) < best[:3]:
+            break
         # toward the hands the shaft can pass behind a hand, an arm or the head and reappear: a run
         # of bar long enough not to be a limb crossing the line continues it across a longer gap
         # (and of the shaft's colour: the dark gap between two forearms is a bar too)
         first = j
-        own = np.median(colour[li, starts[j] : ends[j] + 1], axis=0)
+        own: NDArray[np.float32] | None = None
         while (
-            first > 0
-            and starts[first] - ends[first - 1] <= jump
-            and ends[first - 1] - starts[first - 1] >= min_run
-            and float(
-                np.max(np.abs(np.median(colour[li, starts[first - 1] : ends[first - 1] + 1], axis=0) - own))
-            )
-            <= cfg.extend_colour_tol
+            first > line_first[j]
+            and r_start[first] - r_end[first - 1] <= jump
+            and r_end[first - 1] - r_start[first - 1] >= min_run
         ):
+            if own is None:
+                own = np.median(colour[lj, r_start[j] : r_end[j] + 1], axis=0)
+            prev = np.median(colour[lj, r_start[first - 1] : r_end[first - 1] + 1], axis=0)
+            if float(np.max(np.abs(prev - own))) > cfg.extend_colour_tol:
+                break
             first -= 1
-        key = (int(ends[j] - starts[first]), -abs(float(dd[li])) - 0.01 * abs(float(ss[li])))
-        if best is None or key > best[:2]:
-            best = (key[0], key[1], float(ts[starts[first]]), float(ts[ends[j]]), li)
-    if best is None:
-        return None
-    m, u = mids[best[4]], dirs[best[4]]
-    return m + best[2] * u, m + best[3] * u
+        key = (int(r_end[j] - r_start[first]), float(tie[lj]), -lj, first, j)
+        if best is None or key[:3] > best[:3]:
+            best = key
+    assert best is not None
+    m, u = mids[-best[2]], dirs[-best[2]]
+    return m + float(ts[r_start[best[3]]]) * u, m + float(ts[r_end[best[4]]]) * u
 
 
 def _merge_collinear(
