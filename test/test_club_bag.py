@@ -8,11 +8,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from golf_msgs_py import contract
+from golf_msgs_py.types import NamedScalars
 from golf_tracking.evaluation.data import RunData, TruthData
-from golf_tracking.evaluation.masks_club import evaluate
+from golf_tracking.evaluation.masks_club import evaluate, mu_init_metrics
 from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.pipeline import run_graph
 
@@ -63,3 +65,27 @@ def test_bag_through_masking_and_club_nodes(bag: Path, tmp_path: Path) -> None:
     for ph in contract.PHASES:
         err = m[f"phase_err_frames_{ph}"]
         assert not math.isnan(err) and err <= 6, (ph, m)
+    # mu_init against the true normalised time: 0.049 median, 0.22 max measured (the top and impact
+    # found 6 frames early shift the spline there)
+    assert m["mu_init_err_median"] <= 0.08 and m["mu_init_err_max"] <= 0.35, m
+
+
+def _mu(stamp: int, **values: float) -> NamedScalars:
+    return NamedScalars(stamp, contract.CAMERA_FRAME, tuple(values), np.array(list(values.values())))
+
+
+def test_mu_init_metrics() -> None:
+    rng = np.random.default_rng(3)
+    true = np.sort(rng.uniform(0.0, 1.0, 40))
+    est = true + rng.normal(0.0, 0.02, 40)
+    truth = {i: _mu(i, mu=float(t)) for i, t in enumerate(true)}
+    run = {i: _mu(i, mu=float(e)) for i, e in enumerate(est)}
+    got = mu_init_metrics(run, truth)
+    assert got["mu_init_err_median"] == np.median(np.abs(est - true))
+    assert got["mu_init_err_max"] == np.max(np.abs(est - true))
+    # a frame without an estimate, or with a NaN one, counts as the largest error
+    del run[5]
+    run[6] = _mu(6, mu=float("nan"))
+    assert mu_init_metrics(run, truth)["mu_init_err_max"] == 1.0
+    # no truth frame with a finite 'mu': nothing to report
+    assert mu_init_metrics(run, {0: _mu(0, other=0.5), 1: _mu(1, mu=float("nan"))}) == {}

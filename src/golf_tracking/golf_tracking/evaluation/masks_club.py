@@ -11,6 +11,8 @@ Metrics:
 * ``club_coverage``: fraction of truth frames with a club estimate (finite, confidence > 0).
 * ``phase_err_frames_<phase>`` for address, top, impact, finish: |detected - true| in frames (frame
   indices by image stamp order); NaN when the phase was not detected (or has no truth).
+* ``mu_init_err_median`` / ``mu_init_err_max``: |/golf/mu_init 'mu' - /ground_truth/model_state 'mu'|
+  over the truth frames (normalised swing time); a frame without a finite mu_init counts as error 1.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from golf_msgs_py import contract
-from golf_msgs_py.types import Keypoints
+from golf_msgs_py.types import Keypoints, NamedScalars
 from golf_tracking.evaluation.data import RunData, TruthData
 
 
@@ -111,6 +113,24 @@ def phase_metrics(
     return out
 
 
+def mu_init_metrics(
+    mu_init: Mapping[int, NamedScalars], truth: Mapping[int, NamedScalars]
+) -> dict[str, float]:
+    """``mu_init_err_median`` / ``_max`` of {stamp: NamedScalars with 'mu'} against the true 'mu' per
+    stamp; {} when no truth frame has a 'mu'."""
+    err: list[float] = []
+    for s, gt in truth.items():
+        true = gt.as_dict().get("mu")
+        if true is None or not math.isfinite(true):
+            continue
+        est = mu_init.get(s)
+        mu = est.as_dict().get("mu", float("nan")) if est is not None else float("nan")
+        err.append(abs(mu - true) if math.isfinite(mu) else 1.0)
+    if not err:
+        return {}
+    return {"mu_init_err_median": float(np.median(err)), "mu_init_err_max": float(np.max(err))}
+
+
 def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:
     """All metrics of this module for one run (keys absent when the truth lacks the topic)."""
     out: dict[str, float] = {}
@@ -123,4 +143,7 @@ def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:
     if truth.has(contract.GT_PHASES.name):
         detected = run.phases() if run.has(contract.SWING_PHASE.name) else {}
         out.update(phase_metrics(detected, truth.phases(), truth.frame_stamps()))
+    if truth.has(contract.GT_MODEL_STATE.name):
+        mu = run.topic(contract.MU_INIT.name) if run.has(contract.MU_INIT.name) else {}
+        out.update(mu_init_metrics(mu, truth.topic(contract.GT_MODEL_STATE.name)))
     return out
