@@ -23,8 +23,10 @@ def swing(request: pytest.FixtureRequest) -> tuple[np.ndarray, np.ndarray, dict[
     return hands, syn.stamps_ns, dict(syn.phase_frames), 240
 
 
-def _run(hands: np.ndarray, stamps: np.ndarray, height: int) -> tuple[PhaseDetector, list]:
-    det = PhaseDetector(30.0, height)
+def _run(
+    hands: np.ndarray, stamps: np.ndarray, height: int, config: PhaseConfig | None = None
+) -> tuple[PhaseDetector, list]:
+    det = PhaseDetector(30.0, height, config)
     events = []
     for i, (h, s) in enumerate(zip(hands, stamps, strict=True)):
         got = det.update(i, int(s), h)
@@ -110,6 +112,8 @@ def test_bad_configuration() -> None:
         PhaseDetector(30.0, 0)
     with pytest.raises(ValueError, match="top_plateau"):
         PhaseConfig(top_plateau=-0.1)
+    with pytest.raises(ValueError, match="finish_tolerance"):
+        PhaseConfig(finish_tolerance=1.0)
 
 
 @pytest.mark.parametrize("mocap", ["64_08.bvh", "variant_rig/64_04.bvh"])
@@ -133,3 +137,42 @@ def test_impact_on_the_shaft_angle_at_60fps(mocap: str) -> None:
     assert abs(got[True]["impact"] - truth["impact"]) <= 1
     for ph in ("address", "top", "finish"):  # the angle only moves impact
         assert got[True][ph] == got[False][ph]
+
+
+def test_finish_under_tracking_noise(swing: tuple[np.ndarray, np.ndarray, dict[str, int], int]) -> None:
+    """Hands with 1 px of noise (10 seeds; 2 px at 640x480): the finish, the first frame within 4 % of
+    the peak speed of the slowest, is within 1 frame in 10 / 10 (64_08 face-on) and 8 / 10 (64_05 down
+    the line) runs; the slowest frame itself (finish_tolerance=0) picks any frame of the resting tail:
+    9 / 10 and 3 / 10."""
+    hands, stamps, truth, height = swing
+    hit = {}
+    for tol in (0.0, PhaseConfig().finish_tolerance):
+        ok = []
+        for seed in range(10):
+            noisy = hands + np.random.default_rng(seed).normal(0.0, 1.0, hands.shape)
+            _, events = _run(noisy, stamps, height, PhaseConfig(finish_tolerance=tol))
+            got = {ev.phase: ev.index for ev in events}
+            ok.append(abs(got["finish"] - truth["finish"]) <= 1)
+        hit[tol] = float(np.mean(ok))
+    assert hit[PhaseConfig().finish_tolerance] >= 0.8, hit
+    assert hit[PhaseConfig().finish_tolerance] >= hit[0.0], hit
+
+
+@pytest.mark.parametrize("mocap", ["64_08.bvh", "variant_rig/64_04.bvh"])
+def test_address_ignores_a_start_transient_at_60fps(mocap: str) -> None:
+    """The tracker's first frames before it locks on (hands 40 px off, at 320x240) are the fastest
+    'hands' of the stream: the still threshold is relative to the peak speed within 0.2 s of the hands'
+    impact, so address stays within 2 frames at 60 fps down the line (a global peak put it 12 and 8
+    frames late)."""
+    syn = Synthesizer(DATA / mocap, SynthConfig(view="down-the-line", width=320, height=240, fps=60, seed=0))
+    hands = np.array([syn.camera.project(syn.geometry(float(t)).club_cam)[0] for t in syn.times])
+    got = {}
+    for transient in (False, True):
+        h = hands.copy()
+        if transient:
+            h[:2] += np.array([-20.0, 35.0])
+        det = PhaseDetector(60.0, 240)
+        events = [e for i, s in enumerate(syn.stamps_ns) for e in det.update(i, int(s), h[i])]
+        got[transient] = {ev.phase: ev.index for ev in events + det.finish_stream()}
+    assert abs(got[True]["address"] - syn.phase_frames["address"]) <= 2
+    assert got[True] == got[False]

@@ -12,8 +12,13 @@ hands' image height ``y = -v`` and speed ``s`` (px/s), both smoothed over ~50 ms
 * top: highest hands in the 1.5 s before impact (the shaft's rotation reverses there), taken as the
   middle of the plateau of frames within 3 % of the image height of the highest;
 * address: takeaway onset, the last frame before the backswing's fastest hands where ``s`` is below
-  5 % of the peak speed (the club is still behind the ball);
-* finish: slowest hands 0.25 .. 0.9 s after impact (the rotation stops).
+  5 % of the peak speed (the club is still behind the ball); the peak is taken within 0.2 s of the
+  hands' impact (the truth has it within 0.1 s of impact), so that a tracking jump elsewhere (the
+  tracker's first frames, the top) does not inflate it;
+* finish: the first frame 0.25 .. 0.9 s after impact whose ``s`` is within 4 % of the peak speed
+  (within 0.1 s of the hands' impact) of the slowest hands there (the rotation stops; the truth's
+  rule, with 1 % of its 3-D peak: the slowest frame alone is any frame of a resting tail once the
+  hands jitter).
 
 Streaming: :meth:`PhaseDetector.update` takes the final club estimates in frame order and returns the
 events it can decide. Impact is confirmed once the hands have risen again after their lowest point
@@ -63,6 +68,8 @@ class PhaseConfig:
     takeaway_speed: float = 0.2  # image heights / s: hands faster than this have left address
     min_drop: float = 0.12  # image heights the hands rise to the top and fall from it to impact
     rest_factor: float = 0.0  # address: speed also below this multiple of the resting (jitter) level
+    peak_window_s: float = 0.2  # address: the peak speed is taken within this of the hands' impact
+    finish_tolerance: float = 0.04  # finish: first frame this fraction of the peak above the slowest
     rise_confirm: float = 0.04  # image heights the hands rise after impact before it is decided
     impact_angle_s: float = 0.1  # impact: shaft back at its address angle within this of the hands' low
     nominal_swing_s: float = 2.0  # address -> finish, for mu before the next key is seen
@@ -81,11 +88,14 @@ class PhaseConfig:
             "takeaway_speed",
             "nominal_swing_s",
             "impact_angle_s",
+            "peak_window_s",
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PhaseConfig.{name} must be > 0, got {getattr(self, name)}")
         if not 0.0 <= self.top_plateau < 1.0:
             raise ValueError(f"top_plateau must be in [0, 1), got {self.top_plateau}")
+        if not 0.0 <= self.finish_tolerance < 1.0:
+            raise ValueError(f"finish_tolerance must be in [0, 1), got {self.finish_tolerance}")
         if not 0 < self.still_fraction < 1 or not 0 < self.rise_confirm < 1 or not 0 < self.min_drop < 1:
             raise ValueError("still_fraction, rise_confirm and min_drop must be in (0, 1)")
 
@@ -195,7 +205,7 @@ class PhaseDetector:
                 return out
             top, impact = ev
             # address: takeaway onset, the last still frame before the backswing's fastest hands
-            peak = float(v[: impact + self._sec(cfg.impact_window_s) + 1].max())
+            peak = self._peak(v, impact, cfg.peak_window_s)
             # a tracked point jitters: "still" is also relative to the resting speed level
             rest = float(np.percentile(v[: max(top, 1)], 20))
             thr = max(cfg.still_fraction * peak, cfg.rest_factor * rest)
@@ -214,13 +224,26 @@ class PhaseDetector:
             hi = impact + self._sec(hi_s) + 1
             if n >= hi or (final and n > lo):
                 hi = min(hi, n)
-                finish = lo + int(np.argmin(v[lo:hi]))
+                # the first frame near the slowest (the truth's rule): a tail at rest has no unique
+                # minimum, and tracking jitter picks any frame of it
+                slow = v[lo:hi]
+                tol = cfg.finish_tolerance * self._peak(v, impact, cfg.impact_window_s)
+                finish = lo + int(np.nonzero(slow <= slow.min() + tol)[0][0])
                 out.append(self._event("finish", finish))
                 # re-arm for the next swing after this one's finish
                 self._start += finish + 1
                 self.keys = {}
                 self._takeaway = None
         return out
+
+    def _peak(self, v: FloatArray, impact: int, window_s: float) -> float:
+        """The swing's peak hands speed, taken within ``window_s`` of the hands' impact (the truth has it
+        within 0.1 s of the true impact): a tracking jump elsewhere (the tracker's first frames, the top)
+        would inflate a global maximum and with it the address and finish thresholds (60 fps address
+        8-44 frames late). For the address the window is wider (``peak_window_s``): where the track slips
+        in the downswing the hands' low point, and a narrow window with it, can miss the fast frames."""
+        w = self._sec(window_s)
+        return float(v[max(0, impact - w) : impact + w + 1].max())
 
     def _top_impact(self, hs: FloatArray, v: FloatArray, final: bool) -> tuple[int, int] | None:
         """(top, impact) positions once the downswing is over, else None.
