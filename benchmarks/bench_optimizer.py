@@ -13,8 +13,11 @@ reconstruction of the swing posed on the model's skeleton, at the true normalise
 
 Printed per configuration (mean over swings and views): MPJPE after root alignment, PA-MPJPE (Procrustes),
 median 2-D reprojection error of all joints, the wrists' root-relative depth error at the top of the
-backswing, and CPU ms per frame (fit only). Ablation (the paper's Fig. 6): joints only / + correspondences
-/ + silhouette (= the default, all terms).
+backswing, the median (and largest) |fitted mu - true mu| -- a fit that stalls or runs ahead shows here
+--, the peak speed of the hands' midpoint of the fit and of the truth (swing_metrics' grip speed; a
+stall that snaps back shows as a spike), CPU ms and residual evaluations per frame (fit only).
+``--verbose`` prints per frame: MPJPE, fitted mu, true mu, mu_init. Ablation (the paper's Fig. 6):
+joints only / + correspondences / + silhouette (= the default, all terms).
 
 With ``--replay RUN_DIR TRUTH_BAG`` (repeatable) the fit runs instead on what a ``golf-swing track`` run
 recorded from the suite's own trackers (mask, joints_2d, club, mu_init) with the bag's images, against
@@ -46,12 +49,14 @@ from golf_tracking.core.mocap import load_swing  # noqa: E402
 from golf_tracking.core.motion_fit import (  # noqa: E402
     FitConfig,
     FrameInput,
+    FrameResult,
     ModelPoser,
     MotionFitter,
     default_table,
 )
 from golf_tracking.core.motion_model import build_model, data_path  # noqa: E402
 from golf_tracking.core.skeleton import JOINT_INDEX  # noqa: E402
+from golf_tracking.core.swing_metrics import grip_speeds  # noqa: E402
 from golf_tracking.core.synth import SynthConfig, Synthesizer  # noqa: E402
 
 SWINGS = {
@@ -78,6 +83,7 @@ class Case:
     truth_px: np.ndarray  # (F, J, 2)
     top: int | None
     poser: ModelPoser
+    true_mu: np.ndarray  # (F,) the truth's normalised swing time (NaN where unknown)
 
 
 def truth_inputs(
@@ -161,24 +167,38 @@ def make_case(key: str, view: str, args: argparse.Namespace) -> Case:
         np.array([f.joints_px for f in frames]),
         top if top is not None and top < len(frames) else None,
         poser,
+        np.array([f.mu for f in frames], dtype=np.float64),
     )
 
 
-def track(fitter: MotionFitter, case: Case) -> tuple[np.ndarray, float]:
-    """Feed every frame of the case to the fitter: (predicted joints (T, J, 3) float64 m camera_optical,
-    process CPU seconds of the whole run)."""
-    preds = []
+def track_results(fitter: MotionFitter, case: Case) -> tuple[list[FrameResult], float]:
+    """Feed every frame of the case to the fitter: (the frames' results, process CPU seconds of the
+    whole run)."""
     t0 = time.process_time()
-    for fin in case.inputs:
-        preds.append(fitter.process(fin).joints)
-    return np.array(preds), time.process_time() - t0
+    results = [fitter.process(fin) for fin in case.inputs]
+    return results, time.process_time() - t0
+
+
+def track(fitter: MotionFitter, case: Case) -> tuple[np.ndarray, float]:
+    """(predicted joints (T, J, 3) float64 m camera_optical, process CPU seconds of the whole run)."""
+    results, cpu = track_results(fitter, case)
+    return np.array([r.joints for r in results]), cpu
+
+
+def _peak(v: np.ndarray) -> float:
+    return float(np.nanmax(v)) if np.isfinite(v).any() else float("nan")
 
 
 def run_case(case: Case, config: FitConfig) -> dict[str, float]:
     poser = case.poser
     fitter = MotionFitter(poser, case.camera_nominal, default_table(poser), config)  # type: ignore[arg-type]
-    p, cpu = track(fitter, case)
+    results, cpu = track_results(fitter, case)
+    p = np.array([res.joints for res in results])
+    mu = np.array([res.mu for res in results])
+    nfev = sum(res.nfev for res in results)
     px = case.camera_true.project(p)  # type: ignore[attr-defined]
+    stamps = np.array([fin.stamp_ns for fin in case.inputs], dtype=np.int64)
+    mu_err = np.abs(mu - case.true_mu)
     out = {
         "mpjpe_mm": 1000 * m3.mpjpe(p, case.truth),
         "pa_mpjpe_mm": 1000 * m3.pa_mpjpe(p, case.truth),
@@ -190,11 +210,20 @@ def run_case(case: Case, config: FitConfig) -> dict[str, float]:
             else float("nan")
         ),
         "ms_per_frame": 1000 * cpu / len(case.inputs),
+        "nfev_per_frame": nfev / len(case.inputs),
         "scale": float(np.exp(fitter.log_scale)),
         # fitted focal length over the true one (1 = right; the tracker starts from the nominal one)
         "focal_ratio": float(
             case.camera_nominal.fx * np.exp(fitter.log_focal) / case.camera_true.fx  # type: ignore[attr-defined]
         ),
+        "mu_err_median": float(np.nanmedian(mu_err)) if np.isfinite(mu_err).any() else float("nan"),
+        "mu_err_max": _peak(mu_err),
+        # peak speed of the hands' midpoint (what swing_metrics reports), fit vs truth
+        "grip_peak_fit": _peak(grip_speeds(stamps, p)),
+        "grip_peak_true": _peak(grip_speeds(stamps, case.truth)),
+        "per_frame_mu": np.round(mu, 3).tolist(),
+        "per_frame_mu_init": [round(float(fin.mu_init), 3) for fin in case.inputs],
+        "per_frame_true_mu": np.round(case.true_mu, 3).tolist(),
         "per_frame_mm": np.round(1000 * np.nanmean(m3.joint_errors(p, case.truth), axis=1))
         .astype(int)
         .tolist(),
@@ -229,7 +258,8 @@ def replay_case(run_dir: str, truth_bag: str) -> Case:
     mu = run.topic(contract.MU_INIT.name)
     gt = truth.topic(contract.GT_JOINTS_3D.name)
     gt2 = truth.topic(contract.GT_JOINTS_2D.name)
-    inputs, true3, true2 = [], [], []
+    gt_mu = truth.topic("/ground_truth/model_state") if truth.has("/ground_truth/model_state") else {}
+    inputs, true3, true2, true_mu = [], [], [], []
     for s in sorted(images):
         uv = np.full((len(table.names), 2), np.nan)
         conf = np.zeros(len(table.names))
@@ -242,6 +272,7 @@ def replay_case(run_dir: str, truth_bag: str) -> Case:
         mi = mu[s].as_dict().get("mu", float("nan")) if s in mu else float("nan")
         inputs.append(FrameInput(s, images[s], None if m is None else m > 127, uv, conf, cp, mi))
         true3.append(gt[s].positions)
+        true_mu.append(gt_mu[s].as_dict().get("mu", float("nan")) if s in gt_mu else float("nan"))
         g2 = np.full((len(gt[s].positions), 2), np.nan)
         for a, name in enumerate(gt2[s].names):
             if name in JOINT_INDEX and gt2[s].confidence[a] > 0:
@@ -255,8 +286,35 @@ def replay_case(run_dir: str, truth_bag: str) -> Case:
         kt = next(iter(truth.topic("/ground_truth/camera_info").values()))
         true_cam = PinholeCamera(kt.fx, kt.fy, kt.cx, kt.cy, kt.width, kt.height)
     return Case(
-        Path(run_dir).name, "recorded", cam, true_cam, inputs, np.array(true3), np.array(true2), top, poser
+        Path(run_dir).name,
+        "recorded",
+        cam,
+        true_cam,
+        inputs,
+        np.array(true3),
+        np.array(true2),
+        top,
+        poser,
+        np.array(true_mu, dtype=np.float64),
     )
+
+
+def _summary(r: dict) -> str:
+    return (
+        f"MPJPE {r['mpjpe_mm']:6.1f} mm  PA {r['pa_mpjpe_mm']:5.1f} mm  reproj {r['reproj_px']:5.2f} px  "
+        f"wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  |mu err| med {r['mu_err_median']:.3f} "
+        f"max {r['mu_err_max']:.3f}  grip peak {r['grip_peak_fit']:5.1f} "
+        f"(true {r['grip_peak_true']:4.1f}) m/s  "
+        f"scale {r['scale']:.3f}  focal/true {r['focal_ratio']:.3f}  {r['ms_per_frame']:5.1f} ms/frame  "
+        f"{r['nfev_per_frame']:.2f} evals/frame"
+    )
+
+
+def _print_frames(r: dict) -> None:
+    print("   frame  MPJPE mm  mu fit  mu true  mu_init")
+    rows = zip(r["per_frame_mm"], r["per_frame_mu"], r["per_frame_true_mu"], r["per_frame_mu_init"])
+    for k, (e, m, t, i) in enumerate(rows):
+        print(f"   {k:5d}  {e:8d}  {m:6.3f}  {t:7.3f}  {i:7.3f}")
 
 
 def configs(ablation: bool, base: FitConfig) -> dict[str, FitConfig]:
@@ -331,14 +389,9 @@ def main(argv: list[str] | None = None) -> int:
                 r = run_case(case, cfg)
                 r["group"] = "suite's trackers (recorded)"
                 rows[name].append(r)
-                print(
-                    f"{case.name:16s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  "
-                    f"PA {r['pa_mpjpe_mm']:5.1f} mm  "
-                    f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
-                    f"scale {r['scale']:.3f}  focal/true {r['focal_ratio']:.3f}  "
-                    f"{r['ms_per_frame']:5.1f} ms/frame",
-                    flush=True,
-                )
+                print(f"{case.name:16s} {name:20s} {_summary(r)}", flush=True)
+                if args.verbose:
+                    _print_frames(r)
     for key in [] if args.replay else args.swings:
         print(
             f"{key:12s} model floor (best PCA fit, model skeleton, true mu): MPJPE "
@@ -350,22 +403,16 @@ def main(argv: list[str] | None = None) -> int:
             for name, cfg in cfgs.items():
                 r = run_case(case, cfg)
                 rows[name].append(r)
-                print(
-                    f"{key:12s} {view:14s} {name:20s} MPJPE {r['mpjpe_mm']:6.1f} mm  "
-                    f"PA {r['pa_mpjpe_mm']:5.1f} mm  "
-                    f"reproj {r['reproj_px']:5.2f} px  wrist-z@top {r['wrist_depth_top_mm']:6.1f} mm  "
-                    f"scale {r['scale']:.3f}  focal/true {r['focal_ratio']:.3f}  "
-                    f"{r['ms_per_frame']:5.1f} ms/frame",
-                    flush=True,
-                )
+                print(f"{key:12s} {view:14s} {name:20s} {_summary(r)}", flush=True)
                 r["group"] = "GEARS (other golfer)" if key.startswith("gears") else "CMU subject 64"
                 if args.verbose:
-                    print("   per-frame MPJPE mm:", r["per_frame_mm"])
+                    _print_frames(r)
     print(
         "\n| swings | configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) "
-        "| wrist depth @top (mm) | focal / true | CPU ms/frame |"
+        "| wrist depth @top (mm) | median \\|mu err\\| | grip peak fit / true (m/s) | focal / true "
+        "| CPU ms/frame |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, all_rows in rows.items():
         for group in sorted({r["group"] for r in all_rows}):
             sel = [r for r in all_rows if r["group"] == group]
@@ -376,13 +423,17 @@ def main(argv: list[str] | None = None) -> int:
                     "pa_mpjpe_mm",
                     "reproj_px",
                     "wrist_depth_top_mm",
+                    "mu_err_median",
+                    "grip_peak_fit",
+                    "grip_peak_true",
                     "focal_ratio",
                     "ms_per_frame",
                 )
             }
             print(
                 f"| {group} ({len(sel)} videos) | {name} | {m['mpjpe_mm']:.1f} | {m['pa_mpjpe_mm']:.1f} | "
-                f"{m['reproj_px']:.2f} | {m['wrist_depth_top_mm']:.1f} | {m['focal_ratio']:.3f} | "
+                f"{m['reproj_px']:.2f} | {m['wrist_depth_top_mm']:.1f} | {m['mu_err_median']:.3f} | "
+                f"{m['grip_peak_fit']:.1f} / {m['grip_peak_true']:.1f} | {m['focal_ratio']:.3f} | "
                 f"{m['ms_per_frame']:.1f} |"
             )
     return 0

@@ -288,6 +288,10 @@ def test_bad_input_is_a_clear_error(scene: dict) -> None:
         fit.process(scene["frames"][0])
     with pytest.raises(ValueError, match="window"):
         FitConfig(window=0)
+    with pytest.raises(ValueError, match="mu_init_tol"):
+        FitConfig(mu_init_tol=0.2)
+    with pytest.raises(ValueError, match="mu_init_fractions"):
+        FitConfig(mu_init_fractions=(0.5, 1.5))
     with pytest.raises(ValueError, match="joint_conf"):
         FrameObservation(0, np.zeros((3, 2)), np.zeros(2), np.zeros((0, 2)))
     assert (
@@ -365,3 +369,49 @@ def test_left_handed_swing_is_fitted_as_well_as_the_right_handed_one() -> None:
     assert abs(left - right) < 3.0, (right, left)
     # the right-handed model cannot follow a left-handed golfer (measured 130 mm): handedness matters
     assert _synthetic_fit_mpjpe_mm("left", "right") > 4 * left
+
+
+def _jump_frames(scene: dict, mus: np.ndarray, mu_inits: np.ndarray) -> list[FrameInput]:
+    """The scene's motion rendered at the normalised times ``mus`` with the given mu_init per frame."""
+    poser, table = scene["poser"], scene["table"]
+    ren = Renderer(CAM)
+    bg = np.full((CAM.height, CAM.width, 3), 60, np.uint8)
+    app = Appearance.uniform(21, texture=0.6, seed=2)
+    out = []
+    for i, (mu, mi) in enumerate(zip(mus, mu_inits)):
+        b = poser(scene["alpha"][None], np.array([mu]), scene["pos"][None], scene["rot"][None], np.ones(1))
+        rr = ren.render(Ellipsoids(b.centers[0], b.rotations[0], b.radii[0]), app, bg)
+        uv = CAM.project(table.mixing(b.joints.shape[1]) @ b.joints[0])
+        out.append(FrameInput((i + 1) * 33_000_000, rr.image, rr.mask, uv, np.ones(len(uv)), None, float(mi)))
+    return out
+
+
+def _track_mu(scene: dict, frames: list[FrameInput]) -> np.ndarray:
+    cfg = FitConfig(
+        root_override=tuple(np.concatenate([scene["pos"], matrix_to_rotvec(scene["rot"])])),
+        refine_scale=False,
+    )
+    fit = MotionFitter(scene["poser"], CAM, scene["table"], cfg)
+    return np.array([fit.process(f).mu for f in frames])
+
+
+# The golfer at 0.02 per frame, then 0.16 ahead of the track's pace (as after a stall: the warm start
+# lags by more than the gate), then on at 0.02 per frame.
+_JUMP_MUS = np.array([0.30, 0.32, 0.34, 0.36, 0.54, 0.56, 0.58, 0.60])
+
+
+def test_fit_follows_a_right_mu_init_beyond_the_gate(scene: dict) -> None:
+    # mu_init is the truth, 0.16 > gate ahead of the pace prediction. The hypothesis "the track's time
+    # is off" shifts the whole window, which holds once the window is past the jump: from frame 6 on the
+    # fit is back on the truth (measured error <= 0.001; it stayed at 0.39-0.42 before the two starts).
+    mu = _track_mu(scene, _jump_frames(scene, _JUMP_MUS, _JUMP_MUS))
+    err = np.abs(mu - _JUMP_MUS)
+    assert err[:4].max() < 0.01, np.round(mu, 3)
+    assert err[6:].max() < 0.005, np.round(mu, 3)
+
+
+def test_fit_survives_a_wrong_mu_init_beyond_the_gate(scene: dict) -> None:
+    # The golfer keeps the pace, mu_init jumps 0.16 ahead (a phase detected early): the images win.
+    mus = np.array([0.30, 0.32, 0.34, 0.36, 0.38, 0.40, 0.42, 0.44])
+    mu = _track_mu(scene, _jump_frames(scene, mus, mus + np.where(np.arange(len(mus)) >= 4, 0.16, 0.0)))
+    assert np.abs(mu - mus).max() < 0.01, np.round(mu, 3)

@@ -289,10 +289,19 @@ class FitConfig:
     init_yaws: number of orientations of the model's world frame tried about the vertical at
     initialisation (0 = face-on first). default_mu: mu used when no mu_init arrived for the first frame.
     mu_init_gate: after initialisation, a mu_init further than this from the window's warm start is
-    ignored (a wrong or stale phase detection). retry_cost_ratio: a window whose cost ends above this
-    multiple of the recent median gets ``retry_solver``'s iterations more, after a search of the
-    window's mu ``mu_search_steps`` ahead (kept when its data cost is below ``mu_search_gain`` times the
-    current one). max_mu_step: the most mu advances per frame in the constant-velocity prediction.
+    not a prior term of that start (a wrong or stale phase detection, or the truth while the fit lags).
+    mu_init_tol: a mu_init up to this far ahead of the pace prediction replaces it; one further away
+    (either way) is the hypothesis that the track's time is off: the window shifted toward mu_init by
+    each fraction of the way in ``mu_init_fractions`` is judged on the images, and if one beats no shift
+    the window and its history are also fitted shifted by it and by the whole way; the fit that
+    explains the images best is kept. stall_px: a fit whose hands are this far from the observed ones
+    and moved less than half as far as them over the window has stalled: the shifts
+    ``mu_search_steps`` ahead are judged the same way, and mu_init's own (if beyond the tolerance) is
+    fitted even if no shift looks better.
+    retry_cost_ratio: a window whose cost ends above this multiple of the recent median gets
+    ``retry_solver``'s iterations more, after a search of the window's mu ``mu_search_steps`` ahead
+    (kept when its data cost is below ``mu_search_gain`` times the current one). max_mu_step: the most
+    mu advances per frame in the constant-velocity prediction.
     Solvers: ``solver`` per window, ``early_solver`` for the first ``refine_windows``,
     ``init_probe_solver`` / ``init_solver`` for the orientation candidates / the chosen one.
     root_override: (6,) G to start from (the model world frame's pose in the camera: translation m,
@@ -317,6 +326,9 @@ class FitConfig:
     init_yaws: int = 4
     default_mu: float = 0.0
     mu_init_gate: float = 0.1
+    mu_init_tol: float = 0.05
+    mu_init_fractions: tuple[float, ...] = (0.25, 0.5, 0.75, 1.0)
+    stall_px: float = 12.0
     retry_cost_ratio: float = 2.0
     mu_search_steps: tuple[float, ...] = (0.03, 0.06, 0.1, 0.15, 0.2, 0.3)
     max_mu_step: float = 0.05
@@ -345,6 +357,16 @@ class FitConfig:
             raise ValueError("FitConfig: init_yaws must be >= 1 and refine_windows >= 0")
         if not (0.3 < self.scale_guess < 3.0):
             raise ValueError(f"FitConfig.scale_guess must be in (0.3, 3), got {self.scale_guess}")
+        if not (0.0 <= self.mu_init_tol <= self.mu_init_gate):
+            raise ValueError(
+                f"FitConfig: need 0 <= mu_init_tol <= mu_init_gate, got {self.mu_init_tol}, "
+                f"{self.mu_init_gate}"
+            )
+        if not all(0.0 < f <= 1.0 for f in self.mu_init_fractions) or not self.stall_px > 0:
+            raise ValueError(
+                f"FitConfig: mu_init_fractions must be in (0, 1] and stall_px > 0, got "
+                f"{self.mu_init_fractions}, {self.stall_px}"
+            )
         if not (0.0 <= self.default_mu <= 1.0):
             raise ValueError(f"FitConfig.default_mu must be in [0, 1], got {self.default_mu}")
         if self.root_override is not None and len(self.root_override) != 6:
@@ -404,6 +426,31 @@ class FrameResult:
     nfev: int
     cpu_s: float
     initialised: bool
+
+
+def _image_costs(objective: WindowObjective, xs: Array) -> Array:
+    """(B,) squared data residuals of states xs (B, n) without the correspondences, which are matched
+    on the previous fit's body and so favour that fit's time."""
+    f = objective.data_residuals(xs)
+    keep = np.ones(f.shape[1], dtype=bool)
+    keep[objective.term_rows["correspondences"]] = False
+    return np.asarray((f[:, keep] ** 2).sum(axis=1), dtype=np.float64)
+
+
+def _pick(fits: list[tuple[Array, WindowObjective, float, Array, int]]) -> int:
+    """Index of the window fit (from :meth:`MotionFitter._solve`) that explains the images best: its
+    cost without the mu prior -- whose mu_init rows differ between the starts (each gates mu_init
+    against its own warm start) and whose pace rows favour the start that keeps a stalled pace, the
+    very things being judged -- and without the correspondences (see _image_costs)."""
+    best, best_e = 0, np.inf
+    for i, (_, obj, _, r, _) in enumerate(fits):
+        pm = obj.prior_rows["prior_mu"]
+        mu_rows = r[obj.n_data + pm.start : obj.n_data + pm.stop]
+        corr = r[obj.term_rows["correspondences"]]
+        e = float(r @ r - mu_rows @ mu_rows - corr @ corr)
+        if e < best_e:
+            best, best_e = i, e
+    return best
 
 
 class MotionFitter:
@@ -715,27 +762,61 @@ class MotionFitter:
         w = matrix_to_rotvec(last.root_rotation @ prev.root_rotation.T)
         rot_new = rotvec_to_matrix(w) @ last.root_rotation
         # mu keeps its pace. The club tracker's mu_init can lag by many frames (it holds at a key posture
-        # until the next one is detected) or jump on a wrong detection: it replaces the prediction only
-        # when it is a little ahead of it (a lagging prediction at the start of a phase).
+        # until the next one is detected), run ahead (a phase detected early) or jump on a wrong
+        # detection, and the images alone do not always tell (the downswing passes near the backswing's
+        # poses): a mu_init within ``mu_init_tol`` ahead replaces the prediction; one further away, in
+        # either direction, is the hypothesis that the track's time is off. The window is then also
+        # fitted with its mu and the pre-window history's shifted toward mu_init (the history too, so
+        # that the pace prior does not fight the hypothesis; it keeps the shift if that fit wins), and
+        # the images decide (_pick).
         pace = float(np.clip(last.mu - prev.mu, 0.0, c.max_mu_step)) if len(self.history) >= 2 else 0.0
         mu_new = float(min(last.mu + pace, 1.0))
-        if np.isfinite(obs.mu_init) and 0.0 <= obs.mu_init - mu_new <= c.mu_init_gate:
-            mu_new = float(obs.mu_init)
+        d = float(obs.mu_init - mu_new) if np.isfinite(obs.mu_init) else 0.0
+        if 0.0 < d <= c.mu_init_tol:
+            mu_new, d = float(obs.mu_init), 0.0
         mu0 = np.array([h.mu for h in win_hist] + [mu_new])
         pos0 = np.array([h.root_position for h in win_hist] + [pos_new])
         rot0 = np.array([h.root_rotation for h in win_hist] + [rot_new])
         r_ref = last.root_rotation
-        x, objective, cost, r, nfev = self._solve(
-            self._obs[len(self._obs) - n_keep :] + [obs],
-            last.alpha,
-            mu0,
-            pos0,
-            rot0,
-            r_ref,
-            before,
-            last.alpha,
-            c.early_solver if self._windows < c.refine_windows else c.solver,
-        )
+        solver = c.early_solver if self._windows < c.refine_windows else c.solver
+        window_obs = self._obs[len(self._obs) - n_keep :] + [obs]
+        fits = [self._solve(window_obs, last.alpha, mu0, pos0, rot0, r_ref, before, last.alpha, solver)]
+        starts = [(mu0, before, 0.0)]  # (window mu, pre-window history, shift of the track's time)
+        # Shifts of the track's time to try: toward a mu_init beyond the tolerance, or ahead when the
+        # fit has stalled (its hands stand still while the observed ones move on).
+        shifts = np.zeros(0)
+        stalled = self._stalled(fits[0][1], fits[0][0])
+        if abs(d) > c.mu_init_tol:
+            shifts = d * np.asarray((0.0,) + c.mu_init_fractions, dtype=np.float64)
+        elif stalled:
+            shifts = np.asarray((0.0,) + c.mu_search_steps, dtype=np.float64)
+        if shifts.size:
+            # The images judge the fit's window shifted by each (and unshifted) in one batch; the best
+            # shift is fitted from the warm start on the shifted history, and so is mu_init's own
+            # unless the images prefer no shift of a fit that has not stalled (most frames: a merely
+            # lagging or early mu_init costs one batched evaluation).
+            x1, obj1 = fits[0][0], fits[0][1]
+            cand = np.repeat(x1[None], shifts.size, axis=0)
+            cand[:, obj1.layout.mu] = np.clip(cand[:, obj1.layout.mu] + shifts[:, None], 0.0, 1.0)
+            best = float(shifts[int(np.argmin(_image_costs(obj1, cand)))])
+            tried = {best} - {0.0}
+            if abs(d) > c.mu_init_tol and (best or stalled):
+                tried.add(d)
+            for ds in sorted(tried):
+                shifted = [replace(h, mu=float(np.clip(h.mu + ds, 0.0, 1.0))) for h in before]
+                m0 = np.clip(mu0 + ds, shifted[-1].mu if shifted else 0.0, 1.0)
+                starts.append((m0, shifted, ds))
+                fits.append(
+                    self._solve(window_obs, last.alpha, m0, pos0, rot0, r_ref, shifted, last.alpha, solver)
+                )
+        k = _pick(fits)
+        x, objective, cost, r, nfev = fits[k]
+        mu0, before, d = starts[k]
+        nfev += sum(f[4] for i, f in enumerate(fits) if i != k) + (1 if shifts.size else 0)  # the batch once
+        if d:  # the track's time was off: the next windows' priors follow
+            for i in range(len(self.history) - n_keep):
+                h = self.history.frames[i]
+                self.history.frames[i] = replace(h, mu=float(np.clip(h.mu + d, 0.0, 1.0)))
         # A window that ends far worse than the recent ones (fast motion: the downswing) gets more
         # iterations from where it stopped, instead of being left to lag behind.
         recent = self._recent_costs[-10:]
@@ -749,6 +830,25 @@ class MotionFitter:
             nfev += more + len(c.mu_search_steps)
         self._recent_costs = self._recent_costs[-19:] + [cost]
         return self._commit(x, objective, cost, r, nfev, 1)
+
+    def _stalled(self, objective: WindowObjective, x: Array) -> bool:
+        """Whether a window fit has lost the swing's pace: the model's hands are ``stall_px`` or more
+        from the observed ones in the newest frame, and moved less than half as far as them across the
+        window while they moved at least half that (the observed hands move through a swing; a stalled
+        fit's stay put)."""
+        if "hands" not in self.table.names or len(objective.frames) < 2:
+            return False
+        q = self.table.names.index("hands")
+        first, newest = objective.frames[0], objective.frames[-1]
+        if first.joint_conf[q] <= 0 or newest.joint_conf[q] <= 0:
+            return False
+        body, focal = objective.body(x[None])
+        grip = body.joints[0][[0, -1]][:, list(self.table.joint_sets[q])].mean(axis=1)
+        uv = objective.project(grip[None], focal)[0]
+        seen = float(np.linalg.norm(newest.joint_uv[q] - first.joint_uv[q]))
+        off = float(np.linalg.norm(uv[1] - newest.joint_uv[q]))
+        moved = float(np.linalg.norm(uv[1] - uv[0]))
+        return off >= self.config.stall_px and seen >= 0.5 * self.config.stall_px and moved < 0.5 * seen
 
     def _mu_search(self, objective: WindowObjective, x: Array, mu_hi: Array) -> Array:
         """Re-anchor a window that lost the swing's pace: the window's mu shifted ahead by each of
