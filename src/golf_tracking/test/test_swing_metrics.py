@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from golf_tracking.core.skeleton import JOINT_INDEX, JOINT_NAMES
-from golf_tracking.core.swing_metrics import METRIC_NAMES, compute_metrics, grip_speeds
+from golf_tracking.core.swing_metrics import METRIC_NAMES, compute_metrics, grip_speeds, running_median
 
 J = len(JOINT_NAMES)
 
@@ -59,7 +59,35 @@ def test_grip_speed_on_a_circle() -> None:
     m = compute_metrics(s, joints, {"impact": impact})
     assert m["hand_speed_impact_mps"] == pytest.approx(expect, rel=1e-6)
     assert m["hand_speed_peak_mps"] == pytest.approx(r * w, rel=2e-2)
-    assert m["hand_speed_mps"] == pytest.approx(v[-1])
+    assert m["hand_speed_mps"] == pytest.approx(r * w, rel=2e-2)
+
+
+def test_a_one_frame_glitch_is_not_the_peak() -> None:
+    """A fitted grip that jumps 0.3 m for one frame (the fit re-anchoring its time) makes two raw
+    central differences of ~9 m/s; the running median keeps the peak at the true speed r w."""
+    rng = np.random.default_rng(4)
+    fps, n, r, w = 30.0, 60, 0.6, 6.0
+    s = _stamps(n, fps)
+    t = (s - s[0]) * 1e-9
+    joints = np.repeat(rng.normal(size=(1, J, 3)), n, axis=0)
+    grip = np.array([0.0, 0.0, 3.5]) + r * np.stack([np.cos(w * t), np.sin(w * t), np.zeros(n)], axis=1)
+    grip[30, 2] += 0.3
+    for hand in ("left_hand", "right_hand"):
+        joints[:, JOINT_INDEX[hand]] = grip
+    raw = grip_speeds(s, joints)
+    assert raw.max() > 1.5 * r * w
+    m = compute_metrics(s, joints, {"impact": int(s[30])})
+    assert m["hand_speed_peak_mps"] == pytest.approx(r * w, rel=0.02)
+    assert m["hand_speed_impact_mps"] == pytest.approx(r * w, rel=0.02)
+
+
+def test_running_median() -> None:
+    s = _stamps(9, 30.0)
+    v = np.array([1.0, 2.0, 100.0, np.nan, np.nan, np.nan, np.nan, np.nan, 5.0])
+    got = running_median(s, v)  # 0.15 s at 30 fps: 5 frames, shorter at the ends, NaNs skipped
+    assert got[:4].tolist() == [2.0, 2.0, 2.0, 51.0]
+    assert math.isnan(got[5]) and got[7] == 5.0 and got[8] == 5.0
+    assert running_median(s[:2], v[:2]).tolist() == [1.0, 2.0]
 
 
 @pytest.mark.parametrize("shoulder_deg, hip_deg", [(92.0, 47.0), (75.0, 30.0)])

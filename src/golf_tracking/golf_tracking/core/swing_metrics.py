@@ -12,7 +12,10 @@ Metrics (SI units; angles in degrees because coaches read them that way):
   and ``tempo_ratio`` = backswing / downswing (tour players are close to 3).
 * ``hand_speed_mps``: speed of the grip (midpoint of the two hands) at the latest frame;
   ``hand_speed_peak_mps`` over the frames so far; ``hand_speed_impact_mps`` at the impact frame.
-  Velocities are central differences over the stamps (one-sided at the ends).
+  Velocities are central differences over the stamps (one-sided at the ends), then a running median
+  over ``SPEED_MEDIAN_S`` (5 frames at 30 fps): a fitted trajectory has one-frame glitches (the fit
+  re-anchoring its time), and a peak must not be made of one. On the true swings of the example bags
+  the median reads the peak 4-8 % below the raw central differences.
 * ``shoulder_turn_top_deg`` / ``hip_turn_top_deg``: rotation of the shoulder line (left -> right
   shoulder) / hip line from address to the top, about the trunk axis at address (pelvis -> lower
   neck), i.e. measured in the plane the trunk turns in; ``x_factor_top_deg``: the angle between the
@@ -38,6 +41,9 @@ _SHOULDERS = (JOINT_INDEX["left_shoulder"], JOINT_INDEX["right_shoulder"])
 _HIPS = (JOINT_INDEX["left_hip"], JOINT_INDEX["right_hip"])
 _TRUNK = (JOINT_INDEX["pelvis"], JOINT_INDEX["lower_neck"])
 _JOINTS = len(JOINT_INDEX)
+
+#: Width (s) of the running median over the grip speeds.
+SPEED_MEDIAN_S = 0.15
 
 
 def _seconds(phases: Mapping[str, int], a: str, b: str) -> float:
@@ -81,6 +87,23 @@ def grip_speeds(stamps_ns: np.ndarray, joints: np.ndarray) -> np.ndarray:
     return speed
 
 
+def running_median(stamps_ns: np.ndarray, values: np.ndarray, width_s: float = SPEED_MEDIAN_S) -> np.ndarray:
+    """(T,) float64: median of ``values`` (T,) over an odd number of frames spanning ~``width_s`` (from
+    the median frame interval of ``stamps_ns`` (T,) int ns), centred, shorter at the ends; NaNs are
+    skipped (NaN where the whole window is NaN)."""
+    v = np.asarray(values, dtype=np.float64)
+    if len(v) < 3:
+        return v.copy()
+    dt = float(np.median(np.diff(np.asarray(stamps_ns, dtype=np.int64)))) * 1e-9
+    half = max(1, int(round(width_s / dt)) // 2)
+    padded = np.concatenate([np.full(half, np.nan), v, np.full(half, np.nan)])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
+    out = np.full(len(v), np.nan)
+    ok = np.isfinite(windows).any(axis=1)
+    out[ok] = np.nanmedian(windows[ok], axis=1)
+    return out
+
+
 def compute_metrics(stamps_ns: np.ndarray, joints: np.ndarray,
                     phases: Mapping[str, int]) -> dict[str, float]:
     """Every metric in :data:`METRIC_NAMES` (NaN where not yet known).
@@ -102,7 +125,7 @@ def compute_metrics(stamps_ns: np.ndarray, joints: np.ndarray,
     out["swing_s"] = _seconds(phases, "address", "finish")
     out["tempo_ratio"] = out["backswing_s"] / out["downswing_s"]
 
-    speed = grip_speeds(stamps, joints)
+    speed = running_median(stamps, grip_speeds(stamps, joints))
     if speed.size:
         out["hand_speed_mps"] = float(speed[-1])
         if np.isfinite(speed).any():
