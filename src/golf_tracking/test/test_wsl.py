@@ -197,6 +197,48 @@ def test_background_plate_keeps_patch_on_moving_object() -> None:
     assert with_plate < 1.0 and with_plate < 0.5 * without, errs
 
 
+def _separating_legs(k: int) -> np.ndarray:
+    """Frame ``k`` of two textured vertical bands of the same mean grey on a light background: the
+    near one (drawn on top, static, faint horizontal crease at CENTER) spans x in [CENTER - 10,
+    CENTER + 6]; the far one starts 2 px beyond its right edge and moves right 0.5 px per frame, as
+    the far leg emerges behind the near knee down the line. The near band's right edge is invisible
+    against the far one: the right edge the patch sees at the start belongs to the far band."""
+    xs = np.arange(W, dtype=np.float64)[None, :]
+    ys = np.arange(H, dtype=np.float64)[:, None]
+
+    def band(x0: float, x1: float) -> np.ndarray:
+        return np.broadcast_to(np.clip(xs - x0 + 0.5, 0, 1) * np.clip(x1 - xs + 0.5, 0, 1), (H, W))
+
+    cx, cy = CENTER
+    bg = 200.0 + 0.2 * (_texture(21) - 128.0)
+    near_tex = 60.0 + 0.1 * (_texture(22) - 128.0) - 8.0 * np.exp(-0.5 * ((ys - cy) / 2.0) ** 2)
+    far_tex = _warp(60.0 + 0.25 * (_texture(23) - 128.0), (0.5 * k, 0.0))
+    far = band(cx - 4 + 0.5 * k, cx + 8 + 0.5 * k)
+    near = band(cx - 10, cx + 6)
+    img = bg * (1 - far) + far_tex * far
+    out: np.ndarray = img * (1 - near) + near_tex * near
+    return out
+
+
+def test_scale_limit_keeps_patch_on_near_band_when_far_one_separates() -> None:
+    """Without a bound on the warp's scale the patch stretches to span the static left edge and the
+    moving right edge (scale 1.65, 7 px off after 30 frames: the down-the-line near knee's drift);
+    held within 10 % the far band's data become outliers and the patch stays on the near band."""
+    errs = {}
+    for lim in (0.1, 0.99):
+        tr = WSLTracker(1, WSLConfig(scale_limit=lim))
+        tr.initialize(_separating_legs(0), CENTER[None])
+        err = []
+        for k in range(1, 31):
+            est = tr.track(_separating_legs(k))
+            assert not est.lost[0]
+            err.append(float(np.linalg.norm(est.center[0] - CENTER)))
+        errs[lim] = (max(err), err[-1], float(est.scale[0]))
+    worst, last, scale = errs[0.1]
+    assert worst < 2.0 and last < 0.6 and abs(scale - 1.0) <= 0.1 + 1e-9, errs
+    assert errs[0.99][1] > 5.0 and errs[0.99][2] > 1.4, errs  # the stretch the bound prevents
+
+
 def test_hidden_joint_reports_zero_confidence_until_its_patch_separates() -> None:
     """Two joints initialised 5 px apart (one hidden behind the other) on a texture: while their
     patches coincide the hidden one is occluded with confidence 0; when its patch is moved away from

@@ -21,10 +21,11 @@ paper); phase differences are always wrapped. The motion of the patch, a similar
 template offsets ``q`` to image points ``p``, is found by maximising the data likelihood with
 EM-style reweighted Gauss-Newton steps on the linearised phase constraints (phase gradient times
 displacement), coarse to fine over the pyramid, under weak priors (motion, frame-to-frame change,
-scale and rotation relative to the initial patch). The stable component dominates the motion
-estimate (the wandering term's weight is 0 by default); data whose amplitude is small or whose phase
-gradient is far from the filter tuning (near phase singularities) are ignored, as in the paper, and
-so are data that match a clean background plate when one is given (:meth:`WSLTracker.set_background`).
+scale and rotation relative to the initial patch) and a hard bound on the scale (a joint keeps its
+size in the image). The stable component dominates the motion estimate (the wandering term's weight
+is 0 by default); data whose amplitude is small or whose phase gradient is far from the filter tuning
+(near phase singularities) are ignored, as in the paper, and so are data that match a clean
+background plate when one is given (:meth:`WSLTracker.set_background`).
 
 Confidence of a track = amplitude-weighted stable ownership of the finest-level data. A track whose
 data likelihood (relative to the uniform density) or confidence stays low for several frames, or
@@ -97,7 +98,11 @@ class WSLConfig:
     # per frame at most, and momentum let a patch ride off with the club shaft that covers the knee
     # at address (face-on), so the default predicts no motion.
     velocity_damping: float = 0.0
-    max_scale_change: float = 0.5
+    # Hard bound on the warp's scale relative to the initial patch. A joint keeps its size in the
+    # image (fixed camera: the synthetic swings' perspective scale stays within 5 %), but the data
+    # outweigh the soft scale prior: down the line the near knee's patch, whose template holds the far
+    # leg's edge, stretched to 1.5 to span both legs as they separated (10 px off, flagged lost).
+    scale_limit: float = 0.1
     lost_confidence: float = 0.0
     lost_log_likelihood: float = 0.1
     lost_frames: int = 6
@@ -133,7 +138,7 @@ class WSLConfig:
              and self.prior_sigma_scale > 0.0 and self.prior_sigma_rotation > 0.0,
              "prior sigmas must be > 0"),
             (0.0 <= self.velocity_damping <= 1.0, "velocity_damping must be in [0, 1]"),
-            (0.0 < self.max_scale_change < 1.0, "max_scale_change must be in (0, 1)"),
+            (0.0 < self.scale_limit < 1.0, "scale_limit must be in (0, 1)"),
             (0.0 <= self.lost_confidence < 1.0, "lost_confidence must be in [0, 1)"),
             (self.lost_frames >= 1, "lost_frames must be >= 1"),
             (self.reacquire_radius_px >= 1, "reacquire_radius_px must be >= 1"),
@@ -549,11 +554,22 @@ class WSLTracker:
             n = np.hypot(delta[:, 0], delta[:, 1])
             delta *= np.minimum(1.0, max_step / np.maximum(n, 1e-12))[:, None]
             delta[~busy] = 0.0
-            theta = theta + delta
+            theta = self._limit_scale(theta + delta)
             busy &= n >= 0.05 * lv.step
             if not busy.any():
                 break
         return theta, region
+
+    def _limit_scale(self, theta: FloatArray) -> FloatArray:
+        """``theta`` (K, 4) with the scale of ``A`` projected into ``1 +- scale_limit`` (rotation kept;
+        in place). Inside the Gauss-Newton loop, so the translation adapts to the bounded scale."""
+        lim = self.config.scale_limit
+        p = 1.0 + theta[:, 2]
+        s = np.maximum(np.hypot(p, theta[:, 3]), 1e-12)
+        f = np.clip(s, 1.0 - lim, 1.0 + lim) / s
+        theta[:, 2] = p * f - 1.0
+        theta[:, 3] *= f
+        return theta
 
     def _shape_prior(self, theta: FloatArray, hess: FloatArray, rhs: FloatArray) -> None:
         """Add the Gauss-Newton terms of ``(s - 1) / sigma_scale`` and ``angle / sigma_rotation``
@@ -658,11 +674,10 @@ class WSLTracker:
         self._last_good[idx] = ctr[idx]
 
     def _degenerate(self, theta: FloatArray) -> BoolArray:
+        """(K,) bool: warp not finite or its centre beyond a patch radius off the frame."""
         h, w = self._image_shape
-        s = np.hypot(1.0 + theta[:, 2], theta[:, 3])
         r = self.config.patch_radius_px
         bad: BoolArray = (~np.all(np.isfinite(theta), axis=1)
-                          | (np.abs(s - 1.0) > self.config.max_scale_change)
                           | (theta[:, 0] < -r) | (theta[:, 1] < -r) | (theta[:, 0] > w - 1 + r)
                           | (theta[:, 1] > h - 1 + r))
         return bad
