@@ -59,14 +59,16 @@ def test_bag_through_masking_and_club_nodes(bag: Path, tmp_path: Path) -> None:
     assert m["mask_iou_median"] >= 0.88, m
     assert m["club_coverage"] >= 0.95, m
     assert m["club_angle_err_deg_median"] <= 3.0, m
-    assert m["hands_err_px_median"] <= 6.0, m  # 4.2 measured (8.6 before the second session)
-    # The tracker loses the shaft behind the head at the top of this 320x240 face-on swing (frames
-    # 34-51, hands 50-97 px off); top and impact come from that stretch (6 / 6 frames measured).
+    assert m["hands_err_px_median"] <= 4.5, m  # 3.3 measured (4.2 before the crown; 8.6 before 2026-12-13)
+    # At the top of this 320x240 face-on swing LSD finds no shaft behind the head (frames 27-50); the
+    # hands go to the silhouette's crown there, and the long bridge no longer jumps onto a limb edge
+    # at the waist (it did at frames 34-51, hands 50-97 px off, top and impact 6 / 6 frames off).
+    # Measured 0 / 2 / 2 / 1.
     for ph in contract.PHASES:
         err = m[f"phase_err_frames_{ph}"]
-        assert not math.isnan(err) and err <= 6, (ph, m)
-    # mu_init against the true normalised time: 0.049 median, 0.22 max measured (the top and impact
-    # found 6 frames early shift the spline there)
+        assert not math.isnan(err) and err <= 3, (ph, m)
+    # mu_init against the true normalised time: 0.041 median, 0.30 max measured (0.049 / 0.22 before
+    # the 2026-12-22 club changes)
     assert m["mu_init_err_median"] <= 0.08 and m["mu_init_err_max"] <= 0.35, m
 
 

@@ -14,6 +14,7 @@ from golf_tracking.core.club import (
     Candidates,
     ClubConfig,
     ClubTracker,
+    _Frame,
     body_distance,
     detect_shaft_candidates,
     follow_shaft,
@@ -21,6 +22,7 @@ from golf_tracking.core.club import (
     track_frames,
 )
 from golf_tracking.core.foreground import ForegroundModel
+from golf_tracking.core.phases import PhaseDetector
 from golf_tracking.core.synth import SynthConfig, Synthesizer
 
 MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
@@ -186,10 +188,10 @@ def test_follow_shaft_recovers_the_whole_bar_from_a_piece() -> None:
 
 
 # Two views, two seeds (neither the most favourable render): the 640x480 swing of 64_08 through the
-# tracker. Hands bounds are what the tracker achieves (6.5 / 4.2 px measured; see docs/BENCHMARKS.md);
+# tracker. Hands bounds are what the tracker achieves (3.2 / 4.1 px measured; see docs/BENCHMARKS.md);
 # before the re-acquisition, foreground and along-shaft fit of the hands (2026-12-13, second session)
-# it gave 9.8 / 8.8 px and fails them.
-CASES = {"face-on-seed0": ("face-on", 0, 7.5), "down-the-line-seed7": ("down-the-line", 7, 5.5)}
+# it gave 9.8 / 8.8 px, and 6.5 / 4.2 before the hands on the silhouette's crown (2026-12-22).
+CASES = {"face-on-seed0": ("face-on", 0, 4.5), "down-the-line-seed7": ("down-the-line", 7, 5.5)}
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))
@@ -220,3 +222,48 @@ def test_rendered_swing_meets_targets(rendered_track: tuple[list, list[np.ndarra
     assert np.median(hands) <= bound
     conf = np.array([e.confidence for e in est])
     assert np.all((conf >= 0) & (conf <= 1))
+
+
+def test_face_on_top_of_the_backswing() -> None:
+    """64_05 face-on, 30 fps, seed 0 (640x480): at the top the shaft behind the head gives LSD only
+    short pieces. The track used to be lost from the top to impact (hands 79 px off over the top's
+    +-5 frames, 37 px over the swing; top 29 and impact 22 frames off); the hands placed from a
+    prediction that overshoots past the head now stop on the silhouette's edge, and hands near the
+    top of the silhouette go to its crown (measured 0.7 px over the top, 7.1 px over
+    the swing, top 1 and impact 0 frames off)."""
+    mocap = MOCAP.parent / "variant_rig/64_05.bvh"
+    syn = Synthesizer(mocap, SynthConfig(view="face-on", width=640, height=480, fps=30, seed=0))
+    frames, truth = [], []
+    for fr in syn.frames():
+        frames.append(fr.image)
+        truth.append(fr.club_px[0])
+    fg = ForegroundModel(background=syn.background)
+    est = track_frames(frames, [fg.apply(f) for f in frames], background=syn.background)
+    err = np.array([np.linalg.norm(e.hands - g) for e, g in zip(est, truth, strict=True)])
+    top = syn.phase_frames["top"]
+    assert np.median(err[top - 5 : top + 6]) <= 2.0 and np.max(err[top - 5 : top + 6]) <= 8.0
+    assert np.median(err) <= 8.5
+    det = PhaseDetector(30.0, 480)
+    events = []
+    for e in est:
+        events += det.update(e.index, e.stamp_ns, e.hands, e.angle)
+    events += det.finish_stream()
+    got = {ev.phase: ev.index for ev in events}
+    for ph in ("top", "impact"):
+        assert abs(got[ph] - syn.phase_frames[ph]) <= 1, (ph, got, syn.phase_frames)
+
+
+def test_crown_moves_only_hands_high_in_the_silhouette() -> None:
+    """A blob whose highest point is the fists: hands near them go 4 px below its crown; hands lower in
+    the silhouette, or with the crown off, stay."""
+    mask = np.zeros((480, 640), np.uint8)
+    cv2.rectangle(mask, (250, 200), (350, 460), 255, -1)  # body
+    cv2.circle(mask, (300, 190), 14, 255, -1)  # fists on top
+    tr = ClubTracker()
+    fr = _Frame(0, 0, Candidates.empty(), mask, body_distance(mask))
+    got = tr._crown(fr, np.array([305.0, 200.0]))
+    assert abs(got[1] - (176.0 + 4.0)) <= 1.5 and abs(got[0] - 300.0) <= 2.0
+    low = np.array([300.0, 320.0])
+    assert np.array_equal(tr._crown(fr, low), low)
+    off = ClubTracker(ClubConfig(crown_fraction=0.0))
+    assert np.array_equal(off._crown(fr, np.array([305.0, 200.0])), np.array([305.0, 200.0]))

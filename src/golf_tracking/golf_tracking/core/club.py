@@ -32,6 +32,11 @@ Two stages, as in the paper:
    by a RANSAC quadratic in time; a frame that is an outlier of it (the hands slipped along the shaft
    onto the trail hand, a limb or a break in the edges) has its hands moved along its own shaft line
    to the fit. Inside the look-ahead: no extra latency.
+5. **The top of the backswing** (face-on the shaft is behind and above the head, foreshortened, and
+   LSD finds short pieces of it or none): hands placed from a prediction that overshoots off the body
+   stop on the silhouette's edge on the hypothesis' line (high in the silhouette only), and output
+   hands near the top of the silhouette go to its crown there (:meth:`ClubTracker._crown`): the fists
+   are the highest part of the golfer at the top.
 
 Conventions: pixels ``(u, v)``, u right, v down; the shaft *direction angle* is
 ``atan2(v_head - v_hands, u_head - u_hands)`` in radians, unwrapped over time (so a full swing spans
@@ -95,6 +100,10 @@ class ClubConfig:
     fresh_gate_px: float = 60.0  # hands gate of that step
     free_weight: float = 0.0  # DP cost of a hypothesis whose head end does not stick out of the body
     end_weight: float = 1.0  # DP weight of "the hands end is the one touching the body"
+    silhouette_top: float = 0.15  # hands on the silhouette's edge only this high in it (_transition); 0 = off
+    crown_fraction: float = 0.10  # output hands this high in the silhouette go to its crown; 0 = off
+    crown_radius_px: float = 25.0  # ... the highest body point within this of the estimated hands
+    crown_drop_px: float = 4.0  # ... this far below it (the grip is inside the fists, below their top)
     end_margin_px: float = 15.0  # body-distance difference that decides which end is the hands
     attach_px: float = 24.0  # the hands point lies within this of the body (not a line elsewhere)
     body_open_px: float = 9.0  # opening that removes the shaft (not the arms) from the mask
@@ -147,6 +156,10 @@ class ClubConfig:
                      "extend_angle_deg", "extend_min_contrast", "extend_colour_tol", "ridge_half_px"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"ClubConfig.{name} must be >= 0, got {getattr(self, name)}")
+        if not (0.0 <= self.silhouette_top <= 1.0 and 0.0 <= self.crown_fraction <= 1.0):
+            raise ValueError("silhouette_top and crown_fraction must be in [0, 1]")
+        if self.crown_radius_px <= 0 or self.crown_drop_px < 0:
+            raise ValueError("crown_radius_px > 0 and crown_drop_px >= 0 are required")
         if self.smooth_past < 0 or self.smooth_tol_px <= 0 or self.smooth_min_inliers < 3:
             raise ValueError("smooth_past >= 0, smooth_tol_px > 0 and smooth_min_inliers >= 3 are required")
         if self.max_candidates < 1 or self.lookahead < 0 or self.max_gap < 1:
@@ -585,6 +598,17 @@ class _Frame:
     mask: NDArray[np.uint8] | None = None
     body_dist: NDArray[np.float32] | None = None  # distance to the body, px (see body_distance)
     image: NDArray[np.uint8] | None = None  # kept for the final hands refinement (follow_shaft)
+    rows: tuple[int, int] | None = None  # first and last foreground row of ``mask`` (lazy)
+
+    def in_upper_body(self, pt: FloatArray, fraction: float) -> bool:
+        """Whether ``pt`` lies in the top ``fraction`` of the foreground's vertical extent."""
+        if self.mask is None:
+            return False
+        if self.rows is None:
+            r = np.flatnonzero(self.mask.any(axis=1))
+            self.rows = (int(r[0]), int(r[-1])) if len(r) else (0, -1)
+        top, bottom = self.rows
+        return bool(pt[1] <= top + fraction * (bottom - top))
 
 
 @dataclass
@@ -742,7 +766,7 @@ class ClubTracker:
         # the refined hands go to the output only: the motion model keeps following the hypotheses'
         # own ends, which are consistent from frame to frame
         hands = self._refined_at(frame, det.cand, det.hands, det.head, det.measured)
-        hands = self._smooth_hands(frame.index, hands, det.head, ahead)
+        hands = self._crown(frame, self._smooth_hands(frame.index, hands, det.head, ahead))
         return ClubEstimate(
             frame.index,
             frame.stamp_ns,
@@ -831,8 +855,35 @@ class ClubTracker:
             conf = max(0.1, 0.45 - 0.05 * dt)
         head = hands + length * np.array([math.cos(ang), math.sin(ang)])
         return ClubEstimate(
-            frame.index, frame.stamp_ns, self._hands_point(hands, head), head, float(ang), conf, False
+            frame.index, frame.stamp_ns, self._crown(frame, self._hands_point(hands, head)), head, float(ang),
+            conf, False,
         )
+
+    def _crown(self, frame: _Frame, hands: FloatArray) -> FloatArray:
+        """Output hands near the top of the silhouette moved to its crown there: at the top of the
+        backswing the fists are the highest part of the golfer (above the head), while the shaft behind
+        and above the head gives few, short edges and the estimate follows a limb edge or drifts. The
+        highest point of the body (the shaft opened away, :func:`body_distance`) within
+        ``crown_radius_px`` of the estimate, ``crown_drop_px`` below it; unchanged when the estimate is
+        lower than ``crown_fraction`` of the silhouette's height from its top, or no body is near."""
+        cfg = self.config
+        if cfg.crown_fraction <= 0 or frame.body_dist is None or not np.all(np.isfinite(hands)):
+            return hands
+        if not frame.in_upper_body(hands, cfg.crown_fraction):
+            return hands
+        h, w = frame.body_dist.shape
+        r = cfg.crown_radius_px * self._scale
+        x0, x1 = max(int(hands[0] - r), 0), min(int(hands[0] + r) + 1, w)
+        y0, y1 = max(int(hands[1] - r), 0), min(int(hands[1] + r) + 1, h)
+        if x1 <= x0 or y1 <= y0:
+            return hands
+        ys, xs = np.nonzero(frame.body_dist[y0:y1, x0:x1] == 0)
+        near = np.hypot(xs + x0 - hands[0], ys + y0 - hands[1]) <= r
+        if not near.any():
+            return hands
+        ys, xs = ys[near], xs[near]
+        top = int(ys.min())
+        return np.array([float(xs[ys == top].mean()) + x0, top + y0 + cfg.crown_drop_px * self._scale])
 
     def _measure(self, frame: _Frame, node: _DPNode) -> _Det:
         assert node.head is not None
@@ -992,7 +1043,9 @@ class ClubTracker:
             gate_a, sig_ang = max(gate_a, wide), max(sig_ang, 0.25 * wide)
         pred_h = p.hands + p.hands_vel * dt
         step_h = float(np.hypot(*(p.hands_vel * dt)))
-        gate_p = cfg.position_gate_px * s * (1 + 0.25 * p.gap) + step_h
+        # the hands gate stops widening after 4 misses: over a long bridge (the shaft behind the head
+        # at the top, face-on) it would otherwise reach a limb edge at the waist
+        gate_p = cfg.position_gate_px * s * (1 + 0.25 * min(p.gap, 4)) + step_h
         sig_p = cfg.position_sigma_px * s + 0.5 * step_h
         if p.fresh:
             gate_p, sig_p = max(gate_p, cfg.fresh_gate_px * s), max(sig_p, 0.25 * cfg.fresh_gate_px * s)
@@ -1016,6 +1069,23 @@ class ClubTracker:
             if perp > gate_p:
                 continue
             hands, head, length, measured = _hands_head(near, far, u, pred_h, p.length, fr.mask)
+            if (
+                not measured
+                and p.gap > 0
+                and cfg.silhouette_top > 0
+                and fr.body_dist is not None
+                and _sample(fr.body_dist, hands) > cfg.attach_px * s
+            ):
+                # after misses, hands placed from the prediction off the body (the attach test below
+                # would drop the hypothesis): the club ends in the hands, which are inside the
+                # silhouette; face-on at the top the shaft is foreshortened, its pieces behind the
+                # head short, and a prediction from the address length overshoots past the head into
+                # the background. Only high in the silhouette: lower down (the downswing, down the
+                # line) the edge of the body on a limb's line would keep a lost track alive.
+                edge = _last_on_mask(fr.mask, near, hands)
+                if edge is None or not fr.in_upper_body(edge, cfg.silhouette_top):
+                    continue
+                hands, head = edge, edge + u * length
             dh = float(np.hypot(*(hands - pred_h)))
             if dh > gate_p:
                 continue
@@ -1138,6 +1208,24 @@ def _hands_head(
             return hands, hands + u * length, length, True
     hands = near - u * (-along)
     return hands, hands + u * length, length, False
+
+
+def _last_on_mask(mask: NDArray[np.uint8] | None, start: FloatArray, end: FloatArray) -> FloatArray | None:
+    """(2,) px: the last foreground pixel of ``mask`` on the segment ``start -> end`` walking from
+    ``start``, which must be on the foreground; None otherwise (or without a mask)."""
+    if mask is None:
+        return None
+    h, w = mask.shape
+    d = end - start
+    ks = np.arange(0.0, float(np.hypot(*d)) + 1.0)
+    u = d / max(float(ks[-1]), 1e-9)
+    pts = np.rint(start[None, :] + ks[:, None] * u[None, :]).astype(np.int64)
+    ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
+    fg = np.zeros(len(ks), dtype=bool)
+    fg[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+    if not fg[0]:
+        return None
+    return np.asarray(start + float(ks[int(np.flatnonzero(fg)[-1])]) * u, dtype=np.float64)
 
 
 def _onto_foreground(
