@@ -17,18 +17,12 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from bench_club import SWINGS  # the same four swings (this directory is on sys.path when run)
 from numpy.typing import NDArray
 
 from golf_tracking.core.phases import PHASES, PhaseDetector
 from golf_tracking.core.synth import SynthConfig, Synthesizer
 
-DATA = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data/cmu_golf"
-SWINGS = {
-    "64_08": DATA / "64_08.bvh",
-    "64_04": DATA / "variant_rig/64_04.bvh",
-    "64_05": DATA / "variant_rig/64_05.bvh",
-    "64_07": DATA / "variant_rig/64_07.bvh",
-}
 VIEWS = ("face-on", "down-the-line")
 
 
