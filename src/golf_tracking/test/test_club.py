@@ -195,7 +195,7 @@ CASES = {"face-on-seed0": ("face-on", 0, 4.5), "down-the-line-seed7": ("down-the
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))
-def rendered_track(request: pytest.FixtureRequest) -> tuple[list, list[np.ndarray], float]:
+def rendered_track(request: pytest.FixtureRequest) -> tuple[list, list[np.ndarray], float, dict[str, int]]:
     view, seed, bound = CASES[request.param]
     syn = Synthesizer(MOCAP, SynthConfig(view=view, width=640, height=480, fps=30, seed=seed))
     frames, truth = [], []
@@ -204,11 +204,13 @@ def rendered_track(request: pytest.FixtureRequest) -> tuple[list, list[np.ndarra
         truth.append(fr.club_px)
     fg = ForegroundModel(background=syn.background)
     masks = [fg.apply(f) for f in frames]
-    return track_frames(frames, masks, background=syn.background), truth, bound
+    return track_frames(frames, masks, background=syn.background), truth, bound, dict(syn.phase_frames)
 
 
-def test_rendered_swing_meets_targets(rendered_track: tuple[list, list[np.ndarray], float]) -> None:
-    est, truth, bound = rendered_track
+def test_rendered_swing_meets_targets(
+    rendered_track: tuple[list, list[np.ndarray], float, dict[str, int]],
+) -> None:
+    est, truth, bound, _ = rendered_track
     assert [e.index for e in est] == list(range(len(truth)))
     ang, hands = [], []
     for e, g in zip(est, truth, strict=True):
@@ -222,6 +224,28 @@ def test_rendered_swing_meets_targets(rendered_track: tuple[list, list[np.ndarra
     assert np.median(hands) <= bound
     conf = np.array([e.confidence for e in est])
     assert np.all((conf >= 0) & (conf <= 1))
+
+
+def test_bridge_without_a_detection_ahead_follows_the_output_hands(
+    rendered_track: tuple[list, list[np.ndarray], float, dict[str, int]],
+) -> None:
+    """Frames bridged with no detection in the look-ahead (64_08 face-on seed 0: 42-48, the shaft
+    behind the head into the downswing) extrapolate the emitted hands, not the DP's own hands, which
+    drifted 30-90 px above the fists (median 49 px there) and made that stretch the top (9 frames
+    off). Measured: median 15 px over those frames face-on (1 px, one frame, down the line seed 7), top
+    0 frames off in both renders."""
+    est, truth, _, phases = rendered_track
+    gap = [e for e in est if not e.detected and e.confidence < 0.5 and e.valid]
+    if gap:
+        err = [float(np.linalg.norm(e.hands - truth[e.index][0])) for e in gap]
+        assert np.median(err) <= 20.0, err
+    det = PhaseDetector(30.0, 480)
+    events = []
+    for e in est:
+        events += det.update(e.index, e.stamp_ns, e.hands, e.angle)
+    events += det.finish_stream()
+    got = {ev.phase: ev.index for ev in events}
+    assert abs(got["top"] - phases["top"]) <= 1, (got, phases)
 
 
 def test_face_on_top_of_the_backswing() -> None:

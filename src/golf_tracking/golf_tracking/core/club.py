@@ -36,7 +36,9 @@ Two stages, as in the paper:
    LSD finds short pieces of it or none): hands placed from a prediction that overshoots off the body
    stop on the silhouette's edge on the hypothesis' line (high in the silhouette only), and output
    hands near the top of the silhouette go to its crown there (:meth:`ClubTracker._crown`): the fists
-   are the highest part of the golfer at the top.
+   are the highest part of the golfer at the top. Where no detection follows in the look-ahead, the
+   bridge extrapolates the emitted hands (a quadratic over the last frames, while it stays on the
+   silhouette), not the DP's own hands, which there are a shaft piece's end above the head.
 
 Conventions: pixels ``(u, v)``, u right, v down; the shaft *direction angle* is
 ``atan2(v_head - v_hands, u_head - u_hands)`` in radians, unwrapped over time (so a full swing spans
@@ -670,6 +672,8 @@ class ClubTracker:
         self._hands_hist: deque[tuple[int, FloatArray]] = deque(maxlen=max(self.config.smooth_past, 1))
         # (frame index, hypothesis) -> [DP hands (2), refined hands (2)] px, reused across look-aheads
         self._refined: dict[tuple[int, int], FloatArray] = {}
+        # the last emitted hands (detected or bridged), for a bridge with no detection ahead
+        self._out_hist: deque[tuple[int, FloatArray]] = deque(maxlen=5)
 
     # ---- public API ---------------------------------------------------------------------------
     def push(
@@ -742,14 +746,20 @@ class ClubTracker:
         if path and path[0].cand >= 0:
             det = self._measure(frame, path[0])
             self._update_state(det)
-            return self._emit_det(frame, det, path[1:])
+            return self._emitted(self._emit_det(frame, det, path[1:]))
         self._gap += 1
         if self._gap > self.config.max_gap:
             self._state = None
             self._last_det = None
             self._gap = 0
+            self._out_hist.clear()
             return self._lost(frame)
-        return self._bridge(frame, path)
+        return self._emitted(self._bridge(frame, path))
+
+    def _emitted(self, est: ClubEstimate) -> ClubEstimate:
+        if np.all(np.isfinite(est.hands)):
+            self._out_hist.append((est.index, est.hands.copy()))
+        return est
 
     def _lost(self, frame: _Frame) -> ClubEstimate:
         nan2 = np.full(2, np.nan)
@@ -853,11 +863,35 @@ class ClubTracker:
             ang = last.angle + st.omega * dt_eff
             hands = last.hands + st.hands_vel * dt_eff
             conf = max(0.1, 0.45 - 0.05 * dt)
+            out = self._extrapolate_output(frame)
+            if out is not None:
+                head = out + length * np.array([math.cos(ang), math.sin(ang)])
+                return ClubEstimate(frame.index, frame.stamp_ns, out, head, float(ang), conf, False)
         head = hands + length * np.array([math.cos(ang), math.sin(ang)])
         return ClubEstimate(
             frame.index, frame.stamp_ns, self._crown(frame, self._hands_point(hands, head)), head, float(ang),
             conf, False,
         )
+
+    def _extrapolate_output(self, frame: _Frame) -> FloatArray | None:
+        """(2,) px: the emitted hands of the last frames extrapolated to ``frame`` by a least-squares
+        quadratic in time; None without 4 of them in the last 5 frames or when the fit runs off the
+        silhouette (the DP's extrapolation then stays; moving the fit onto the nearest body pixel
+        instead held the hands at the crown on the face_on_driver bag: top 2 -> 5 frames off). A
+        bridge with no detection ahead must not extrapolate the DP's own hands: face-on at the top
+        they are a shaft piece's end above the head (the output has them at the fists,
+        :meth:`_crown`) and drift further off the silhouette, and their velocity there is the piece's
+        jitter, while the hands reverse into the downswing (64_08 face-on: a 6-frame run 30-90 px
+        above the hands was taken as the top)."""
+        index = frame.index
+        obs = [(i, h) for i, h in self._out_hist if index - i <= 5]
+        if len(obs) < 4 or frame.body_dist is None:
+            return None
+        t = np.array([float(i - index) for i, _ in obs])
+        coef = np.polyfit(t, np.array([h for _, h in obs]), 2)  # (3, 2), highest power first
+        out = np.asarray(coef[-1], dtype=np.float64)  # the fit at t = 0
+        # the hands are on the silhouette: a fit that runs off it (the fast downswing) is not used
+        return out if _sample(frame.body_dist, out) <= self.config.attach_px * self._scale else None
 
     def _crown(self, frame: _Frame, hands: FloatArray) -> FloatArray:
         """Output hands near the top of the silhouette moved to its crown there: at the top of the
