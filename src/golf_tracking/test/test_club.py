@@ -226,6 +226,16 @@ def test_rendered_swing_meets_targets(
     assert np.all((conf >= 0) & (conf <= 1))
 
 
+def _phases(est: list) -> dict[str, int]:
+    """{phase: frame index} of a 30 fps, 480-line track's estimates through the streaming detector."""
+    det = PhaseDetector(30.0, 480)
+    events = []
+    for e in est:
+        events += det.update(e.index, e.stamp_ns, e.hands, e.angle)
+    events += det.finish_stream()
+    return {ev.phase: ev.index for ev in events}
+
+
 def test_bridge_without_a_detection_ahead_follows_the_output_hands(
     rendered_track: tuple[list, list[np.ndarray], float, dict[str, int]],
 ) -> None:
@@ -239,12 +249,7 @@ def test_bridge_without_a_detection_ahead_follows_the_output_hands(
     if gap:
         err = [float(np.linalg.norm(e.hands - truth[e.index][0])) for e in gap]
         assert np.median(err) <= 20.0, err
-    det = PhaseDetector(30.0, 480)
-    events = []
-    for e in est:
-        events += det.update(e.index, e.stamp_ns, e.hands, e.angle)
-    events += det.finish_stream()
-    got = {ev.phase: ev.index for ev in events}
+    got = _phases(est)
     assert abs(got["top"] - phases["top"]) <= 1, (got, phases)
 
 
@@ -267,12 +272,7 @@ def test_face_on_top_of_the_backswing() -> None:
     top = syn.phase_frames["top"]
     assert np.median(err[top - 5 : top + 6]) <= 2.0 and np.max(err[top - 5 : top + 6]) <= 8.0
     assert np.median(err) <= 8.5
-    det = PhaseDetector(30.0, 480)
-    events = []
-    for e in est:
-        events += det.update(e.index, e.stamp_ns, e.hands, e.angle)
-    events += det.finish_stream()
-    got = {ev.phase: ev.index for ev in events}
+    got = _phases(est)
     for ph in ("top", "impact"):
         assert abs(got[ph] - syn.phase_frames[ph]) <= 1, (ph, got, syn.phase_frames)
 
