@@ -14,9 +14,10 @@ reconstruction of the swing posed on the model's skeleton, at the true normalise
 Printed per configuration (mean over swings and views): MPJPE after root alignment, PA-MPJPE (Procrustes),
 median 2-D reprojection error of all joints, the wrists' root-relative depth error at the top of the
 backswing, the median (and largest) |fitted mu - true mu| -- a fit that stalls or runs ahead shows here
---, the peak speed of the hands' midpoint of the fit and of the truth (swing_metrics' grip speed; a
-stall that snaps back shows as a spike), CPU ms and residual evaluations per frame (fit only).
-``--verbose`` prints per frame: MPJPE, fitted mu, true mu, mu_init. Ablation (the paper's Fig. 6):
+--, the peak raw speed of the hands' midpoint of the fit and of the truth (swing_metrics' grip speed
+before its running median; a stall that snaps back shows as a spike), CPU ms and residual
+evaluations per frame (fit only). ``--verbose`` prints per frame: MPJPE, fitted mu, true mu, mu_init.
+Ablation (the paper's Fig. 6):
 joints only / + correspondences / + silhouette (= the default, all terms).
 
 With ``--replay RUN_DIR TRUTH_BAG`` (repeatable) the fit runs instead on what a ``golf-swing track`` run
@@ -218,7 +219,8 @@ def run_case(case: Case, config: FitConfig) -> dict[str, float]:
         ),
         "mu_err_median": float(np.nanmedian(mu_err)) if np.isfinite(mu_err).any() else float("nan"),
         "mu_err_max": _peak(mu_err),
-        # peak speed of the hands' midpoint (what swing_metrics reports), fit vs truth
+        # peak raw speed of the hands' midpoint (swing_metrics' grip_speeds before its running median,
+        # so that a fit that stalls and snaps back shows as a spike), fit vs truth
         "grip_peak_fit": _peak(grip_speeds(stamps, p)),
         "grip_peak_true": _peak(grip_speeds(stamps, case.truth)),
         "per_frame_mu": np.round(mu, 3).tolist(),
@@ -258,7 +260,7 @@ def replay_case(run_dir: str, truth_bag: str) -> Case:
     mu = run.topic(contract.MU_INIT.name)
     gt = truth.topic(contract.GT_JOINTS_3D.name)
     gt2 = truth.topic(contract.GT_JOINTS_2D.name)
-    gt_mu = truth.topic("/ground_truth/model_state") if truth.has("/ground_truth/model_state") else {}
+    gt_mu = truth.topic(contract.GT_MODEL_STATE.name) if truth.has(contract.GT_MODEL_STATE.name) else {}
     inputs, true3, true2, true_mu = [], [], [], []
     for s in sorted(images):
         uv = np.full((len(table.names), 2), np.nan)
