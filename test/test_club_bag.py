@@ -59,14 +59,15 @@ def test_bag_through_masking_and_club_nodes(bag: Path, tmp_path: Path) -> None:
     assert m["mask_iou_median"] >= 0.88, m
     assert m["club_coverage"] >= 0.95, m
     assert m["club_angle_err_deg_median"] <= 3.0, m
-    assert m["hands_err_px_median"] <= 4.5, m  # 3.3 measured (4.2 before the crown; 8.6 before 2026-12-13)
+    assert m["hands_err_px_median"] <= 4.0, m  # 2.75 measured (2.85 before the finish rule)
     # At the top of this 320x240 face-on swing LSD finds no shaft behind the head (frames 27-50); the
     # hands go to the silhouette's crown there, and the long bridge no longer jumps onto a limb edge
     # at the waist (it did at frames 34-51, hands 50-97 px off, top and impact 6 / 6 frames off).
-    # Measured 0 / 2 / 2 / 1.
-    for ph in contract.PHASES:
-        err = m[f"phase_err_frames_{ph}"]
-        assert not math.isnan(err) and err <= 3, (ph, m)
+    # Measured 0 / 4 / 2 / 1 (0 / 2 / 2 / 1 before the robust quadratic at the top, which gains 6 of
+    # 32 cases on the 640x480 benchmark; here the hands are bridged through frames 27-41 and sit 4-7
+    # px low over 34-41, which pulls the fitted vertex early).
+    errs = [m[f"phase_err_frames_{ph}"] for ph in contract.PHASES]
+    assert not any(math.isnan(e) for e in errs) and max(errs) <= 4 and sum(errs) <= 8, m
     # mu_init against the true normalised time: 0.041 median, 0.30 max measured (0.049 / 0.22 before
     # the 2026-12-22 club changes)
     assert m["mu_init_err_median"] <= 0.08 and m["mu_init_err_max"] <= 0.35, m

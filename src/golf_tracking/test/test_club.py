@@ -108,6 +108,10 @@ def test_config_and_input_validation() -> None:
         ClubConfig(extend_jump_px=-1.0)
     with pytest.raises(ValueError, match="max_pair_width_px"):
         ClubConfig(max_pair_width_px=0.0)
+    with pytest.raises(ValueError, match="hang_min_deg"):
+        ClubConfig(hang_min_deg=0.0)
+    with pytest.raises(ValueError, match="hang_gap_px"):
+        ClubConfig(hang_gap_px=-1.0)
     with pytest.raises(ValueError, match="uint8"):
         shaft_evidence(np.zeros((10, 10), np.float32), None)
     with pytest.raises(ValueError, match="does not match"):
@@ -187,6 +191,27 @@ def test_follow_shaft_recovers_the_whole_bar_from_a_piece() -> None:
     assert follow_shaft(frame, a, b, ClubConfig(ridge_half_px=8.0, extend_px=0.0)) is None
 
 
+def test_follow_shaft_stops_where_the_bar_changes_colour() -> None:
+    """At the takeaway face-on a finger (a thin skin-coloured bar) continues the shaft's line past the
+    hands: the walk went on along it (7-15 px past the true hands). The hands end now goes back over
+    an off-colour tail to where the shaft's own colour resumes."""
+    frame, _, _, truth = _bar_scene(30.0)
+    cfg = ClubConfig(ridge_half_px=8.0)
+    hands, head = truth
+    u = (head - hands) / np.linalg.norm(head - hands)
+    finger = hands - 4.0 * u  # 8 px at 480 lines (and the 3-px line's round caps)
+    p0, p1 = (tuple(int(round(v)) for v in q) for q in (finger, hands))
+    cv2.line(frame, p0, p1, (120, 155, 210), 3)
+    a, b = hands + 40 * u, hands + 70 * u
+    got = follow_shaft(frame, a, b, cfg, colour_trim=False)
+    assert got is not None and float((hands - got[0]) @ u) > 3.0  # ran on along the finger
+    got = follow_shaft(frame, a, b, cfg)
+    assert got is not None and np.linalg.norm(got[0] - hands) < 3.0
+    # a tail longer than extend_colour_trim_px is left alone (a shaft of two colours, not a finger)
+    got = follow_shaft(frame, a, b, ClubConfig(ridge_half_px=8.0, extend_colour_trim_px=4.0))
+    assert got is not None and float((hands - got[0]) @ u) > 3.0
+
+
 # Two views, two seeds (neither the most favourable render): the 640x480 swing of 64_08 through the
 # tracker. Hands bounds are what the tracker achieves (3.2 / 4.1 px measured; see docs/BENCHMARKS.md);
 # before the re-acquisition, foreground and along-shaft fit of the hands (2026-12-13, second session)
@@ -258,8 +283,11 @@ def test_face_on_top_of_the_backswing() -> None:
     short pieces. The track used to be lost from the top to impact (hands 79 px off over the top's
     +-5 frames, 37 px over the swing; top 29 and impact 22 frames off); the hands placed from a
     prediction that overshoots past the head now stop on the silhouette's edge, and hands near the
-    top of the silhouette go to its crown (measured 0.7 px over the top, 7.1 px over
-    the swing, top 1 and impact 0 frames off)."""
+    top of the silhouette go to its crown (measured 0.7 px over the top, top 1 and impact 0 frames
+    off). At address the track started on the plate's horizon showing through the shirt (hands 36-51
+    px off in frames 0-8, address 6 frames off); the start now ranks hypotheses by the bar they lie
+    on (measured 1-3 px, median 2), and the takeaway's hands no longer run on along a finger (frames
+    9-20: 5-37 px before, median 1 now; over the swing 7.1 -> 3.1 px; address 1 frame off)."""
     mocap = MOCAP.parent / "variant_rig/64_05.bvh"
     syn = Synthesizer(mocap, SynthConfig(view="face-on", width=640, height=480, fps=30, seed=0))
     frames, truth = [], []
@@ -271,9 +299,10 @@ def test_face_on_top_of_the_backswing() -> None:
     err = np.array([np.linalg.norm(e.hands - g) for e, g in zip(est, truth, strict=True)])
     top = syn.phase_frames["top"]
     assert np.median(err[top - 5 : top + 6]) <= 2.0 and np.max(err[top - 5 : top + 6]) <= 8.0
-    assert np.median(err) <= 8.5
+    assert np.max(err[:9]) <= 6.0 and np.median(err[9:21]) <= 4.0
+    assert np.median(err) <= 4.5
     got = _phases(est)
-    for ph in ("top", "impact"):
+    for ph in ("address", "top", "impact"):
         assert abs(got[ph] - syn.phase_frames[ph]) <= 1, (ph, got, syn.phase_frames)
 
 
@@ -291,3 +320,108 @@ def test_crown_moves_only_hands_high_in_the_silhouette() -> None:
     assert np.array_equal(tr._crown(fr, low), low)
     off = ClubTracker(ClubConfig(crown_fraction=0.0))
     assert np.array_equal(off._crown(fr, np.array([305.0, 200.0])), np.array([305.0, 200.0]))
+
+
+def test_static_piece_inside_the_body_does_not_hold_the_downswing() -> None:
+    """The top: a well-seen shaft whose hands are still. Then the downswing blur: no shaft, only a
+    20-px edge inside the body on the top's shaft line, 100 px below the hands, in every frame. The
+    DP places the hands from its (still) prediction on that edge's line, which costs less than a
+    miss, so the track stands still. When the shaft reappears, fast and sticking out of the body, a
+    re-acquisition has to beat that cheap path: without ``inside_placed_cost`` it never does (hands
+    144-192 px off to the end), with it the shaft is taken within a frame (measured 48 px on the
+    first frame, 4 px, i.e. the grip extension, after)."""
+    mask = np.zeros((480, 640), np.uint8)
+    cv2.ellipse(mask, (320, 300), (60, 150), 0, 0, 360, 255, -1)
+    dist = body_distance(mask)
+    top = np.array([300.0, 180.0])
+
+    def seg(h: np.ndarray, deg: float, length: float) -> np.ndarray:
+        a = math.radians(deg)
+        return np.concatenate([h, h + length * np.array([math.cos(a), math.sin(a)])])
+
+    u = np.array([math.cos(math.radians(80.0)), math.sin(math.radians(80.0))])
+    piece = np.concatenate([top + 100.0 * u, top + 120.0 * u])
+    truth: list[np.ndarray | None] = []
+    frames = []
+    for i in range(30):
+        if i < 10:
+            truth.append(top)
+            frames.append(Candidates(seg(top, 80.0, 150.0)[None], np.array([250.0])))
+        elif i < 16:
+            truth.append(None)
+            frames.append(Candidates(piece[None], np.array([20.0])))
+        else:  # 25 px and -30 deg per frame
+            k = i - 16
+            h = np.array([262.0 + 25.0 * k, 300.0])
+            truth.append(h)
+            shaft = seg(h, 175.0 - 30.0 * k, 100.0)
+            frames.append(Candidates(np.stack([shaft, piece]), np.array([240.0, 20.0])))
+    for cost, expect in ((ClubConfig().inside_placed_cost, True), (0.0, False)):
+        tracker = ClubTracker(ClubConfig(inside_placed_cost=cost))
+        est = []
+        for i, c in enumerate(frames):
+            est += tracker.push_candidates(i, i, c, mask, dist)
+        est += tracker.flush()
+        err = [float(np.linalg.norm(e.hands - truth[e.index])) for e in est[17:23]]
+        assert (max(err) <= 6.0) == expect, (cost, err)
+        assert (min(err) > 100.0) == (not expect), (cost, err)
+
+
+def test_face_on_downswing_is_not_held_by_a_collar_edge() -> None:
+    """64_04 face-on, 30 fps, seed 3 (640x480): from the top the track placed the hands on short
+    edges inside the body (the collar, the chest; hands 77-130 px up their lines) and held them at
+    the collar through the downswing (frames 40-52 median 77 px, max 96 px off; the hands' low point
+    at 53 against the true impact 48; no phase found). Measured now: 19 px median there, low point
+    at 48, 3.4 px median over the swing."""
+    mocap = MOCAP.parent / "variant_rig/64_04.bvh"
+    syn = Synthesizer(mocap, SynthConfig(view="face-on", width=640, height=480, fps=30, seed=3))
+    frames, truth = [], []
+    for fr in syn.frames():
+        frames.append(fr.image)
+        truth.append(fr.club_px[0])
+    fg = ForegroundModel(background=syn.background)
+    est = track_frames(frames, [fg.apply(f) for f in frames], background=syn.background)
+    err = np.array([np.linalg.norm(e.hands - g) for e, g in zip(est, truth, strict=True)])
+    assert np.median(err[40:53]) <= 30.0, err[40:53]
+    top, impact = syn.phase_frames["top"], syn.phase_frames["impact"]
+    low = top + int(np.argmax([e.hands[1] for e in est[top : impact + 8]]))
+    assert abs(low - impact) <= 1, (low, impact)
+    assert np.median(err) <= 4.5
+
+
+@pytest.mark.parametrize(
+    ("swing", "seed", "frames", "off"),
+    [
+        # the DP's hands slide down the hanging shaft and its head past the club's: the bar is found
+        # from the hypothesis' own end (hands 55-80 px down the shaft over 69-77 without it)
+        ("64_05", 0, (69, 78), ClubConfig(hang_top_px=0.0)),
+        # the shaft against the head and a pale sky is a faint bar: the hands go up the line to the
+        # silhouette's top (without it, and the first rule on, 48-50 px down it over 65-69)
+        ("64_07", 7, (65, 70), ClubConfig(hang_walk_px=0.0)),
+    ],
+)
+def test_face_on_finish_hands_stay_at_the_top_of_the_hanging_shaft(
+    swing: str, seed: int, frames: tuple[int, int], off: ClubConfig
+) -> None:
+    """Face-on, 30 fps (640x480): at the finish the hands rest by the head and the shaft hangs down
+    behind the shoulders; the shaft's angle was right but the output hands slid 25-80 px down its line,
+    which moved the finish (64_05 seed 0: 3 frames off; 64_07 seed 7: 8 frames). Measured now: 3-7 px
+    over those frames, the finish 0 frames off in both (3 and 8 with the rule switched off)."""
+    syn = Synthesizer(
+        MOCAP.parent / f"variant_rig/{swing}.bvh",
+        SynthConfig(view="face-on", width=640, height=480, fps=30, seed=seed),
+    )
+    images, truth = [], []
+    for fr in syn.frames():
+        images.append(fr.image)
+        truth.append(fr.club_px[0])
+    fg = ForegroundModel(background=syn.background)
+    masks = [fg.apply(f) for f in images]
+    lo, hi = frames
+    for cfg, ok in ((ClubConfig(), True), (off, False)):
+        est = track_frames(images, masks, cfg, background=syn.background)
+        err = [float(np.linalg.norm(est[i].hands - truth[i])) for i in range(lo, hi)]
+        assert (max(err) <= 10.0) == ok, (ok, np.round(err))
+        assert (float(np.median(err)) >= 25.0) == (not ok), (ok, np.round(err))
+        finish = _phases(est)["finish"]
+        assert (abs(finish - syn.phase_frames["finish"]) <= 1) == ok, (ok, finish, syn.phase_frames)

@@ -112,6 +112,12 @@ def test_bad_configuration() -> None:
         PhaseDetector(30.0, 0)
     with pytest.raises(ValueError, match="top_plateau"):
         PhaseConfig(top_plateau=-0.1)
+    with pytest.raises(ValueError, match="top_fit_s"):
+        PhaseConfig(top_fit_s=-0.1)
+    with pytest.raises(ValueError, match="lateral_ratio"):
+        PhaseConfig(lateral_ratio=(0.5, 0.3))
+    with pytest.raises(ValueError, match="still_fraction"):
+        PhaseConfig(still_fraction_lateral=0.0)
     with pytest.raises(ValueError, match="finish_tolerance"):
         PhaseConfig(finish_tolerance=1.0)
 
@@ -176,3 +182,52 @@ def test_address_ignores_a_start_transient_at_60fps(mocap: str) -> None:
         got[transient] = {ev.phase: ev.index for ev in events + det.finish_stream()}
     assert abs(got[True]["address"] - syn.phase_frames["address"]) <= 2
     assert got[True] == got[False]
+
+
+def test_top_survives_a_run_of_tracking_errors(
+    swing: tuple[np.ndarray, np.ndarray, dict[str, int], int],
+) -> None:
+    """The club tracker's errors at the top come in runs (a shaft piece or an arm edge taken for the
+    shaft for a few frames): 5 frames displaced by 8-24 px, starting 2 frames before to 2 after the
+    true top, 9 runs. The robust quadratic's vertex (top_fit_s) against the plateau's middle alone:
+    measured mean error 3.4 -> 1.7 frames face-on (where the runs fall on the fast rise) and 2.0 -> 0.3
+    down the line, all 9 within 1 frame there."""
+    hands, stamps, truth, height = swing
+    top = truth["top"]
+    errs: dict[float, list[int]] = {0.0: [], 0.35: []}
+    for shift in ([-20.0, 12.0], [15.0, 10.0], [0.0, -8.0]):
+        for start in (-2, 0, 2):
+            run = hands.copy()
+            run[top + start : top + start + 5] += np.array(shift) * height / 240.0
+            for fit, e in errs.items():
+                _, events = _run(run, stamps, height, PhaseConfig(top_fit_s=fit))
+                e.append(abs({ev.phase: ev.index for ev in events}["top"] - top))
+    assert np.mean(errs[0.35]) <= 0.6 * np.mean(errs[0.0]), errs
+    if np.mean(errs[0.0]) < 2.5:  # down the line
+        assert max(errs[0.35]) <= 1, errs
+
+
+def test_address_threshold_follows_the_view(
+    swing: tuple[np.ndarray, np.ndarray, dict[str, int], int],
+) -> None:
+    """The still threshold is a larger fraction of the peak speed face-on, where the image sees the
+    takeaway sideways (the hands' backswing is wide: lateral fraction), than down the line, where
+    the takeaway runs along the line of sight. With 1 px of white noise on the hands (10 seeds) face-on
+    64_08's address is within 1 frame in 10 of 10 runs (measured; 8 of 10 with the down-the-line
+    fraction)."""
+    hands, stamps, truth, height = swing
+    cfg = PhaseConfig()
+    det = PhaseDetector(30.0, height, cfg)
+    backswing = hands[: truth["top"] + 1]  # as the detector sees it: from the rest before address
+    face_on = float(np.ptp(backswing[:, 0]) / np.ptp(backswing[:, 1])) > 0.5
+    assert det._still_fraction(backswing) == (cfg.still_fraction_lateral if face_on else cfg.still_fraction)
+    if not face_on:
+        return
+    hits: dict[float, int] = {}
+    for frac in (cfg.still_fraction_lateral, cfg.still_fraction):
+        hits[frac] = 0
+        for seed in range(10):
+            noisy = hands + np.random.default_rng(seed).normal(0.0, 1.0, hands.shape)
+            _, events = _run(noisy, stamps, height, PhaseConfig(still_fraction_lateral=frac))
+            hits[frac] += abs({ev.phase: ev.index for ev in events}["address"] - truth["address"]) <= 1
+    assert hits[cfg.still_fraction_lateral] == 10 and hits[cfg.still_fraction] <= 9, hits

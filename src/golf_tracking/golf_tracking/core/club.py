@@ -13,11 +13,20 @@ Two stages, as in the paper:
    false alarms. Frames with no hypothesis on the path (the shaft is a motion blur near impact) are
    bridged by cubic Hermite interpolation of the shaft angle and hands point between the
    neighbouring detections. The track starts by itself on the first three frames whose hypotheses
-   form a smooth triple (the static club at address, usually); no manual initialisation. A path may
+   form a smooth triple (the static club at address, usually); no manual initialisation. Triples are
+   ranked by their support plus the length of the thin bar the first hypothesis lies on (followed
+   both ways): at address face-on LSD breaks the shaft into pieces over the legs, and a short strong
+   static line (the plate's horizon through the shirt) would otherwise start the track. A path may
    also re-acquire the club on any hypothesis that leaves the body (fixed cost, no motion estimate);
    its first step after that is gated wide (``fresh_gate_deg``), since at 30 fps the downswing and
    follow-through turn the shaft by tens of degrees per frame, and a re-acquisition that could not
-   follow them would never beat a track that has slipped onto a slow body edge.
+   follow them would never beat a track that has slipped onto a slow body edge. Two things keep such
+   a slow edge from holding the track in the face-on downswing, where the shaft is a blur: hands
+   placed from the prediction far up the line of a short hypothesis that lies wholly inside the body
+   (a collar or chest edge; the hands are then the DP's own, standing guess) cost
+   ``inside_placed_cost``, so the shaft's re-acquisition wins once it reappears; and after two or more
+   misses a hypothesis weaker than ``resume_min_score_px`` cannot resume the track (the wide gates
+   and an angle still spinning with the backswing's velocity otherwise land on a faint edge).
 3. **Hands along the shaft** (:func:`follow_shaft`): the hypotheses' ends are where LSD's edges
    stopped, which is rarely where the shaft enters the hands (over a textured body the edges break
    up; the shaft passes behind a hand, an arm or the head). Each final estimate's line is re-aimed
@@ -26,7 +35,11 @@ Two stages, as in the paper:
    moves the output only: the motion model keeps following the hypotheses' own, frame-to-frame
    consistent ends. Where the shaft crosses a pale sky its image contrast fades; the foreground mask
    still has it as a thin bar, which continues the walk. A hands point off the foreground is past
-   the hands (the club ends in them) and goes back onto their edge.
+   the hands (the club ends in them) and goes back onto their edge. While the club moves slowly and
+   low in the silhouette (the takeaway) the bar's hands end goes back over a short off-colour tail
+   (a finger or the gap between the fists continues the shaft's line past the hands), and a
+   hypothesis' near end that lies beyond a stretch not of the bar's colour (the track started up
+   the lead forearm) is moved in to where the bar ends.
 4. **A robust fit of the hands over time** (:mod:`golf_tracking.core.club_smooth`): the refined hands
    of the last ``smooth_past`` detections, this frame and the look-ahead path's detections are fitted
    by a RANSAC quadratic in time; a frame that is an outlier of it (the hands slipped along the shaft
@@ -39,6 +52,14 @@ Two stages, as in the paper:
    are the highest part of the golfer at the top. Where no detection follows in the look-ahead, the
    bridge extrapolates the emitted hands (a quadratic over the last frames, while it stays on the
    silhouette), not the DP's own hands, which there are a shaft piece's end above the head.
+6. **The finish** (the hands rest by the head, the club hangs from them behind the shoulders; face-on
+   the visible shaft starts well below the hands): the DP's hands slide down the shaft with the
+   hypotheses' near ends and its head, the tracked length further, past the club's, so the estimate
+   is mostly off the bar; for a hanging club (``hang_min_deg``) the bar is then followed from the
+   hypothesis' own far end (:meth:`ClubTracker._hanging`). Output hands of a hanging club high in the
+   silhouette go up the line to where it leaves the foreground, when that is the silhouette's top
+   (:meth:`ClubTracker._hang_end`): the shaft against the head, an arm or a pale sky is a faint bar
+   the refinement loses, but the fists are the top of the golfer there.
 
 Conventions: pixels ``(u, v)``, u right, v down; the shaft *direction angle* is
 ``atan2(v_head - v_hands, u_head - u_hands)`` in radians, unwrapped over time (so a full swing spans
@@ -95,12 +116,16 @@ class ClubConfig:
     grip_extension: float = 0.04  # hands = visible near end + this * shaft length (kept on the foreground)
     init_angle_deg: float = 4.0  # smooth-triple tolerance (second difference) for initialisation
     init_offset_px: float = 6.0
+    init_bar_weight: float = 2.0  # init ranks smooth triples by score + this x bar length (px); 0 = off
     score_weight: float = 6.0  # DP reward of a fully supported shaft (vs. squared residuals)
     dp_beam: int = 4  # hypotheses per frame kept as predecessors in the DP
     birth_cost: float = 14.0  # DP cost of re-acquiring the club without the motion prediction
     fresh_gate_deg: float = 60.0  # angle gate of the first step after a re-acquisition (sigma: 1/4 of it)
     fresh_gate_px: float = 60.0  # hands gate of that step
     free_weight: float = 0.0  # DP cost of a hypothesis whose head end does not stick out of the body
+    inside_placed_cost: float = 2.0  # DP cost: hands placed far up a hypothesis wholly in the body; 0 = off
+    inside_placed_lead: float = 0.5  # ... "far": over this x the shaft length from the hypothesis' near end
+    resume_min_score_px: float = 12.0  # after 2+ misses, weaker hypotheses do not resume the track; 0 = off
     end_weight: float = 1.0  # DP weight of "the hands end is the one touching the body"
     silhouette_top: float = 0.15  # hands on the silhouette's edge only this high in it (_transition); 0 = off
     crown_fraction: float = 0.10  # output hands this high in the silhouette go to its crown; 0 = off
@@ -114,6 +139,11 @@ class ClubConfig:
     extend_jump_px: float = 30.0  # longest occlusion (a hand, an arm) bridged toward the hands
     extend_min_run_px: float = 8.0  # ... when the bar beyond it runs at least this long
     extend_colour_tol: float = 40.0  # ... and has the colour of the shaft within this (grey levels)
+    extend_colour_trim_px: float = 16.0  # the hands end goes back over an off-colour tail this long; 0 = off
+    colour_trim_top: float = 0.3  # ... not for hands this high in the silhouette (the top, the finish)
+    colour_trim_max_deg: float = 15.0  # ... nor while the shaft turns faster than this per frame (blur)
+    colour_trim_min_deg: float = 1.0  # ... only once the club moves: it turns this much per frame
+    colour_trim_min_px: float = 2.0  # ... or its hands move this far per frame
     extend_fraction: float = 0.35  # the bar goes on while its contrast is above this x its detected median
     extend_min_contrast: float = 8.0  # grey levels: weaker hypotheses are not followed
     ridge_half_px: float = 4.0  # centre-to-side distance of the thin-bar profile
@@ -122,6 +152,11 @@ class ClubConfig:
     smooth_past: int = 4  # past frames in the robust hands fit along the shaft (with the look-ahead); 0 = off
     smooth_tol_px: float = 8.0  # inlier distance of the robust hands fit
     smooth_min_inliers: int = 4  # frames that must agree before a hands point is moved to the fit
+    hang_min_deg: float = 30.0  # the finish: the club hangs from the hands (shaft this far below level)
+    hang_top_px: float = 10.0  # ... and the hands end is the silhouette's top within this; 0 = off
+    hang_start: float = 0.3  # ... the output hands go up the line from this high in the silhouette
+    hang_walk_px: float = 80.0  # ... to where it leaves the foreground within this; 0 = off
+    hang_gap_px: float = 40.0  # ... across foreground gaps this long (the shaft over a pale sky)
 
     def __post_init__(self) -> None:
         positive = (
@@ -140,14 +175,17 @@ class ClubConfig:
             "init_offset_px",
             "fresh_gate_deg",
             "fresh_gate_px",
+            "colour_trim_max_deg",
+            "colour_trim_min_deg",
+            "colour_trim_min_px",
         )
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"ClubConfig.{name} must be > 0, got {getattr(self, name)}")
         if not 0.0 <= self.min_pair_overlap <= 1.0:
             raise ValueError(f"min_pair_overlap must be in [0, 1], got {self.min_pair_overlap}")
-        if self.single_min_px < 0 or self.grip_extension < 0:
-            raise ValueError("single_min_px and grip_extension must be >= 0")
+        if self.single_min_px < 0 or self.grip_extension < 0 or self.init_bar_weight < 0:
+            raise ValueError("single_min_px, grip_extension and init_bar_weight must be >= 0")
         if not 0.1 <= self.lsd_scale <= 1.0 or self.thin_kernel_px < 3 or self.evidence_gain <= 0:
             raise ValueError("lsd_scale in [0.1, 1], thin_kernel_px >= 3 and evidence_gain > 0 required")
         if not 0 <= self.evidence_floor < 255:
@@ -155,13 +193,22 @@ class ClubConfig:
         if not 0.0 < self.extend_fraction <= 1.0:
             raise ValueError(f"extend_fraction must be in (0, 1], got {self.extend_fraction}")
         for name in ("extend_px", "extend_gap_px", "extend_jump_px", "extend_min_run_px", "trim_px",
-                     "extend_angle_deg", "extend_min_contrast", "extend_colour_tol", "ridge_half_px"):
+                     "extend_angle_deg", "extend_min_contrast", "extend_colour_tol", "ridge_half_px",
+                     "extend_colour_trim_px"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"ClubConfig.{name} must be >= 0, got {getattr(self, name)}")
         if not (0.0 <= self.silhouette_top <= 1.0 and 0.0 <= self.crown_fraction <= 1.0):
             raise ValueError("silhouette_top and crown_fraction must be in [0, 1]")
+        if not 0.0 <= self.colour_trim_top <= 1.0:
+            raise ValueError(f"colour_trim_top must be in [0, 1], got {self.colour_trim_top}")
         if self.crown_radius_px <= 0 or self.crown_drop_px < 0:
             raise ValueError("crown_radius_px > 0 and crown_drop_px >= 0 are required")
+        if self.inside_placed_cost < 0 or self.inside_placed_lead < 0 or self.resume_min_score_px < 0:
+            raise ValueError("inside_placed_cost, inside_placed_lead and resume_min_score_px must be >= 0")
+        if not 0.0 < self.hang_min_deg <= 90.0 or not 0.0 <= self.hang_start <= 1.0:
+            raise ValueError("hang_min_deg in (0, 90] and hang_start in [0, 1] are required")
+        if self.hang_top_px < 0 or self.hang_walk_px < 0 or self.hang_gap_px < 0:
+            raise ValueError("hang_top_px, hang_walk_px and hang_gap_px must be >= 0")
         if self.smooth_past < 0 or self.smooth_tol_px <= 0 or self.smooth_min_inliers < 3:
             raise ValueError("smooth_past >= 0, smooth_tol_px > 0 and smooth_min_inliers >= 3 are required")
         if self.max_candidates < 1 or self.lookahead < 0 or self.max_gap < 1:
@@ -416,6 +463,7 @@ def follow_shaft(
     b: FloatArray,
     config: ClubConfig | None = None,
     mask: NDArray[np.uint8] | None = None,
+    colour_trim: bool = True,
 ) -> tuple[FloatArray, FloatArray] | None:
     """The visible extent of the thin bar that a shaft estimate ``a -> b`` ((2,) float64 px each) lies on.
 
@@ -531,8 +579,23 @@ def follow_shaft(
         if best is None or key[:3] > best[:3]:
             best = key
     assert best is not None
-    m, u = mids[-best[2]], dirs[-best[2]]
-    return m + float(ts[r_start[best[3]]]) * u, m + float(ts[r_end[best[4]]]) * u
+    lb = -best[2]
+    start, end = int(r_start[best[3]]), int(r_end[best[4]])
+    if colour_trim and cfg.extend_colour_trim_px > 0:
+        # the bar can run on past the shaft into the hands (a finger or the gap between the fists is a
+        # thin skin-coloured bar on the shaft's line at the takeaway): the hands end goes back over an
+        # off-colour tail to where the shaft's own colour resumes (two samples in a row)
+        own_idx = np.flatnonzero(on_seg[start : end + 1]) + start
+        cap = int(cfg.extend_colour_trim_px * s)
+        if len(own_idx) and end - start > 2 * cap:
+            # (the estimate's own near end can be on the hands too: the tail is searched into it)
+            own_c = np.median(colour[lb, own_idx], axis=0)
+            ok = np.max(np.abs(colour[lb, start : start + cap + 2] - own_c), axis=1) <= cfg.extend_colour_tol
+            both = np.flatnonzero(ok[:-1] & ok[1:])
+            if len(both):
+                start += int(both[0])
+    m, u = mids[lb], dirs[lb]
+    return m + float(ts[start]) * u, m + float(ts[end]) * u
 
 
 def _merge_collinear(
@@ -606,11 +669,22 @@ class _Frame:
         """Whether ``pt`` lies in the top ``fraction`` of the foreground's vertical extent."""
         if self.mask is None:
             return False
+        top, bottom = self._rows()
+        return bool(pt[1] <= top + fraction * (bottom - top))
+
+    def near_top(self, pt: FloatArray, tol: float) -> bool:
+        """Whether ``pt`` lies within ``tol`` px below the foreground's first row (or above it)."""
+        if self.mask is None:
+            return False
+        top, bottom = self._rows()
+        return bottom >= top and bool(pt[1] <= top + tol)
+
+    def _rows(self) -> tuple[int, int]:
+        assert self.mask is not None
         if self.rows is None:
             r = np.flatnonzero(self.mask.any(axis=1))
             self.rows = (int(r[0]), int(r[-1])) if len(r) else (0, -1)
-        top, bottom = self.rows
-        return bool(pt[1] <= top + fraction * (bottom - top))
+        return self.rows
 
 
 @dataclass
@@ -801,13 +875,80 @@ class ClubTracker:
         hit = self._refined.get(key)
         if hit is not None and float(np.hypot(*(hit[:2] - hands))) <= 3.0 * self._scale:
             return hit[2:].copy()
-        got = self._refine_hands(frame.image, hands, head, measured, frame.mask)
+        # the colour trim is for the slow address and takeaway: high in the silhouette (the top, the
+        # finish) the shaft behind the head and arms changes colour along its length, and a fast
+        # shaft's blur mixes its colour with what is behind it
+        cfg, st = self.config, self._state
+        trim = (
+            st is not None
+            and abs(math.degrees(st.omega)) <= cfg.colour_trim_max_deg
+            and (
+                abs(math.degrees(st.omega)) >= cfg.colour_trim_min_deg
+                or float(np.hypot(*st.hands_vel)) >= cfg.colour_trim_min_px * self._scale
+            )
+            and not frame.in_upper_body(hands, cfg.colour_trim_top)
+        )
+        hanging = self._hanging(frame, cand, hands, head)
+        got = self._refine_hands(frame.image, hands, head, measured, frame.mask, trim, hanging)
         inside = _onto_foreground(frame.mask, got, head)
         # the grip is inside the hands, beyond the visible end of the shaft; but a point off the
         # foreground is past the hands already (the club ends in them): it goes back onto their edge
         got = inside if inside is not None else self._hands_point(got, head)
+        got = self._hang_end(frame, got, head)
         self._refined[key] = np.concatenate([hands, got])
         return got
+
+    def _hangs(self, hands: FloatArray, head: FloatArray) -> bool:
+        """Whether the shaft ``hands -> head`` hangs from the hands (``hang_min_deg`` below level)."""
+        d = head - hands
+        n = float(np.hypot(*d))
+        return n > 0 and float(d[1]) / n >= math.sin(math.radians(self.config.hang_min_deg))
+
+    def _hanging(
+        self, frame: _Frame, cand: int, hands: FloatArray, head: FloatArray
+    ) -> tuple[FloatArray, _Frame] | None:
+        """The far end of hypothesis ``cand`` on the line ``hands -> head`` ((2,) px) with its frame,
+        when the shaft hangs from the hands and the DP's head (the hands plus the tracked length) lies
+        past that end; else None. Face-on at the finish the visible shaft starts well below the hands
+        (it hangs behind the shoulders), the DP's hands slide down it with the hypotheses' near ends,
+        and the tracked length puts the head past the club's: most of ``hands -> head`` is then off
+        the bar and :func:`follow_shaft` finds none (64_05 face-on seed 0, frames 69-77: output hands
+        55-80 px down the shaft). The hypothesis' own extent is on it (:meth:`_refine_hands`)."""
+        if self.config.hang_top_px <= 0 or cand >= len(frame.cands) or not self._hangs(hands, head):
+            return None
+        seg = frame.cands.segments[cand]
+        length = float(np.hypot(*(head - hands)))
+        u = (head - hands) / max(length, 1e-9)
+        reach = max(float((seg[:2] - hands) @ u), float((seg[2:] - hands) @ u))
+        return (hands + reach * u, frame) if 0.0 < reach < 0.9 * length else None
+
+    def _hang_end(self, frame: _Frame, hands: FloatArray, head: FloatArray) -> FloatArray:
+        """Output hands ((2,) px) of a club hanging from hands high in the silhouette moved up the
+        shaft's line to where it leaves the foreground, ``crown_drop_px`` back, when that is within
+        ``hang_walk_px`` and at the silhouette's top (``hang_top_px``): at the finish the fists are the
+        top of the golfer, and the shaft below them, against the head, the arms or a pale sky, is a
+        faint bar the refinement loses (64_07 face-on seed 7, frames 65-69: hands 30-50 px down it;
+        64_04 face-on seed 7, 60-66: 25-45 px, where the shaft's stretch over the sky is a gap in the
+        mask and the point off it went down to the next piece; 64_04 down the line at 60 fps: a 35-px
+        gap between the head and the fists, hands 30-60 px down the line where ``_crown`` did not
+        reach them). At the top of the backswing the club does not hang; at impact down the line it
+        does, but the line leaves the foreground at the chest, 20-30 px below the head."""
+        cfg = self.config
+        if (
+            cfg.hang_walk_px <= 0
+            or cfg.hang_top_px <= 0
+            or frame.mask is None
+            or not self._hangs(hands, head)
+            or not frame.in_upper_body(hands, cfg.hang_start)
+        ):
+            return hands
+        s = self._scale
+        u = (head - hands) / max(float(np.hypot(*(head - hands))), 1e-9)
+        end = _foreground_end(frame.mask, hands, -u, cfg.hang_walk_px * s, cfg.hang_gap_px * s)
+        if end is None or not frame.near_top(end, cfg.hang_top_px * s):
+            return hands
+        out = end + cfg.crown_drop_px * s * u
+        return out if float((hands - out) @ u) > 0 else hands
 
     def _smooth_hands(
         self, index: int, hands: FloatArray, head: FloatArray, ahead: list[_DPNode]
@@ -933,12 +1074,24 @@ class ClubTracker:
         head: FloatArray,
         measured: bool = True,
         mask: NDArray[np.uint8] | None = None,
+        colour_trim: bool = True,
+        hanging: tuple[FloatArray, _Frame] | None = None,
     ) -> FloatArray:
         """Hands moved along the shaft line to where the visible bar ends on the hands side
         (:func:`follow_shaft`): the hypothesis' near end is where its edges stopped, not where the shaft
         enters the hands. Bounded: at most ``extend_px`` outward; inward ``trim_px`` for measured hands,
-        half the shaft for hands placed from the motion prediction (which can overshoot the grip)."""
-        got = follow_shaft(image, hands, head, self.config, mask)
+        half the shaft for hands placed from the motion prediction (which can overshoot the grip).
+        ``hanging``: (the hypothesis' far end, its frame) from :meth:`_hanging`: when ``hands -> head``
+        is not on a bar, the bar is followed from ``hands`` to that end instead, and kept when it ends
+        high in the silhouette (``hang_start``)."""
+        cfg = self.config
+        got = follow_shaft(image, hands, head, cfg, mask, colour_trim)
+        if got is None and hanging is not None:
+            got = follow_shaft(image, hands, hanging[0], cfg, mask, colour_trim)
+            # (a club hanging lower in the silhouette is not the finish's: at impact a bar found from
+            # the hypothesis' end alone runs up a forearm)
+            if got is not None and not hanging[1].in_upper_body(got[0], cfg.hang_start):
+                got = None
         if got is None:
             return hands
         length = float(np.hypot(*(head - hands)))
@@ -946,8 +1099,11 @@ class ClubTracker:
         t = float((got[0] - hands) @ u)
         if t > (self.config.trim_px * self._scale if measured else 0.5 * length):
             # the bar starts well inside the estimate: a faint (blurred, low-contrast) stretch of the
-            # shaft near the hands, more often than a limb edge merged into the hypothesis
-            return hands
+            # shaft near the hands, more often than a limb edge merged into the hypothesis; but at the
+            # takeaway face-on a hypothesis on the lead forearm (on the shaft's line) does start the
+            # track up the arm: a stretch that is mostly not of the bar's colour is not the shaft
+            if not (colour_trim and t <= 0.5 * length and _off_colour(image, got, hands, self.config)):
+                return hands
         return hands + t * u
 
     def _update_state(self, det: _Det) -> None:
@@ -1061,6 +1217,11 @@ class ClubTracker:
         hands."""
         cfg = self.config
         s = self._scale
+        if p.gap >= 2 and float(fr.cands.scores[c]) < cfg.resume_min_score_px * s:
+            # after misses the gates are wide (and the angle extrapolated over the gap may still spin
+            # with the backswing's velocity); a faint edge inside the body that happens to lie on
+            # that angle (64_04 face-on seed 0, frame 37: 17 px, score 10) must not resume the track
+            return None
         seg = fr.cands.segments[c]
         dt = fr.index - p.index
         pred_a = p.angle + p.omega * dt
@@ -1135,6 +1296,20 @@ class ClubTracker:
                 # the club head sticks out of the silhouette; an edge of a limb does not
                 free = max(0.3 * self._ref_len, 10.0 * s)
                 cost += cfg.free_weight * max(0.0, 1.0 - df / free) ** 2
+                if not measured and cfg.inside_placed_cost > 0:
+                    # hands placed from the prediction far up the line of a short hypothesis that lies
+                    # wholly inside the silhouette: the only evidence is a line through the body (a
+                    # collar, chest or leg edge), the hands are the DP's own guess, and their velocity
+                    # decays (see below), so such a path stands still. In the face-on downswing, where
+                    # the shaft is a blur, it is cheaper than misses and outlasts the re-acquisition
+                    # of the shaft when it reappears (64_04 face-on seed 3: hands held at the collar
+                    # over frames 40-53). A small cost: at the top the same placements are right.
+                    inner = max(_sample(fr.body_dist, near), _sample(fr.body_dist, far))
+                    lead = float((near - hands) @ u)
+                    if inner <= cfg.end_margin_px * s and lead > cfg.inside_placed_lead * max(
+                        p.length, self._ref_len
+                    ):
+                        cost += cfg.inside_placed_cost
             if best is None or cost < best.cost:
                 omega = 0.7 * (ang - p.angle) / dt + 0.3 * p.omega if not foreshortened else p.omega
                 # a hands point placed from the prediction must not feed its own velocity
@@ -1144,7 +1319,8 @@ class ClubTracker:
 
     def _try_init(self) -> None:
         """Start a track on the first frames of the pending window whose hypotheses form a smooth
-        triple (constant angular velocity, consistent line position)."""
+        triple (constant angular velocity, consistent line position), the best-supported one on the
+        longest bar (``init_bar_weight``)."""
         cfg = self.config
         frames = list(self._pending)
         if len(frames) < 3:
@@ -1154,7 +1330,7 @@ class ClubTracker:
         if not (len(f0.cands) and len(f1.cands) and len(f2.cands)):
             return
         tol = math.radians(cfg.init_angle_deg)
-        best: tuple[float, int] | None = None
+        triple: dict[int, float] = {}  # f0 hypothesis -> best score of a smooth triple through it
         for a in range(len(f0.cands)):
             sa = f0.cands.segments[a]
             ang0 = math.atan2(sa[3] - sa[1], sa[2] - sa[0])
@@ -1172,12 +1348,22 @@ class ClubTracker:
                         continue
                     if not _line_consistent(sb, sc, cfg.init_offset_px * s * 2):
                         continue
-                    score = f0.cands.scores[a] + f1.cands.scores[b] + f2.cands.scores[c]
-                    if best is None or score > best[0]:
-                        best = (float(score), a)
-        if best is None:
+                    score = float(f0.cands.scores[a] + f1.cands.scores[b] + f2.cands.scores[c])
+                    triple[a] = max(triple.get(a, score), score)
+        if not triple:
             return
-        seg = f0.cands.segments[best[1]]
+        if cfg.init_bar_weight > 0 and f0.image is not None:
+            # the shaft is a long thin bar, though LSD breaks it into pieces over the legs; a short,
+            # strong static line (face-on, the plate's horizon showing through the shirt) must not
+            # win: rank by the length of the bar each hypothesis lies on too (followed both ways)
+            for k in triple:
+                sk = f0.cands.segments[k]
+                got_a = follow_shaft(f0.image, sk[:2], sk[2:], cfg, f0.mask)
+                got_b = follow_shaft(f0.image, sk[2:], sk[:2], cfg, f0.mask)
+                ea = got_a[0] if got_a is not None else sk[:2]
+                eb = got_b[0] if got_b is not None else sk[2:]
+                triple[k] += cfg.init_bar_weight * float(np.hypot(*(eb - ea)))
+        seg = f0.cands.segments[max(triple, key=lambda k: triple[k])]
         a, b = seg[:2], seg[2:]
         # Orientation of a fresh track: the hands are the end nearer the golfer's body (the upper end
         # when there is no mask: the club hangs down at address).
@@ -1244,6 +1430,25 @@ def _hands_head(
     return hands, hands + u * length, length, False
 
 
+def _off_colour(
+    image: NDArray[np.uint8], bar: tuple[FloatArray, FloatArray], far: FloatArray, cfg: ClubConfig
+) -> bool:
+    """Whether most of the line from the bar's end ``bar[0]`` to ``far`` ((2,) px) differs from the
+    median colour of the bar ``bar[0] -> bar[1]`` by more than ``extend_colour_tol`` (any channel)."""
+    h, w = image.shape[:2]
+
+    def samples(p: FloatArray, q: FloatArray) -> NDArray[np.float32]:
+        n = max(int(np.hypot(*(q - p))), 1)
+        ks = (np.arange(n) + 0.5) / n
+        pts = np.rint(p[None, :] + ks[:, None] * (q - p)[None, :]).astype(np.int64)
+        x, y = np.clip(pts[:, 0], 0, w - 1), np.clip(pts[:, 1], 0, h - 1)
+        return np.asarray(image[y, x], dtype=np.float32).reshape(n, -1)
+
+    own = np.median(samples(bar[0], bar[1]), axis=0)
+    diff = np.max(np.abs(samples(bar[0], far) - own), axis=1)
+    return bool(np.mean(diff > cfg.extend_colour_tol) > 0.5)
+
+
 def _last_on_mask(mask: NDArray[np.uint8] | None, start: FloatArray, end: FloatArray) -> FloatArray | None:
     """(2,) px: the last foreground pixel of ``mask`` on the segment ``start -> end`` walking from
     ``start``, which must be on the foreground; None otherwise (or without a mask)."""
@@ -1260,6 +1465,28 @@ def _last_on_mask(mask: NDArray[np.uint8] | None, start: FloatArray, end: FloatA
     if not fg[0]:
         return None
     return np.asarray(start + float(ks[int(np.flatnonzero(fg)[-1])]) * u, dtype=np.float64)
+
+
+def _foreground_end(
+    mask: NDArray[np.uint8], start: FloatArray, u: FloatArray, reach: float, gap: float
+) -> FloatArray | None:
+    """(2,) px: the last foreground pixel of ``mask`` walking from ``start`` along the unit ``u``
+    across gaps of up to ``gap`` px, when the foreground starts within ``gap`` of ``start`` and ends
+    within ``reach`` px of it; None otherwise (it goes on further: an arm, the body)."""
+    h, w = mask.shape
+    ks = np.arange(0.0, reach + gap + 1.0)
+    pts = np.rint(start[None, :] + ks[:, None] * u[None, :]).astype(np.int64)
+    ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
+    fg = np.zeros(len(ks), dtype=bool)
+    fg[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+    idx = np.flatnonzero(fg)
+    if len(idx) == 0 or idx[0] > gap:
+        return None
+    brk = np.flatnonzero(np.diff(idx) > gap + 1)
+    last = int(idx[brk[0]]) if len(brk) else int(idx[-1])
+    if last > reach or (len(brk) == 0 and last >= len(ks) - 1 - gap):
+        return None
+    return np.asarray(start + float(ks[last]) * u, dtype=np.float64)
 
 
 def _onto_foreground(

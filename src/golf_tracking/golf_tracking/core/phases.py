@@ -10,9 +10,14 @@ hands' image height ``y = -v`` and speed ``s`` (px/s), both smoothed over ~50 ms
   when the shaft angle is given, moved to the nearest frame (within 0.1 s) where the shaft is back at
   its address angle (the crossing interpolated), which on the true club is within 1 frame of impact;
 * top: highest hands in the 1.5 s before impact (the shaft's rotation reverses there), taken as the
-  middle of the plateau of frames within 3 % of the image height of the highest;
+  middle of the plateau of frames within 3 % of the image height of the highest, then moved to the
+  vertex of a robust quadratic fitted to the hands' height within 0.35 s of it (the tracker's errors
+  at the top come in runs of a few frames, which shift the plateau but not the fit);
 * address: takeaway onset, the last frame before the backswing's fastest hands where ``s`` is below
-  5 % of the peak speed (the club is still behind the ball); the peak is taken within 0.2 s of the
+  a fraction of the peak speed (the club is still behind the ball): 6.5 % face-on, 5 % down the
+  line, told apart by the hands' backswing being wide or narrow in the image (the truth's 0.25 m/s
+  is 5.3-6.6 % of these golfers' peak, and down the line the image sees less of the takeaway, which
+  runs along the line of sight, than of the downswing); the peak is taken within 0.2 s of the
   hands' impact (the truth has it within 0.1 s of impact), so that a tracking jump elsewhere (the
   tracker's first frames, the top) does not inflate it;
 * finish: the first frame 0.25 .. 0.9 s after impact whose ``s`` is within 4 % of the peak speed
@@ -63,11 +68,13 @@ class PhaseConfig:
     impact_window_s: float = 0.1  # impact: lowest hands within this of the peak speed
     top_window_s: float = 1.5
     top_plateau: float = 0.03  # image heights below the highest hands that still count as the top
-    still_fraction: float = 0.05  # address: speed below this fraction of the peak
+    top_fit_s: float = 0.35  # top: vertex of a robust quadratic over this much either side (0 = off)
+    still_fraction: float = 0.05  # address: speed below this fraction of the peak (down the line)
+    still_fraction_lateral: float = 0.065  # ... face-on (the hands' backswing seen sideways)
+    lateral_ratio: tuple[float, float] = (0.3, 0.45)  # backswing width / height: down the line, face-on
     finish_window_s: tuple[float, float] = (0.25, 0.9)
     takeaway_speed: float = 0.2  # image heights / s: hands faster than this have left address
     min_drop: float = 0.12  # image heights the hands rise to the top and fall from it to impact
-    rest_factor: float = 0.0  # address: speed also below this multiple of the resting (jitter) level
     peak_window_s: float = 0.2  # address: the peak speed is taken within this of the hands' impact
     finish_tolerance: float = 0.04  # finish: first frame this fraction of the peak above the slowest
     rise_confirm: float = 0.04  # image heights the hands rise after impact before it is decided
@@ -92,12 +99,18 @@ class PhaseConfig:
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PhaseConfig.{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.top_fit_s <= 1.0:
+            raise ValueError(f"top_fit_s must be in [0, 1] s, got {self.top_fit_s}")
         if not 0.0 <= self.top_plateau < 1.0:
             raise ValueError(f"top_plateau must be in [0, 1), got {self.top_plateau}")
         if not 0.0 <= self.finish_tolerance < 1.0:
             raise ValueError(f"finish_tolerance must be in [0, 1), got {self.finish_tolerance}")
-        if not 0 < self.still_fraction < 1 or not 0 < self.rise_confirm < 1 or not 0 < self.min_drop < 1:
-            raise ValueError("still_fraction, rise_confirm and min_drop must be in (0, 1)")
+        if not all(0 < x < 1 for x in (self.still_fraction, self.still_fraction_lateral, self.rise_confirm,
+                                        self.min_drop)):
+            raise ValueError("still_fraction(_lateral), rise_confirm and min_drop must be in (0, 1)")
+        lr = self.lateral_ratio
+        if len(lr) != 2 or not 0 <= lr[0] < lr[1]:
+            raise ValueError(f"lateral_ratio must be 0 <= lo < hi, got {lr}")
 
 
 @dataclass(frozen=True)
@@ -205,11 +218,8 @@ class PhaseDetector:
                 return out
             top, impact = ev
             # address: takeaway onset, the last still frame before the backswing's fastest hands
-            peak = self._peak(v, impact, cfg.peak_window_s)
-            # a tracked point jitters: "still" is also relative to the resting speed level
-            rest = float(np.percentile(v[: max(top, 1)], 20))
-            thr = max(cfg.still_fraction * peak, cfg.rest_factor * rest)
             lo = max(0, impact - self._sec(cfg.top_window_s))
+            thr = self._still_fraction(hs[lo : top + 1]) * self._peak(v, impact, cfg.peak_window_s)
             i_back = lo + int(np.argmax(v[lo:top])) if top > lo else top
             still = np.nonzero(v[:i_back] < thr)[0]
             address = int(still[-1]) if still.size else 0
@@ -235,6 +245,19 @@ class PhaseDetector:
                 self.keys = {}
                 self._takeaway = None
         return out
+
+    def _still_fraction(self, backswing: FloatArray) -> float:
+        """Address threshold as a fraction of the peak speed, from how much of the backswing the image
+        sees sideways: the hands' horizontal over vertical spread ((N, 2) px hands, 20-80 % range; the
+        tracker's runs of errors at the top widen a full range), 0.46-1.7 face-on and 0.10-0.35 down
+        the line on the benchmark's tracked swings. Face-on the takeaway and the downswing both move in the
+        image plane, and the truth's threshold (0.25 m/s) is 5.3-6.6 % of these golfers' peak; down the
+        line the takeaway runs along the line of sight, and the image sees less of it than of the
+        downswing."""
+        cfg = self.config
+        lo, hi = np.percentile(backswing, [20.0, 80.0], axis=0)
+        ratio = float((hi[0] - lo[0]) / max(hi[1] - lo[1], 1.0))
+        return float(np.interp(ratio, cfg.lateral_ratio, (cfg.still_fraction, cfg.still_fraction_lateral)))
 
     def _peak(self, v: FloatArray, impact: int, window_s: float) -> float:
         """The swing's peak hands speed, taken within ``window_s`` of the hands' impact (the truth has it
@@ -280,7 +303,12 @@ class PhaseDetector:
             lo -= 1
         while hi < impact - 1 and height[hi + 1] >= thr:
             hi += 1
-        return int(round(0.5 * (lo + hi))), impact
+        top = int(round(0.5 * (lo + hi)))
+        if cfg.top_fit_s > 0:
+            w = self._sec(cfg.top_fit_s)
+            for _ in range(3):  # recentred: a window off to one side fits the fast rise, not the top
+                top = _robust_vertex(height, max(lo_t, top - w), min(impact - 1, top + w), top)
+        return top, impact
 
     def _impact_on_angle(self, address: int, top: int, impact: int) -> int:
         """Impact refined on the shaft angle: the frame nearest the shaft's return to its address angle
@@ -337,6 +365,36 @@ class PhaseDetector:
     def _abs(self, index: int) -> int:
         """Absolute history position of frame ``index`` (its latest occurrence)."""
         return len(self._idx) - 1 - self._idx[::-1].index(int(index))
+
+
+def _robust_vertex(
+    y: FloatArray, lo: int, hi: int, fallback: int, floor: float = 0.5, iterations: int = 8
+) -> int:
+    """Frame of the maximum of a quadratic fitted to ``y[lo:hi + 1]`` (px) by iteratively reweighted
+    least squares (Tukey's biweight, c = 4.685 robust sigmas of at least ``floor`` px), clamped to
+    ``[lo, hi]``; ``fallback`` with fewer than 5 frames or when the fit has no maximum. The club
+    tracker's errors come in runs of a few frames (a shaft piece or an arm edge taken for the shaft
+    at the top), which shift the plateau's middle; a short run is an outlier of the smooth reversal
+    the fit follows."""
+    if hi - lo + 1 < 5:
+        return fallback
+    x = np.arange(lo, hi + 1, dtype=np.float64) - fallback
+    yy = y[lo : hi + 1]
+    a = np.stack([x * x, x, np.ones_like(x)], axis=1)
+    w = np.ones_like(yy)
+    coef = np.zeros(3)
+    for _ in range(iterations):
+        sw = np.sqrt(w)
+        coef = np.linalg.lstsq(a * sw[:, None], yy * sw, rcond=None)[0]
+        r = yy - a @ coef
+        s = max(floor, 1.4826 * float(np.median(np.abs(r))))
+        u = r / (4.685 * s)
+        w = np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0)
+        if np.count_nonzero(w) < 4:
+            return fallback
+    if coef[0] >= 0:
+        return fallback
+    return int(round(min(hi, max(lo, fallback - coef[1] / (2.0 * coef[0])))))
 
 
 def mu_from_keys(frames: FloatArray, key_frames: FloatArray, key_mu: FloatArray) -> FloatArray:
