@@ -219,17 +219,25 @@ def test_follow_shaft_stops_where_the_bar_changes_colour() -> None:
 CASES = {"face-on-seed0": ("face-on", 0, 4.5), "down-the-line-seed7": ("down-the-line", 7, 5.5)}
 
 
-@pytest.fixture(scope="module", params=sorted(CASES))
-def rendered_track(request: pytest.FixtureRequest) -> tuple[list, list[np.ndarray], float, dict[str, int]]:
-    view, seed, bound = CASES[request.param]
-    syn = Synthesizer(MOCAP, SynthConfig(view=view, width=640, height=480, fps=30, seed=seed))
+def _render(
+    mocap: Path, view: str, seed: int
+) -> tuple[Synthesizer, list[np.ndarray], list[np.ndarray], np.ndarray]:
+    """A 640x480 30 fps render: the synthesizer, its BGR frames, the foreground masks the suite makes
+    of them, and the true club ((N, 2, 2) px, [grip, head] per frame)."""
+    syn = Synthesizer(mocap, SynthConfig(view=view, width=640, height=480, fps=30, seed=seed))
     frames, truth = [], []
     for fr in syn.frames():
         frames.append(fr.image)
         truth.append(fr.club_px)
     fg = ForegroundModel(background=syn.background)
-    masks = [fg.apply(f) for f in frames]
-    return track_frames(frames, masks, background=syn.background), truth, bound, dict(syn.phase_frames)
+    return syn, frames, [fg.apply(f) for f in frames], np.array(truth)
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def rendered_track(request: pytest.FixtureRequest) -> tuple[list, list[np.ndarray], float, dict[str, int]]:
+    view, seed, bound = CASES[request.param]
+    syn, frames, masks, truth = _render(MOCAP, view, seed)
+    return track_frames(frames, masks, background=syn.background), list(truth), bound, dict(syn.phase_frames)
 
 
 def test_rendered_swing_meets_targets(
@@ -288,14 +296,9 @@ def test_face_on_top_of_the_backswing() -> None:
     px off in frames 0-8, address 6 frames off); the start now ranks hypotheses by the bar they lie
     on (measured 1-3 px, median 2), and the takeaway's hands no longer run on along a finger (frames
     9-20: 5-37 px before, median 1 now; over the swing 7.1 -> 3.1 px; address 1 frame off)."""
-    mocap = MOCAP.parent / "variant_rig/64_05.bvh"
-    syn = Synthesizer(mocap, SynthConfig(view="face-on", width=640, height=480, fps=30, seed=0))
-    frames, truth = [], []
-    for fr in syn.frames():
-        frames.append(fr.image)
-        truth.append(fr.club_px[0])
-    fg = ForegroundModel(background=syn.background)
-    est = track_frames(frames, [fg.apply(f) for f in frames], background=syn.background)
+    syn, frames, masks, club = _render(MOCAP.parent / "variant_rig/64_05.bvh", "face-on", 0)
+    truth = club[:, 0]
+    est = track_frames(frames, masks, background=syn.background)
     err = np.array([np.linalg.norm(e.hands - g) for e, g in zip(est, truth, strict=True)])
     top = syn.phase_frames["top"]
     assert np.median(err[top - 5 : top + 6]) <= 2.0 and np.max(err[top - 5 : top + 6]) <= 8.0
@@ -373,14 +376,9 @@ def test_face_on_downswing_is_not_held_by_a_collar_edge() -> None:
     the collar through the downswing (frames 40-52 median 77 px, max 96 px off; the hands' low point
     at 53 against the true impact 48; no phase found). Measured now: 19 px median there, low point
     at 48, 3.4 px median over the swing."""
-    mocap = MOCAP.parent / "variant_rig/64_04.bvh"
-    syn = Synthesizer(mocap, SynthConfig(view="face-on", width=640, height=480, fps=30, seed=3))
-    frames, truth = [], []
-    for fr in syn.frames():
-        frames.append(fr.image)
-        truth.append(fr.club_px[0])
-    fg = ForegroundModel(background=syn.background)
-    est = track_frames(frames, [fg.apply(f) for f in frames], background=syn.background)
+    syn, frames, masks, club = _render(MOCAP.parent / "variant_rig/64_04.bvh", "face-on", 3)
+    truth = club[:, 0]
+    est = track_frames(frames, masks, background=syn.background)
     err = np.array([np.linalg.norm(e.hands - g) for e, g in zip(est, truth, strict=True)])
     assert np.median(err[40:53]) <= 30.0, err[40:53]
     top, impact = syn.phase_frames["top"], syn.phase_frames["impact"]
@@ -407,16 +405,8 @@ def test_face_on_finish_hands_stay_at_the_top_of_the_hanging_shaft(
     behind the shoulders; the shaft's angle was right but the output hands slid 25-80 px down its line,
     which moved the finish (64_05 seed 0: 3 frames off; 64_07 seed 7: 8 frames). Measured now: 3-7 px
     over those frames, the finish 0 frames off in both (3 and 8 with the rule switched off)."""
-    syn = Synthesizer(
-        MOCAP.parent / f"variant_rig/{swing}.bvh",
-        SynthConfig(view="face-on", width=640, height=480, fps=30, seed=seed),
-    )
-    images, truth = [], []
-    for fr in syn.frames():
-        images.append(fr.image)
-        truth.append(fr.club_px[0])
-    fg = ForegroundModel(background=syn.background)
-    masks = [fg.apply(f) for f in images]
+    syn, images, masks, club = _render(MOCAP.parent / f"variant_rig/{swing}.bvh", "face-on", seed)
+    truth = club[:, 0]
     lo, hi = frames
     for cfg, ok in ((ClubConfig(), True), (off, False)):
         est = track_frames(images, masks, cfg, background=syn.background)
