@@ -1416,11 +1416,7 @@ def _hands_head(
     if mask is not None:
         reach = min(length - seg_len, -along + tol)
         ks = np.arange(0.0, max(reach, 0.0) + 1.0)
-        pts = np.rint(near[None, :] - ks[:, None] * u[None, :]).astype(np.int64)
-        h, w = mask.shape
-        ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
-        inside = np.zeros(len(ks), dtype=bool)
-        inside[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+        inside = _on_mask_along(mask, near, -u, ks)
         if not inside[0] and np.any(inside):
             # the line leaves the foreground beyond the near end and re-enters it at the hands
             k0 = float(ks[int(np.argmax(inside))])
@@ -1449,19 +1445,28 @@ def _off_colour(
     return bool(np.mean(diff > cfg.extend_colour_tol) > 0.5)
 
 
+def _on_mask_along(
+    mask: NDArray[np.uint8], start: FloatArray, u: FloatArray, ks: FloatArray
+) -> NDArray[np.bool_]:
+    """(len(ks),) bool: whether ``mask`` is foreground at the pixels nearest ``start + k * u`` ((2,) px
+    and a direction; ``ks`` px along it); False outside the image."""
+    h, w = mask.shape
+    pts = np.rint(start[None, :] + ks[:, None] * u[None, :]).astype(np.int64)
+    ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
+    fg = np.zeros(len(ks), dtype=bool)
+    fg[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+    return fg
+
+
 def _last_on_mask(mask: NDArray[np.uint8] | None, start: FloatArray, end: FloatArray) -> FloatArray | None:
     """(2,) px: the last foreground pixel of ``mask`` on the segment ``start -> end`` walking from
     ``start``, which must be on the foreground; None otherwise (or without a mask)."""
     if mask is None:
         return None
-    h, w = mask.shape
     d = end - start
     ks = np.arange(0.0, float(np.hypot(*d)) + 1.0)
     u = d / max(float(ks[-1]), 1e-9)
-    pts = np.rint(start[None, :] + ks[:, None] * u[None, :]).astype(np.int64)
-    ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
-    fg = np.zeros(len(ks), dtype=bool)
-    fg[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+    fg = _on_mask_along(mask, start, u, ks)
     if not fg[0]:
         return None
     return np.asarray(start + float(ks[int(np.flatnonzero(fg)[-1])]) * u, dtype=np.float64)
@@ -1473,13 +1478,8 @@ def _foreground_end(
     """(2,) px: the last foreground pixel of ``mask`` walking from ``start`` along the unit ``u``
     across gaps of up to ``gap`` px, when the foreground starts within ``gap`` of ``start`` and ends
     within ``reach`` px of it; None otherwise (it goes on further: an arm, the body)."""
-    h, w = mask.shape
     ks = np.arange(0.0, reach + gap + 1.0)
-    pts = np.rint(start[None, :] + ks[:, None] * u[None, :]).astype(np.int64)
-    ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
-    fg = np.zeros(len(ks), dtype=bool)
-    fg[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
-    idx = np.flatnonzero(fg)
+    idx = np.flatnonzero(_on_mask_along(mask, start, u, ks))
     if len(idx) == 0 or idx[0] > gap:
         return None
     brk = np.flatnonzero(np.diff(idx) > gap + 1)
@@ -1497,16 +1497,12 @@ def _onto_foreground(
     there is no mask, or no foreground within half the shaft)."""
     if mask is None or mask.size == 0:
         return None
-    h, w = mask.shape
     d = head - hands
     length = float(np.hypot(*d))
     if length < 1.0:
         return None
     ks = np.arange(0.0, 0.5 * length)
-    pts = np.rint(hands[None, :] + ks[:, None] * (d / length)[None, :]).astype(np.int64)
-    ok = (pts[:, 0] >= 0) & (pts[:, 0] < w) & (pts[:, 1] >= 0) & (pts[:, 1] < h)
-    fg = np.zeros(len(ks), dtype=bool)
-    fg[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+    fg = _on_mask_along(mask, hands, d / length, ks)
     if fg[0] or not fg.any():
         return None
     return np.asarray(hands + float(ks[int(np.argmax(fg))]) * (d / length), dtype=np.float64)
