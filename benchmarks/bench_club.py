@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from golf_tracking.core.club import ClubTracker
-from golf_tracking.core.foreground import ForegroundModel, mask_iou
-from golf_tracking.core.phases import PHASES, PhaseDetector
-from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.core.club.phases import PHASES, PhaseDetector
+from golf_tracking.core.club.tracker import ClubTracker
+from golf_tracking.core.segmentation.foreground import ForegroundModel, mask_iou
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
 DATA = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data/cmu_golf"
 SWINGS = {

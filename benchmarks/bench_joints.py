@@ -2,16 +2,16 @@
 
 Same sequences, same initialisation and the same metrics (golf_tracking.evaluation.joints2d) for every
 tracker, side by side in one run. Sequences: synthetic swings rendered in memory by
-golf_tracking.core.synth at 640x480 (both views, the scene's illumination drift, sensor noise, the
+golf_tracking.core.synth.synthesis at 640x480 (both views, the scene's illumination drift, sensor noise, the
 arms and club passing over the knees), or any bags with ground truth given with ``--bags``.
 
 Trackers (all initialised at the true joint projections of the first frame, the "mouse clicks"):
 
-* ``wsl``: golf_tracking.core.wsl.MultiJointTracker with the background plate (the node's defaults);
-  the joints whose first-frame patch shows a nearer joint (golf_tracking.core.joint_init.
+* ``wsl``: golf_tracking.core.joints.wsl.MultiJointTracker with the background plate (the node's defaults);
+  the joints whose first-frame patch shows a nearer joint (golf_tracking.core.joints.address_init.
   hidden_at_address, depth order from the address posture fitted to the first frame's silhouette)
   are declared hidden, as the node does;
-* ``wsl-auto``: the same, initialised by golf_tracking.core.joint_init.fit_address on the first
+* ``wsl-auto``: the same, initialised by golf_tracking.core.joints.address_init.fit_address on the first
   frame's silhouette (what ``golf-swing track`` does);
 * ``ncc``: a fixed 25x25 template of the first frame, best normalised cross-correlation
   (cv2.matchTemplate TM_CCOEFF_NORMED) within +-16 px of the last position, sub-pixel by a parabola
@@ -43,8 +43,8 @@ import numpy as np
 
 from golf_msgs_py import contract
 from golf_msgs_py.types import Keypoints
-from golf_tracking.core.joint_init import address_templates, fit_address, hidden_at_address
-from golf_tracking.core.wsl import MultiJointTracker, WSLConfig, to_gray
+from golf_tracking.core.joints.address_init import address_templates, fit_address, hidden_at_address
+from golf_tracking.core.joints.wsl import MultiJointTracker, WSLConfig, to_gray
 from golf_tracking.evaluation.joints2d import joint_metrics
 
 NAMES = contract.JOINTS_2D
@@ -64,8 +64,8 @@ class Sequence:
 
 
 def synth_sequences(size: tuple[int, int], frames: int | None) -> Iterator[Sequence]:
-    from golf_tracking.core.skeleton import JOINT_INDEX
-    from golf_tracking.core.synth import SynthConfig, Synthesizer
+    from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+    from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
     w, h = size
     cases = [

@@ -2,7 +2,7 @@
 
 For each bag with ground truth: ``golf-swing track`` (the whole graph, in one process, as users run it)
 into a temporary directory, then the last /golf/swing_metrics message (swing.json's ``metrics``) against
-:func:`golf_tracking.core.swing_metrics.compute_metrics` on the bag's true 3-D joints and phases, plus
+:func:`golf_tracking.core.metrics.swing.compute_metrics` on the bag's true 3-D joints and phases, plus
 the phase errors (frames) and MPJPE that explain the differences.
 
 Usage: python benchmarks/bench_metrics.py [--bags BAG ...] [--runs DIR ...]

@@ -12,9 +12,13 @@ from functools import partial
 
 import numpy as np
 
-from golf_tracking.core.body import body_model, club_points, ellipsoids
-from golf_tracking.core.motion_model import leave_one_out_mpjpe, load_default_model, load_training_swings
-from golf_tracking.core.skeleton import forward_kinematics
+from golf_tracking.core.mocap.skeleton import forward_kinematics
+from golf_tracking.core.model.body import body_model, club_points, ellipsoids
+from golf_tracking.core.model.motion_model import (
+    leave_one_out_mpjpe,
+    load_default_model,
+    load_training_swings,
+)
 
 
 def best_of(fn: Callable[[], object], repeat: int = 7, number: int = 50) -> float:
@@ -30,9 +34,9 @@ def best_of(fn: Callable[[], object], repeat: int = 7, number: int = 50) -> floa
 
 
 def bench_ik() -> None:
-    from golf_tracking.core.c3d import read_c3d
-    from golf_tracking.core.ik import fit_markers
-    from golf_tracking.core.motion_model import data_path
+    from golf_tracking.core.mocap.c3d import read_c3d
+    from golf_tracking.core.mocap.ik import fit_markers
+    from golf_tracking.core.paths import data_path
 
     traj = read_c3d(data_path("gears", "C3D_TA_Driver.c3d"))
     t0, c0 = time.perf_counter(), time.process_time()

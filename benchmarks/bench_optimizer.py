@@ -2,9 +2,9 @@
 
 For each shipped full swing (4 CMU subject-64 swings, 2 GEARS captures of another golfer; leave-one-out:
 the PCA model is rebuilt from the OTHER five swings, as the shipped model is from all six) and each view
-(face-on, down-the-line), a synthetic video is rendered (:mod:`golf_tracking.core.synth`) with a body size
-and a focal length the tracker is not told (``--body-scale``, ``--focal-error``; CameraInfo carries the
-wrong focal), and the motion fit runs on observations made from its ground truth: the silhouette,
+(face-on, down-the-line), a synthetic video is rendered (:mod:`golf_tracking.core.synth.synthesis`) with a
+body size and a focal length the tracker is not told (``--body-scale``, ``--focal-error``; CameraInfo carries
+the wrong focal), and the motion fit runs on observations made from its ground truth: the silhouette,
 the 2-D joints (head, knees, ankles) and club points with Gaussian pixel noise (``--noise-px``) and a
 smooth bias on mu_init (``--mu-bias``) -- what the fit does with good trackers. (The whole graph with
 the suite's own trackers is measured end to end by ``golf-swing track`` + ``golf-swing eval`` on the
@@ -45,9 +45,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from golf_tracking.core import metrics3d as m3  # noqa: E402
-from golf_tracking.core.mocap import load_swing  # noqa: E402
-from golf_tracking.core.motion_fit import (  # noqa: E402
+from golf_tracking.core.fit.fitter import (  # noqa: E402
     FitConfig,
     FrameInput,
     FrameResult,
@@ -55,10 +53,13 @@ from golf_tracking.core.motion_fit import (  # noqa: E402
     MotionFitter,
     default_table,
 )
-from golf_tracking.core.motion_model import build_model, data_path  # noqa: E402
-from golf_tracking.core.skeleton import JOINT_INDEX  # noqa: E402
-from golf_tracking.core.swing_metrics import grip_speeds  # noqa: E402
-from golf_tracking.core.synth import SynthConfig, Synthesizer  # noqa: E402
+from golf_tracking.core.metrics import pose3d as m3  # noqa: E402
+from golf_tracking.core.metrics.swing import grip_speeds  # noqa: E402
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX  # noqa: E402
+from golf_tracking.core.mocap.swings import load_swing  # noqa: E402
+from golf_tracking.core.model.motion_model import build_model  # noqa: E402
+from golf_tracking.core.paths import data_path  # noqa: E402
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer  # noqa: E402
 
 SWINGS = {
     "64_08": ("cmu_golf", "64_08.bvh"),
@@ -127,8 +128,8 @@ def oracle_mpjpe_mm(key: str, loo: bool) -> float:
     """The model's floor for a swing: its best PCA reconstruction (projection on the components) at the
     true normalised times, posed on the MODEL skeleton (the tracker's), against the swing on its own
     skeleton, root-aligned, over the normalised swing (address..finish)."""
-    from golf_tracking.core.motion_model import swing_psi
-    from golf_tracking.core.timewarp import normalised_clip
+    from golf_tracking.core.model.motion_model import swing_psi
+    from golf_tracking.core.model.timewarp import normalised_clip
 
     model = build_model([_swing(k) for k in SWINGS if k != key or not loo], "full_swing")
     sw = _swing(key)
@@ -242,8 +243,8 @@ def replay_case(run_dir: str, truth_bag: str) -> Case:
     """A Case from a ``golf-swing track`` run: the inputs the motion_optimizer node received (recorded
     mask, joints_2d, club, mu_init of the suite's own trackers) and the bag's images and ground truth."""
     from golf_msgs_py import contract
-    from golf_tracking.core.camera import PinholeCamera
-    from golf_tracking.core.motion_fit import default_poser
+    from golf_tracking.core.fit.fitter import default_poser
+    from golf_tracking.core.geometry.camera import PinholeCamera
     from golf_tracking.evaluation.data import RunData, TruthData
 
     run, truth = RunData(run_dir), TruthData(truth_bag)

@@ -20,8 +20,8 @@ import numpy as np
 from bench_club import SWINGS  # the same four swings (this directory is on sys.path when run)
 from numpy.typing import NDArray
 
-from golf_tracking.core.phases import PHASES, PhaseDetector
-from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.core.club.phases import PHASES, PhaseDetector
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
 VIEWS = ("face-on", "down-the-line")
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from golf_tracking.core.synth import SynthConfig, Synthesizer, parse_size
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer, parse_size
 
 DEFAULT_MOCAP = (
     Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data/cmu_golf/64_08.bvh"

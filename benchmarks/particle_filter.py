@@ -2,8 +2,8 @@
 
 The annealed particle filter (APF) of Deutscher, Blake & Reid (CVPR 2000) runs over exactly the same
 state (the window's alpha, mu_t, G_t, scale), the same objective (every data term and prior of
-:class:`golf_tracking.core.objective.WindowObjective`, as the energy E = 0.5 |r|^2) and the same inputs
-as the product's deterministic fit (:class:`golf_tracking.core.motion_fit.MotionFitter`): only the
+:class:`golf_tracking.core.fit.objective.WindowObjective`, as the energy E = 0.5 |r|^2) and the same inputs
+as the product's deterministic fit (:class:`golf_tracking.core.fit.fitter.MotionFitter`): only the
 minimiser differs. Both start from the same initialisation of the first frame (the deterministic one)
 so that the comparison is about tracking; each later window starts from the previous estimates
 (constant-velocity prediction), as in the product.
@@ -37,10 +37,10 @@ import bench_optimizer as bo  # noqa: E402
 import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-from golf_tracking.core import metrics3d as m3  # noqa: E402
-from golf_tracking.core.motion_fit import FitConfig, MotionFitter, default_table  # noqa: E402
-from golf_tracking.core.objective import WindowObjective  # noqa: E402
-from golf_tracking.core.solver import SolverConfig  # noqa: E402
+from golf_tracking.core.fit.fitter import FitConfig, MotionFitter, default_table  # noqa: E402
+from golf_tracking.core.fit.objective import WindowObjective  # noqa: E402
+from golf_tracking.core.fit.solver import SolverConfig  # noqa: E402
+from golf_tracking.core.metrics import pose3d as m3  # noqa: E402
 
 Array = NDArray[np.float64]
 

@@ -50,7 +50,7 @@ def face_on_bag(tmp_dir: Path) -> Path:
     if (BUNDLED_FACE_ON / "metadata.yaml").is_file():
         return BUNDLED_FACE_ON
     from golf_tracking.commands.synth import synthesize_to_bag
-    from golf_tracking.core.synth import SynthConfig
+    from golf_tracking.core.synth.synthesis import SynthConfig
 
     out = tmp_dir / "face_on"
     mocap = ROOT / "src/golf_tracking/golf_tracking/data/cmu_golf/64_08.bvh"

@@ -29,7 +29,7 @@ def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     if (BUNDLED / "metadata.yaml").is_file():
         return BUNDLED
     from golf_tracking.commands.synth import synthesize_to_bag
-    from golf_tracking.core.synth import SynthConfig
+    from golf_tracking.core.synth.synthesis import SynthConfig
 
     out = tmp_path_factory.mktemp("club") / "face_on"
     mocap = ROOT / "src/golf_tracking/golf_tracking/data/cmu_golf/64_08.bvh"

@@ -41,7 +41,7 @@ def _bag(tmp_path: Path) -> Path:
     if (BAG / "metadata.yaml").is_file():
         return BAG
     from golf_tracking.commands.synth import synthesize_to_bag
-    from golf_tracking.core.synth import SynthConfig
+    from golf_tracking.core.synth.synthesis import SynthConfig
 
     out = tmp_path / "down_the_line"
     mocap = ROOT / "src/golf_tracking/golf_tracking/data/cmu_golf/variant_rig/64_05.bvh"

@@ -19,9 +19,9 @@ from golf_msgs_py.convert import (
 from golf_msgs_py.image import bgr_from_image, image_to_array
 from golf_tracking.bagio import BagReader
 from golf_tracking.commands.synth import GT_CAMERA_INFO, GT_SYNTH, synthesize_to_bag
-from golf_tracking.core.skeleton import ARTICULATED_INDEX
-from golf_tracking.core.synth import SynthConfig, Synthesizer
-from golf_tracking.core.urdf import URDF_JOINT_NAMES, joint_angles_to_rotations
+from golf_tracking.core.mocap.skeleton import ARTICULATED_INDEX
+from golf_tracking.core.model.urdf import URDF_JOINT_NAMES, joint_angles_to_rotations
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
 MOCAP = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data/cmu_golf/64_08.bvh"
 CFG = SynthConfig(width=96, height=72, frames_range=(200, 260), seed=2)  # top .. past impact

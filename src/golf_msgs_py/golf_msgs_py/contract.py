@@ -107,7 +107,7 @@ ROOT_POSE = Topic(
 JOINTS_3D = Topic(
     "/golf/joints_3d", "geometry_msgs/msg/PoseArray", QosProfile.RESULT, CAMERA_FRAME,
     "Fitted 3-D joint positions in the camera optical frame, metres, in the skeleton's joint order "
-    "(golf_tracking.core.skeleton.JOINT_NAMES); orientation = the bone frame.",
+    "(golf_tracking.core.mocap.skeleton.JOINT_NAMES); orientation = the bone frame.",
 )
 MARKERS = Topic(
     "/golf/markers", "visualization_msgs/msg/MarkerArray", QosProfile.RESULT, CAMERA_FRAME,

@@ -57,7 +57,7 @@ def _valid(kp: Keypoints, name: str) -> list[float] | None:
 
 def _joint_names(n: int) -> list[str]:
     try:
-        from golf_tracking.core.skeleton import JOINT_NAMES
+        from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 
         if len(JOINT_NAMES) == n:
             return list(JOINT_NAMES)

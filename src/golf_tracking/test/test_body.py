@@ -6,16 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.body import (
-    NUM_PARTS,
-    PART_NAMES,
-    ClubModel,
-    body_model,
-    club_points,
-    ellipsoids,
-    hands_frame,
-)
-from golf_tracking.core.skeleton import (
+from golf_tracking.core.mocap.skeleton import (
     JOINT_INDEX,
     JOINT_NAMES,
     MIRROR_WORLD,
@@ -24,6 +15,15 @@ from golf_tracking.core.skeleton import (
     identity_rotations,
     mirror_rotations,
     mirror_skeleton,
+)
+from golf_tracking.core.model.body import (
+    NUM_PARTS,
+    PART_NAMES,
+    ClubModel,
+    body_model,
+    club_points,
+    ellipsoids,
+    hands_frame,
 )
 
 
@@ -80,7 +80,7 @@ def test_club_mirrors_with_the_body() -> None:
     sk = Skeleton()
     root = Rotation.random(3, random_state=9).as_matrix()
     p, _ = forward_kinematics(sk, np.zeros((3, 3)), root, r)
-    from golf_tracking.core.skeleton import MIRROR_BODY
+    from golf_tracking.core.mocap.skeleton import MIRROR_BODY
 
     q, _ = forward_kinematics(mirror_skeleton(sk), np.zeros((3, 3)), MIRROR_WORLD @ root @ MIRROR_BODY,
                               mirror_rotations(r))

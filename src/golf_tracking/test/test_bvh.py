@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.bvh import BvhError, parse_bvh, read_bvh
-from golf_tracking.core.motion_model import data_path
+from golf_tracking.core.mocap.bvh import BvhError, parse_bvh, read_bvh
+from golf_tracking.core.paths import data_path
 
 TINY = """HIERARCHY
 ROOT Hips

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from golf_tracking.core.c3d import Y_UP_TO_Z_UP, read_c3d
-from golf_tracking.core.motion_model import data_path
+from golf_tracking.core.mocap.c3d import Y_UP_TO_Z_UP, read_c3d
+from golf_tracking.core.paths import data_path
 
 DRIVER = data_path("gears", "C3D_TA_Driver.c3d")
 
@@ -45,7 +45,7 @@ def test_bad_files(tmp_path: Path) -> None:
 
 
 def test_gears_capture_becomes_a_swing() -> None:
-    from golf_tracking.core.mocap import load_swing
+    from golf_tracking.core.mocap.swings import load_swing
 
     s = load_swing(DRIVER)  # IK result from the shipped cache
     assert s.kind == "full_swing" and s.clip.frame_rate == pytest.approx(120.0)

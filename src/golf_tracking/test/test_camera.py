@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from golf_tracking.core.camera import CameraPose, PinholeCamera, look_at, standard_view, view_azimuth
+from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera, look_at, standard_view, view_azimuth
 
 
 def test_project_matches_hand_computed() -> None:

@@ -10,7 +10,8 @@ import cv2
 import numpy as np
 import pytest
 
-from golf_tracking.core.club import (
+from golf_tracking.core.club.phases import PhaseDetector
+from golf_tracking.core.club.tracker import (
     Candidates,
     ClubConfig,
     ClubTracker,
@@ -21,9 +22,8 @@ from golf_tracking.core.club import (
     shaft_evidence,
     track_frames,
 )
-from golf_tracking.core.foreground import ForegroundModel
-from golf_tracking.core.phases import PhaseDetector
-from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.core.segmentation.foreground import ForegroundModel
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
 MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from golf_tracking.core.club_smooth import correct_along_shaft, evaluate_quadratic, robust_quadratic
+from golf_tracking.core.club.smooth import correct_along_shaft, evaluate_quadratic, robust_quadratic
 
 
 def _arc(t: np.ndarray) -> np.ndarray:

@@ -23,8 +23,8 @@ from golf_msgs_py import contract
 from golf_msgs_py.convert import diagnostics_msg, msg_to_keypoints, msg_to_phase, msg_to_scalars
 from golf_msgs_py.image import array_to_image
 from golf_msgs_py.qos import qos_for
-from golf_tracking.core.foreground import ForegroundModel
-from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.core.segmentation.foreground import ForegroundModel
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 from golf_tracking.nodes.club_tracker import ClubTrackerNode
 from golf_tracking.nodes.common import make_executor
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from golf_tracking.core.foreground import ForegroundConfig, ForegroundModel, mask_iou
-from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.core.segmentation.foreground import ForegroundConfig, ForegroundModel, mask_iou
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
 MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
 

@@ -21,8 +21,8 @@ from golf_msgs_py import contract
 from golf_msgs_py.convert import stamp_to_ns
 from golf_msgs_py.image import array_to_image, image_to_array
 from golf_msgs_py.qos import qos_for
-from golf_tracking.core.foreground import mask_iou
-from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.core.segmentation.foreground import mask_iou
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 from golf_tracking.nodes.common import make_executor
 from golf_tracking.nodes.foreground_masking import ForegroundMaskingNode
 

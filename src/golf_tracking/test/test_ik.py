@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.c3d import MarkerTrajectories
-from golf_tracking.core.ik import GROUP_NAMES, IkConfig, MarkerSpec, _Problem, fit_markers
-from golf_tracking.core.skeleton import JOINT_INDEX, NUM_JOINTS, Skeleton
+from golf_tracking.core.mocap.c3d import MarkerTrajectories
+from golf_tracking.core.mocap.ik import GROUP_NAMES, IkConfig, MarkerSpec, _Problem, fit_markers
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX, NUM_JOINTS, Skeleton
 
 ACTIVE = ("left_hip", "left_knee", "right_hip", "right_knee", "lower_back", "spine",
           "left_shoulder", "left_elbow", "right_shoulder", "right_elbow")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from golf_msgs_py.contract import JOINTS_2D
-from golf_tracking.core.joint_init import (
+from golf_tracking.core.joints.address_init import (
     address_templates,
     body_silhouette,
     fit_address,
@@ -18,6 +18,7 @@ from golf_tracking.core.joint_init import (
     load_yaml,
     parse_flat,
 )
+from golf_tracking.core.synth import synthesis as synth
 
 MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
 
@@ -86,8 +87,7 @@ def test_fit_recovers_a_scaled_shifted_template(templates: list) -> None:
 
 
 def test_fit_on_a_synthetic_address_frame(templates: list) -> None:
-    synth = pytest.importorskip("golf_tracking.core.synth")
-    from golf_tracking.core.skeleton import JOINT_INDEX
+    from golf_tracking.core.mocap.skeleton import JOINT_INDEX
 
     for view in ("face-on", "down-the-line"):
         cfg = synth.SynthConfig(width=320, height=240, view=view, seed=5)  # starts 0.3 s before address
@@ -101,8 +101,7 @@ def test_fit_on_a_synthetic_address_frame(templates: list) -> None:
 def test_hidden_at_address_down_the_line(templates: list) -> None:
     """Down the line the far (left) knee and ankle are behind the near leg at address: the fitted
     template's depths flag them when their patch overlaps the near joint's; face-on nothing is."""
-    synth = pytest.importorskip("golf_tracking.core.synth")
-    from golf_tracking.core.skeleton import JOINT_INDEX
+    from golf_tracking.core.mocap.skeleton import JOINT_INDEX
 
     expected = {"face-on": [], "down-the-line": ["left_knee", "left_ankle"]}
     for view, names in expected.items():

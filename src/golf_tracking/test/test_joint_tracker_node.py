@@ -22,6 +22,8 @@ from golf_msgs_py.convert import keypoints_to_msg, msg_to_keypoints
 from golf_msgs_py.image import array_to_image
 from golf_msgs_py.qos import profile, qos_for
 from golf_msgs_py.types import Keypoints
+from golf_tracking.core.paths import data_path
+from golf_tracking.core.synth import synthesis as synth
 from golf_tracking.nodes.joint_tracker import INIT_TOPIC, JointTrackerNode
 
 pytestmark = pytest.mark.dds
@@ -112,9 +114,8 @@ def test_init_topic_and_nan_before_init() -> None:
 
 
 def test_auto_init_from_mask_at_address() -> None:
-    synth = pytest.importorskip("golf_tracking.core.synth")
-    mocap = Path(synth.__file__).parents[1] / "data/cmu_golf/64_08.bvh"
-    from golf_tracking.core.skeleton import JOINT_INDEX
+    mocap = data_path("cmu_golf", "64_08.bvh")
+    from golf_tracking.core.mocap.skeleton import JOINT_INDEX
 
     syn = synth.Synthesizer(mocap, synth.SynthConfig(width=W, height=H, seed=4))
     frames = list(itertools.islice(syn.frames(), 12))  # the clip starts 0.3 s before address
@@ -139,8 +140,7 @@ def test_auto_init_from_mask_at_address() -> None:
 def test_report_hidden_down_the_line(report: bool) -> None:
     """Down the line the far knee is behind the near one at address: with report_hidden it is
     published with its tracked position and confidence 0 (the default leaves it)."""
-    synth = pytest.importorskip("golf_tracking.core.synth")
-    mocap = Path(synth.__file__).parents[1] / "data/cmu_golf/64_08.bvh"
+    mocap = data_path("cmu_golf", "64_08.bvh")
     syn = synth.Synthesizer(mocap, synth.SynthConfig(width=W, height=H, view="down-the-line", seed=4))
     frames = list(itertools.islice(syn.frames(), 6))
     far = [NAMES.index("left_knee")]

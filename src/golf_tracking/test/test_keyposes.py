@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicHermiteSpline
 
-from golf_tracking.core.keyposes import (
+from golf_tracking.core.mocap.keyposes import (
     KeyPostures,
     find_key_postures,
     find_key_postures_from_points,
     hands_midpoint,
 )
-from golf_tracking.core.mocap import load_swing
-from golf_tracking.core.motion_model import LIBRARY, data_path
+from golf_tracking.core.mocap.swings import load_swing
+from golf_tracking.core.paths import LIBRARY, data_path
 
 # Read off hand-height / hand-speed plots (frames after the T-pose frame is dropped): address = takeaway
 # onset (speed leaves zero), top = highest hands, impact = lowest hands right after the fastest hands,

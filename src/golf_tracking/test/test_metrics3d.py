@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core import metrics3d as m3
+from golf_tracking.core.metrics import pose3d as m3
 
 
 def _poses(n: int = 5, j: int = 12, seed: int = 0) -> np.ndarray:

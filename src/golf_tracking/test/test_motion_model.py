@@ -7,20 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from golf_tracking.core.mocap import load_swing
-from golf_tracking.core.motion_model import (
-    NUM_ROT,
-    SAMPLE_DIM,
-    MotionModel,
-    build_model,
-    data_path,
-    exp_so3,
-    leave_one_out_mpjpe,
-    load_default_model,
-    log_so3,
-    swing_psi,
-)
-from golf_tracking.core.skeleton import (
+from golf_tracking.core.geometry.so3 import exp_so3, log_so3
+from golf_tracking.core.mocap.skeleton import (
     ARTICULATED_INDEX,
     JOINT_INDEX,
     JOINT_NAMES,
@@ -28,6 +16,17 @@ from golf_tracking.core.skeleton import (
     NUM_JOINTS,
     forward_kinematics,
 )
+from golf_tracking.core.mocap.swings import load_swing
+from golf_tracking.core.model.motion_model import (
+    NUM_ROT,
+    SAMPLE_DIM,
+    MotionModel,
+    build_model,
+    leave_one_out_mpjpe,
+    load_default_model,
+    swing_psi,
+)
+from golf_tracking.core.paths import data_path
 
 FILES = ("64_08.bvh", "variant_rig/64_04.bvh", "variant_rig/64_05.bvh", "variant_rig/64_07.bvh")
 

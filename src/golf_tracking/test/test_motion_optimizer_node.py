@@ -30,9 +30,9 @@ from golf_msgs_py.convert import (
 from golf_msgs_py.image import array_to_image
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import CameraIntrinsics, Keypoints, NamedScalars
-from golf_tracking.core import metrics3d as m3
-from golf_tracking.core.skeleton import JOINT_INDEX
-from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.core.metrics import pose3d as m3
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 from golf_tracking.nodes.motion_optimizer import MotionOptimizerNode
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

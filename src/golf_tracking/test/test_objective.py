@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.objective import bilinear, ray_ellipsoid_distance, ray_ellipsoid_hits
+from golf_tracking.core.fit.objective import bilinear, ray_ellipsoid_distance, ray_ellipsoid_hits
 
 
 def _ellipsoids(seed: int = 0, k: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -91,9 +91,8 @@ def test_bilinear_interpolates_and_extends_outside() -> None:
 # --------------------------------------------------------------------------------------------------
 # With the shipped body + motion model: residuals, Jacobians, recovery of a known state.
 
-from golf_tracking.core.camera import PinholeCamera  # noqa: E402
-from golf_tracking.core.correspondences import MatchConfig, match_points  # noqa: E402
-from golf_tracking.core.motion_fit import (  # noqa: E402
+from golf_tracking.core.fit.correspondences import MatchConfig, match_points  # noqa: E402
+from golf_tracking.core.fit.fitter import (  # noqa: E402
     _LEVEL_FACE_ON,
     FitConfig,
     FrameInput,
@@ -102,9 +101,11 @@ from golf_tracking.core.motion_fit import (  # noqa: E402
     default_poser,
     default_table,
 )
-from golf_tracking.core.objective import ObjectiveWeights, PriorContext, WindowObjective  # noqa: E402
-from golf_tracking.core.render import Appearance, Ellipsoids, Renderer  # noqa: E402
-from golf_tracking.core.window import FrameObservation, StateLayout, matrix_to_rotvec, rotvec_to_matrix  # noqa: E402
+from golf_tracking.core.fit.objective import ObjectiveWeights, PriorContext, WindowObjective  # noqa: E402
+from golf_tracking.core.fit.window import FrameObservation, StateLayout  # noqa: E402
+from golf_tracking.core.geometry.camera import PinholeCamera  # noqa: E402
+from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Renderer  # noqa: E402
+from golf_tracking.core.geometry.so3 import exp_so3, log_so3  # noqa: E402
 
 CAM = PinholeCamera.centered(320, 240, 300.0)
 
@@ -116,7 +117,7 @@ def scene() -> dict:
     table = default_table(poser)
     alpha = np.resize(np.array([0.6, -0.4, 0.3, 0.2, -0.2]), poser.n_alpha)
     mus = np.array([0.30, 0.32, 0.34, 0.36, 0.38])
-    rot = rotvec_to_matrix(np.array([0.05, -0.04, 0.02])) @ _LEVEL_FACE_ON @ _rot_z(0.3)
+    rot = exp_so3(np.array([0.05, -0.04, 0.02])) @ _LEVEL_FACE_ON @ _rot_z(0.3)
     pos = np.array([0.05, 0.85, 3.6])
     ren = Renderer(CAM)
     bg = np.full((CAM.height, CAM.width, 3), 60, np.uint8)
@@ -227,7 +228,7 @@ def test_fitter_recovers_known_motion(scene: dict) -> None:
             np.concatenate(
                 [
                     scene["pos"] + [0.04, -0.03, 0.1],
-                    matrix_to_rotvec(rotvec_to_matrix(np.array([0.0, 0.08, 0.0])) @ scene["rot"]),
+                    log_so3(exp_so3(np.array([0.0, 0.08, 0.0])) @ scene["rot"]),
                 ]
             )
         ),
@@ -252,7 +253,7 @@ def test_frame_without_joints_or_mask_is_still_fitted(scene: dict, drop: str) ->
         table,
         FitConfig(
             refine_scale=False,
-            root_override=tuple(np.concatenate([scene["pos"], matrix_to_rotvec(scene["rot"])])),
+            root_override=tuple(np.concatenate([scene["pos"], log_so3(scene["rot"])])),
         ),
     )
     for i, fin in enumerate(scene["frames"]):
@@ -313,8 +314,8 @@ def test_rotvec_roundtrip_and_layout() -> None:
     rng = np.random.default_rng(5)
     w = rng.normal(size=(50, 3))
     w *= (rng.uniform(0, np.pi * 0.999, 50) / np.linalg.norm(w, axis=1))[:, None]
-    np.testing.assert_allclose(matrix_to_rotvec(rotvec_to_matrix(w)), w, atol=1e-9)
-    np.testing.assert_allclose(rotvec_to_matrix(w), Rotation.from_rotvec(w).as_matrix(), atol=1e-12)
+    np.testing.assert_allclose(log_so3(exp_so3(w)), w, atol=1e-9)
+    np.testing.assert_allclose(exp_so3(w), Rotation.from_rotvec(w).as_matrix(), atol=1e-12)
     lay = StateLayout(3, 2, refine_scale=True)
     x = lay.pack([1, 2, 3], [0.1, 0.2], np.arange(12.0).reshape(2, 6), 0.5)
     a, mu, g, ls, lf = lay.unpack(x[None])
@@ -341,9 +342,9 @@ def _synthetic_fit_mpjpe_mm(video: str, model: str) -> float:
     320x240, 10 fps, ground-truth observations with 2 px noise) by the ``model``-handed motion model;
     MPJPE (mm) after root alignment."""
     from golf_tracking.commands.bench import DEFAULT_MOCAP
-    from golf_tracking.core import metrics3d as m3
-    from golf_tracking.core.skeleton import JOINT_INDEX
-    from golf_tracking.core.synth import SynthConfig, Synthesizer
+    from golf_tracking.core.metrics import pose3d as m3
+    from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+    from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
     syn = Synthesizer(DEFAULT_MOCAP, SynthConfig(width=320, height=240, fps=10.0, seed=3, handedness=video))
     poser = default_poser(model)
@@ -388,7 +389,7 @@ def _jump_frames(scene: dict, mus: np.ndarray, mu_inits: np.ndarray) -> list[Fra
 
 def _track_mu(scene: dict, frames: list[FrameInput]) -> np.ndarray:
     cfg = FitConfig(
-        root_override=tuple(np.concatenate([scene["pos"], matrix_to_rotvec(scene["rot"])])),
+        root_override=tuple(np.concatenate([scene["pos"], log_so3(scene["rot"])])),
         refine_scale=False,
     )
     fit = MotionFitter(scene["poser"], CAM, scene["table"], cfg)

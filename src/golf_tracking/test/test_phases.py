@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from golf_tracking.core.phases import PHASES, PhaseConfig, PhaseDetector, mu_from_keys
-from golf_tracking.core.synth import SynthConfig, Synthesizer
+from golf_tracking.core.club.phases import PHASES, PhaseConfig, PhaseDetector, mu_from_keys
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
 DATA = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf"
 

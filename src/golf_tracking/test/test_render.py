@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.camera import PinholeCamera
-from golf_tracking.core.render import (
+from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.geometry.render import (
     CLUB_PART,
     Appearance,
     ClubPose,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from golf_tracking.core.camera import PinholeCamera, standard_view
-from golf_tracking.core.scene import Scene, SceneConfig
+from golf_tracking.core.geometry.camera import PinholeCamera, standard_view
+from golf_tracking.core.synth.scene import Scene, SceneConfig
 
 CAM = PinholeCamera.centered(160, 120, 150.0)
 

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.bvh import read_bvh
-from golf_tracking.core.motion_model import data_path
-from golf_tracking.core.skeleton import (
+from golf_tracking.core.mocap.bvh import read_bvh
+from golf_tracking.core.mocap.skeleton import (
     _CGSPEED,
     _VARIANT_NAMES,
     ARTICULATED,
@@ -24,6 +23,7 @@ from golf_tracking.core.skeleton import (
     identity_rotations,
     mirror_clip,
 )
+from golf_tracking.core.paths import data_path
 
 
 def rz(deg: float) -> np.ndarray:
@@ -112,7 +112,7 @@ def test_tpose_frame_dropped() -> None:
 
 
 def test_unknown_rig() -> None:
-    from golf_tracking.core.bvh import parse_bvh
+    from golf_tracking.core.mocap.bvh import parse_bvh
 
     bvh = parse_bvh("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n}\n"
                     "MOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n")
@@ -136,8 +136,8 @@ def test_mirror_clip_mirrors_positions() -> None:
 def test_variant_rig_swings_look_like_the_cgspeed_one(variant: str) -> None:
     """Same golfer, same motion, two rigs: after normalisation the time-aligned joint positions of every
     variant-rig swing stay within a few cm of the cgspeed swing (arms included)."""
-    from golf_tracking.core.mocap import load_swing
-    from golf_tracking.core.timewarp import normalised_clip
+    from golf_tracking.core.mocap.swings import load_swing
+    from golf_tracking.core.model.timewarp import normalised_clip
 
     kt = np.array([0.0, 0.45, 0.7, 1.0])
     a = load_swing(data_path("cmu_golf", "64_08.bvh"))

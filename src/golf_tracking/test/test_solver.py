@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from golf_tracking.core.solver import LeastSquaresProblem, SolverConfig, group_columns, solve
+from golf_tracking.core.fit.solver import LeastSquaresProblem, SolverConfig, group_columns, solve
 
 F = 3  # frames
 M = 2  # shared parameters

@@ -1,4 +1,4 @@
-"""core.swing_metrics on synthetic trajectories with known tempo, grip speed and turns."""
+"""core.metrics.swing on synthetic trajectories with known tempo, grip speed and turns."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from golf_tracking.core.skeleton import JOINT_INDEX, JOINT_NAMES
-from golf_tracking.core.swing_metrics import METRIC_NAMES, compute_metrics, grip_speeds, running_median
+from golf_tracking.core.metrics.swing import METRIC_NAMES, compute_metrics, grip_speeds, running_median
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
 
 J = len(JOINT_NAMES)
 

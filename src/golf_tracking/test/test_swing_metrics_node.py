@@ -19,8 +19,8 @@ from golf_msgs_py import contract
 from golf_msgs_py.convert import msg_to_scalars, phase_to_msg, points3d_to_msg
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import NamedScalars, PhaseEvent, Points3D
-from golf_tracking.core.skeleton import JOINT_INDEX, JOINT_NAMES
-from golf_tracking.core.swing_metrics import compute_metrics
+from golf_tracking.core.metrics.swing import compute_metrics
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
 from golf_tracking.nodes.swing_metrics import SwingMetricsNode
 
 pytestmark = pytest.mark.dds

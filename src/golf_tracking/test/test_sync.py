@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from golf_tracking.core.sync import StampSync, SyncConfig
+from golf_tracking.core.streams.joiner import StampSync, SyncConfig
 
 MS = 1_000_000
 

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.camera import PinholeCamera
-from golf_tracking.core.keyposes import KEY_POSTURES
-from golf_tracking.core.mocap import Swing, load_swing
-from golf_tracking.core.render import Appearance, Ellipsoids, Renderer
-from golf_tracking.core.skeleton import JOINT_INDEX, JOINT_NAMES
-from golf_tracking.core.synth import (
+from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Renderer
+from golf_tracking.core.mocap.keyposes import KEY_POSTURES
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
+from golf_tracking.core.mocap.swings import Swing, load_swing
+from golf_tracking.core.synth.synthesis import (
     SynthConfig,
     Synthesizer,
     parse_range,

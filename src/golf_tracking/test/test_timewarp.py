@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.keyposes import KeyPostures
-from golf_tracking.core.mocap import load_swing
-from golf_tracking.core.motion_model import data_path
-from golf_tracking.core.timewarp import (
+from golf_tracking.core.mocap.keyposes import KeyPostures
+from golf_tracking.core.mocap.swings import load_swing
+from golf_tracking.core.model.timewarp import (
     frames_at,
     mean_key_times,
     mu_of_frames,
@@ -17,6 +16,7 @@ from golf_tracking.core.timewarp import (
     resample_positions,
     resample_rotations,
 )
+from golf_tracking.core.paths import data_path
 
 KEYS = KeyPostures(10, 50, 70, 110)
 KT = np.array([0.0, 0.4, 0.6, 1.0])

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.skeleton import ARTICULATED, JOINT_NAMES, Skeleton, forward_kinematics
-from golf_tracking.core.urdf import (
+from golf_tracking.core.mocap.skeleton import ARTICULATED, JOINT_NAMES, Skeleton, forward_kinematics
+from golf_tracking.core.model.urdf import (
     URDF_JOINT_NAMES,
     generate_urdf,
     joint_angles_to_rotations,
@@ -21,8 +21,9 @@ URDF_FILE = Path(__file__).resolve().parents[1] / "urdf" / "golfer.urdf"
 
 
 def test_shipped_urdf_is_up_to_date() -> None:
-    assert URDF_FILE.read_text() == generate_urdf(), "run: python -c 'from golf_tracking.core.urdf import " \
-        "generate_urdf; open(\"src/golf_tracking/urdf/golfer.urdf\", \"w\").write(generate_urdf())'"
+    assert URDF_FILE.read_text() == generate_urdf(), (
+        "run: python -c 'from golf_tracking.core.model.urdf import "
+        "generate_urdf; open(\"src/golf_tracking/urdf/golfer.urdf\", \"w\").write(generate_urdf())'")
 
 
 def test_joint_names_and_structure() -> None:

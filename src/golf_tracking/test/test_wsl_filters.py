@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from golf_tracking.core.wsl_filters import (
+from golf_tracking.core.joints.filters import (
     FilterBankConfig,
     _spectra,
     band_side,

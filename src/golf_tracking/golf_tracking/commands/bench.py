@@ -32,16 +32,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from golf_tracking.core import metrics3d as m3
-    from golf_tracking.core.motion_fit import (
+    from golf_tracking.core.fit.fitter import (
         FitConfig,
         FrameInput,
         MotionFitter,
         default_poser,
         default_table,
     )
-    from golf_tracking.core.skeleton import JOINT_INDEX
-    from golf_tracking.core.synth import SynthConfig, Synthesizer, parse_size
+    from golf_tracking.core.metrics import pose3d as m3
+    from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+    from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer, parse_size
 
     if not args.mocap.is_file():
         return fail(f"mocap file {args.mocap} not found")

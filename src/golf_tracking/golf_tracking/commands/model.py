@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from golf_tracking.core.motion_model import (
+from golf_tracking.core.model.motion_model import (
     LIBRARY,
     MODEL_KINDS,
     build_model,

@@ -3,7 +3,7 @@
 Python use (benchmarks, tests)::
 
     from golf_tracking.commands.synth import synthesize_to_bag
-    from golf_tracking.core.synth import SynthConfig
+    from golf_tracking.core.synth.synthesis import SynthConfig
     summary = synthesize_to_bag("swing.bvh", "out/bag", SynthConfig(view="down-the-line", fps=60))
 
 Topics written (see golf_msgs_py.contract): /camera/image_raw (bgr8), /camera/camera_info (NOMINAL
@@ -48,11 +48,11 @@ from golf_msgs_py.types import (
     Pose,
 )
 from golf_tracking.bagio import BagWriter
-from golf_tracking.core.camera import PinholeCamera, view_azimuth
-from golf_tracking.core.mocap import Swing
-from golf_tracking.core.skeleton import JOINT_NAMES
-from golf_tracking.core.synth import SynthConfig, Synthesizer, SynthFrame, parse_range, parse_size
-from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
+from golf_tracking.core.geometry.camera import PinholeCamera, view_azimuth
+from golf_tracking.core.mocap.skeleton import JOINT_NAMES
+from golf_tracking.core.mocap.swings import Swing
+from golf_tracking.core.model.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer, SynthFrame, parse_range, parse_size
 
 CAM = contract.CAMERA_FRAME
 GT_CAMERA_INFO = contract.GT_CAMERA_INFO.name
@@ -115,7 +115,7 @@ def synthesize_to_bag(
     progress: bool = False,
     **overrides: Any,
 ) -> SynthSummary:
-    """Render ``mocap`` (a file path or a loaded :class:`~golf_tracking.core.mocap.Swing`) with
+    """Render ``mocap`` (a file path or a loaded :class:`~golf_tracking.core.mocap.swings.Swing`) with
     ``config`` and write the bag at ``out`` (which must not exist). ``overrides`` replace config
     fields, e.g. ``synthesize_to_bag(path, out, view="down-the-line", fps=60, body_scale=0.9)``.
 

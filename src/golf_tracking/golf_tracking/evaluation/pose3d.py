@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from golf_msgs_py import contract
-from golf_tracking.core import metrics3d as m3
-from golf_tracking.core.camera import PinholeCamera
-from golf_tracking.core.skeleton import JOINT_INDEX, JOINT_NAMES
+from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.metrics import pose3d as m3
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
 from golf_tracking.evaluation.data import RunData, TruthData
 
 NODE_NAME = "motion_optimizer"

@@ -1,6 +1,6 @@
 """Swing metrics of a run against the same metrics computed from the ground truth.
 
-The truth side is :func:`golf_tracking.core.swing_metrics.compute_metrics` on the truth bag's
+The truth side is :func:`golf_tracking.core.metrics.swing.compute_metrics` on the truth bag's
 /ground_truth/joints_3d and /ground_truth/phases; the run side is the last /golf/swing_metrics message
 (what swing.json reports). Keys: ``<metric>_err`` = |run - truth| for every swing-level metric
 (``tempo_ratio_err``, ``backswing_s_err``, ``hand_speed_peak_mps_err``, ``x_factor_top_deg_err``, ...);
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from golf_msgs_py import contract
-from golf_tracking.core.swing_metrics import METRIC_NAMES, compute_metrics
+from golf_tracking.core.metrics.swing import METRIC_NAMES, compute_metrics
 from golf_tracking.evaluation.data import RunData, TruthData
 
 # The latest frame's speed is not a property of the swing.

@@ -8,7 +8,7 @@ stamped with the source image's stamp:
   message per image, NaN / confidence 0 when there is no estimate;
 * ``/golf/swing_phase``: one TimeReference per key posture as it is decided (source = phase name,
   time_ref = stamp of the image at the posture, header.stamp = image whose processing decided it);
-* ``/golf/mu_init``: named scalar ``mu`` per image (see :mod:`golf_tracking.core.phases`).
+* ``/golf/mu_init``: named scalar ``mu`` per image (see :mod:`golf_tracking.core.club.phases`).
 
 Latency contract: the club estimate of image k is published once image k + ``lookahead`` has been
 processed (the tracker's fixed-lag smoother, default 3 frames), or at the end of the stream, when every
@@ -45,8 +45,9 @@ from golf_msgs_py.image import bgr_from_image, image_to_array
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints, NamedScalars, PhaseEvent
 from golf_msgs_py.typestore import msg_class
-from golf_tracking.core.club import ClubConfig, ClubEstimate, ClubTracker
-from golf_tracking.core.phases import DEFAULT_KEY_TIMES, PhaseConfig, PhaseDetection, PhaseDetector
+from golf_tracking.core.club.phases import DEFAULT_KEY_TIMES, PhaseConfig, PhaseDetection, PhaseDetector
+from golf_tracking.core.club.tracker import ClubConfig, ClubEstimate, ClubTracker
+from golf_tracking.core.model.motion_model import load_default_model
 from golf_tracking.nodes.common import Diagnostics, declare_param, run_node
 
 DEFAULT_FPS = 30.0
@@ -55,8 +56,6 @@ DEFAULT_FPS = 30.0
 def model_key_times() -> tuple[float, float, float, float]:
     """Key postures' normalised times of the shipped motion model (the defaults if it is missing)."""
     try:
-        from golf_tracking.core.motion_model import load_default_model
-
         kt = np.asarray(load_default_model().key_times, dtype=np.float64)
         if kt.shape == (4,):
             return (float(kt[0]), float(kt[1]), float(kt[2]), float(kt[3]))

@@ -3,7 +3,8 @@
 Subscribes ``/camera/image_raw`` (bgr8, rgb8 or mono8) and the latched ``/camera/background`` (or
 loads the plate from the ``background_file`` parameter); publishes ``/golf/foreground_mask`` (mono8,
 255 = golfer and club, header = the source image's stamp and frame) -- exactly one mask per image,
-as the pipeline's pacing requires. The algorithm is :class:`golf_tracking.core.foreground.ForegroundModel`.
+as the pipeline's pacing requires. The algorithm is
+:class:`golf_tracking.core.segmentation.foreground.ForegroundModel`.
 
 Bad input never stalls the stream: an image with an unsupported encoding, a broken buffer or a size
 that differs from the plate is reported (error log + diagnostics) and answered with an all-zero mask.
@@ -34,7 +35,7 @@ from golf_msgs_py.convert import stamp_to_ns
 from golf_msgs_py.image import array_to_image, bgr_from_image
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.typestore import msg_class
-from golf_tracking.core.foreground import LEARN_MODES, ForegroundConfig, ForegroundModel
+from golf_tracking.core.segmentation.foreground import LEARN_MODES, ForegroundConfig, ForegroundModel
 from golf_tracking.nodes.common import Diagnostics, declare_param, run_node
 
 

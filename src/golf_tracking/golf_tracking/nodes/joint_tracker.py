@@ -10,15 +10,16 @@ behind another one (its patch shows the other joint, see below) has its tracked 
 
 Initialisation, first available wins: the ``initial_uv`` parameter, the ``init_file`` YAML file, an
 init-topic message (applied to the next image; also re-initialises a running track), else the mean
-address posture fitted to the mask of the same stamp (:func:`golf_tracking.core.joint_init.fit_address`).
+address posture fitted to the mask of the same stamp
+(:func:`golf_tracking.core.joints.address_init.fit_address`).
 The fitted posture also says which joints are behind others at address
-(:func:`golf_tracking.core.joint_init.hidden_at_address`, down the line: the far knee and ankle);
+(:func:`golf_tracking.core.joints.address_init.hidden_at_address`, down the line: the far knee and ankle);
 with ``report_hidden`` those are reported with confidence 0 while their patch still coincides with
 the nearer joint's. Explicit positions carry no depth, so no joint is declared hidden then.
 While waiting for a mask the node buffers up to ``max_pending`` images; images before the
 initialisation frame get an all-NaN message, so the one-message-per-image rule holds.
 
-The tracking itself is :class:`golf_tracking.core.wsl.MultiJointTracker`; this node converts
+The tracking itself is :class:`golf_tracking.core.joints.wsl.MultiJointTracker`; this node converts
 messages, holds the initialisation logic and publishes diagnostics.
 """
 
@@ -40,9 +41,9 @@ from golf_msgs_py.convert import keypoints_to_msg, msg_to_intrinsics, msg_to_key
 from golf_msgs_py.image import bgr_from_image, image_to_array
 from golf_msgs_py.qos import profile, qos_for
 from golf_msgs_py.types import Keypoints
-from golf_tracking.core import joint_init
-from golf_tracking.core.wsl import MultiJointTracker, WSLConfig
-from golf_tracking.core.wsl_filters import FilterBankConfig
+from golf_tracking.core.joints import address_init as joint_init
+from golf_tracking.core.joints.filters import FilterBankConfig
+from golf_tracking.core.joints.wsl import MultiJointTracker, WSLConfig
 from golf_tracking.nodes.common import STRING_ARRAY, Diagnostics, declare_param, run_node
 
 #: Initial positions topic (keypoints table, same convention as /golf/joints_2d).

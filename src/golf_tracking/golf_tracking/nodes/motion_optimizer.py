@@ -2,7 +2,7 @@
 
 Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /golf/foreground_mask,
 /golf/joints_2d, /golf/club, /golf/mu_init. Inputs of one frame are joined by exact header stamp
-(:mod:`golf_tracking.core.sync`); a frame waits at most ``sync_wait_s`` for those inputs named in
+(:mod:`golf_tracking.core.streams.joiner`); a frame waits at most ``sync_wait_s`` for those inputs named in
 ``wait_for`` that have a publisher, and is then fitted with what arrived (a missing mask drops the
 silhouette terms, missing joints the joint term).
 
@@ -11,7 +11,7 @@ frame could not be fitted), /golf/root_pose, /golf/joints_3d (camera_optical, sk
 /golf/markers (skeleton, ellipsoids, club; camera_optical), /golf/model_state (alpha_i, mu, scale,
 focal_px), /golf/residuals (weighted residual norm per term), and /diagnostics.
 
-The fit itself is :class:`golf_tracking.core.motion_fit.MotionFitter`; this node only converts.
+The fit itself is :class:`golf_tracking.core.fit.fitter.MotionFitter`; this node only converts.
 """
 
 from __future__ import annotations
@@ -42,8 +42,7 @@ from golf_msgs_py.image import bgr_from_image, image_to_array
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import JointAngles, NamedScalars, Points3D, Pose
 from golf_msgs_py.typestore import msg_class
-from golf_tracking.core.camera import PinholeCamera
-from golf_tracking.core.motion_fit import (
+from golf_tracking.core.fit.fitter import (
     FitConfig,
     FrameInput,
     FrameResult,
@@ -51,9 +50,10 @@ from golf_tracking.core.motion_fit import (
     default_poser,
     default_table,
 )
-from golf_tracking.core.objective import TERMS, ObjectiveWeights
-from golf_tracking.core.solver import SolverConfig
-from golf_tracking.core.sync import StampSync, SyncConfig, SyncedFrame
+from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
+from golf_tracking.core.fit.solver import SolverConfig
+from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.streams.joiner import StampSync, SyncConfig, SyncedFrame
 from golf_tracking.nodes.common import STRING_ARRAY, Diagnostics, declare_param, run_node
 
 INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init")

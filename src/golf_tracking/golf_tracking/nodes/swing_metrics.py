@@ -2,10 +2,10 @@
 
 Subscribes ``/golf/joints_3d`` (the motion optimizer's fit, camera frame, m) and ``/golf/swing_phase``
 (the club tracker's key-posture events); publishes ``/golf/swing_metrics`` (named scalars, SI units,
-names in :data:`golf_tracking.core.swing_metrics.METRIC_NAMES`) -- exactly one message per joints_3d
+names in :data:`golf_tracking.core.metrics.swing.METRIC_NAMES`) -- exactly one message per joints_3d
 message, with its stamp, NaN for what is not known yet. The last message of a swing therefore holds
 the whole swing's tempo, hand speeds and turns (swing.json's ``metrics``). The algorithm is
-:func:`golf_tracking.core.swing_metrics.compute_metrics`, evaluated on the history so far.
+:func:`golf_tracking.core.metrics.swing.compute_metrics`, evaluated on the history so far.
 
 A new address event after a finish starts a new swing: the history and phases before it are dropped,
 so a live camera watching several swings reports each on its own. ``max_frames`` bounds the history.
@@ -30,8 +30,8 @@ from golf_msgs_py.convert import msg_to_phase, msg_to_points3d, scalars_to_msg, 
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import NamedScalars
 from golf_msgs_py.typestore import msg_class
-from golf_tracking.core.skeleton import JOINT_NAMES
-from golf_tracking.core.swing_metrics import METRIC_NAMES, compute_metrics
+from golf_tracking.core.metrics.swing import METRIC_NAMES, compute_metrics
+from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.nodes.common import Diagnostics, declare_param, run_node
 
 

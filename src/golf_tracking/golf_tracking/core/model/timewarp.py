@@ -14,8 +14,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
-from golf_tracking.core.keyposes import KeyPostures
-from golf_tracking.core.skeleton import MotionClip
+from golf_tracking.core.mocap.keyposes import KeyPostures
+from golf_tracking.core.mocap.skeleton import MotionClip
 
 FloatArray = NDArray[np.float64]
 

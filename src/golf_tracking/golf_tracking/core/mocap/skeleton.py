@@ -4,7 +4,7 @@ Frames and units
 ----------------
 * World frame ``golfer`` (REP-103, z up, metres). For a right-handed golfer at address: x toward the
   target, the golfer faces -y (y points behind the golfer), origin on the floor (lowest toe) between the
-  ankles at address. Mocap clips are normalised into this frame by :mod:`golf_tracking.core.mocap`.
+  ankles at address. Mocap clips are normalised into this frame by :mod:`golf_tracking.core.mocap.swings`.
 * Rest pose (all joint rotations identity, root rotation identity): a T-pose facing +x, left +y, up +z
   (the CMU/cgspeed T-pose with its BVH axes mapped Z->x, X->y, Y->z).
 * FK convention: ``W_j = W_parent(j) @ R_j`` (world orientation of joint j's frame) and
@@ -32,7 +32,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.bvh import BvhMotion
+from golf_tracking.core.mocap.bvh import BvhMotion
 
 FloatArray = NDArray[np.float64]
 

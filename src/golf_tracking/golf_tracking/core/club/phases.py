@@ -2,7 +2,7 @@
 and the initial normalised swing time ``mu`` of every frame.
 
 The key postures are defined on the image trajectory of the hands (the club tracker's grip point) the
-way :mod:`golf_tracking.core.keyposes` defines them on mocap, so that image and model agree: with the
+way :mod:`golf_tracking.core.mocap.keyposes` defines them on mocap, so that image and model agree: with the
 hands' image height ``y = -v`` and speed ``s`` (px/s), both smoothed over ~50 ms,
 
 * impact: lowest hands after the top (in 3-D: within 0.1 s of the peak hand speed; the image speed
@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import median_filter
 
-from golf_tracking.core.keyposes import moving_average
+from golf_tracking.core.mocap.keyposes import moving_average
 
 FloatArray = NDArray[np.float64]
 

@@ -32,9 +32,10 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.camera import PinholeCamera
-from golf_tracking.core.solver import LeastSquaresProblem
-from golf_tracking.core.window import FrameObservation, StateLayout, cross, rotvec_to_matrix
+from golf_tracking.core.fit.solver import LeastSquaresProblem
+from golf_tracking.core.fit.window import FrameObservation, StateLayout, cross
+from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.geometry.so3 import exp_so3
 
 Array = NDArray[np.float64]
 
@@ -496,7 +497,7 @@ class WindowObjective:
     # -- evaluation -------------------------------------------------------------------------------
     def root_rotations(self, g: Array) -> Array:
         """(..., 6) local root poses -> (..., 3, 3) camera-frame root rotations."""
-        return np.asarray(rotvec_to_matrix(g[..., 3:6]) @ self.r_ref)
+        return np.asarray(exp_so3(g[..., 3:6]) @ self.r_ref)
 
     def body(self, x: Array) -> tuple[BodyBatch, Array]:
         """Posed bodies for states x (B, n): BodyBatch with leading (B, f), and focal factors (B,).

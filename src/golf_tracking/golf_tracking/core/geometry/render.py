@@ -1,7 +1,7 @@
 """Fast ray-cast renderer of a volumetric body (ellipsoids) and a thin club over a background.
 
 Everything here is in the ``camera_optical`` frame (x right, y down, z forward, metres) and pixels with
-the pixel-centre origin (see :mod:`golf_tracking.core.camera`).
+the pixel-centre origin (see :mod:`golf_tracking.core.geometry.camera`).
 
 How it works, per ellipsoid ``x = c + R diag(r) s, |s| = 1``:
 
@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from golf_tracking.core.camera import PinholeCamera
+from golf_tracking.core.geometry.camera import PinholeCamera
 
 FloatArray = NDArray[np.float64]
 

@@ -1,9 +1,9 @@
 """The sliding-window motion fit: frame in, fitted pose out (core of the motion_optimizer node).
 
 For each new frame t the window holds frames t-f+1..t. The window state (see
-:mod:`golf_tracking.core.window`) is warm-started from the previous fits (the new frame by constant-velocity
-extrapolation, mu_t from the club tracker's mu_init when there is one), the objective of
-:mod:`golf_tracking.core.objective` is built and minimised (:mod:`golf_tracking.core.solver`), and the
+:mod:`golf_tracking.core.fit.window`) is warm-started from the previous fits (the new frame by
+constant-velocity extrapolation, mu_t from the club tracker's mu_init when there is one), the objective of
+:mod:`golf_tracking.core.fit.objective` is built and minimised (:mod:`golf_tracking.core.fit.solver`), and the
 newest frame's fit is returned; older frames of the window are refined too, which improves the warm start
 and the priors of the next window (their published results are not revised).
 
@@ -23,11 +23,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.body import body_model
-from golf_tracking.core.camera import PinholeCamera
-from golf_tracking.core.correspondences import MatchConfig, match_points, to_gray
-from golf_tracking.core.motion_model import ROOT_POSITION_SCALE, SAMPLE_DIM, MotionModel, load_default_model
-from golf_tracking.core.objective import (
+from golf_tracking.core.fit.correspondences import MatchConfig, match_points, to_gray
+from golf_tracking.core.fit.objective import (
     TERMS,
     BodyBatch,
     ObjectiveWeights,
@@ -36,23 +33,30 @@ from golf_tracking.core.objective import (
     PriorContext,
     WindowObjective,
 )
-from golf_tracking.core.skeleton import ARTICULATED_INDEX, BONES, JOINT_INDEX
-from golf_tracking.core.solver import SolverConfig, solve
-from golf_tracking.core.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
-from golf_tracking.core.window import (
+from golf_tracking.core.fit.solver import SolverConfig, solve
+from golf_tracking.core.fit.window import (
     FrameEstimate,
     FrameObservation,
     History,
     StateLayout,
     cross,
-    matrix_to_rotvec,
-    rotvec_to_matrix,
 )
+from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.geometry.so3 import exp_so3, log_so3
+from golf_tracking.core.mocap.skeleton import ARTICULATED_INDEX, BONES, JOINT_INDEX
+from golf_tracking.core.model.body import body_model
+from golf_tracking.core.model.motion_model import (
+    ROOT_POSITION_SCALE,
+    SAMPLE_DIM,
+    MotionModel,
+    load_default_model,
+)
+from golf_tracking.core.model.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
 
 Array = NDArray[np.float64]
 
 #: Camera-from-golfer rotation of a level face-on camera (looking along golfer +y); a camera at azimuth
-#: theta (see core.camera: 90 deg = down-the-line) is ``_LEVEL_FACE_ON @ Rz(theta)``.
+#: theta (see core.geometry.camera: 90 deg = down-the-line) is ``_LEVEL_FACE_ON @ Rz(theta)``.
 _LEVEL_FACE_ON = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
 
 
@@ -628,7 +632,7 @@ class MotionFitter:
         rots = [rot0.reshape(-1, 3, 3)] + [h.root_rotation[None] for h in hist]
         if with_view:
             rots.append(np.asarray(self._view)[None])
-        w_all = matrix_to_rotvec(np.concatenate(rots) @ r_ref.T)
+        w_all = log_so3(np.concatenate(rots) @ r_ref.T)
         g0 = np.concatenate([pos0, w_all[:f]], axis=-1)
         mu_h = np.array([h.mu for h in hist])
         g_h = np.array(
@@ -759,8 +763,8 @@ class MotionFitter:
         prev = self.history.frames[-2] if len(self.history) >= 2 else last
         # Constant-velocity extrapolation of the new frame.
         pos_new = 2 * last.root_position - prev.root_position
-        w = matrix_to_rotvec(last.root_rotation @ prev.root_rotation.T)
-        rot_new = rotvec_to_matrix(w) @ last.root_rotation
+        w = log_so3(last.root_rotation @ prev.root_rotation.T)
+        rot_new = exp_so3(w) @ last.root_rotation
         # mu keeps its pace. The club tracker's mu_init can lag by many frames (it holds at a key posture
         # until the next one is detected), run ahead (a phase detected early) or jump on a wrong
         # detection, and the images alone do not always tell (the downswing passes near the backswing's
@@ -871,7 +875,7 @@ class MotionFitter:
         c = self.config
         if c.root_override is not None:
             g = np.asarray(c.root_override, dtype=np.float64)
-            return [(g[:3], rotvec_to_matrix(g[3:]))]
+            return [(g[:3], exp_so3(g[3:]))]
         out = []
         cam = self.camera
         for k in range(c.init_yaws):

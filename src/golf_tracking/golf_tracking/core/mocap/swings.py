@@ -1,7 +1,7 @@
 """Load any supported mocap file as a canonical swing in the ``golfer`` frame.
 
 Supported: CMU BVH in the cgspeed rig and in the re-rigged variant (``.bvh``), and C3D marker captures
-with the GEARS marker set (``.c3d``, turned into joint angles by :mod:`golf_tracking.core.ik`).
+with the GEARS marker set (``.c3d``, turned into joint angles by :mod:`golf_tracking.core.mocap.ik`).
 
 Normalisation (so every swing shares one frame): rotate about z and translate so that at the address
 frame the trail->lead ankle direction is +x (toward the target for a right-handed golfer; the golfer
@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.bvh import read_bvh
-from golf_tracking.core.keyposes import KeyPostures, find_key_postures, stance_axis
-from golf_tracking.core.skeleton import JOINT_INDEX, MotionClip, clip_from_bvh
+from golf_tracking.core.mocap.bvh import read_bvh
+from golf_tracking.core.mocap.ik import clip_from_c3d
+from golf_tracking.core.mocap.keyposes import KeyPostures, find_key_postures, stance_axis
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX, MotionClip, clip_from_bvh
 
 FloatArray = NDArray[np.float64]
 
@@ -65,8 +66,6 @@ def load_clip(path: str | Path, write_ik_cache: bool = False, use_ik_cache: bool
     if suffix == ".bvh":
         return clip_from_bvh(read_bvh(p))
     if suffix == ".c3d":
-        from golf_tracking.core.ik import clip_from_c3d
-
         return clip_from_c3d(p, write_cache=write_ik_cache, use_cache=use_ik_cache)
     raise ValueError(f"{p}: unsupported mocap format {suffix!r}; supported: {', '.join(SUPPORTED_SUFFIXES)}")
 

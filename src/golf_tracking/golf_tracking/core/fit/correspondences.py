@@ -16,9 +16,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.camera import PinholeCamera
-from golf_tracking.core.objective import ray_ellipsoid_hits
-from golf_tracking.core.window import Correspondences
+from golf_tracking.core.fit.objective import ray_ellipsoid_hits
+from golf_tracking.core.fit.window import Correspondences
+from golf_tracking.core.geometry.camera import PinholeCamera
 
 Array = NDArray[np.float64]
 

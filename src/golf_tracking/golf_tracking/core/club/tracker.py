@@ -40,7 +40,7 @@ Two stages, as in the paper:
    (a finger or the gap between the fists continues the shaft's line past the hands), and a
    hypothesis' near end that lies beyond a stretch not of the bar's colour (the track started up
    the lead forearm) is moved in to where the bar ends.
-4. **A robust fit of the hands over time** (:mod:`golf_tracking.core.club_smooth`): the refined hands
+4. **A robust fit of the hands over time** (:mod:`golf_tracking.core.club.smooth`): the refined hands
    of the last ``smooth_past`` detections, this frame and the look-ahead path's detections are fitted
    by a RANSAC quadratic in time; a frame that is an outlier of it (the hands slipped along the shaft
    onto the trail hand, a limb or a break in the edges) has its hands moved along its own shaft line
@@ -80,7 +80,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.club_smooth import correct_along_shaft, evaluate_quadratic, robust_quadratic
+from golf_tracking.core.club.smooth import correct_along_shaft, evaluate_quadratic, robust_quadratic
 
 FloatArray = NDArray[np.float64]
 
@@ -955,7 +955,7 @@ class ClubTracker:
     ) -> FloatArray:
         """Hands moved along their shaft line to a robust quadratic fit of the hands over the last
         ``smooth_past`` detected frames, this one and the look-ahead path's detections, when this
-        frame is an outlier of it (see :mod:`golf_tracking.core.club_smooth`)."""
+        frame is an outlier of it (see :mod:`golf_tracking.core.club.smooth`)."""
         cfg = self.config
         if cfg.smooth_past == 0:
             return hands

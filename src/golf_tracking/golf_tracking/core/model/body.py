@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.skeleton import DEFAULT_OFFSETS, JOINT_INDEX, Skeleton
+from golf_tracking.core.mocap.skeleton import DEFAULT_OFFSETS, JOINT_INDEX, Skeleton
 
 FloatArray = NDArray[np.float64]
 

@@ -3,10 +3,10 @@
 Three explicit sources, the paper's "few mouse clicks": a flat parameter list, a YAML file, or a
 keypoints message (converted by the node). When none is given the joints are found automatically at
 address from the silhouette, because the start of a swing is stereotyped: the mean address posture of
-the shipped motion model (:func:`golf_tracking.core.motion_model.load_default_model`, PCA weights 0 at
-the address key time) is dressed in the body model's ellipsoids (:mod:`golf_tracking.core.body`) and
-rendered as a silhouette (:mod:`golf_tracking.core.render`) from a ring of camera azimuths around the
-golfer (:func:`golf_tracking.core.camera.standard_view`). Each template silhouette is scaled to the
+the shipped motion model (:func:`golf_tracking.core.model.motion_model.load_default_model`, PCA weights 0 at
+the address key time) is dressed in the body model's ellipsoids (:mod:`golf_tracking.core.model.body`) and
+rendered as a silhouette (:mod:`golf_tracking.core.geometry.render`) from a ring of camera azimuths around the
+golfer (:func:`golf_tracking.core.geometry.camera.standard_view`). Each template silhouette is scaled to the
 observed body's height, slid over it, and scored by intersection over union; the best template's
 projected joints, mapped through the same scale and shift, are the initial positions.
 
@@ -26,6 +26,12 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 import yaml
+
+from golf_tracking.core.geometry.camera import PinholeCamera, standard_view
+from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Renderer
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX, forward_kinematics
+from golf_tracking.core.model.body import body_model, ellipsoids
+from golf_tracking.core.model.motion_model import load_default_model
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -137,11 +143,6 @@ def address_templates(
     joints' place in it are kept, so these need only be roughly right.
     """
     # Imported here: the model and renderer are only needed for automatic initialisation.
-    from golf_tracking.core.body import body_model, ellipsoids
-    from golf_tracking.core.camera import PinholeCamera, standard_view
-    from golf_tracking.core.motion_model import load_default_model
-    from golf_tracking.core.render import Appearance, Ellipsoids, Renderer
-    from golf_tracking.core.skeleton import JOINT_INDEX, forward_kinematics
 
     missing = [n for n in names if n not in JOINT_INDEX]
     if missing:

@@ -4,9 +4,9 @@ Written from Jepson, Fleet & El-Maraghi, "Robust Online Appearance Models for Vi
 IEEE Transactions on Pattern Analysis and Machine Intelligence 25(10):1296-1311, 2003.
 
 The appearance of a patch is the vector of phases of complex band-pass filter responses
-(:mod:`golf_tracking.core.wsl_filters`) sampled on a grid of template points, at every level of a
+(:mod:`golf_tracking.core.joints.filters`) sampled on a grid of template points, at every level of a
 small image pyramid; the responses of each region of interest are computed in demodulated form on a
-coarser grid (:func:`~golf_tracking.core.wsl_filters.filter_regions_demodulated`: smaller inverse
+coarser grid (:func:`~golf_tracking.core.joints.filters.filter_regions_demodulated`: smaller inverse
 transforms, better interpolation). Every datum ``d`` (one filter at one template point) has its own three-part
 mixture:
 
@@ -49,7 +49,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from golf_tracking.core.wsl_filters import (
+from golf_tracking.core.joints.filters import (
     FINE_SPACING,
     Demodulated,
     FilterBankConfig,
@@ -818,7 +818,7 @@ class MultiJointTracker:
 
     A joint can be declared *hidden* at initialisation (its patch shows another, nearer joint, e.g.
     the far knee behind the near one down the line; see
-    :func:`golf_tracking.core.joint_init.hidden_at_address`). Its patch is tracked like any other,
+    :func:`golf_tracking.core.joints.address_init.hidden_at_address`). Its patch is tracked like any other,
     but while it stays within :attr:`shared_radius_px` of another joint's patch the two share most of
     their pixels, so it is no independent evidence: the joint is reported ``occluded`` with
     confidence 0. Once its patch has moved away from every other one it holds its own structure and

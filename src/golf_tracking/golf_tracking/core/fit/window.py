@@ -24,23 +24,6 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 
 
-def rotvec_to_matrix(w: Array) -> Array:
-    """Rodrigues: rotation vectors (..., 3) rad -> rotation matrices (..., 3, 3)."""
-    w = np.asarray(w, dtype=np.float64)
-    th2 = np.sum(w * w, axis=-1)
-    th = np.sqrt(th2)
-    small = th2 < 1e-12
-    ths = np.where(small, 1.0, th)
-    # Taylor series near 0 keeps the derivative exact for finite differences around the identity.
-    a = np.where(small, 1.0 - th2 / 6.0, np.sin(ths) / ths)
-    b = np.where(small, 0.5 - th2 / 24.0, (1.0 - np.cos(ths)) / (ths * ths))
-    x, y, z = w[..., 0], w[..., 1], w[..., 2]
-    k = np.zeros(w.shape[:-1] + (3, 3))
-    k[..., 0, 1], k[..., 0, 2] = -z, y
-    k[..., 1, 0], k[..., 1, 2] = z, -x
-    k[..., 2, 0], k[..., 2, 1] = -y, x
-    eye = np.broadcast_to(np.eye(3), k.shape)
-    return np.asarray(eye + a[..., None, None] * k + b[..., None, None] * (k @ k))
 
 
 def cross(a: Array, b: Array) -> Array:
@@ -56,25 +39,6 @@ def cross(a: Array, b: Array) -> Array:
     )
 
 
-def matrix_to_rotvec(r: Array) -> Array:
-    """Rotation matrices (..., 3, 3) -> rotation vectors (..., 3) rad, angle in [0, pi]."""
-    r = np.asarray(r, dtype=np.float64)
-    tr = np.clip((np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    th = np.arccos(tr)
-    v = np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], -1)
-    s = np.sin(th)
-    out = np.where((s > 1e-6)[..., None], v * (th / np.where(s > 1e-6, 2 * s, 1.0))[..., None], 0.5 * v)
-    near_pi = th > np.pi - 1e-3
-    if np.any(near_pi):
-        # axis from the symmetric part: R + I = 2 n n^T at theta = pi
-        rr = r[near_pi]
-        m = (rr + np.eye(3)) / 2.0
-        i = np.argmax(np.diagonal(m, axis1=-2, axis2=-1), axis=-1)
-        n = m[np.arange(len(i)), :, i] / np.sqrt(np.maximum(m[np.arange(len(i)), i, i], 1e-12))[:, None]
-        sign = np.sign(np.sum(n * v[near_pi], axis=-1))
-        sign[sign == 0] = 1.0
-        out[near_pi] = n * (th[near_pi] * sign)[:, None]
-    return np.asarray(out)
 
 
 @dataclass(frozen=True)

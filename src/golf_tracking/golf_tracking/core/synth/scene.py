@@ -3,7 +3,7 @@
 The static plate is ray-cast in the ``golfer`` world frame: a ground plane z = 0 (mown grass with
 perspective-correct multi-scale texture and mowing stripes), a sky above the horizon (gradient plus soft
 clouds), a tree line on the horizon and a few trees and a bag stand around the golfer (ellipsoids drawn
-with :class:`golf_tracking.core.render.Renderer`). The scene is deliberately not static:
+with :class:`golf_tracking.core.geometry.render.Renderer`). The scene is deliberately not static:
 
 * a person walking far away across the view and a flag fluttering on a pin (the moving distractors,
   placed relative to the camera so every view azimuth sees them);
@@ -25,8 +25,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.camera import CameraPose, PinholeCamera
-from golf_tracking.core.render import Appearance, Ellipsoids, Lighting, Renderer
+from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera
+from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Lighting, Renderer
 
 FloatArray = NDArray[np.float64]
 

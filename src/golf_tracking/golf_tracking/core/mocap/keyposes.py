@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from golf_tracking.core.skeleton import JOINT_INDEX, MotionClip
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX, MotionClip
 
 FloatArray = NDArray[np.float64]
 

@@ -18,6 +18,7 @@ residual in mm.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,18 +26,25 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.c3d import MarkerTrajectories, read_c3d
-from golf_tracking.core.skeleton import (
+from golf_tracking.core.geometry.so3 import exp_so3, log_so3
+from golf_tracking.core.mocap.bvh import read_bvh
+from golf_tracking.core.mocap.c3d import MarkerTrajectories, read_c3d
+from golf_tracking.core.mocap.keyposes import find_key_postures
+from golf_tracking.core.mocap.skeleton import (
     ARTICULATED,
+    ARTICULATED_INDEX,
     DEFAULT_OFFSETS,
     JOINT_INDEX,
     JOINT_NAMES,
     NUM_JOINTS,
     MotionClip,
     Skeleton,
+    clip_from_bvh,
     forward_kinematics,
 )
+from golf_tracking.core.paths import LIBRARY, data_path
 
 FloatArray = NDArray[np.float64]
 
@@ -138,12 +146,6 @@ class IkResult:
     per_frame_mm: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
-def _exp(v: FloatArray) -> FloatArray:
-    from golf_tracking.core.motion_model import exp_so3
-
-    return exp_so3(v)
-
-
 class _Problem:
     """Residual builder shared by calibration and tracking."""
 
@@ -170,8 +172,8 @@ class _Problem:
         lead = pose.shape[:-1]
         rots = np.broadcast_to(self.ref, (*lead, NUM_JOINTS, 3, 3)).copy()
         v = pose[..., 6:].reshape(*lead, len(self.active), 3)
-        rots[..., self.active, :, :] = self.ref[self.active] @ _exp(v)
-        return pose[..., :3], _exp(pose[..., 3:6]), rots
+        rots[..., self.active, :, :] = self.ref[self.active] @ exp_so3(v)
+        return pose[..., :3], exp_so3(pose[..., 3:6]), rots
 
     def predict(self, pose: FloatArray, offsets: FloatArray, marker_off: FloatArray) -> FloatArray:
         """(..., M, 3) marker positions."""
@@ -183,8 +185,6 @@ class _Problem:
 
 def _initial_root(obs: FloatArray, markers: Sequence[MarkerSpec]) -> FloatArray:
     """(6,) root position + rotation vector from the pelvis markers of one frame (M, 3)."""
-    from golf_tracking.core.motion_model import log_so3
-
     lab = [m.label for m in markers]
     pel = [i for i, m in enumerate(markers) if m.segment == "pelvis"]
     pts = obs[pel]
@@ -353,17 +353,13 @@ def default_reference() -> FloatArray:
     """(J, 3, 3) reference local rotations: per joint, the mean rotation over the address..finish frames
     of the CMU full swings of the model library (identity where not articulated). Computed from the BVH
     files only, so IK results do not depend on a previously built model."""
-    from scipy.spatial.transform import Rotation
-
-    from golf_tracking.core.mocap import load_swing
-    from golf_tracking.core.motion_model import LIBRARY, data_path
-    from golf_tracking.core.skeleton import ARTICULATED_INDEX
-
     rots = []
     for f in LIBRARY["full_swing"]:
         if f.endswith(".bvh"):
-            s = load_swing(data_path(f), "full_swing")
-            rots.append(s.clip.joint_rotations[s.keys.address: s.keys.finish + 1])
+            # Local joint rotations do not depend on the rigid normalisation into the golfer frame.
+            clip = clip_from_bvh(read_bvh(data_path(f)))
+            keys = find_key_postures(clip, "full_swing")
+            rots.append(clip.joint_rotations[keys.address: keys.finish + 1])
     ref = np.tile(np.eye(3), (NUM_JOINTS, 1, 1))
     if rots:
         allr = np.concatenate(rots)
@@ -389,8 +385,6 @@ IK_VERSION = 3
 
 
 def _sha256(path: Path) -> str:
-    import hashlib
-
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
@@ -403,8 +397,6 @@ def clip_from_c3d(path: str | Path, config: IkConfig | None = None, cache_dir: s
     file's sha256 and IK_VERSION (default cache_dir: golf_tracking/data/ik_cache, written by
     ``golf-swing model build``); a stale or missing cache entry is recomputed.
     """
-    from golf_tracking.core.motion_model import data_path
-
     p = Path(path)
     cdir = Path(cache_dir) if cache_dir is not None else data_path("ik_cache")
     cfile = cdir / (p.stem + ".ik.npz")

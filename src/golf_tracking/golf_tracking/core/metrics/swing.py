@@ -1,7 +1,7 @@
 """Coaching metrics of one swing from its 3-D joint trajectory and its key-posture events.
 
 Inputs are what the suite publishes: fitted 3-D joints per frame (camera optical frame, metres, in
-:data:`golf_tracking.core.skeleton.JOINT_NAMES` order; any static camera gives the same speeds and
+:data:`golf_tracking.core.mocap.skeleton.JOINT_NAMES` order; any static camera gives the same speeds and
 angles) and the phase events (address, top, impact, finish) as image stamps in ns. Every metric is
 NaN until the frames and events it needs exist, so the same function serves a live stream (called on
 the history so far) and a finished recording.
@@ -28,7 +28,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from golf_tracking.core.skeleton import JOINT_INDEX
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX
 
 METRIC_NAMES: tuple[str, ...] = (
     "backswing_s", "downswing_s", "swing_s", "tempo_ratio",

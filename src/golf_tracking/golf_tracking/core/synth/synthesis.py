@@ -1,10 +1,11 @@
 """Synthetic golf swing videos with exact ground truth, from any supported mocap file.
 
-A mocap swing (:func:`golf_tracking.core.mocap.load_swing`, golfer frame) is cropped around the swing
+A mocap swing (:func:`golf_tracking.core.mocap.swings.load_swing`, golfer frame) is cropped around the swing
 (address - ``margin`` to finish + ``margin`` by default), resampled to the video rate (root position
 linearly, rotations by slerp), scaled to the requested body size, dressed in ellipsoids with a club in the
-hands (:mod:`golf_tracking.core.body`), and rendered through a pinhole camera
-(:mod:`golf_tracking.core.render`) over a seeded outdoor scene (:mod:`golf_tracking.core.scene`).
+hands (:mod:`golf_tracking.core.model.body`), and rendered through a pinhole camera
+(:mod:`golf_tracking.core.geometry.render`) over a seeded outdoor scene
+(:mod:`golf_tracking.core.synth.scene`).
 
 What the tracker is told and what it is not: the camera's *true* focal length goes to the ground truth;
 the nominal intrinsics (:attr:`Synthesizer.nominal_camera`, written to ``/camera/camera_info``) carry a
@@ -24,17 +25,17 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.body import ClubModel, body_model, club_points, ellipsoids
-from golf_tracking.core.camera import CameraPose, PinholeCamera, standard_view, view_azimuth
-from golf_tracking.core.keyposes import KEY_POSTURES
-from golf_tracking.core.mocap import Swing, load_swing
-from golf_tracking.core.motion_model import MotionModel, load_default_model
-from golf_tracking.core.render import Appearance, ClubPose, Ellipsoids, Lighting, Renderer
-from golf_tracking.core.scene import SUN_DIRECTION, Scene, SceneConfig
-from golf_tracking.core.skeleton import JOINT_NAMES, MotionClip, forward_kinematics, mirror_clip
-from golf_tracking.core.timewarp import mean_key_times, mu_of_frames
+from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera, standard_view, view_azimuth
+from golf_tracking.core.geometry.render import Appearance, ClubPose, Ellipsoids, Lighting, Renderer
+from golf_tracking.core.geometry.so3 import matrix_to_quaternion, quaternion_to_matrix, slerp
+from golf_tracking.core.mocap.keyposes import KEY_POSTURES
+from golf_tracking.core.mocap.skeleton import JOINT_NAMES, MotionClip, forward_kinematics, mirror_clip
+from golf_tracking.core.mocap.swings import Swing, load_swing
+from golf_tracking.core.model.body import ClubModel, body_model, club_points, ellipsoids
+from golf_tracking.core.model.motion_model import MotionModel, load_default_model
+from golf_tracking.core.model.timewarp import mean_key_times, mu_of_frames
+from golf_tracking.core.synth.scene import SUN_DIRECTION, Scene, SceneConfig
 
 FloatArray = NDArray[np.float64]
 
@@ -46,7 +47,7 @@ STAMP_BASE_NS = 1_700_000_000_000_000_000
 class SynthConfig:
     """Everything that defines a synthetic video (all validated).
 
-    view: 'face-on', 'down-the-line' or an azimuth in degrees (see :mod:`golf_tracking.core.camera`).
+    view: 'face-on', 'down-the-line' or an azimuth in degrees (see :mod:`golf_tracking.core.geometry.camera`).
     fps: video rate, Hz. width, height: px. focal: TRUE focal length, px (None: 0.94 * width).
     focal_error: relative error of the nominal focal written to CameraInfo (true * (1 + focal_error)).
     body_scale: golfer size relative to the mocap performer (skeleton, body and root path scale
@@ -59,7 +60,7 @@ class SynthConfig:
     exposure: shutter time, s (motion blur of the club; clamped to the frame interval). Bright
         daylight gives short shutters: 1/250 s blurs a driver head at impact over ~0.2 m.
     max_subframes: cap on club sub-frame samples per frame.
-    drift, distractors: scene non-stationarity (see :class:`~golf_tracking.core.scene.SceneConfig`).
+    drift, distractors: scene non-stationarity (see :class:`~golf_tracking.core.synth.scene.SceneConfig`).
     handedness: 'right' or 'left' (a right-handed capture is mirrored, and vice versa).
     """
 
@@ -174,44 +175,6 @@ def _fill_gaps(track: FloatArray) -> FloatArray | None:
 # -- motion resampling ---------------------------------------------------------------------------
 
 
-def _quat_from_matrix(r: FloatArray) -> FloatArray:
-    """(..., 3, 3) -> (..., 4) unit quaternions xyzw (scipy, sign-normalised to w >= 0)."""
-    q = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat()
-    q *= np.where(q[:, 3:] < 0, -1.0, 1.0)
-    return np.asarray(q.reshape(r.shape[:-2] + (4,)))
-
-
-def _matrix_from_quat(q: FloatArray) -> FloatArray:
-    """(..., 4) unit quaternions xyzw -> (..., 3, 3)."""
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty(q.shape[:-1] + (3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - z * w)
-    out[..., 0, 2] = 2 * (x * z + y * w)
-    out[..., 1, 0] = 2 * (x * y + z * w)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - x * w)
-    out[..., 2, 0] = 2 * (x * z - y * w)
-    out[..., 2, 1] = 2 * (y * z + x * w)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return out
-
-
-def _slerp(q0: FloatArray, q1: FloatArray, a: FloatArray) -> FloatArray:
-    """Shortest-arc slerp of unit quaternions (..., 4) with weights ``a`` broadcast over (...)."""
-    d = np.sum(q0 * q1, axis=-1, keepdims=True)
-    q1 = np.where(d < 0, -q1, q1)
-    d = np.abs(d)
-    theta = np.arccos(np.clip(d, -1.0, 1.0))
-    s = np.sin(theta)
-    small = s < 1e-9
-    ss = np.where(small, 1.0, s)
-    w0 = np.where(small, 1.0 - a, np.sin((1.0 - a) * theta) / ss)
-    w1 = np.where(small, a, np.sin(a * theta) / ss)
-    q = w0 * q0 + w1 * q1
-    return np.asarray(q / np.linalg.norm(q, axis=-1, keepdims=True))
-
-
 class ClipSampler:
     """Pose of a clip at arbitrary times (s from its first frame, clamped to the clip): root position
     linearly, root and joint rotations by quaternion slerp between the two nearest mocap frames.
@@ -219,8 +182,8 @@ class ClipSampler:
 
     def __init__(self, clip: MotionClip) -> None:
         self.clip = clip
-        self._root_q = _quat_from_matrix(clip.root_rotations)  # (F, 4)
-        self._joint_q = _quat_from_matrix(clip.joint_rotations)  # (F, J, 4)
+        self._root_q = matrix_to_quaternion(clip.root_rotations)  # (F, 4)
+        self._joint_q = matrix_to_quaternion(clip.joint_rotations)  # (F, J, 4)
 
     def __call__(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Root positions (N, 3) m, root rotations (N, 3, 3), joint rotations (N, J, 3, 3)."""
@@ -231,8 +194,8 @@ class ClipSampler:
         i1 = np.minimum(i0 + 1, clip.num_frames - 1)
         a = (f - i0)[:, None]
         pos = clip.root_positions[i0] * (1 - a) + clip.root_positions[i1] * a
-        root = _matrix_from_quat(_slerp(self._root_q[i0], self._root_q[i1], a))
-        joints = _matrix_from_quat(_slerp(self._joint_q[i0], self._joint_q[i1], a[:, :, None]))
+        root = quaternion_to_matrix(slerp(self._root_q[i0], self._root_q[i1], a))
+        joints = quaternion_to_matrix(slerp(self._joint_q[i0], self._joint_q[i1], a[:, :, None]))
         return pos, root, joints
 
 
@@ -345,7 +308,7 @@ class SynthResult:
 class Synthesizer:
     """Streaming generator of a synthetic swing video (frames are rendered on demand).
 
-    ``swing``: a :class:`~golf_tracking.core.mocap.Swing` or a mocap file path.
+    ``swing``: a :class:`~golf_tracking.core.mocap.swings.Swing` or a mocap file path.
     """
 
     def __init__(self, swing: Swing | str | Path, config: SynthConfig | None = None) -> None:
@@ -425,7 +388,7 @@ class Synthesizer:
 
     def mu_at(self, video_time: FloatArray | float) -> FloatArray:
         """Normalised swing time in [0, 1] at video times: the inverse time warp
-        (:func:`golf_tracking.core.timewarp.mu_of_frames`) with the shipped model's key times (the
+        (:func:`golf_tracking.core.model.timewarp.mu_of_frames`) with the shipped model's key times (the
         swing's own mean key times when no model is available); clamped outside address..finish."""
         frames = (self.t_start + np.asarray(video_time, dtype=np.float64)) * self.swing.clip.frame_rate
         return mu_of_frames(self.swing.keys, self.key_times, frames)

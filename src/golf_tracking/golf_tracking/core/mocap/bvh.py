@@ -3,7 +3,7 @@
 Reads the hierarchy (joint names, parents, offsets, channel lists, End Sites) and the motion block
 (one row of channel values per frame) of a BVH file, accepting CRLF or LF line endings and any
 indentation. Values are returned exactly as stored (file units, degrees); mapping a rig onto the
-canonical skeleton (units, axes, rest pose) is :mod:`golf_tracking.core.skeleton`'s job.
+canonical skeleton (units, axes, rest pose) is :mod:`golf_tracking.core.mocap.skeleton`'s job.
 
 Rotation convention: a joint with rotation channels ``Zrotation Xrotation Yrotation`` has the local
 rotation ``R = Rz(z) @ Rx(x) @ Ry(y)`` (intrinsic axes in channel order), and maps child offsets from

@@ -31,10 +31,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.body import ClubModel, hands_frame
-from golf_tracking.core.keyposes import KEY_POSTURES
-from golf_tracking.core.mocap import Swing
-from golf_tracking.core.skeleton import (
+from golf_tracking.core.geometry.so3 import exp_so3, log_so3
+from golf_tracking.core.mocap.keyposes import KEY_POSTURES
+from golf_tracking.core.mocap.skeleton import (
     ARTICULATED_INDEX,
     DEFAULT_OFFSETS,
     JOINT_INDEX,
@@ -48,36 +47,20 @@ from golf_tracking.core.skeleton import (
     forward_kinematics,
     mirror_skeleton,
 )
-from golf_tracking.core.timewarp import check_key_times, mean_key_times, normalised_clip
+from golf_tracking.core.mocap.swings import Swing, load_swing
+from golf_tracking.core.model.body import ClubModel, hands_frame
+from golf_tracking.core.model.timewarp import check_key_times, mean_key_times, normalised_clip
+from golf_tracking.core.paths import LIBRARY, MODEL_KINDS, data_path, model_filename
 
 FloatArray = NDArray[np.float64]
 
 FORMAT_VERSION = 1
 ROOT_POSITION_SCALE = 0.1  # metres per Psi unit
-MODEL_KINDS: tuple[str, ...] = ("full_swing", "putt")
 #: Rotations in Psi per sample: the root then the articulated joints.
 NUM_ROT = 1 + len(ARTICULATED_INDEX)
 SAMPLE_DIM = 3 + 3 * NUM_ROT  # 66
 
 
-def exp_so3(v: FloatArray) -> FloatArray:
-    """Rotation matrices (..., 3, 3) of rotation vectors (..., 3) rad (Rodrigues, vectorised)."""
-    v = np.asarray(v, dtype=np.float64)
-    th = np.linalg.norm(v, axis=-1)[..., None, None]
-    k = np.zeros((*v.shape[:-1], 3, 3))
-    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    small = th < 1e-8
-    ths = np.where(small, 1.0, th)
-    a = np.where(small, 1.0 - th**2 / 6.0, np.sin(ths) / ths)
-    b = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(ths)) / ths**2)
-    return np.asarray(np.eye(3) + a * k + b * (k @ k))
-
-
-def log_so3(r: FloatArray) -> FloatArray:
-    """Rotation vectors (..., 3) rad of rotation matrices (..., 3, 3)."""
-    r = np.asarray(r, dtype=np.float64)
-    return np.asarray(Rotation.from_matrix(r.reshape(-1, 3, 3)).as_rotvec().reshape(*r.shape[:-2], 3))
 
 
 @dataclass(frozen=True, eq=False)
@@ -361,16 +344,6 @@ def measured_club_direction(swings: Sequence[Swing], key_times: FloatArray, n: i
 
 
 
-def model_filename(kind: str) -> str:
-    """File name of a shipped model in golf_tracking/data/."""
-    return f"model_{kind}.npz"
-
-
-def data_path(*parts: str) -> Path:
-    """Path of a file shipped in golf_tracking/data/ (the package is installed as files)."""
-    return Path(str(resources.files("golf_tracking").joinpath("data", *parts)))
-
-
 @functools.lru_cache(maxsize=8)
 def load_default_model(kind: str = "full_swing", handedness: str = "right") -> MotionModel:
     """The shipped model of a kind ('full_swing' or 'putt') for a handedness ('right' or 'left').
@@ -387,28 +360,11 @@ def load_default_model(kind: str = "full_swing", handedness: str = "right") -> M
         model = MotionModel.load(p)
     return model if handedness == model.handedness else model.mirrored()
 
-
-#: Training files of the shipped models, relative to golf_tracking/data/.
-LIBRARY: dict[str, tuple[str, ...]] = {
-    "full_swing": (
-        "cmu_golf/64_08.bvh",
-        "cmu_golf/variant_rig/64_04.bvh",
-        "cmu_golf/variant_rig/64_05.bvh",
-        "cmu_golf/variant_rig/64_07.bvh",
-        "gears/C3D_TA_Driver.c3d",
-        "gears/C3D_TA_Iron.c3d",
-    ),
-    "putt": ("cmu_golf/64_11.bvh", "cmu_golf/64_13.bvh"),
-}
-
-
 def load_training_swings(
     kind: str, files: Sequence[str | Path] | None = None, write_ik_cache: bool = False,
     use_ik_cache: bool = True,
 ) -> list[Swing]:
     """Normalised swings of a library kind (default files: LIBRARY[kind] in the package data)."""
-    from golf_tracking.core.mocap import load_swing
-
     if kind not in MODEL_KINDS:
         raise ValueError(f"unknown model kind {kind!r}; available: {', '.join(MODEL_KINDS)}")
     paths = [data_path(f) for f in LIBRARY[kind]] if files is None else [Path(f) for f in files]
