@@ -42,13 +42,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import median_filter
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.mocap.keyposes import moving_average
-
-FloatArray = NDArray[np.float64]
 
 PHASES: tuple[str, ...] = ("address", "top", "impact", "finish")
 

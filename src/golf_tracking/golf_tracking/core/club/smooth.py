@@ -18,7 +18,7 @@ from itertools import combinations
 import numpy as np
 from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
+from golf_tracking.core.arrays import FloatArray
 
 
 def robust_quadratic(

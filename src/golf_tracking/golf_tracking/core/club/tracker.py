@@ -80,9 +80,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.club.smooth import correct_along_shaft, evaluate_quadratic, robust_quadratic
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

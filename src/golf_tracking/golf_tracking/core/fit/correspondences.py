@@ -16,11 +16,10 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.fit.objective import ray_ellipsoid_hits
 from golf_tracking.core.fit.window import Correspondences
 from golf_tracking.core.geometry.camera import PinholeCamera
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -52,7 +51,7 @@ def to_gray(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
     raise ValueError(f"image must be (H, W) or (H, W, 3), got {image.shape}")
 
 
-def _patches(img: NDArray[np.uint8], uv: Array, half: int) -> Array:
+def _patches(img: NDArray[np.uint8], uv: FloatArray, half: int) -> FloatArray:
     """(N, 2h+1, 2h+1) float patches centred on the rounded pixels uv (N, 2) (inside the image)."""
     d = np.arange(-half, half + 1)
     u = np.rint(uv[:, 0]).astype(np.int64)[:, None, None] + d[None, None, :]
@@ -60,7 +59,9 @@ def _patches(img: NDArray[np.uint8], uv: Array, half: int) -> Array:
     return img[v, u].astype(np.float64)
 
 
-def _ncc(prev: NDArray[np.uint8], cur: NDArray[np.uint8], p0: Array, p1: Array, half: int) -> Array:
+def _ncc(
+    prev: NDArray[np.uint8], cur: NDArray[np.uint8], p0: FloatArray, p1: FloatArray, half: int,
+) -> FloatArray:
     """Normalised cross-correlation (N,) of the patches at p0 in ``prev`` and p1 in ``cur``; 0 for
     textureless patches."""
     a = _patches(prev, p0, half).reshape(len(p0), -1)
@@ -78,9 +79,9 @@ def match_points(
     gray: NDArray[np.uint8],
     prev_mask: NDArray[np.bool_],
     camera: PinholeCamera,
-    centers: Array,
-    rotations: Array,
-    radii: Array,
+    centers: FloatArray,
+    rotations: FloatArray,
+    radii: FloatArray,
     config: MatchConfig,
 ) -> Correspondences:
     """Correspondences from frame t-1 (image, mask, fitted ellipsoids (K, 3)/(K, 3, 3)/(K, 3) in the

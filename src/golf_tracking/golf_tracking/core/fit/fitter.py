@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.fit.correspondences import MatchConfig, match_points, to_gray
 from golf_tracking.core.fit.objective import (
     TERMS,
@@ -52,8 +53,6 @@ from golf_tracking.core.model.motion_model import (
     load_default_model,
 )
 from golf_tracking.core.model.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
-
-Array = NDArray[np.float64]
 
 #: Camera-from-golfer rotation of a level face-on camera (looking along golfer +y); a camera at azimuth
 #: theta (see core.geometry.camera: 90 deg = down-the-line) is ``_LEVEL_FACE_ON @ Rz(theta)``.
@@ -96,7 +95,7 @@ def _main_silhouette_roi(m8: NDArray[np.uint8], min_fraction: float, opening_px:
     return np.asarray(keep[labels])
 
 
-def _rot_z(yaw: float) -> Array:
+def _rot_z(yaw: float) -> FloatArray:
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -144,7 +143,7 @@ class ModelPoser:
         tab = self.club.direction_table
         self._club_dirs = self.club.direction()[None] if tab is None else np.asarray(tab, dtype=np.float64)
 
-    def joint_state(self, alpha: Array, mu: float) -> tuple[tuple[str, ...], Array]:
+    def joint_state(self, alpha: FloatArray, mu: float) -> tuple[tuple[str, ...], FloatArray]:
         """URDF joint names and angles (rad, intrinsic XYZ per ball joint) of the model pose at (alpha, mu);
         the root's pose is published separately (root_pose)."""
         a = np.asarray(alpha, dtype=np.float64) * self.alpha_std
@@ -156,7 +155,7 @@ class ModelPoser:
         """Names of :meth:`joint_state`'s angles (the URDF's revolute joints)."""
         return URDF_JOINT_NAMES
 
-    def _transforms(self, alpha: Array, mu: Array) -> Array:
+    def _transforms(self, alpha: FloatArray, mu: FloatArray) -> FloatArray:
         """(J, N, 4, 4) world transforms of the joints (model world frame, unit scale), joint axis first:
         the motion model interpolated at mu (``MotionModel.full_pose``) and forward kinematics
         (``skeleton.forward_kinematics``), fused."""
@@ -193,12 +192,12 @@ class ModelPoser:
             tf[idx] = tf[par] @ tf[idx]
         return tf
 
-    def world_pose(self, alpha: Array, mu: Array) -> tuple[Array, Array]:
+    def world_pose(self, alpha: FloatArray, mu: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Joint positions (N, J, 3) m and frames (N, J, 3, 3) in the model's world frame, unit scale."""
         tf = self._transforms(alpha, mu)
         return np.moveaxis(tf[:, :, :3, 3], 0, 1).copy(), np.moveaxis(tf[:, :, :3, :3], 0, 1).copy()
 
-    def _club(self, tf: Array, mu: Array) -> tuple[Array, Array]:
+    def _club(self, tf: FloatArray, mu: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Grip and head (N, 3) m in the model world frame from the joint transforms (J, N, 4, 4):
         ``body.club_points`` written on components."""
         hand, elbow, wrist, trail = (tf[i, :, :3, 3] for i in self._club_joints)
@@ -223,7 +222,8 @@ class ModelPoser:
         return grip, head
 
     def __call__(
-        self, alpha: Array, mu: Array, g_position: Array, g_rotation: Array, scale: Array
+        self, alpha: FloatArray, mu: FloatArray,
+        g_position: FloatArray, g_rotation: FloatArray, scale: FloatArray
     ) -> BodyBatch:
         tf = self._transforms(alpha, mu)
         j, b = tf.shape[:2]
@@ -394,9 +394,9 @@ class FrameInput:
     stamp_ns: int
     image: NDArray[np.uint8] | None
     mask: NDArray[np.bool_] | None
-    joint_uv: Array
-    joint_conf: Array
-    club_px: Array | None = None
+    joint_uv: FloatArray
+    joint_conf: FloatArray
+    club_px: FloatArray | None = None
     mu_init: float = float("nan")
 
 
@@ -413,14 +413,14 @@ class FrameResult:
     """
 
     stamp_ns: int
-    joints: Array
-    joint_frames: Array
-    root_position: Array
-    root_rotation: Array
-    g_position: Array
-    g_rotation: Array
-    club: Array
-    alpha: Array
+    joints: FloatArray
+    joint_frames: FloatArray
+    root_position: FloatArray
+    root_rotation: FloatArray
+    g_position: FloatArray
+    g_rotation: FloatArray
+    club: FloatArray
+    alpha: FloatArray
     mu: float
     scale: float
     focal_px: float
@@ -432,7 +432,7 @@ class FrameResult:
     initialised: bool
 
 
-def _image_costs(objective: WindowObjective, xs: Array) -> Array:
+def _image_costs(objective: WindowObjective, xs: FloatArray) -> FloatArray:
     """(B,) squared data residuals of states xs (B, n) without the correspondences, which are matched
     on the previous fit's body and so favour that fit's time."""
     f = objective.data_residuals(xs)
@@ -441,7 +441,7 @@ def _image_costs(objective: WindowObjective, xs: Array) -> Array:
     return np.asarray((f[:, keep] ** 2).sum(axis=1), dtype=np.float64)
 
 
-def _pick(fits: list[tuple[Array, WindowObjective, float, Array, int]]) -> int:
+def _pick(fits: list[tuple[FloatArray, WindowObjective, float, FloatArray, int]]) -> int:
     """Index of the window fit (from :meth:`MotionFitter._solve`) that explains the images best: its
     cost without the mu prior -- whose mu_init rows differ between the starts (each gates mu_init
     against its own warm start) and whose pace rows favour the start that keeps a stalled pace, the
@@ -475,7 +475,7 @@ class MotionFitter:
         self.log_scale = float(np.log(config.scale_guess))
         self.log_focal = 0.0
         self._last_body: BodyBatch | None = None
-        self._view: Array | None = None  # the standard view (G rotation) chosen at initialisation
+        self._view: FloatArray | None = None  # the standard view (G rotation) chosen at initialisation
         self._recent_costs: list[float] = []
 
     def reset(self) -> None:
@@ -489,8 +489,8 @@ class MotionFitter:
 
     # -- observations -----------------------------------------------------------------------------
     def _silhouette_samples(
-        self, mask: NDArray[np.bool_], origin: tuple[int, int], club_px: Array | None
-    ) -> Array:
+        self, mask: NDArray[np.bool_], origin: tuple[int, int], club_px: FloatArray | None
+    ) -> FloatArray:
         """Foreground sample pixels (S, 2), full-resolution px, on the image's grid of stride
         ``sample_stride``, from a body mask over the region whose top-left pixel is ``origin``."""
         c = self.config
@@ -582,7 +582,7 @@ class MotionFitter:
         live = self._windows < c.refine_windows
         return c.refine_scale and live, c.refine_focal and live
 
-    def _x_scale(self, layout: StateLayout) -> Array:
+    def _x_scale(self, layout: StateLayout) -> FloatArray:
         c = self.config
         xs = np.empty(layout.n)
         xs[layout.alpha] = c.xscale_alpha
@@ -597,7 +597,7 @@ class MotionFitter:
             xs[layout.focal_index] = 0.02
         return xs
 
-    def _bounds(self, layout: StateLayout) -> tuple[Array, Array]:
+    def _bounds(self, layout: StateLayout) -> tuple[FloatArray, FloatArray]:
         lo = np.full(layout.n, -np.inf)
         hi = np.full(layout.n, np.inf)
         lo[layout.alpha], hi[layout.alpha] = -self.config.alpha_bound, self.config.alpha_bound
@@ -615,15 +615,15 @@ class MotionFitter:
     def _solve(
         self,
         obs: list[FrameObservation],
-        alpha0: Array,
-        mu0: Array,
-        pos0: Array,
-        rot0: Array,
-        r_ref: Array,
+        alpha0: FloatArray,
+        mu0: FloatArray,
+        pos0: FloatArray,
+        rot0: FloatArray,
+        r_ref: FloatArray,
         hist: list[FrameEstimate],
-        alpha_prev: Array | None,
+        alpha_prev: FloatArray | None,
         solver: SolverConfig,
-    ) -> tuple[Array, WindowObjective, float, Array, int]:
+    ) -> tuple[FloatArray, WindowObjective, float, FloatArray, int]:
         f = len(obs)
         free_s, free_f = self._globals_free()
         layout = StateLayout(self.poser.n_alpha, f, free_s, free_f)
@@ -679,19 +679,19 @@ class MotionFitter:
     def _minimise(
         self,
         objective: WindowObjective,
-        x0: Array,
-        x_scale: Array,
-        lo: Array,
-        hi: Array,
+        x0: FloatArray,
+        x_scale: FloatArray,
+        lo: FloatArray,
+        hi: FloatArray,
         solver: SolverConfig,
-    ) -> tuple[Array, float, Array, int]:
+    ) -> tuple[FloatArray, float, FloatArray, int]:
         """Minimise the window objective from x0: (x, cost, residuals, evaluations). The deterministic
         damped least squares here; benchmarks/particle_filter.py swaps in an annealed particle filter."""
         res = solve(objective.problem(x_scale, lo, hi), x0, solver)
         return res.x, res.cost, res.residuals, res.nfev
 
     def _commit(
-        self, x: Array, objective: WindowObjective, cost: float, r: Array, nfev: int, n_new: int
+        self, x: FloatArray, objective: WindowObjective, cost: float, r: FloatArray, nfev: int, n_new: int
     ) -> tuple[FrameEstimate, dict[str, Any]]:
         """Store the window's estimates in the history and build the newest frame's result."""
         lay = objective.layout
@@ -835,7 +835,7 @@ class MotionFitter:
         self._recent_costs = self._recent_costs[-19:] + [cost]
         return self._commit(x, objective, cost, r, nfev, 1)
 
-    def _stalled(self, objective: WindowObjective, x: Array) -> bool:
+    def _stalled(self, objective: WindowObjective, x: FloatArray) -> bool:
         """Whether a window fit has lost the swing's pace: the model's hands are ``stall_px`` or more
         from the observed ones in the newest frame, and moved less than half as far as them across the
         window while they moved at least half that (the observed hands move through a swing; a stalled
@@ -854,7 +854,7 @@ class MotionFitter:
         moved = float(np.linalg.norm(uv[1] - uv[0]))
         return off >= self.config.stall_px and seen >= 0.5 * self.config.stall_px and moved < 0.5 * seen
 
-    def _mu_search(self, objective: WindowObjective, x: Array, mu_hi: Array) -> Array:
+    def _mu_search(self, objective: WindowObjective, x: FloatArray, mu_hi: FloatArray) -> FloatArray:
         """Re-anchor a window that lost the swing's pace: the window's mu shifted ahead by each of
         ``mu_search_steps`` (time only runs forward), judged on the data terms alone in one batched
         evaluation; the best shift is kept if it explains the images better. The back- and downswing
@@ -871,7 +871,7 @@ class MotionFitter:
         return cand[best] if e[best] < self.config.mu_search_gain * e[0] else x
 
     # -- initialisation ---------------------------------------------------------------------------
-    def _root_guesses(self, obs: FrameObservation, mu: float) -> list[tuple[Array, Array]]:
+    def _root_guesses(self, obs: FrameObservation, mu: float) -> list[tuple[FloatArray, FloatArray]]:
         c = self.config
         if c.root_override is not None:
             g = np.asarray(c.root_override, dtype=np.float64)
@@ -883,7 +883,9 @@ class MotionFitter:
             out.append((self._place_root(obs, mu, rot, cam), rot))
         return out
 
-    def _place_root(self, obs: FrameObservation, mu: float, rot: Array, cam: PinholeCamera) -> Array:
+    def _place_root(
+        self, obs: FrameObservation, mu: float, rot: FloatArray, cam: PinholeCamera,
+    ) -> FloatArray:
         """G translation (3,) that puts the model's image over the silhouette (or the joints) at ``rot``:
         depth from the image height of the model vs the silhouette's, then image position re-centred."""
         body = self.poser(

@@ -32,12 +32,11 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.fit.solver import LeastSquaresProblem
 from golf_tracking.core.fit.window import FrameObservation, StateLayout, cross
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.geometry.so3 import exp_so3
-
-Array = NDArray[np.float64]
 
 DATA_TERMS: tuple[str, ...] = ("silhouette", "outside", "joints", "correspondences")
 PRIOR_TERMS: tuple[str, ...] = ("prior_alpha", "prior_mu", "prior_root", "prior_global")
@@ -53,11 +52,11 @@ class BodyBatch:
     columns = axes); radii: (*L, K, 3) m; frames: (*L, J, 3, 3) bone frames or None.
     """
 
-    joints: Array
-    centers: Array
-    rotations: Array
-    radii: Array
-    frames: Array | None = None
+    joints: FloatArray
+    centers: FloatArray
+    rotations: FloatArray
+    radii: FloatArray
+    frames: FloatArray | None = None
 
 
 class Poser(Protocol):
@@ -66,7 +65,8 @@ class Poser(Protocol):
     n_alpha: int
 
     def __call__(
-        self, alpha: Array, mu: Array, g_position: Array, g_rotation: Array, scale: Array
+        self, alpha: FloatArray, mu: FloatArray,
+        g_position: FloatArray, g_rotation: FloatArray, scale: FloatArray
     ) -> BodyBatch:
         """alpha (N, m), mu (N,), G = pose of the model's world (``golfer``) frame in the camera:
         g_position (N, 3) m, g_rotation (N, 3, 3); scale (N,) body size factor -> BodyBatch with leading
@@ -93,7 +93,7 @@ class ObservationTable:
         if any(len(s) == 0 for s in self.joint_sets) or any(not s > 0 for s in self.sigma_px):
             raise ValueError("ObservationTable: every observation needs >= 1 joint and sigma_px > 0")
 
-    def mixing(self, num_joints: int) -> Array:
+    def mixing(self, num_joints: int) -> FloatArray:
         """(Q, J) averaging matrix: model point q = sum_j mixing[q, j] * joint_j."""
         m = np.zeros((len(self.names), num_joints))
         for q, s in enumerate(self.joint_sets):
@@ -168,15 +168,15 @@ class PriorContext:
         the prior pulls the rotation about that axis toward it (see ``view_yaw_sigma_rad``).
     """
 
-    alpha_prev: Array | None
-    mu_hist: Array
-    g_hist: Array
+    alpha_prev: FloatArray | None
+    mu_hist: FloatArray
+    g_hist: FloatArray
     log_scale_prior: float = 0.0
     log_focal_prior: float = 0.0
-    view: tuple[Array, Array] | None = None
+    view: tuple[FloatArray, FloatArray] | None = None
 
 
-def _ellipsoid_quadrics(centers: Array, rotations: Array, radii: Array) -> Array:
+def _ellipsoid_quadrics(centers: FloatArray, rotations: FloatArray, radii: FloatArray) -> FloatArray:
     """Per ellipsoid, the quadric of its unit-sphere map, component axis first: (14, *L, K) from
     centers c (*L, K, 3) m, rotations R (*L, K, 3, 3), radii r (*L, K, 3) m.
 
@@ -187,7 +187,7 @@ def _ellipsoid_quadrics(centers: Array, rotations: Array, radii: Array) -> Array
     r = [[rotations[..., j, i] for i in range(3)] for j in range(3)]
     s = [[rs[..., j, i] for i in range(3)] for j in range(3)]
 
-    def a(j: int, k: int) -> Array:
+    def a(j: int, k: int) -> FloatArray:
         return np.asarray(s[j][0] * r[k][0] + s[j][1] * r[k][1] + s[j][2] * r[k][2])
 
     a00, a11, a22, a01, a02, a12 = a(0, 0), a(1, 1), a(2, 2), a(0, 1), a(0, 2), a(1, 2)
@@ -204,7 +204,7 @@ def _ellipsoid_quadrics(centers: Array, rotations: Array, radii: Array) -> Array
     return out
 
 
-def _ray_products(d: Array) -> Array:
+def _ray_products(d: FloatArray) -> FloatArray:
     """(10, ...) products of ray direction components d (3, ...): d0^2, d1^2, d2^2, d0 d1, d0 d2, d1 d2,
     d0, d1, d2, |d|^2 (the ray side of :func:`_ray_gap`)."""
     out = np.empty((10,) + d.shape[1:])
@@ -215,7 +215,7 @@ def _ray_products(d: Array) -> Array:
     return out
 
 
-def _ray_gap(p: Array, q: Array) -> tuple[Array, Array]:
+def _ray_gap(p: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Smooth ray-ellipsoid distance: ``(gap, z)``, gap (m) from the ray's closest approach (in the
     ellipsoid's unit-sphere frame) in front of the camera, z > 0 where it is in front. p: (10, ...) from
     :func:`_ray_products`, q: (14, ...) from :func:`_ellipsoid_quadrics`; both broadcast.
@@ -233,7 +233,9 @@ def _ray_gap(p: Array, q: Array) -> tuple[Array, Array]:
     return np.maximum(qn - 1.0, 0.0) * np.sqrt(np.maximum(e2, 0.0)) / qn, z
 
 
-def ray_ellipsoid_distances(rays: Array, centers: Array, rotations: Array, radii: Array) -> Array:
+def ray_ellipsoid_distances(
+    rays: FloatArray, centers: FloatArray, rotations: FloatArray, radii: FloatArray,
+) -> FloatArray:
     """Smooth distance (m) from lines of sight through the camera centre to each ellipsoid.
 
     rays: (S, 3) unit directions (camera frame) or (*L, S, 3); centers (*L, K, 3), rotations
@@ -247,13 +249,15 @@ def ray_ellipsoid_distances(rays: Array, centers: Array, rotations: Array, radii
     return np.asarray(np.where(z > 0, gap, np.sqrt(np.maximum(q[9], 0.0))))
 
 
-def ray_ellipsoid_distance(rays: Array, centers: Array, rotations: Array, radii: Array) -> Array:
+def ray_ellipsoid_distance(
+    rays: FloatArray, centers: FloatArray, rotations: FloatArray, radii: FloatArray,
+) -> FloatArray:
     """Distance (m) from each line of sight to the nearest ellipsoid, (*L, S); see
     :func:`ray_ellipsoid_distances` for the shapes and the distance."""
     return np.asarray(ray_ellipsoid_distances(rays, centers, rotations, radii).min(axis=-2))
 
 
-def _nearest_gap(p: Array, q: Array, axis: int = -1) -> Array:
+def _nearest_gap(p: FloatArray, q: FloatArray, axis: int = -1) -> FloatArray:
     """Distance to the nearest of each ray's candidate ellipsoids: ray products p (10, ...) and
     quadrics q (14, ...) of the candidates, broadcast; the candidates along ``axis`` of the result."""
     gap, z = _ray_gap(p, q)
@@ -261,8 +265,8 @@ def _nearest_gap(p: Array, q: Array, axis: int = -1) -> Array:
 
 
 def ray_ellipsoid_hits(
-    rays: Array, centers: Array, rotations: Array, radii: Array
-) -> tuple[NDArray[np.int64], Array, Array]:
+    rays: FloatArray, centers: FloatArray, rotations: FloatArray, radii: FloatArray
+) -> tuple[NDArray[np.int64], FloatArray, FloatArray]:
     """Nearest intersection of each ray (S, 3) with K ellipsoids (K, 3)/(K, 3, 3)/(K, 3).
 
     Returns part (S,) int64 (-1 = no hit), depth along the ray (S,) m (inf = no hit), and the hit point in
@@ -285,7 +289,7 @@ def ray_ellipsoid_hits(
     return np.where(hit, k, -1).astype(np.int64), depth, local
 
 
-def bilinear(img: NDArray[np.float32], uv: Array, index: NDArray[np.intp] | None = None) -> Array:
+def bilinear(img: NDArray[np.float32], uv: FloatArray, index: NDArray[np.intp] | None = None) -> FloatArray:
     """Sample a (H, W) map, or maps (F, H, W) picked per point by ``index`` (broadcast against uv's
     leading dims), at pixels uv (..., 2) bilinearly. Outside the image: the border value plus the
     distance to the image (so a distance map keeps growing). NaN uv reads as the map's maximum."""
@@ -318,10 +322,10 @@ def bilinear(img: NDArray[np.float32], uv: Array, index: NDArray[np.intp] | None
 _OUTSIDE_OFFSETS = np.array([-0.6, 0.0, 0.6])
 
 
-_MIXING: dict[tuple[ObservationTable, int], Array] = {}
+_MIXING: dict[tuple[ObservationTable, int], FloatArray] = {}
 
 
-def _mixing(table: ObservationTable, n_points: int) -> Array:
+def _mixing(table: ObservationTable, n_points: int) -> FloatArray:
     key = (table, n_points)
     if key not in _MIXING:
         _MIXING[key] = table.mixing(n_points)
@@ -364,11 +368,11 @@ class WindowObjective:
         weights: ObjectiveWeights,
         layout: StateLayout,
         frames: list[FrameObservation],
-        r_ref: Array,
+        r_ref: FloatArray,
         priors: PriorContext,
         fixed_log_scale: float = 0.0,
         fixed_log_focal: float = 0.0,
-        x0: Array | None = None,
+        x0: FloatArray | None = None,
         candidates: int = 3,
     ) -> None:
         if len(frames) != layout.n_frames:
@@ -463,8 +467,8 @@ class WindowObjective:
         self.lin_a, self.lin_b, self.prior_rows = self._priors()
         # Each silhouette sample is compared with its few nearest ellipsoids at the warm start only:
         # the nearest part does not change within one window's few iterations, and it is K/k times cheaper.
-        self._ray_cache: tuple[float, Array] | None = None
-        self._memo: list[tuple[bytes, tuple[BodyBatch, Array]]] = []
+        self._ray_cache: tuple[float, FloatArray] | None = None
+        self._memo: list[tuple[bytes, tuple[BodyBatch, FloatArray]]] = []
         kk = candidates if x0 is not None and 0 < candidates < k else k
         # (kk, f, S): the sample axis innermost keeps numpy's inner loops long
         self._cand = np.broadcast_to(np.arange(kk)[:, None, None], (kk, f, s_max)).copy()
@@ -476,7 +480,7 @@ class WindowObjective:
             self._cand = np.moveaxis(np.argpartition(d, kk - 1, axis=-2)[:, :kk], 1, 0)
 
     # -- helpers ---------------------------------------------------------------------------------
-    def _rays(self, focal: Array) -> Array:
+    def _rays(self, focal: FloatArray) -> FloatArray:
         """Products (see ``_ray_products``) of the unit lines of sight of the silhouette samples at
         focal factors (B,): (10, B or 1, 1, f, S), broadcasting against the batch and the candidates."""
         if focal.shape[0] and np.all(focal == focal[0]):
@@ -487,7 +491,7 @@ class WindowObjective:
             return self._ray_cache[1]
         return self._rays_at(focal)
 
-    def _rays_at(self, focal: Array) -> Array:
+    def _rays_at(self, focal: FloatArray) -> FloatArray:
         base = self._sil_base
         d = np.empty((3, focal.shape[0]) + base.shape[:2])
         d[:2] = np.moveaxis(base, -1, 0)[:, None] / focal[:, None, None]
@@ -495,11 +499,11 @@ class WindowObjective:
         return _ray_products(d / np.sqrt((d * d).sum(axis=0)))[:, :, None]
 
     # -- evaluation -------------------------------------------------------------------------------
-    def root_rotations(self, g: Array) -> Array:
+    def root_rotations(self, g: FloatArray) -> FloatArray:
         """(..., 6) local root poses -> (..., 3, 3) camera-frame root rotations."""
         return np.asarray(exp_so3(g[..., 3:6]) @ self.r_ref)
 
-    def body(self, x: Array) -> tuple[BodyBatch, Array]:
+    def body(self, x: FloatArray) -> tuple[BodyBatch, FloatArray]:
         """Posed bodies for states x (B, n): BodyBatch with leading (B, f), and focal factors (B,).
 
         Single states are remembered (the last few): the solver's first evaluation is the warm start
@@ -515,7 +519,7 @@ class WindowObjective:
             return out
         return self._body(x)
 
-    def _body(self, x: Array) -> tuple[BodyBatch, Array]:
+    def _body(self, x: FloatArray) -> tuple[BodyBatch, FloatArray]:
         lay = self.layout
         alpha, mu, g, ls, lf = lay.unpack(x, self.fixed_log_scale, self.fixed_log_focal)
         b, f = mu.shape
@@ -527,7 +531,7 @@ class WindowObjective:
             np.repeat(np.exp(ls), f),
         )
 
-        def rs(a: Array) -> Array:
+        def rs(a: FloatArray) -> FloatArray:
             return a.reshape((b, f) + a.shape[1:])
 
         frames = None if body.frames is None else rs(body.frames)
@@ -535,7 +539,7 @@ class WindowObjective:
             rs(body.joints), rs(body.centers), rs(body.rotations), rs(body.radii), frames
         ), np.exp(lf)
 
-    def project(self, pts: Array, focal: Array) -> Array:
+    def project(self, pts: FloatArray, focal: FloatArray) -> FloatArray:
         """Camera points (B, ..., 3) -> px (B, ..., 2) with per-batch focal factors (B,)."""
         c = self.camera
         z = np.maximum(pts[..., 2], 1e-3)
@@ -545,7 +549,7 @@ class WindowObjective:
         out[..., 1] = c.fy * fac * pts[..., 1] / z + c.cy
         return out
 
-    def data_residuals(self, x: Array) -> Array:
+    def data_residuals(self, x: FloatArray) -> FloatArray:
         """Batched data residuals (B, n_data) for states x (B, n)."""
         x = np.atleast_2d(x)
         body, focal = self.body(x)
@@ -591,10 +595,10 @@ class WindowObjective:
         return np.concatenate(parts, axis=1) if parts else np.zeros((bsz, 0))
 
     # -- priors -----------------------------------------------------------------------------------
-    def _priors(self) -> tuple[Array, Array, dict[str, slice]]:
+    def _priors(self) -> tuple[FloatArray, FloatArray, dict[str, slice]]:
         lay, w, p = self.layout, self.w, self.priors
         n = lay.n
-        rows_a: list[Array] = []
+        rows_a: list[FloatArray] = []
         rows_b: list[float] = []
         names: list[str] = []
 
@@ -681,7 +685,7 @@ class WindowObjective:
 
     # -- solver glue ------------------------------------------------------------------------------
     def problem(
-        self, x_scale: Array, lower: Array | None = None, upper: Array | None = None
+        self, x_scale: FloatArray, lower: FloatArray | None = None, upper: FloatArray | None = None
     ) -> LeastSquaresProblem:
         return LeastSquaresProblem(
             self.data_residuals,
@@ -706,7 +710,7 @@ class WindowObjective:
             groups.append(np.array(cols, dtype=np.intp))
         return groups
 
-    def term_norms(self, r: Array) -> dict[str, float]:
+    def term_norms(self, r: FloatArray) -> dict[str, float]:
         """Weighted residual norm per term (and 'priors', 'total') from the full residual vector."""
         out: dict[str, float] = {}
         for name in DATA_TERMS:

@@ -21,8 +21,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-Array = NDArray[np.float64]
-BatchFn = Callable[[Array], Array]
+from golf_tracking.core.arrays import FloatArray
+
+BatchFn = Callable[[FloatArray], FloatArray]
 
 
 def group_columns(sparsity: NDArray[np.bool_]) -> list[NDArray[np.intp]]:
@@ -112,11 +113,11 @@ class LeastSquaresProblem:
 
     fun: BatchFn
     sparsity: NDArray[np.bool_]
-    x_scale: Array
-    lin_a: Array
-    lin_b: Array
-    lower: Array | None = None
-    upper: Array | None = None
+    x_scale: FloatArray
+    lin_a: FloatArray
+    lin_b: FloatArray
+    lower: FloatArray | None = None
+    upper: FloatArray | None = None
     groups: list[NDArray[np.intp]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -138,12 +139,12 @@ class LeastSquaresProblem:
     def n(self) -> int:
         return int(self.x_scale.shape[0])
 
-    def residuals(self, x: Array) -> Array:
+    def residuals(self, x: FloatArray) -> FloatArray:
         """Full residual vector (r + p,) at x (n,)."""
         f = self.fun(x[None])[0]
         return np.concatenate([f, self.lin_a @ x - self.lin_b])
 
-    def jacobian(self, x: Array, f0: Array | None, step: float) -> Array:
+    def jacobian(self, x: FloatArray, f0: FloatArray | None, step: float) -> FloatArray:
         """(r + p, n) Jacobian by grouped forward differences plus the exact linear rows."""
         n = self.n
         h = step * self.x_scale
@@ -164,9 +165,9 @@ class LeastSquaresProblem:
 class SolveResult:
     """Outcome of one window fit."""
 
-    x: Array
+    x: FloatArray
     cost: float  # 0.5 * sum of squared residuals at x
-    residuals: Array
+    residuals: FloatArray
     nfev: int
     njev: int
     success: bool
@@ -174,7 +175,7 @@ class SolveResult:
     seconds: float
 
 
-def solve(problem: LeastSquaresProblem, x0: Array, config: SolverConfig) -> SolveResult:
+def solve(problem: LeastSquaresProblem, x0: FloatArray, config: SolverConfig) -> SolveResult:
     """Minimise ``0.5 |r(x)|^2`` from ``x0`` (warm start) with scipy.optimize.least_squares."""
     x0 = np.asarray(x0, dtype=np.float64).copy()
     if x0.shape != (problem.n,):
@@ -183,14 +184,14 @@ def solve(problem: LeastSquaresProblem, x0: Array, config: SolverConfig) -> Solv
         raise ValueError("x0 has non-finite entries")
     t0 = time.process_time()
     n_fun = problem.sparsity.shape[0]
-    cache: dict[str, Array] = {}
+    cache: dict[str, FloatArray] = {}
 
-    def fun(x: Array) -> Array:
+    def fun(x: FloatArray) -> FloatArray:
         r = problem.residuals(x)
         cache["x"], cache["r"] = x.copy(), r
         return r
 
-    def jac(x: Array, *_: object) -> Array:
+    def jac(x: FloatArray, *_: object) -> FloatArray:
         f0 = cache["r"][:n_fun] if "x" in cache and np.array_equal(cache["x"], x) else None
         return problem.jacobian(x, f0, config.fd_step)
 
@@ -243,7 +244,8 @@ def solve(problem: LeastSquaresProblem, x0: Array, config: SolverConfig) -> Solv
 
 
 def _lm_budget(
-    problem: LeastSquaresProblem, x0: Array, lo: Array, hi: Array, config: SolverConfig, t0: float
+    problem: LeastSquaresProblem, x0: FloatArray, lo: FloatArray,
+    hi: FloatArray, config: SolverConfig, t0: float
 ) -> SolveResult:
     """Levenberg-Marquardt with Marquardt's diagonal scaling, bounds by projection, at most
     ``max_njev`` Jacobians; every step is accepted only if it lowers the cost."""

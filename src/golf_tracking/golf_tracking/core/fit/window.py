@@ -21,12 +21,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from golf_tracking.core.arrays import FloatArray
 
 
-
-
-def cross(a: Array, b: Array) -> Array:
+def cross(a: FloatArray, b: FloatArray) -> FloatArray:
     """Cross products of 3-vectors (..., 3): np.cross's formula without its per-call overhead (it is
     called on tiny arrays in the fit's inner loops)."""
     return np.stack(
@@ -90,8 +88,8 @@ class StateLayout:
         return np.array(cols, dtype=np.intp)
 
     def pack(
-        self, alpha: Array, mu: Array, g: Array, log_scale: float = 0.0, log_focal: float = 0.0
-    ) -> Array:
+        self, alpha: FloatArray, mu: FloatArray, g: FloatArray, log_scale: float = 0.0, log_focal: float = 0.0
+    ) -> FloatArray:
         """x (n,) from alpha (m,), mu (f,), G (f, 6) and the globals (ignored when not refined)."""
         parts = [
             np.asarray(alpha, float).reshape(self.n_alpha),
@@ -105,8 +103,8 @@ class StateLayout:
         return np.concatenate(parts)
 
     def unpack(
-        self, x: Array, log_scale: float = 0.0, log_focal: float = 0.0
-    ) -> tuple[Array, Array, Array, Array, Array]:
+        self, x: FloatArray, log_scale: float = 0.0, log_focal: float = 0.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Batched x (B, n) -> alpha (B, m), mu (B, f), G (B, f, 6), log_scale (B,), log_focal (B,).
 
         Globals not in the state take the fixed values given."""
@@ -131,9 +129,9 @@ class Correspondences:
     """
 
     part: NDArray[np.int64]
-    local: Array
-    target: Array
-    weight: Array
+    local: FloatArray
+    target: FloatArray
+    weight: FloatArray
 
     @staticmethod
     def empty() -> Correspondences:
@@ -158,9 +156,9 @@ class FrameObservation:
     """
 
     stamp_ns: int
-    joint_uv: Array
-    joint_conf: Array
-    sil_px: Array
+    joint_uv: FloatArray
+    joint_conf: FloatArray
+    sil_px: FloatArray
     outside: NDArray[np.float32] | None = None
     outside_step: int = 1
     corr: Correspondences = field(default_factory=Correspondences.empty)
@@ -183,10 +181,10 @@ class FrameEstimate:
     (the model world frame's pose in camera_optical), and the globals (log scale, log focal factor)."""
 
     stamp_ns: int
-    alpha: Array
+    alpha: FloatArray
     mu: float
-    root_position: Array
-    root_rotation: Array
+    root_position: FloatArray
+    root_rotation: FloatArray
     log_scale: float
     log_focal: float
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-FloatArray = NDArray[np.float64]
+from golf_tracking.core.arrays import FloatArray
 
 #: Camera depth below which a point counts as behind the camera (m).
 MIN_DEPTH = 1e-6

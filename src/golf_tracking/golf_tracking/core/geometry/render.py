@@ -27,9 +27,8 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.geometry.camera import PinholeCamera
-
-FloatArray = NDArray[np.float64]
 
 #: Part id written for club pixels in :attr:`RenderResult.part_id`; body parts use 0..K-1, background -1.
 CLUB_PART = 32767

@@ -27,14 +27,12 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
+from golf_tracking.core.arrays import BoolArray, FloatArray
 from golf_tracking.core.geometry.camera import PinholeCamera, standard_view
 from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Renderer
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, forward_kinematics
 from golf_tracking.core.model.body import body_model, ellipsoids
 from golf_tracking.core.model.motion_model import load_default_model
-
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 #: Default ring of template azimuths, degrees (camera.standard_view convention).
 DEFAULT_AZIMUTHS: tuple[float, ...] = tuple(float(a) for a in range(0, 360, 15))

@@ -25,8 +25,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.fft as sfft
 
-FloatArray = npt.NDArray[np.float64]
-ComplexArray = npt.NDArray[np.complex64]
+from golf_tracking.core.arrays import ComplexArray, FloatArray
 
 
 @dataclass(frozen=True)

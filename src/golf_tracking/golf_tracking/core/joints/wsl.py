@@ -49,6 +49,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from golf_tracking.core.arrays import BoolArray, FloatArray
 from golf_tracking.core.joints.filters import (
     FINE_SPACING,
     Demodulated,
@@ -61,9 +62,6 @@ from golf_tracking.core.joints.filters import (
     sample_values,
     wrap_phase,
 )
-
-FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
 _LOG_UNIFORM = -np.log(2.0 * np.pi)
 

@@ -8,12 +8,11 @@ evaluator converts to millimetres. NaN joints (not observed / not fitted) are ig
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from golf_tracking.core.arrays import FloatArray
 
 
-def _check_pair(pred: Array, gt: Array, dim: int) -> tuple[Array, Array]:
+def _check_pair(pred: FloatArray, gt: FloatArray, dim: int) -> tuple[FloatArray, FloatArray]:
     p = np.asarray(pred, dtype=np.float64)
     g = np.asarray(gt, dtype=np.float64)
     if p.ndim == 2:
@@ -27,13 +26,13 @@ def _check_pair(pred: Array, gt: Array, dim: int) -> tuple[Array, Array]:
     return p, g
 
 
-def root_align(points: Array, root_index: int = 0) -> Array:
+def root_align(points: FloatArray, root_index: int = 0) -> FloatArray:
     """Points ``(N, J, 3)`` with each frame's root joint moved to the origin."""
     pts = np.asarray(points, dtype=np.float64)
     return pts - pts[..., root_index : root_index + 1, :]
 
 
-def joint_errors(pred: Array, gt: Array, root_index: int | None = 0) -> Array:
+def joint_errors(pred: FloatArray, gt: FloatArray, root_index: int | None = 0) -> FloatArray:
     """Per-joint 3-D distance ``(N, J)`` in metres, after root alignment unless ``root_index`` is None."""
     p, g = _check_pair(pred, gt, 3)
     if root_index is not None:
@@ -41,13 +40,13 @@ def joint_errors(pred: Array, gt: Array, root_index: int | None = 0) -> Array:
     return np.asarray(np.linalg.norm(p - g, axis=-1))
 
 
-def mpjpe(pred: Array, gt: Array, root_index: int | None = 0) -> float:
+def mpjpe(pred: FloatArray, gt: FloatArray, root_index: int | None = 0) -> float:
     """Mean per-joint position error after root alignment, metres (NaN joints ignored)."""
     err = joint_errors(pred, gt, root_index)
     return float(np.nanmean(err)) if np.isfinite(err).any() else float("nan")
 
 
-def procrustes_align(pred: Array, gt: Array) -> Array:
+def procrustes_align(pred: FloatArray, gt: FloatArray) -> FloatArray:
     """``pred`` mapped per frame onto ``gt`` by the best similarity (rotation, scale, translation).
 
     ``(N, J, 3)`` in, ``(N, J, 3)`` out. Umeyama's closed form (reflections excluded); joints NaN in either
@@ -75,25 +74,27 @@ def procrustes_align(pred: Array, gt: Array) -> Array:
     return out
 
 
-def pa_mpjpe(pred: Array, gt: Array) -> float:
+def pa_mpjpe(pred: FloatArray, gt: FloatArray) -> float:
     """MPJPE after per-frame Procrustes (similarity) alignment, metres."""
     aligned = procrustes_align(pred, gt)
     return mpjpe(aligned, np.asarray(gt, dtype=np.float64).reshape(aligned.shape), root_index=None)
 
 
-def reprojection_errors(pred_px: Array, gt_px: Array) -> Array:
+def reprojection_errors(pred_px: FloatArray, gt_px: FloatArray) -> FloatArray:
     """Per-joint 2-D distance ``(N, J)`` in pixels (NaN where either side is NaN)."""
     p, g = _check_pair(pred_px, gt_px, 2)
     return np.asarray(np.linalg.norm(p - g, axis=-1))
 
 
-def median_reprojection_error(pred_px: Array, gt_px: Array) -> float:
+def median_reprojection_error(pred_px: FloatArray, gt_px: FloatArray) -> float:
     """Median over frames and joints of the 2-D distance, pixels."""
     err = reprojection_errors(pred_px, gt_px)
     return float(np.nanmedian(err)) if np.isfinite(err).any() else float("nan")
 
 
-def depth_errors(pred: Array, gt: Array, joint_indices: tuple[int, ...], root_index: int = 0) -> Array:
+def depth_errors(
+    pred: FloatArray, gt: FloatArray, joint_indices: tuple[int, ...], root_index: int = 0,
+) -> FloatArray:
     """Error of each joint's depth relative to the root, ``(N, len(joint_indices))`` metres (signed).
 
     Depth is the camera optical z axis: the motion perpendicular to the image plane that a monocular
@@ -106,7 +107,9 @@ def depth_errors(pred: Array, gt: Array, joint_indices: tuple[int, ...], root_in
     return np.asarray(dp - dg)
 
 
-def wrist_depth_error(pred: Array, gt: Array, wrist_indices: tuple[int, ...], root_index: int = 0) -> float:
+def wrist_depth_error(
+    pred: FloatArray, gt: FloatArray, wrist_indices: tuple[int, ...], root_index: int = 0,
+) -> float:
     """Mean absolute root-relative depth error of the wrists over the given frames, metres."""
     err = np.abs(depth_errors(pred, gt, wrist_indices, root_index))
     return float(np.nanmean(err)) if np.isfinite(err).any() else float("nan")

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.geometry.so3 import exp_so3, log_so3
 from golf_tracking.core.mocap.bvh import read_bvh
 from golf_tracking.core.mocap.c3d import MarkerTrajectories, read_c3d
@@ -45,8 +46,6 @@ from golf_tracking.core.mocap.skeleton import (
     forward_kinematics,
 )
 from golf_tracking.core.paths import LIBRARY, data_path
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -25,9 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, MotionClip
-
-FloatArray = NDArray[np.float64]
 
 KEY_POSTURES: tuple[str, ...] = ("address", "top", "impact", "finish")
 

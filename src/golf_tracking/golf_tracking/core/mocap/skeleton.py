@@ -32,9 +32,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.mocap.bvh import BvhMotion
-
-FloatArray = NDArray[np.float64]
 
 JOINT_NAMES: tuple[str, ...] = (
     "pelvis",

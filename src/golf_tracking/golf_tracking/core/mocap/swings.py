@@ -14,14 +14,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from golf_tracking.core.mocap.bvh import read_bvh
 from golf_tracking.core.mocap.ik import clip_from_c3d
 from golf_tracking.core.mocap.keyposes import KeyPostures, find_key_postures, stance_axis
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, MotionClip, clip_from_bvh
-
-FloatArray = NDArray[np.float64]
 
 SUPPORTED_SUFFIXES: tuple[str, ...] = (".bvh", ".c3d")
 

@@ -20,9 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.mocap.skeleton import DEFAULT_OFFSETS, JOINT_INDEX, Skeleton
-
-FloatArray = NDArray[np.float64]
 
 # name, frame joint, a, b, r1 (forward-ish), r2, pad along (metres, subject 64)
 _PARTS: tuple[tuple[str, str, str, str, float, float, float], ...] = (

@@ -28,9 +28,9 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.geometry.so3 import exp_so3, log_so3
 from golf_tracking.core.mocap.keyposes import KEY_POSTURES
 from golf_tracking.core.mocap.skeleton import (
@@ -51,8 +51,6 @@ from golf_tracking.core.mocap.swings import Swing, load_swing
 from golf_tracking.core.model.body import ClubModel, hands_frame
 from golf_tracking.core.model.timewarp import check_key_times, mean_key_times, normalised_clip
 from golf_tracking.core.paths import LIBRARY, MODEL_KINDS, data_path, model_filename
-
-FloatArray = NDArray[np.float64]
 
 FORMAT_VERSION = 1
 ROOT_POSITION_SCALE = 0.1  # metres per Psi unit

@@ -11,13 +11,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.mocap.keyposes import KeyPostures
 from golf_tracking.core.mocap.skeleton import MotionClip
-
-FloatArray = NDArray[np.float64]
 
 
 def mean_key_times(keys: Sequence[KeyPostures]) -> FloatArray:

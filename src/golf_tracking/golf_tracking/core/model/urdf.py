@@ -13,9 +13,9 @@ import warnings
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.mocap.skeleton import (
     ARTICULATED,
     ARTICULATED_INDEX,
@@ -23,8 +23,6 @@ from golf_tracking.core.mocap.skeleton import (
     NUM_JOINTS,
     Skeleton,
 )
-
-FloatArray = NDArray[np.float64]
 
 AXES = ("x", "y", "z")
 #: JointState / URDF revolute joint names, 3 per articulated joint in ARTICULATED order.

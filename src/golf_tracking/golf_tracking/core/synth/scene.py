@@ -25,10 +25,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera
 from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Lighting, Renderer
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

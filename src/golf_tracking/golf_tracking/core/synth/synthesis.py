@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera, standard_view, view_azimuth
 from golf_tracking.core.geometry.render import Appearance, ClubPose, Ellipsoids, Lighting, Renderer
 from golf_tracking.core.geometry.so3 import matrix_to_quaternion, quaternion_to_matrix, slerp
@@ -36,8 +37,6 @@ from golf_tracking.core.model.body import ClubModel, body_model, club_points, el
 from golf_tracking.core.model.motion_model import MotionModel, load_default_model
 from golf_tracking.core.model.timewarp import mean_key_times, mu_of_frames
 from golf_tracking.core.synth.scene import SUN_DIRECTION, Scene, SceneConfig
-
-FloatArray = NDArray[np.float64]
 
 #: Stamp of the first video frame, ns (a fixed date so that rebuilt bags hold identical messages).
 STAMP_BASE_NS = 1_700_000_000_000_000_000
