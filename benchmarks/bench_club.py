@@ -1,7 +1,7 @@
 """Foreground masks, club tracking and swing phases on synthetic swings (issue 4's targets).
 
 Renders every full swing shipped in the package (CMU subject 64) face-on and down-the-line at 30 and
-60 fps (default 640x480) with helper 3's synthesizer, in memory, then runs the same core code the
+60 fps (default 640x480) with the package's synthesizer, in memory, then runs the same core code the
 nodes run, frame by frame and causally (ForegroundModel -> ClubTracker with its look-ahead ->
 PhaseDetector), and prints per-case and overall figures:
 

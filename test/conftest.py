@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from bagfixtures import make_bag
 
-# DDS tests run on helper 1's domains (11..19) with localhost-only discovery.
+# DDS tests run on the domains 11..19 with localhost-only discovery.
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 

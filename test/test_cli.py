@@ -100,7 +100,7 @@ def test_background_size_mismatch(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 def test_track_video_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                               monkeypatch: pytest.MonkeyPatch) -> None:
-    # The CLI plumbing only: the real graph's nodes are tested on bags by their owners.
+    # The CLI plumbing only: the real graph's nodes are tested on bags by their own tests.
     monkeypatch.setattr("golf_tracking.pipeline.GRAPH_NODES", [])
     monkeypatch.setattr("golf_tracking.commands.track.GRAPH_NODES", [])
     _video(tmp_path / "v.avi", n=8)

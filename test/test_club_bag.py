@@ -68,8 +68,7 @@ def test_bag_through_masking_and_club_nodes(bag: Path, tmp_path: Path) -> None:
     # px low over 34-41, which pulls the fitted vertex early).
     errs = [m[f"phase_err_frames_{ph}"] for ph in contract.PHASES]
     assert not any(math.isnan(e) for e in errs) and max(errs) <= 4 and sum(errs) <= 8, m
-    # mu_init against the true normalised time: 0.041 median, 0.30 max measured (0.049 / 0.22 before
-    # the 2026-12-22 club changes)
+    # mu_init against the true normalised time: 0.041 median, 0.30 max measured
     assert m["mu_init_err_median"] <= 0.08 and m["mu_init_err_max"] <= 0.35, m
 
 
