@@ -45,7 +45,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from golf_tracking.core.fit.fitter import (  # noqa: E402
+from golf_tracking.core.fit import (  # noqa: E402
     FitConfig,
     FrameInput,
     FrameResult,
@@ -243,7 +243,7 @@ def replay_case(run_dir: str, truth_bag: str) -> Case:
     """A Case from a ``golf-swing track`` run: the inputs the motion_optimizer node received (recorded
     mask, joints_2d, club, mu_init of the suite's own trackers) and the bag's images and ground truth."""
     from golf_msgs_py import contract
-    from golf_tracking.core.fit.fitter import default_poser
+    from golf_tracking.core.fit import default_poser
     from golf_tracking.core.geometry.camera import PinholeCamera
     from golf_tracking.evaluation.data import RunData, TruthData
 

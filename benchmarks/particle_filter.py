@@ -4,9 +4,10 @@ The annealed particle filter (APF) of Deutscher, Blake & Reid (CVPR 2000) runs o
 state (the window's alpha, mu_t, G_t, scale), the same objective (every data term and prior of
 :class:`golf_tracking.core.fit.objective.WindowObjective`, as the energy E = 0.5 |r|^2) and the same inputs
 as the product's deterministic fit (:class:`golf_tracking.core.fit.fitter.MotionFitter`): only the
-minimiser differs. Both start from the same initialisation of the first frame (the deterministic one)
-so that the comparison is about tracking; each later window starts from the previous estimates
-(constant-velocity prediction), as in the product.
+minimiser differs (the fitter's public ``minimiser`` parameter). Both start from the same initialisation
+of the first frame (the deterministic one, ``init_minimiser``) so that the comparison is about
+tracking; each later window starts from the previous estimates (constant-velocity prediction), as in the
+product.
 
 APF per window, with N particles and M layers: particles = prediction + Gaussian diffusion (std =
 ``--spread`` x the solver's x_scale); then for m = 1..M: weights w_i ~ exp(-beta_m E_i) with beta_m
@@ -28,6 +29,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -37,56 +39,45 @@ import bench_optimizer as bo  # noqa: E402
 import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
-from golf_tracking.core.fit.fitter import FitConfig, MotionFitter, default_table  # noqa: E402
-from golf_tracking.core.fit.objective import WindowObjective  # noqa: E402
-from golf_tracking.core.fit.solver import SolverConfig  # noqa: E402
+from golf_tracking.core.fit import (  # noqa: E402
+    FitConfig,
+    LeastSquaresProblem,
+    MotionFitter,
+    SolverConfig,
+    SolveResult,
+    default_table,
+)
 from golf_tracking.core.metrics import pose3d as m3  # noqa: E402
 
 Array = NDArray[np.float64]
 
 
-class AnnealedParticleFitter(MotionFitter):
-    """MotionFitter whose window minimiser is an annealed particle filter (initialisation unchanged)."""
+class AnnealedParticleFilter:
+    """Window minimiser (:class:`golf_tracking.core.fit.solver.Minimiser`) that is an annealed particle
+    filter; plugged into :class:`MotionFitter` as its tracking ``minimiser`` (the first frame keeps the
+    deterministic initialisation, ``init_minimiser``)."""
 
-    def __init__(
-        self,
-        *args: object,
-        particles: int,
-        layers: int,
-        survival: float,
-        spread: float,
-        seed: int,
-        **kwargs: object,
-    ) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+    def __init__(self, *, particles: int, layers: int, survival: float, spread: float, seed: int) -> None:
         self.particles = particles
         self.layers = layers
         self.survival = survival
         self.spread = spread
         self.rng = np.random.default_rng(seed)
-        self.tracking = False
         self.evaluations = 0
 
-    def _minimise(
-        self,
-        objective: WindowObjective,
-        x0: Array,
-        x_scale: Array,
-        lo: Array,
-        hi: Array,
-        solver: SolverConfig,
-    ) -> tuple[Array, float, Array, int]:
-        if not self.tracking:  # the first frame: the same deterministic initialisation as the product
-            return super()._minimise(objective, x0, x_scale, lo, hi, solver)
+    def __call__(self, problem: LeastSquaresProblem, x0: Array, config: SolverConfig) -> SolveResult:
+        t0 = time.process_time()
         n, d = self.particles, x0.size
+        lo = problem.lower if problem.lower is not None else np.full(d, -np.inf)
+        hi = problem.upper if problem.upper is not None else np.full(d, np.inf)
         lo_c = np.where(np.isfinite(lo), lo, -1e9)
         hi_c = np.where(np.isfinite(hi), hi, 1e9)
-        std = self.spread * x_scale
+        std = self.spread * problem.x_scale
         x = np.clip(x0 + self.rng.normal(size=(n, d)) * std, lo_c, hi_c)
         x[0] = x0  # keep the prediction itself as one hypothesis
         w = np.full(n, 1.0 / n)
         for _ in range(self.layers):
-            e = self._energy(objective, x)
+            e = self._energy(problem, x)
             beta = _beta_for_survival(e, self.survival)
             logw = -beta * (e - e.min())
             w = np.exp(logw)
@@ -94,24 +85,29 @@ class AnnealedParticleFitter(MotionFitter):
             idx = self.rng.choice(n, size=n, p=w)
             std = std * np.sqrt(self.survival)  # diffusion shrinks with the survival rate
             x = np.clip(x[idx] + self.rng.normal(size=(n, d)) * std, lo_c, hi_c)
-        e = self._energy(objective, x)
+        e = self._energy(problem, x)
         beta = _beta_for_survival(e, self.survival)
         w = np.exp(-beta * (e - e.min()))
         w /= w.sum()
         est = w @ x
-        r = objective.problem(x_scale, lo, hi).residuals(est)
-        return est, 0.5 * float(r @ r), r, (self.layers + 1) * n
+        r = problem.residuals(est)
+        return SolveResult(
+            x=est,
+            cost=0.5 * float(r @ r),
+            residuals=r,
+            nfev=(self.layers + 1) * n,
+            njev=0,
+            success=True,
+            message="annealed particle filter",
+            seconds=time.process_time() - t0,
+        )
 
-    def _energy(self, objective: WindowObjective, x: Array) -> Array:
-        f = objective.data_residuals(x)
-        p = x @ objective.lin_a.T - objective.lin_b
+    def _energy(self, problem: LeastSquaresProblem, x: Array) -> Array:
+        """(N,) energies 0.5 |r|^2 of states x (N, n), in one batched evaluation."""
+        f = problem.fun(x)
+        p = x @ problem.lin_a.T - problem.lin_b
         self.evaluations += x.shape[0]
-        return 0.5 * ((f * f).sum(axis=1) + (p * p).sum(axis=1))
-
-    def process(self, fin):  # type: ignore[no-untyped-def]
-        out = super().process(fin)
-        self.tracking = True
-        return out
+        return np.asarray(0.5 * ((f * f).sum(axis=1) + (p * p).sum(axis=1)))
 
 
 def _beta_for_survival(e: Array, target: float) -> float:
@@ -181,18 +177,11 @@ def main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     for n in args.particles:
-        apf = AnnealedParticleFitter(
-            case.poser,
-            case.camera_nominal,
-            table,
-            cfg,
-            particles=n,  # type: ignore[arg-type]
-            layers=args.layers,
-            survival=args.survival,
-            spread=args.spread,
-            seed=args.seed,
+        apf = AnnealedParticleFilter(
+            particles=n, layers=args.layers, survival=args.survival, spread=args.spread, seed=args.seed
         )
-        r = run(apf, case)
+        fitter = MotionFitter(case.poser, case.camera_nominal, table, cfg, minimiser=apf)  # type: ignore[arg-type]
+        r = run(fitter, case)
         rows.append((f"APF {n} particles x {args.layers} layers", r))
         print(
             f"APF N={n}: MPJPE {r['mpjpe']:.1f} mm  PA {r['pa']:.1f} mm  {r['ms']:.1f} ms/frame", flush=True

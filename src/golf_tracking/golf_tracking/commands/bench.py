@@ -32,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from golf_tracking.core.fit.fitter import (
+    from golf_tracking.core.fit import (
         FitConfig,
         FrameInput,
         MotionFitter,

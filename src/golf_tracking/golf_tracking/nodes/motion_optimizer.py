@@ -42,7 +42,7 @@ from golf_msgs_py.image import bgr_from_image, image_to_array
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import JointAngles, NamedScalars, Points3D, Pose
 from golf_msgs_py.typestore import msg_class
-from golf_tracking.core.fit.fitter import (
+from golf_tracking.core.fit import (
     FitConfig,
     FrameInput,
     FrameResult,

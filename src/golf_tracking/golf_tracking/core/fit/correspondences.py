@@ -17,9 +17,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from golf_tracking.core.arrays import FloatArray
-from golf_tracking.core.fit.objective import ray_ellipsoid_hits
+from golf_tracking.core.config import setting
+from golf_tracking.core.fit.errors import FitError
+from golf_tracking.core.fit.rays import ray_ellipsoid_hits
 from golf_tracking.core.fit.window import Correspondences
 from golf_tracking.core.geometry.camera import PinholeCamera
+
+__all__ = ["MatchConfig", "match_points", "to_gray"]
 
 
 @dataclass(frozen=True)
@@ -28,7 +32,10 @@ class MatchConfig:
     search: largest accepted displacement per frame, px; min_score: lowest accepted NCC;
     min_distance: spacing of the feature points, px; quality: cv2.goodFeaturesToTrack quality level."""
 
-    max_points: int = 16
+    max_points: int = setting(
+        16, "Most point correspondences per frame pair (0 = off)", lo=0, hi=500, read_only=False,
+        param="correspondence_points",
+    )
     patch: int = 11
     search: int = 40
     min_score: float = 0.85
@@ -37,9 +44,9 @@ class MatchConfig:
 
     def __post_init__(self) -> None:
         if self.max_points < 0 or self.patch < 3 or self.patch % 2 == 0 or self.search < 1:
-            raise ValueError(f"MatchConfig: need max_points >= 0, odd patch >= 3, search >= 1; got {self}")
+            raise FitError(f"MatchConfig: need max_points >= 0, odd patch >= 3, search >= 1; got {self}")
         if not 0.0 < self.min_score <= 1.0:
-            raise ValueError(f"MatchConfig.min_score must be in (0, 1], got {self.min_score}")
+            raise FitError(f"MatchConfig.min_score must be in (0, 1], got {self.min_score}")
 
 
 def to_gray(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
@@ -48,7 +55,7 @@ def to_gray(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
         return image
     if image.ndim == 3 and image.shape[2] == 3:
         return np.asarray(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY))
-    raise ValueError(f"image must be (H, W) or (H, W, 3), got {image.shape}")
+    raise FitError(f"image must be (H, W) or (H, W, 3), got {image.shape}")
 
 
 def _patches(img: NDArray[np.uint8], uv: FloatArray, half: int) -> FloatArray:
@@ -89,7 +96,7 @@ def match_points(
     if config.max_points == 0 or not prev_mask.any():
         return Correspondences.empty()
     if prev_gray.shape != gray.shape or prev_mask.shape != gray.shape:
-        raise ValueError(
+        raise FitError(
             f"match_points: image sizes differ: {prev_gray.shape}, {gray.shape}, {prev_mask.shape}"
         )
     h, w = gray.shape

@@ -9,6 +9,10 @@ The objective is split in two parts (see :class:`LeastSquaresProblem`):
   ``7 f`` per-frame columns collapse to 7 groups, and all groups go through the model in ONE batched
   evaluation;
 * a linear part ``A x - b`` (the priors) whose Jacobian ``A`` is exact and free.
+
+:func:`solve` is the product's minimiser; anything with its signature (the :class:`Minimiser` protocol)
+can replace it in the fitter (``MotionFitter(..., minimiser=...)``), e.g. a sampling method that only
+evaluates ``problem.fun`` and the linear rows on batches of states.
 """
 
 from __future__ import annotations
@@ -16,12 +20,17 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.config import setting
+from golf_tracking.core.fit.errors import FitError
+
+__all__ = ["LeastSquaresProblem", "Minimiser", "SolveResult", "SolverConfig", "group_columns", "solve"]
 
 BatchFn = Callable[[FloatArray], FloatArray]
 
@@ -34,7 +43,7 @@ def group_columns(sparsity: NDArray[np.bool_]) -> list[NDArray[np.intp]]:
     """
     sp = np.asarray(sparsity, dtype=bool)
     if sp.ndim != 2:
-        raise ValueError(f"sparsity must be (r, n) bool, got shape {sp.shape}")
+        raise FitError(f"sparsity must be (r, n) bool, got shape {sp.shape}")
     order = np.argsort(-sp.sum(axis=0), kind="stable")
     groups: list[list[int]] = []
     used: list[NDArray[np.bool_]] = []
@@ -69,7 +78,10 @@ class SolverConfig:
 
     method: str = "lm-budget"
     max_nfev: int = 12
-    max_njev: int = 2
+    max_njev: int = setting(
+        2, "Jacobians (Levenberg-Marquardt steps) per window", lo=1, hi=100, read_only=False,
+        param="max_jacobians",
+    )
     max_tries: int = 4
     damping: float = 1e-3
     ftol: float = 1e-4
@@ -81,23 +93,23 @@ class SolverConfig:
 
     def __post_init__(self) -> None:
         if self.method not in ("lm-budget", "trf", "lm"):
-            raise ValueError(f"SolverConfig.method must be 'lm-budget', 'trf' or 'lm', got {self.method!r}")
+            raise FitError(f"SolverConfig.method must be 'lm-budget', 'trf' or 'lm', got {self.method!r}")
         if self.method == "lm-budget" and self.loss != "linear":
-            raise ValueError("SolverConfig: method 'lm-budget' supports only loss='linear'")
+            raise FitError("SolverConfig: method 'lm-budget' supports only loss='linear'")
         if self.max_njev < 1 or self.max_tries < 1:
-            raise ValueError(
+            raise FitError(
                 f"SolverConfig: max_njev and max_tries must be >= 1, got {self.max_njev}, {self.max_tries}"
             )
         if self.loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
-            raise ValueError(f"SolverConfig.loss {self.loss!r} is not a scipy least_squares loss")
+            raise FitError(f"SolverConfig.loss {self.loss!r} is not a scipy least_squares loss")
         if self.method == "lm" and self.loss != "linear":
-            raise ValueError("SolverConfig: method 'lm' supports only loss='linear'")
+            raise FitError("SolverConfig: method 'lm' supports only loss='linear'")
         if self.max_nfev < 1:
-            raise ValueError(f"SolverConfig.max_nfev must be >= 1, got {self.max_nfev}")
+            raise FitError(f"SolverConfig.max_nfev must be >= 1, got {self.max_nfev}")
         for name in ("ftol", "xtol", "gtol", "fd_step", "f_scale", "damping"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"SolverConfig.{name} must be positive and finite, got {v}")
+                raise FitError(f"SolverConfig.{name} must be positive and finite, got {v}")
 
 
 @dataclass
@@ -123,9 +135,9 @@ class LeastSquaresProblem:
     def __post_init__(self) -> None:
         n = self.x_scale.shape[0]
         if self.sparsity.ndim != 2 or self.sparsity.shape[1] != n:
-            raise ValueError(f"sparsity must be (r, {n}), got {self.sparsity.shape}")
+            raise FitError(f"sparsity must be (r, {n}), got {self.sparsity.shape}")
         if self.lin_a.shape != (self.lin_b.shape[0], n):
-            raise ValueError(f"lin_a must be ({self.lin_b.shape[0]}, {n}), got {self.lin_a.shape}")
+            raise FitError(f"lin_a must be ({self.lin_b.shape[0]}, {n}), got {self.lin_a.shape}")
         if not self.groups:
             self.groups = group_columns(self.sparsity)
         # group of each column (groups partition the columns), to fill the Jacobian in one operation
@@ -133,7 +145,7 @@ class LeastSquaresProblem:
         for gi, g in enumerate(self.groups):
             self._column_group[g] = gi
         if (self._column_group < 0).any():
-            raise ValueError("LeastSquaresProblem: the column groups do not cover every column")
+            raise FitError("LeastSquaresProblem: the column groups do not cover every column")
 
     @property
     def n(self) -> int:
@@ -175,13 +187,21 @@ class SolveResult:
     seconds: float
 
 
+class Minimiser(Protocol):
+    """Minimises ``0.5 |r(x)|^2`` of a problem from a warm start x0 (n,) within its bounds:
+    :func:`solve`'s signature."""
+
+    def __call__(self, problem: LeastSquaresProblem, x0: FloatArray, config: SolverConfig) -> SolveResult:
+        ...
+
+
 def solve(problem: LeastSquaresProblem, x0: FloatArray, config: SolverConfig) -> SolveResult:
     """Minimise ``0.5 |r(x)|^2`` from ``x0`` (warm start) with scipy.optimize.least_squares."""
     x0 = np.asarray(x0, dtype=np.float64).copy()
     if x0.shape != (problem.n,):
-        raise ValueError(f"x0 must have shape ({problem.n},), got {x0.shape}")
+        raise FitError(f"x0 must have shape ({problem.n},), got {x0.shape}")
     if not np.isfinite(x0).all():
-        raise ValueError("x0 has non-finite entries")
+        raise FitError("x0 has non-finite entries")
     t0 = time.process_time()
     n_fun = problem.sparsity.shape[0]
     cache: dict[str, FloatArray] = {}

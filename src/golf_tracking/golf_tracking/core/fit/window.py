@@ -22,6 +22,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.fit.errors import FitError
+
+__all__ = ["Correspondences", "FrameEstimate", "FrameObservation", "History", "StateLayout", "cross"]
 
 
 def cross(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -37,8 +40,6 @@ def cross(a: FloatArray, b: FloatArray) -> FloatArray:
     )
 
 
-
-
 @dataclass(frozen=True)
 class StateLayout:
     """Index bookkeeping of the window state ``x`` (see the module docstring)."""
@@ -50,7 +51,7 @@ class StateLayout:
 
     def __post_init__(self) -> None:
         if self.n_alpha < 0 or self.n_frames < 1:
-            raise ValueError(
+            raise FitError(
                 f"StateLayout needs n_alpha >= 0 and n_frames >= 1, got {self.n_alpha}, {self.n_frames}"
             )
 
@@ -168,7 +169,7 @@ class FrameObservation:
         uv = np.asarray(self.joint_uv, dtype=np.float64).reshape(-1, 2)
         conf = np.asarray(self.joint_conf, dtype=np.float64).reshape(-1)
         if conf.shape[0] != uv.shape[0]:
-            raise ValueError(f"joint_conf has {conf.shape[0]} entries for {uv.shape[0]} joint_uv rows")
+            raise FitError(f"joint_conf has {conf.shape[0]} entries for {uv.shape[0]} joint_uv rows")
         conf = np.where(np.isfinite(uv).all(axis=1) & np.isfinite(conf), np.clip(conf, 0.0, 1.0), 0.0)
         object.__setattr__(self, "joint_uv", np.where(np.isfinite(uv), uv, 0.0))
         object.__setattr__(self, "joint_conf", conf)
@@ -194,7 +195,7 @@ class History:
 
     def __init__(self, keep: int) -> None:
         if keep < 2:
-            raise ValueError(f"History must keep at least 2 frames, got {keep}")
+            raise FitError(f"History must keep at least 2 frames, got {keep}")
         self.keep = keep
         self.frames: list[FrameEstimate] = []
 
@@ -209,10 +210,10 @@ class History:
         """Overwrite the newest ``len(ests)`` frames with refined estimates (same stamps, in order)."""
         n = len(ests)
         if n > len(self.frames):
-            raise ValueError("History.replace_tail: more estimates than frames held")
+            raise FitError("History.replace_tail: more estimates than frames held")
         for i, e in enumerate(ests):
             if self.frames[len(self.frames) - n + i].stamp_ns != e.stamp_ns:
-                raise ValueError("History.replace_tail: stamps do not match")
+                raise FitError("History.replace_tail: stamps do not match")
         self.frames[len(self.frames) - n :] = ests
 
     def clear(self) -> None:

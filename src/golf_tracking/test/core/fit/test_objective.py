@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from golf_tracking.core.fit.objective import bilinear, ray_ellipsoid_distance, ray_ellipsoid_hits
+from golf_tracking.core.fit.rays import bilinear, ray_ellipsoid_distance, ray_ellipsoid_hits
 
 
 def _ellipsoids(seed: int = 0, k: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -91,17 +91,13 @@ def test_bilinear_interpolates_and_extends_outside() -> None:
 # --------------------------------------------------------------------------------------------------
 # With the shipped body + motion model: residuals, Jacobians, recovery of a known state.
 
+from golf_tracking.core.fit.config import FitConfig  # noqa: E402
 from golf_tracking.core.fit.correspondences import MatchConfig, match_points  # noqa: E402
-from golf_tracking.core.fit.fitter import (  # noqa: E402
-    _LEVEL_FACE_ON,
-    FitConfig,
-    FrameInput,
-    MotionFitter,
-    _rot_z,
-    default_poser,
-    default_table,
-)
+from golf_tracking.core.fit.fitter import MotionFitter  # noqa: E402
+from golf_tracking.core.fit.initialise import LEVEL_FACE_ON, rot_z  # noqa: E402
 from golf_tracking.core.fit.objective import ObjectiveWeights, PriorContext, WindowObjective  # noqa: E402
+from golf_tracking.core.fit.observations import FrameInput, ObservationBuilder  # noqa: E402
+from golf_tracking.core.fit.poser import default_poser, default_table  # noqa: E402
 from golf_tracking.core.fit.window import FrameObservation, StateLayout  # noqa: E402
 from golf_tracking.core.geometry.camera import PinholeCamera  # noqa: E402
 from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Renderer  # noqa: E402
@@ -117,7 +113,7 @@ def scene() -> dict:
     table = default_table(poser)
     alpha = np.resize(np.array([0.6, -0.4, 0.3, 0.2, -0.2]), poser.n_alpha)
     mus = np.array([0.30, 0.32, 0.34, 0.36, 0.38])
-    rot = exp_so3(np.array([0.05, -0.04, 0.02])) @ _LEVEL_FACE_ON @ _rot_z(0.3)
+    rot = exp_so3(np.array([0.05, -0.04, 0.02])) @ LEVEL_FACE_ON @ rot_z(0.3)
     pos = np.array([0.05, 0.85, 3.6])
     ren = Renderer(CAM)
     bg = np.full((CAM.height, CAM.width, 3), 60, np.uint8)
@@ -145,7 +141,7 @@ def _window(
 ) -> tuple[WindowObjective, np.ndarray]:
     """Objective over the first n frames and the true state x*."""
     poser, table = scene["poser"], scene["table"]
-    fit = MotionFitter(poser, CAM, table, FitConfig(refine_scale=True))
+    observe = ObservationBuilder(CAM, FitConfig(refine_scale=True))
     obs = []
     prev = None
     for i, fin in enumerate(scene["frames"][:n]):
@@ -163,7 +159,7 @@ def _window(
             fin = FrameInput(fin.stamp_ns, fin.image, None, fin.joint_uv, fin.joint_conf, None, fin.mu_init)
         b = scene["bodies"][i - 1] if i else None
         body = None if b is None else type(b)(b.joints[0], b.centers[0], b.rotations[0], b.radii[0])
-        o = fit._observation(fin, body if with_corr else None)
+        o = observe.observe(fin, body if with_corr else None, 0.0)
         obs.append(o)
         prev = o
     assert prev is not None
@@ -274,7 +270,7 @@ def test_frame_without_joints_or_mask_is_still_fitted(scene: dict, drop: str) ->
                 )
         res = fit.process(fin)
         if i == 3:
-            seen = fit._obs[-1]
+            seen = fit.window_frames[-1]
             assert seen.stamp_ns == fin.stamp_ns
             assert (seen.joint_conf.sum() if drop == "joints" else seen.sil_px.shape[0]) == 0
             truth = scene["bodies"][i].joints[0, : res.joints.shape[0]]
@@ -317,7 +313,7 @@ def test_rotvec_roundtrip_and_layout() -> None:
     np.testing.assert_allclose(log_so3(exp_so3(w)), w, atol=1e-9)
     np.testing.assert_allclose(exp_so3(w), Rotation.from_rotvec(w).as_matrix(), atol=1e-12)
     lay = StateLayout(3, 2, refine_scale=True)
-    x = lay.pack([1, 2, 3], [0.1, 0.2], np.arange(12.0).reshape(2, 6), 0.5)
+    x = lay.pack(np.array([1.0, 2.0, 3.0]), np.array([0.1, 0.2]), np.arange(12.0).reshape(2, 6), 0.5)
     a, mu, g, ls, lf = lay.unpack(x[None])
     assert a.tolist() == [[1, 2, 3]] and mu.tolist() == [[0.1, 0.2]] and g[0, 1, 0] == 6.0 and ls[0] == 0.5
     assert lf[0] == 0.0 and lay.n == 3 + 2 + 12 + 1
