@@ -7,7 +7,8 @@ arms and club passing over the knees), or any bags with ground truth given with 
 
 Trackers (all initialised at the true joint projections of the first frame, the "mouse clicks"):
 
-* ``wsl``: golf_tracking.core.joints.wsl.MultiJointTracker with the background plate (the node's defaults);
+* ``wsl``: golf_tracking.core.joints.multi_joint.MultiJointTracker with the background plate (the node's
+  defaults);
   the joints whose first-frame patch shows a nearer joint (golf_tracking.core.joints.address_init.
   hidden_at_address, depth order from the address posture fitted to the first frame's silhouette)
   are declared hidden, as the node does;
@@ -44,7 +45,9 @@ import numpy as np
 from golf_msgs_py import contract
 from golf_msgs_py.types import Keypoints
 from golf_tracking.core.joints.address_init import address_templates, fit_address, hidden_at_address
-from golf_tracking.core.joints.wsl import MultiJointTracker, WSLConfig, to_gray
+from golf_tracking.core.joints.frames import to_gray
+from golf_tracking.core.joints.multi_joint import MultiJointTracker
+from golf_tracking.core.joints.wsl_config import WSLConfig
 from golf_tracking.evaluation.joints2d import joint_metrics
 
 NAMES = contract.JOINTS_2D

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from golf_msgs_py.types import Keypoints
-from golf_tracking.core.joints.wsl import MultiJointTracker, WSLConfig, WSLTracker, to_gray
+from golf_tracking.core.joints import MultiJointTracker, WSLConfig, WSLTracker, to_gray
 from golf_tracking.evaluation.joints2d import joint_metrics
 
 H, W = 240, 320

@@ -8,12 +8,12 @@ import pytest
 
 from golf_tracking.core.joints.filters import (
     FilterBankConfig,
-    _spectra,
     band_side,
     demodulated_phase,
     demodulated_phase_gradient,
     filter_regions,
     filter_regions_demodulated,
+    filter_spectra,
     phase_data,
     sample_bilinear,
     sample_values,
@@ -117,7 +117,7 @@ def _exact_responses(img: np.ndarray, cfg: FilterBankConfig, x: np.ndarray, y: n
     w = 2.0 * np.pi * np.fft.fftfreq(n)
     ex = np.exp(1j * w[None, :] * x[:, None])  # (P, N) along x
     ey = np.exp(1j * w[None, :] * y[:, None])
-    g = _spectra(cfg, (n, n)).astype(np.complex128)
+    g = filter_spectra(cfg, (n, n)).astype(np.complex128)
     return np.einsum("fyx,py,px->fp", spec[None] * g, ey, ex) / n**2
 
 

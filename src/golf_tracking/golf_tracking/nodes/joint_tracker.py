@@ -19,7 +19,7 @@ the nearer joint's. Explicit positions carry no depth, so no joint is declared h
 While waiting for a mask the node buffers up to ``max_pending`` images; images before the
 initialisation frame get an all-NaN message, so the one-message-per-image rule holds.
 
-The tracking itself is :class:`golf_tracking.core.joints.wsl.MultiJointTracker`; this node converts
+The tracking itself is :class:`golf_tracking.core.joints.multi_joint.MultiJointTracker`; this node converts
 messages, holds the initialisation logic and publishes diagnostics.
 """
 
@@ -43,7 +43,8 @@ from golf_msgs_py.qos import profile, qos_for
 from golf_msgs_py.types import Keypoints
 from golf_tracking.core.joints import address_init as joint_init
 from golf_tracking.core.joints.filters import FilterBankConfig
-from golf_tracking.core.joints.wsl import MultiJointTracker, WSLConfig
+from golf_tracking.core.joints.multi_joint import MultiJointTracker
+from golf_tracking.core.joints.wsl_config import WSLConfig
 from golf_tracking.nodes.common import STRING_ARRAY, Diagnostics, declare_param, run_node
 
 #: Initial positions topic (keypoints table, same convention as /golf/joints_2d).

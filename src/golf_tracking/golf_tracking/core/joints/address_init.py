@@ -34,6 +34,20 @@ from golf_tracking.core.mocap.skeleton import JOINT_INDEX, forward_kinematics
 from golf_tracking.core.model.body import body_model, ellipsoids
 from golf_tracking.core.model.motion_model import load_default_model
 
+__all__ = [
+    "DEFAULT_AZIMUTHS",
+    "AddressFit",
+    "AddressTemplate",
+    "JointInitError",
+    "address_templates",
+    "body_silhouette",
+    "fit_address",
+    "from_mapping",
+    "hidden_at_address",
+    "load_yaml",
+    "parse_flat",
+]
+
 #: Default ring of template azimuths, degrees (camera.standard_view convention).
 DEFAULT_AZIMUTHS: tuple[float, ...] = tuple(float(a) for a in range(0, 360, 15))
 
@@ -41,26 +55,30 @@ DEFAULT_AZIMUTHS: tuple[float, ...] = tuple(float(a) for a in range(0, 360, 15))
 # -- explicit initialisation -------------------------------------------------------------------------
 
 
+class JointInitError(ValueError):
+    """Initial joint positions that cannot be used (wrong count, unknown names, unreadable file)."""
+
+
 def parse_flat(values: Sequence[float], names: Sequence[str]) -> FloatArray:
     """``(N, 2)`` px from a flat list ``[u0, v0, u1, v1, ...]`` in ``names`` order (NaN = not given)."""
     arr = np.asarray(list(values), dtype=np.float64)
     if arr.size != 2 * len(names):
-        raise ValueError(f"initial positions need 2 values (u, v) per joint for {list(names)}: "
-                         f"expected {2 * len(names)} numbers, got {arr.size}")
+        raise JointInitError(f"initial positions need 2 values (u, v) per joint for {list(names)}: "
+                             f"expected {2 * len(names)} numbers, got {arr.size}")
     return arr.reshape(len(names), 2)
 
 
 def from_mapping(data: Mapping[str, object], names: Sequence[str]) -> FloatArray:
     """``(N, 2)`` px from ``{name: [u, v]}`` (optionally nested under a ``joints`` key).
 
-    Joints missing from the mapping are NaN; unknown names and malformed entries raise ValueError.
+    Joints missing from the mapping are NaN; unknown names and malformed entries raise JointInitError.
     """
     table = data.get("joints", data) if isinstance(data, Mapping) else data
     if not isinstance(table, Mapping):
-        raise ValueError("initial joints must be a mapping {name: [u, v]}")
+        raise JointInitError("initial joints must be a mapping {name: [u, v]}")
     unknown = sorted(set(map(str, table)) - set(names))
     if unknown:
-        raise ValueError(f"unknown joint names {unknown}; expected some of {list(names)}")
+        raise JointInitError(f"unknown joint names {unknown}; expected some of {list(names)}")
     out = np.full((len(names), 2), np.nan)
     for i, n in enumerate(names):
         if n in table:
@@ -68,9 +86,9 @@ def from_mapping(data: Mapping[str, object], names: Sequence[str]) -> FloatArray
             try:
                 uv = np.asarray(v, dtype=np.float64).reshape(2)
             except (TypeError, ValueError):
-                raise ValueError(f"joint {n!r}: expected [u, v] in px, got {v!r}") from None
+                raise JointInitError(f"joint {n!r}: expected [u, v] in px, got {v!r}") from None
             if not np.all(np.isfinite(uv)):
-                raise ValueError(f"joint {n!r}: position must be finite, got {v!r}")
+                raise JointInitError(f"joint {n!r}: position must be finite, got {v!r}")
             out[i] = uv
     return out
 
@@ -79,17 +97,17 @@ def load_yaml(path: str | Path, names: Sequence[str]) -> FloatArray:
     """``(N, 2)`` px from a YAML file holding ``{joints: {name: [u, v], ...}}`` (or the bare mapping)."""
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"initial joints file not found: {p}")
+        raise JointInitError(f"initial joints file not found: {p}")
     try:
         data = yaml.safe_load(p.read_text())
     except yaml.YAMLError as exc:
-        raise ValueError(f"initial joints file {p} is not valid YAML: {exc}") from None
+        raise JointInitError(f"initial joints file {p} is not valid YAML: {exc}") from None
     if not isinstance(data, Mapping):
-        raise ValueError(f"initial joints file {p} must hold a mapping {{joints: {{name: [u, v]}}}}")
+        raise JointInitError(f"initial joints file {p} must hold a mapping {{joints: {{name: [u, v]}}}}")
     try:
         return from_mapping(data, names)
     except ValueError as exc:
-        raise ValueError(f"initial joints file {p}: {exc}") from None
+        raise JointInitError(f"initial joints file {p}: {exc}") from None
 
 
 # -- automatic initialisation at address ---------------------------------------------------------------

@@ -26,6 +26,23 @@ import numpy.typing as npt
 import scipy.fft as sfft
 
 from golf_tracking.core.arrays import ComplexArray, FloatArray
+from golf_tracking.core.config import setting
+
+__all__ = [
+    "FINE_SPACING",
+    "Demodulated",
+    "FilterBankConfig",
+    "band_side",
+    "demodulated_phase",
+    "demodulated_phase_gradient",
+    "filter_regions",
+    "filter_regions_demodulated",
+    "filter_spectra",
+    "phase_data",
+    "sample_bilinear",
+    "sample_values",
+    "wrap_phase",
+]
 
 
 @dataclass(frozen=True)
@@ -36,8 +53,8 @@ class FilterBankConfig:
     octaves keeps the spatial support short (sigma ~ 0.39 wavelength) so small regions suffice.
     """
 
-    wavelength_px: float = 8.0
-    n_orientations: int = 4
+    wavelength_px: float = setting(8.0, "Quadrature filter wavelength, px", lo=3.0, hi=64.0)
+    n_orientations: int = setting(4, "Quadrature filter orientations", lo=1, hi=16, param="orientations")
     bandwidth_octaves: float = 1.5
 
     def __post_init__(self) -> None:
@@ -68,7 +85,7 @@ class FilterBankConfig:
 
 
 @lru_cache(maxsize=32)
-def _spectra(config: FilterBankConfig, shape: tuple[int, int]) -> ComplexArray:
+def filter_spectra(config: FilterBankConfig, shape: tuple[int, int]) -> ComplexArray:
     """``(F, H, W)`` complex64 frequency responses of the bank on an ``shape`` FFT grid.
 
     Each filter is a Gaussian centred on its wave vector minus a scaled Gaussian at DC, so the
@@ -95,7 +112,7 @@ def filter_regions(regions: npt.NDArray[np.floating], config: FilterBankConfig) 
     if regions.ndim < 2 or min(regions.shape[-2:]) < 4:
         raise ValueError(f"regions must be (..., H, W) with H, W >= 4, got shape {regions.shape}")
     spec = sfft.fft2(regions.astype(np.float32, copy=False), axes=(-2, -1))
-    spectra = _spectra(config, (int(regions.shape[-2]), int(regions.shape[-1])))
+    spectra = filter_spectra(config, (int(regions.shape[-2]), int(regions.shape[-1])))
     resp: ComplexArray = sfft.ifft2(spec[..., None, :, :] * spectra, axes=(-2, -1))
     return resp
 
@@ -119,7 +136,7 @@ class _Band:
 def _band(config: FilterBankConfig, shape: tuple[int, int], band: tuple[int, int]) -> _Band:
     h, w = shape
     mh, mw = band
-    spectra = _spectra(config, shape)
+    spectra = filter_spectra(config, shape)
     jy = np.fft.ifftshift(np.arange(-(mh // 2), mh - mh // 2))  # signed bins in fft order
     jx = np.fft.ifftshift(np.arange(-(mw // 2), mw - mw // 2))
     nf = config.n_orientations
