@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.mocap.c3d import MarkerTrajectories
-from golf_tracking.core.mocap.ik import GROUP_NAMES, IkConfig, MarkerSpec, _Problem, fit_markers
+from golf_tracking.core.mocap.ik import GROUP_NAMES, IkConfig, MarkerModel, MarkerSpec, fit_markers
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, NUM_JOINTS, Skeleton
 
 ACTIVE = ("left_hip", "left_knee", "right_hip", "right_knee", "lower_back", "spine",
@@ -24,7 +24,7 @@ MARKERS = tuple(
 def synth(seed: int, n: int = 3) -> tuple[MarkerTrajectories, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     cfg = IkConfig(active=ACTIVE, pose_prior=0.0)
-    prob = _Problem(Skeleton(), np.tile(np.eye(3), (NUM_JOINTS, 1, 1)), MARKERS, cfg)
+    prob = MarkerModel(Skeleton(), np.tile(np.eye(3), (NUM_JOINTS, 1, 1)), MARKERS, cfg)
     pose = np.zeros((n, prob.npose))
     pose[:, :3] = [0.1, -0.2, 0.95] + 0.01 * rng.normal(size=(n, 3))
     pose[:, 3:6] = 0.2 * rng.normal(size=(n, 3))

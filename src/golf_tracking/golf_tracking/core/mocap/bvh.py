@@ -132,26 +132,43 @@ def read_bvh(path: str | Path) -> BvhMotion:
 
 
 def parse_bvh(text: str, source: str = "<string>") -> BvhMotion:
-    """Parse BVH text. See :class:`BvhMotion`."""
+    """Parse BVH text. See :class:`BvhMotion`; raises BvhError naming ``source`` and the line."""
     lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
-    joints: list[BvhJoint] = []
-    starts: list[int] = []
-    n_channels = 0
-    stack: list[int] = []
-    pending: _Pending | None = None
-    i = 0
+    hierarchy, i = _read_hierarchy(lines, source)
+    frame_time, values = _read_motion(lines, i, source, hierarchy.n_channels)
+    return BvhMotion(
+        joints=tuple(hierarchy.joints),
+        frame_time=frame_time,
+        values=values,
+        channel_start=np.asarray(hierarchy.starts, dtype=np.int64),
+        source=source,
+    )
 
-    def err(msg: str) -> BvhError:
-        return BvhError(f"{source}:{i + 1}: {msg}")
 
-    def flush() -> None:
-        nonlocal pending, n_channels
+class _Hierarchy:
+    """The joints of a BVH HIERARCHY block read so far, one line at a time."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.joints: list[BvhJoint] = []
+        self.starts: list[int] = []  # first channel of each joint, -1 without channels
+        self.n_channels = 0
+        self.stack: list[int] = []  # open joints
+        self.pending: _Pending | None = None  # joint whose block is being read
+        self.line = 0  # index of the line being read
+
+    def err(self, msg: str) -> BvhError:
+        return BvhError(f"{self.source}:{self.line + 1}: {msg}")
+
+    def flush(self) -> None:
+        """Append the pending joint (its OFFSET and CHANNELS read) and open it."""
+        pending = self.pending
         if pending is None:
             return
         if pending.offset is None:
-            raise err(f"joint {pending.name!r} has no OFFSET")
+            raise self.err(f"joint {pending.name!r} has no OFFSET")
         chans = pending.channels
-        joints.append(
+        self.joints.append(
             BvhJoint(
                 name=pending.name,
                 parent=pending.parent,
@@ -160,76 +177,103 @@ def parse_bvh(text: str, source: str = "<string>") -> BvhMotion:
                 is_end_site=pending.end,
             )
         )
-        starts.append(n_channels if chans else -1)
-        n_channels += len(chans)
-        stack.append(len(joints) - 1)
-        pending = None
+        self.starts.append(self.n_channels if chans else -1)
+        self.n_channels += len(chans)
+        self.stack.append(len(self.joints) - 1)
+        self.pending = None
 
-    while i < len(lines) and not lines[i].strip():
-        i += 1
-    if i >= len(lines) or lines[i].strip() != "HIERARCHY":
-        raise err("expected 'HIERARCHY'")
-    i += 1
-    while i < len(lines):
-        tok = lines[i].split()
-        if not tok:
-            i += 1
-            continue
+    def read(self, tok: list[str]) -> bool:
+        """Take one non-empty line split into tokens; True at ``MOTION`` (the hierarchy is closed)."""
         key = tok[0]
         if key in ("ROOT", "JOINT"):
-            if key == "ROOT" and (joints or stack or pending):
-                raise err("more than one ROOT")
+            if key == "ROOT" and (self.joints or self.stack or self.pending):
+                raise self.err("more than one ROOT")
             if len(tok) < 2:
-                raise err(f"{key} without a name")
-            flush()
-            parent = stack[-1] if stack else -1
-            pending = _Pending(" ".join(tok[1:]), parent, False)
+                raise self.err(f"{key} without a name")
+            self.flush()
+            parent = self.stack[-1] if self.stack else -1
+            self.pending = _Pending(" ".join(tok[1:]), parent, False)
         elif key == "End":
-            flush()
-            if not stack:
-                raise err("End Site outside a joint")
-            parent = stack[-1]
-            pending = _Pending(joints[parent].name + "_end", parent, True)
+            self.flush()
+            if not self.stack:
+                raise self.err("End Site outside a joint")
+            parent = self.stack[-1]
+            self.pending = _Pending(self.joints[parent].name + "_end", parent, True)
         elif key == "{":
-            if pending is None:
-                raise err("'{' without a joint")
+            if self.pending is None:
+                raise self.err("'{' without a joint")
         elif key == "}":
-            flush()
-            if not stack:
-                raise err("unbalanced '}'")
-            stack.pop()
+            self.flush()
+            if not self.stack:
+                raise self.err("unbalanced '}'")
+            self.stack.pop()
         elif key == "OFFSET":
-            if pending is None or len(tok) != 4:
-                raise err("OFFSET needs 3 numbers inside a joint")
-            try:
-                pending.offset = [float(v) for v in tok[1:]]
-            except ValueError:
-                raise err(f"bad OFFSET {' '.join(tok[1:])!r}") from None
+            self._offset(tok)
         elif key == "CHANNELS":
-            if pending is None or pending.end:
-                raise err("CHANNELS outside a joint")
-            try:
-                n = int(tok[1])
-            except (IndexError, ValueError):
-                raise err("CHANNELS needs a count") from None
-            chans = tok[2:]
-            if len(chans) != n:
-                raise err(f"CHANNELS says {n} but lists {len(chans)}")
-            for c in chans:
-                if c not in _ROTATION_CHANNELS + _POSITION_CHANNELS:
-                    raise err(f"unknown channel {c!r}")
-            pending.channels = tuple(chans)
+            self._channels(tok)
         elif key == "MOTION":
-            if stack or pending is not None:
-                raise err("MOTION before the hierarchy was closed")
-            break
+            if self.stack or self.pending is not None:
+                raise self.err("MOTION before the hierarchy was closed")
+            return True
         else:
-            raise err(f"unexpected {key!r} in HIERARCHY")
+            raise self.err(f"unexpected {key!r} in HIERARCHY")
+        return False
+
+    def _offset(self, tok: list[str]) -> None:
+        if self.pending is None or len(tok) != 4:
+            raise self.err("OFFSET needs 3 numbers inside a joint")
+        try:
+            self.pending.offset = [float(v) for v in tok[1:]]
+        except ValueError:
+            raise self.err(f"bad OFFSET {' '.join(tok[1:])!r}") from None
+
+    def _channels(self, tok: list[str]) -> None:
+        if self.pending is None or self.pending.end:
+            raise self.err("CHANNELS outside a joint")
+        try:
+            n = int(tok[1])
+        except (IndexError, ValueError):
+            raise self.err("CHANNELS needs a count") from None
+        chans = tok[2:]
+        if len(chans) != n:
+            raise self.err(f"CHANNELS says {n} but lists {len(chans)}")
+        for c in chans:
+            if c not in _ROTATION_CHANNELS + _POSITION_CHANNELS:
+                raise self.err(f"unknown channel {c!r}")
+        self.pending.channels = tuple(chans)
+
+
+def _read_hierarchy(lines: list[str], source: str) -> tuple[_Hierarchy, int]:
+    """The hierarchy of a BVH file's ``lines`` and the index of its ``MOTION`` line."""
+    h = _Hierarchy(source)
+    i = 0
+    while i < len(lines) and not lines[i].strip():
+        i += 1
+    h.line = i
+    if i >= len(lines) or lines[i].strip() != "HIERARCHY":
+        raise h.err("expected 'HIERARCHY'")
+    i += 1
+    while i < len(lines):
+        h.line = i
+        tok = lines[i].split()
+        if tok and h.read(tok):
+            break
         i += 1
     else:
-        raise err("no MOTION section")
-    if not joints:
-        raise err("empty hierarchy")
+        h.line = i
+        raise h.err("no MOTION section")
+    if not h.joints:
+        raise h.err("empty hierarchy")
+    return h, i
+
+
+def _read_motion(lines: list[str], i: int, source: str, n_channels: int) -> tuple[float, FloatArray]:
+    """Frame time (s) and the (F, n_channels) values of the motion block after the ``MOTION`` line
+    ``lines[i]``."""
+
+    def err(msg: str) -> BvhError:
+        return BvhError(f"{source}:{i + 1}: {msg}")
+
     i += 1
     frames_line = lines[i].split() if i < len(lines) else []
     if len(frames_line) != 2 or frames_line[0] != "Frames:":
@@ -255,10 +299,4 @@ def parse_bvh(text: str, source: str = "<string>") -> BvhMotion:
     if values.ndim != 2 or values.shape[1] != n_channels:
         raise BvhError(f"{source}: motion rows have {values.shape[-1]} values, hierarchy has "
                        f"{n_channels} channels")
-    return BvhMotion(
-        joints=tuple(joints),
-        frame_time=frame_time,
-        values=values,
-        channel_start=np.asarray(starts, dtype=np.int64),
-        source=source,
-    )
+    return frame_time, values

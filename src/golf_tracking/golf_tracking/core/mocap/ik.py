@@ -145,8 +145,12 @@ class IkResult:
     per_frame_mm: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
-class _Problem:
-    """Residual builder shared by calibration and tracking."""
+class MarkerModel:
+    """Marker positions predicted from a pose: the residual builder of calibration and tracking.
+
+    A pose is ``(..., npose)``: root position (3) m, root rotation vector (3) rad, then one rotation
+    vector (3) rad per ``config.active`` joint relative to ``reference`` (J, 3, 3).
+    """
 
     def __init__(self, skeleton: Skeleton, reference: FloatArray, markers: Sequence[MarkerSpec],
                  config: IkConfig) -> None:
@@ -236,86 +240,124 @@ def fit_markers(
     visible = np.all(np.isfinite(obs), axis=-1)
     if visible.sum(axis=1).min() < 4:
         raise ValueError(f"{traj.source}: some frames have fewer than 4 visible markers")
-    prob = _Problem(sk, reference, markers, cfg)
+    prob = MarkerModel(sk, reference, markers, cfg)
     obs0 = np.where(visible[..., None], obs, 0.0)
-    m = len(markers)
-    g = len(GROUP_NAMES)
     init_pose = np.zeros((len(frames), prob.npose))
     for k in range(len(frames)):
         init_pose[k, :6] = _initial_root(obs[k], markers)
 
     if calibration is None:
-        sel = np.unique(np.linspace(0, len(frames) - 1, min(cfg.calib_frames, len(frames))).astype(int))
-        nf = len(sel)
-        ng = g if cfg.fit_lengths else 0
-        n_shared = ng + 3 * m
-
-        def unpack(x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-            fac = np.ones(g)
-            if ng:
-                fac = x[:ng]
-            off = x[ng:n_shared].reshape(m, 3)
-            return fac, off, x[n_shared:].reshape(nf, prob.npose)
-
-        def resid(x: FloatArray) -> FloatArray:
-            fac, off, pose = unpack(x)
-            pred = prob.predict(pose, prob.offsets(fac), off)
-            r = np.where(visible[sel][..., None], pred - obs0[sel], 0.0).reshape(-1)
-            parts = [r, cfg.pose_prior * pose[:, 6:].reshape(-1),
-                     cfg.offset_prior * (off - prob.guess).reshape(-1)]
-            if ng:
-                parts.append(cfg.length_prior * (fac - 1.0))
-            return np.concatenate(parts)
-
-        x0 = np.concatenate([np.ones(ng), prob.guess.reshape(-1), init_pose[sel].reshape(-1)])
-        vis_s = visible[sel][..., None]
-        n_fit = nf * m * 3
-
-        def jac(x: FloatArray) -> FloatArray:
-            # forward differences, batched through the vectorised FK: shared columns perturb every
-            # frame at once, pose columns perturb all frames' same parameter at once
-            h = 1e-6
-            fac, off, pose = unpack(x)
-            base = prob.predict(pose, prob.offsets(fac), off)
-            jm = np.zeros((n_res, x.size))
-            for q in range(ng):
-                f2 = fac.copy()
-                f2[q] += h
-                d = (prob.predict(pose, prob.offsets(f2), off) - base) / h
-                jm[:n_fit, q] = np.where(vis_s, d, 0.0).reshape(-1)
-            # offsets enter linearly: d pred_m / d off_m = frame of the marker's segment
-            _, rr, jr = prob.rotations(pose)
-            _, fr = forward_kinematics(prob.sk, pose[:, :3], rr, jr, prob.offsets(fac))
-            fseg = fr[:, prob.seg]  # (nf, M, 3, 3)
-            for mk in range(m):
-                rows = (np.arange(nf)[:, None] * m * 3 + mk * 3 + np.arange(3)[None, :])  # (nf, 3)
-                for c in range(3):
-                    jm[rows, ng + 3 * mk + c] = np.where(visible[sel][:, mk, None], fseg[:, mk, :, c], 0.0)
-            pb = np.repeat(pose[None], prob.npose, axis=0) + h * np.eye(prob.npose)[:, None, :]
-            d = (prob.predict(pb, prob.offsets(fac), off) - base) / h  # (npose, nf, M, 3)
-            d = np.where(vis_s[None], d, 0.0)
-            for k in range(nf):
-                c0 = n_shared + k * prob.npose
-                jm[k * m * 3:(k + 1) * m * 3, c0:c0 + prob.npose] = d[:, k].reshape(prob.npose, -1).T
-                r0 = n_fit + k * (prob.npose - 6)
-                jm[r0:r0 + prob.npose - 6, c0 + 6:c0 + prob.npose] = cfg.pose_prior * np.eye(prob.npose - 6)
-            r0 = n_fit + nf * (prob.npose - 6)
-            jm[r0:r0 + 3 * m, ng:n_shared] = cfg.offset_prior * np.eye(3 * m)
-            if ng:
-                jm[r0 + 3 * m:, :ng] = cfg.length_prior * np.eye(ng)
-            return jm
-
-        n_res = nf * m * 3 + nf * (prob.npose - 6) + 3 * m + ng
-        sol = least_squares(resid, x0, jac=jac, method="lm", x_scale="jac", max_nfev=cfg.calib_max_nfev)
-        factors, marker_off, _ = unpack(sol.x)
-        factors = factors.copy()
+        factors, marker_off = _Calibration(prob, cfg, obs0, visible, init_pose).solve()
     else:
         marker_off, factors = (np.asarray(a, dtype=np.float64) for a in calibration)
     offs = prob.offsets(factors)
 
-    poses = np.empty((len(frames), prob.npose))
+    poses = _track(prob, cfg, obs0, visible, init_pose, offs, marker_off)
+    pred = prob.predict(poses, offs, marker_off)
+    err = np.linalg.norm(pred - obs0, axis=-1)
+    err = np.where(visible, err, np.nan)
+    per_frame = np.sqrt(np.nanmean(err**2, axis=1)) * 1000.0
+    rms = float(np.sqrt(np.nanmean(err**2)) * 1000.0)
+    rp, rr, jr = prob.rotations(poses)
+    rate = traj.frame_rate / float(np.median(np.diff(frames)))
+    clip = MotionClip(Skeleton(sk.names, sk.parents, offs), rp, rr, jr, rate, traj.source,
+                      fit_residual_mm=rms)
+    return IkResult(clip, marker_off, factors, rms, per_frame)
+
+
+
+class _Calibration:
+    """Step 1 of :func:`fit_markers`: marker offsets, bone-length factors and the poses of a few
+    frames, fitted together (Levenberg-Marquardt on the marker residuals, m, and the priors)."""
+
+    def __init__(self, prob: MarkerModel, cfg: IkConfig, obs0: FloatArray, visible: NDArray[np.bool_],
+                 init_pose: FloatArray) -> None:
+        self.prob = prob
+        self.cfg = cfg
+        self.m = m = len(prob.seg)
+        self.g = g = len(GROUP_NAMES)
+        n_frames = len(init_pose)
+        self.sel = sel = np.unique(np.linspace(0, n_frames - 1, min(cfg.calib_frames, n_frames)).astype(int))
+        self.nf = nf = len(sel)
+        self.ng = ng = g if cfg.fit_lengths else 0
+        self.n_shared = ng + 3 * m
+        self.visible = visible  # (F, M)
+        self.obs0 = obs0  # (F, M, 3) m, 0 where not visible
+        self.x0 = np.concatenate([np.ones(ng), prob.guess.reshape(-1), init_pose[sel].reshape(-1)])
+        self.vis_s = visible[sel][..., None]
+        self.n_fit = nf * m * 3
+        self.n_res = nf * m * 3 + nf * (prob.npose - 6) + 3 * m + ng
+
+    def unpack(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(length factors (G,), marker offsets (M, 3), poses (nf, npose)) of the parameters ``x``."""
+        fac = np.ones(self.g)
+        if self.ng:
+            fac = x[:self.ng]
+        off = x[self.ng:self.n_shared].reshape(self.m, 3)
+        return fac, off, x[self.n_shared:].reshape(self.nf, self.prob.npose)
+
+    def resid(self, x: FloatArray) -> FloatArray:
+        prob, cfg, sel = self.prob, self.cfg, self.sel
+        fac, off, pose = self.unpack(x)
+        pred = prob.predict(pose, prob.offsets(fac), off)
+        r = np.where(self.visible[sel][..., None], pred - self.obs0[sel], 0.0).reshape(-1)
+        parts = [r, cfg.pose_prior * pose[:, 6:].reshape(-1),
+                 cfg.offset_prior * (off - prob.guess).reshape(-1)]
+        if self.ng:
+            parts.append(cfg.length_prior * (fac - 1.0))
+        return np.concatenate(parts)
+
+    def jac(self, x: FloatArray) -> FloatArray:
+        # forward differences, batched through the vectorised FK: shared columns perturb every
+        # frame at once, pose columns perturb all frames' same parameter at once
+        prob, cfg, sel, m, ng, nf = self.prob, self.cfg, self.sel, self.m, self.ng, self.nf
+        n_shared, n_fit, vis_s, visible = self.n_shared, self.n_fit, self.vis_s, self.visible
+        h = 1e-6
+        fac, off, pose = self.unpack(x)
+        base = prob.predict(pose, prob.offsets(fac), off)
+        jm = np.zeros((self.n_res, x.size))
+        for q in range(ng):
+            f2 = fac.copy()
+            f2[q] += h
+            d = (prob.predict(pose, prob.offsets(f2), off) - base) / h
+            jm[:n_fit, q] = np.where(vis_s, d, 0.0).reshape(-1)
+        # offsets enter linearly: d pred_m / d off_m = frame of the marker's segment
+        _, rr, jr = prob.rotations(pose)
+        _, fr = forward_kinematics(prob.sk, pose[:, :3], rr, jr, prob.offsets(fac))
+        fseg = fr[:, prob.seg]  # (nf, M, 3, 3)
+        for mk in range(m):
+            rows = (np.arange(nf)[:, None] * m * 3 + mk * 3 + np.arange(3)[None, :])  # (nf, 3)
+            for c in range(3):
+                jm[rows, ng + 3 * mk + c] = np.where(visible[sel][:, mk, None], fseg[:, mk, :, c], 0.0)
+        pb = np.repeat(pose[None], prob.npose, axis=0) + h * np.eye(prob.npose)[:, None, :]
+        d = (prob.predict(pb, prob.offsets(fac), off) - base) / h  # (npose, nf, M, 3)
+        d = np.where(vis_s[None], d, 0.0)
+        for k in range(nf):
+            c0 = n_shared + k * prob.npose
+            jm[k * m * 3:(k + 1) * m * 3, c0:c0 + prob.npose] = d[:, k].reshape(prob.npose, -1).T
+            r0 = n_fit + k * (prob.npose - 6)
+            jm[r0:r0 + prob.npose - 6, c0 + 6:c0 + prob.npose] = cfg.pose_prior * np.eye(prob.npose - 6)
+        r0 = n_fit + nf * (prob.npose - 6)
+        jm[r0:r0 + 3 * m, ng:n_shared] = cfg.offset_prior * np.eye(3 * m)
+        if ng:
+            jm[r0 + 3 * m:, :ng] = cfg.length_prior * np.eye(ng)
+        return jm
+
+    def solve(self) -> tuple[FloatArray, FloatArray]:
+        """(length factors (G,), marker offsets (M, 3) m)."""
+        sol = least_squares(self.resid, self.x0, jac=self.jac, method="lm", x_scale="jac",
+                            max_nfev=self.cfg.calib_max_nfev)
+        factors, marker_off, _ = self.unpack(sol.x)
+        return factors.copy(), marker_off
+
+
+def _track(prob: MarkerModel, cfg: IkConfig, obs0: FloatArray, visible: NDArray[np.bool_],
+           init_pose: FloatArray, offs: FloatArray, marker_off: FloatArray) -> FloatArray:
+    """Step 2 of :func:`fit_markers`: the pose (F, npose) of every frame with the calibration fixed,
+    each frame started from the previous one's solution."""
+    poses = np.empty((len(init_pose), prob.npose))
     prev = init_pose[0].copy()
-    for k in range(len(frames)):
+    for k in range(len(init_pose)):
         vis = visible[k]
         target = obs0[k]
 
@@ -336,16 +378,7 @@ def fit_markers(
         sol = least_squares(resid1, x0, jac=jac1, method="lm", x_scale="jac", max_nfev=100)
         poses[k] = sol.x
         prev = sol.x
-    pred = prob.predict(poses, offs, marker_off)
-    err = np.linalg.norm(pred - obs0, axis=-1)
-    err = np.where(visible, err, np.nan)
-    per_frame = np.sqrt(np.nanmean(err**2, axis=1)) * 1000.0
-    rms = float(np.sqrt(np.nanmean(err**2)) * 1000.0)
-    rp, rr, jr = prob.rotations(poses)
-    rate = traj.frame_rate / float(np.median(np.diff(frames)))
-    clip = MotionClip(Skeleton(sk.names, sk.parents, offs), rp, rr, jr, rate, traj.source,
-                      fit_residual_mm=rms)
-    return IkResult(clip, marker_off, factors, rms, per_frame)
+    return poses
 
 
 def default_reference() -> FloatArray:
