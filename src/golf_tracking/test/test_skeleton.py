@@ -8,13 +8,13 @@ from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.mocap.bvh import read_bvh
 from golf_tracking.core.mocap.skeleton import (
-    _CGSPEED,
-    _VARIANT_NAMES,
     ARTICULATED,
+    CGSPEED_JOINTS,
     JOINT_INDEX,
     JOINT_NAMES,
     MIRROR_WORLD,
     PARENTS,
+    VARIANT_JOINT_NAMES,
     Skeleton,
     bvh_joint_positions,
     clip_from_bvh,
@@ -95,9 +95,9 @@ def test_rig_mapping_reproduces_file_fk(name: str) -> None:
     clip = clip_from_bvh(bvh, drop_tpose=False)
     ours = clip.positions()
     theirs = bvh_joint_positions(bvh)
-    rename = _VARIANT_NAMES if detect_rig(bvh) == "variant" else {}
+    rename = VARIANT_JOINT_NAMES if detect_rig(bvh) == "variant" else {}
     for j, n in enumerate(JOINT_NAMES):
-        src = _CGSPEED[n][1]
+        src = CGSPEED_JOINTS[n][1]
         ref = theirs[:, bvh.index(rename.get(src, src))]
         if n == "head":
             ref = 0.5 * (ref + theirs[:, bvh.index("Head")])

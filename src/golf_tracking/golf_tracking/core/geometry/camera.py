@@ -23,6 +23,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.geometry.errors import GeometryError
+
+__all__ = [
+    "MIN_DEPTH",
+    "VIEW_AZIMUTHS",
+    "CameraPose",
+    "PinholeCamera",
+    "look_at",
+    "standard_view",
+    "view_azimuth",
+]
 
 #: Camera depth below which a point counts as behind the camera (m).
 MIN_DEPTH = 1e-6
@@ -48,16 +59,16 @@ class PinholeCamera:
 
     def __post_init__(self) -> None:
         if not (self.fx > 0 and self.fy > 0 and math.isfinite(self.fx) and math.isfinite(self.fy)):
-            raise ValueError(f"focal lengths must be positive and finite, got fx={self.fx}, fy={self.fy}")
+            raise GeometryError(f"focal lengths must be positive and finite, got fx={self.fx}, fy={self.fy}")
         if (
             int(self.width) != self.width
             or int(self.height) != self.height
             or self.width < 1
             or self.height < 1
         ):
-            raise ValueError(f"image size must be positive integers, got {self.width}x{self.height}")
+            raise GeometryError(f"image size must be positive integers, got {self.width}x{self.height}")
         if not (math.isfinite(self.cx) and math.isfinite(self.cy)):
-            raise ValueError(f"principal point must be finite, got ({self.cx}, {self.cy})")
+            raise GeometryError(f"principal point must be finite, got ({self.cx}, {self.cy})")
 
     @classmethod
     def centered(cls, width: int, height: int, focal: float) -> PinholeCamera:
@@ -68,7 +79,7 @@ class PinholeCamera:
     def from_hfov(cls, width: int, height: int, hfov_deg: float) -> PinholeCamera:
         """Centred camera with the given horizontal field of view (degrees)."""
         if not 0.0 < hfov_deg < 180.0:
-            raise ValueError(f"horizontal field of view must be in (0, 180) degrees, got {hfov_deg}")
+            raise GeometryError(f"horizontal field of view must be in (0, 180) degrees, got {hfov_deg}")
         return cls.centered(width, height, (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0))
 
     @property
@@ -98,7 +109,7 @@ class PinholeCamera:
         valid (...,) bool (in front of the camera; uv is finite only there)."""
         p = np.asarray(points_cam, dtype=np.float64)
         if p.shape[-1:] != (3,):
-            raise ValueError(f"points must have shape (..., 3), got {p.shape}")
+            raise GeometryError(f"points must have shape (..., 3), got {p.shape}")
         z = p[..., 2]
         valid = z > MIN_DEPTH
         zs = np.where(valid, z, 1.0)
@@ -120,7 +131,7 @@ class PinholeCamera:
         """Unit line-of-sight directions (..., 3) in the camera frame through pixels (..., 2)."""
         q = np.asarray(uv, dtype=np.float64)
         if q.shape[-1:] != (2,):
-            raise ValueError(f"pixels must have shape (..., 2), got {q.shape}")
+            raise GeometryError(f"pixels must have shape (..., 2), got {q.shape}")
         d = np.empty(q.shape[:-1] + (3,))
         d[..., 0] = (q[..., 0] - self.cx) / self.fx
         d[..., 1] = (q[..., 1] - self.cy) / self.fy
@@ -157,9 +168,9 @@ class CameraPose:
         r = np.array(self.rotation, dtype=np.float64)
         t = np.array(self.translation, dtype=np.float64).reshape(-1)
         if r.shape != (3, 3) or t.shape != (3,):
-            raise ValueError(f"rotation must be (3, 3) and translation (3,), got {r.shape}, {t.shape}")
+            raise GeometryError(f"rotation must be (3, 3) and translation (3,), got {r.shape}, {t.shape}")
         if not np.allclose(r @ r.T, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0:
-            raise ValueError("rotation must be a proper orthonormal matrix")
+            raise GeometryError("rotation must be a proper orthonormal matrix")
         r.setflags(write=False)
         t.setflags(write=False)
         object.__setattr__(self, "rotation", r)
@@ -208,12 +219,12 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) 
     fwd = g - e
     n = np.linalg.norm(fwd)
     if not n > 1e-9:
-        raise ValueError("look_at: eye and target coincide")
+        raise GeometryError("look_at: eye and target coincide")
     z = fwd / n
     x = np.cross(z, u)
     nx = np.linalg.norm(x)
     if not nx > 1e-9:
-        raise ValueError("look_at: view direction is parallel to the up vector")
+        raise GeometryError("look_at: view direction is parallel to the up vector")
     x /= nx
     y = np.cross(z, x)  # image down
     r = np.stack([x, y, z])
@@ -226,12 +237,12 @@ def view_azimuth(view: str | float) -> float:
         try:
             return VIEW_AZIMUTHS[view]
         except KeyError:
-            raise ValueError(
+            raise GeometryError(
                 f"unknown view {view!r}; expected one of {sorted(VIEW_AZIMUTHS)} or an azimuth"
             ) from None
     az = float(view)
     if not math.isfinite(az):
-        raise ValueError(f"azimuth must be finite, got {view}")
+        raise GeometryError(f"azimuth must be finite, got {view}")
     return az
 
 
@@ -249,7 +260,7 @@ def standard_view(
     """
     az = math.radians(view_azimuth(view))
     if not distance > 0:
-        raise ValueError(f"camera distance must be positive, got {distance}")
+        raise GeometryError(f"camera distance must be positive, got {distance}")
     g = np.asarray(target, dtype=np.float64)
     eye = np.array([g[0] - distance * math.sin(az), g[1] - distance * math.cos(az), height])
     return look_at(eye, g)

@@ -29,6 +29,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.geometry.errors import GeometryError
+
+__all__ = [
+    "CLUB_PART",
+    "Appearance",
+    "ClubPose",
+    "Ellipsoids",
+    "Lighting",
+    "RenderResult",
+    "Renderer",
+    "ellipsoid_bboxes",
+    "render",
+]
 
 #: Part id written for club pixels in :attr:`RenderResult.part_id`; body parts use 0..K-1, background -1.
 CLUB_PART = 32767
@@ -51,12 +64,12 @@ class Ellipsoids:
         s = np.asarray(self.radii, dtype=np.float64)
         k = c.shape[0] if c.ndim == 2 else -1
         if c.shape != (k, 3) or r.shape != (k, 3, 3) or s.shape != (k, 3):
-            raise ValueError(
+            raise GeometryError(
                 "ellipsoids need centers (K,3), rotations (K,3,3), radii (K,3); "
                 f"got {c.shape}, {r.shape}, {s.shape}"
             )
         if np.any(~np.isfinite(s)) or np.any(s <= 0):
-            raise ValueError("ellipsoid radii must be positive and finite")
+            raise GeometryError("ellipsoid radii must be positive and finite")
         object.__setattr__(self, "centers", c)
         object.__setattr__(self, "rotations", r)
         object.__setattr__(self, "radii", s)
@@ -80,7 +93,7 @@ class ClubPose:
         g = np.atleast_2d(np.asarray(self.grip, dtype=np.float64))
         h = np.atleast_2d(np.asarray(self.head, dtype=np.float64))
         if g.shape != h.shape or g.ndim != 2 or g.shape[1] != 3 or g.shape[0] % 2 != 1:
-            raise ValueError(f"club grip/head must both be (S, 3) with S odd, got {g.shape} and {h.shape}")
+            raise GeometryError(f"club grip/head must both be (S, 3) with S odd, got {g.shape} and {h.shape}")
         object.__setattr__(self, "grip", g)
         object.__setattr__(self, "head", h)
 
@@ -403,12 +416,12 @@ class Renderer:
         """Render over ``background`` (H, W, 3) uint8 BGR (not modified)."""
         cam = self.camera
         if background.shape != (cam.height, cam.width, 3) or background.dtype != np.uint8:
-            raise ValueError(
+            raise GeometryError(
                 f"background must be ({cam.height}, {cam.width}, 3) uint8, "
                 f"got {background.shape} {background.dtype}"
             )
         if appearance.colors.shape[0] != len(ellipsoids):
-            raise ValueError(
+            raise GeometryError(
                 f"appearance has {appearance.colors.shape[0]} parts for {len(ellipsoids)} ellipsoids"
             )
         image = background.copy()

@@ -10,6 +10,19 @@ from __future__ import annotations
 import numpy as np
 
 from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.metrics.errors import MetricsError
+
+__all__ = [
+    "depth_errors",
+    "joint_errors",
+    "median_reprojection_error",
+    "mpjpe",
+    "pa_mpjpe",
+    "procrustes_align",
+    "reprojection_errors",
+    "root_align",
+    "wrist_depth_error",
+]
 
 
 def _check_pair(pred: FloatArray, gt: FloatArray, dim: int) -> tuple[FloatArray, FloatArray]:
@@ -20,7 +33,7 @@ def _check_pair(pred: FloatArray, gt: FloatArray, dim: int) -> tuple[FloatArray,
     if g.ndim == 2:
         g = g[None]
     if p.shape != g.shape or p.ndim != 3 or p.shape[-1] != dim:
-        raise ValueError(
+        raise MetricsError(
             f"pred and gt must both be (N, J, {dim}) (or (J, {dim})); got {np.shape(pred)} and {np.shape(gt)}"
         )
     return p, g

@@ -28,6 +28,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from golf_tracking.core.metrics.errors import MetricsError
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX
 
 METRIC_NAMES: tuple[str, ...] = (
@@ -115,10 +116,10 @@ def compute_metrics(stamps_ns: np.ndarray, joints: np.ndarray,
     stamps = np.asarray(stamps_ns, dtype=np.int64)
     joints = np.asarray(joints, dtype=np.float64)
     if joints.ndim != 3 or joints.shape[1:] != (_JOINTS, 3) or joints.shape[0] != stamps.shape[0]:
-        raise ValueError(f"joints must be (T, {_JOINTS}, 3) with T = len(stamps) = {stamps.shape[0]}, "
-                         f"got {joints.shape}")
+        raise MetricsError(f"joints must be (T, {_JOINTS}, 3) with T = len(stamps) = {stamps.shape[0]}, "
+                           f"got {joints.shape}")
     if stamps.size > 1 and np.any(np.diff(stamps) <= 0):
-        raise ValueError("stamps must be strictly increasing")
+        raise MetricsError("stamps must be strictly increasing")
     out = dict.fromkeys(METRIC_NAMES, float("nan"))
     out["backswing_s"] = _seconds(phases, "address", "top")
     out["downswing_s"] = _seconds(phases, "top", "impact")

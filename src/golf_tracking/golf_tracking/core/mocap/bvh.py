@@ -20,6 +20,9 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.mocap.errors import MocapError
+
+__all__ = ["BvhError", "BvhJoint", "BvhMotion", "parse_bvh", "read_bvh"]
 
 _ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
 _POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
@@ -34,7 +37,7 @@ class _Pending:
     channels: tuple[str, ...] = ()
 
 
-class BvhError(ValueError):
+class BvhError(MocapError):
     """A BVH file is malformed; the message names the file, line and what was wrong."""
 
 

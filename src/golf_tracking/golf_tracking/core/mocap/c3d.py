@@ -9,6 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.mocap.errors import MocapError
+
+__all__ = ["Y_UP_TO_Z_UP", "MarkerTrajectories", "read_c3d"]
 
 #: Y-up lab axes (x, y, z) -> z-up (x, -z, y): a proper rotation.
 Y_UP_TO_Z_UP: FloatArray = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -77,11 +80,11 @@ def read_c3d(path: str | Path, up: str = "auto") -> MarkerTrajectories:
                 units = "mm"
             frames = [pts[:, :4].copy() for _, pts, _ in reader.read_frames()]
     except (ValueError, IndexError, OSError, AssertionError) as e:
-        raise ValueError(f"{p}: not a readable C3D file ({e})") from None
+        raise MocapError(f"{p}: not a readable C3D file ({e})") from None
     if units not in _UNITS:
-        raise ValueError(f"{p}: unknown POINT:UNITS {units!r}")
+        raise MocapError(f"{p}: unknown POINT:UNITS {units!r}")
     if not frames:
-        raise ValueError(f"{p}: no frames")
+        raise MocapError(f"{p}: no frames")
     raw = np.asarray(frames, dtype=np.float64)  # (F, M, 4): x y z residual
     pos = raw[..., :3] * _UNITS[units]
     missing = (raw[..., 3] < 0) | np.all(raw[..., :3] == 0.0, axis=-1)
@@ -91,5 +94,5 @@ def read_c3d(path: str | Path, up: str = "auto") -> MarkerTrajectories:
     if up == "y":
         pos = pos @ Y_UP_TO_Z_UP.T
     elif up != "z":
-        raise ValueError(f"up must be 'y', 'z' or 'auto', got {up!r}")
+        raise MocapError(f"up must be 'y', 'z' or 'auto', got {up!r}")
     return MarkerTrajectories(labels[: pos.shape[1]], pos, rate, str(p))

@@ -32,6 +32,7 @@ from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.geometry.so3 import exp_so3, log_so3
 from golf_tracking.core.mocap.bvh import read_bvh
 from golf_tracking.core.mocap.c3d import MarkerTrajectories, read_c3d
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.mocap.keyposes import find_key_postures
 from golf_tracking.core.mocap.skeleton import (
     ARTICULATED,
@@ -46,6 +47,23 @@ from golf_tracking.core.mocap.skeleton import (
     forward_kinematics,
 )
 from golf_tracking.core.paths import LIBRARY, data_path
+
+__all__ = [
+    "GEARS_CLUB_HEAD",
+    "GEARS_CLUB_SHAFT",
+    "GEARS_MARKERS",
+    "GROUP_NAMES",
+    "IK_VERSION",
+    "LENGTH_GROUPS",
+    "IkConfig",
+    "IkResult",
+    "MarkerModel",
+    "MarkerSpec",
+    "clip_from_c3d",
+    "club_from_markers",
+    "default_reference",
+    "fit_markers",
+]
 
 
 @dataclass(frozen=True)
@@ -235,11 +253,11 @@ def fit_markers(
         frames = np.arange(0, traj.num_frames, step)
     frames = np.asarray(frames, dtype=np.int64)
     if frames.size < 2:
-        raise ValueError(f"{traj.source}: need at least 2 frames to fit")
+        raise MocapError(f"{traj.source}: need at least 2 frames to fit")
     obs = obs_all[frames]  # (F, M, 3)
     visible = np.all(np.isfinite(obs), axis=-1)
     if visible.sum(axis=1).min() < 4:
-        raise ValueError(f"{traj.source}: some frames have fewer than 4 visible markers")
+        raise MocapError(f"{traj.source}: some frames have fewer than 4 visible markers")
     prob = MarkerModel(sk, reference, markers, cfg)
     obs0 = np.where(visible[..., None], obs, 0.0)
     init_pose = np.zeros((len(frames), prob.npose))
@@ -443,7 +461,7 @@ def clip_from_c3d(path: str | Path, config: IkConfig | None = None, cache_dir: s
     traj = read_c3d(p)
     missing = [m.label for m in GEARS_MARKERS if m.label not in traj.labels]
     if missing:
-        raise ValueError(f"{p}: not the GEARS marker set (missing {', '.join(missing)})")
+        raise MocapError(f"{p}: not the GEARS marker set (missing {', '.join(missing)})")
     res = fit_markers(traj, GEARS_MARKERS, config)
     clip = res.clip
     step = max(1, int(round(traj.frame_rate / clip.frame_rate)))

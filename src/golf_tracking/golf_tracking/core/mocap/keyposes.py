@@ -26,7 +26,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, MotionClip
+
+__all__ = [
+    "KEY_POSTURES",
+    "KeyPostures",
+    "find_key_postures",
+    "find_key_postures_from_points",
+    "hands_midpoint",
+    "moving_average",
+    "stance_axis",
+]
 
 KEY_POSTURES: tuple[str, ...] = ("address", "top", "impact", "finish")
 
@@ -42,7 +53,7 @@ class KeyPostures:
 
     def __post_init__(self) -> None:
         if not (0 <= self.address < self.top < self.impact < self.finish):
-            raise ValueError(f"key postures must be increasing frame indices, got {self}")
+            raise MocapError(f"key postures must be increasing frame indices, got {self}")
 
     def as_array(self) -> NDArray[np.int64]:
         """(4,) int64 frames in KEY_POSTURES order."""
@@ -82,9 +93,9 @@ def find_key_postures_from_points(
     h = np.asarray(hands, dtype=np.float64)
     f = h.shape[0]
     if h.ndim != 2 or h.shape[1] != 3 or f < 8:
-        raise ValueError(f"hands must be (F>=8, 3), got {h.shape}")
+        raise MocapError(f"hands must be (F>=8, 3), got {h.shape}")
     if not np.all(np.isfinite(h)):
-        raise ValueError("hands trajectory has NaN/inf samples; fill gaps first")
+        raise MocapError("hands trajectory has NaN/inf samples; fill gaps first")
     win = max(1, int(round(0.05 * frame_rate)))
     hs = moving_average(h, win)
     v = moving_average(np.linalg.norm(np.gradient(hs, axis=0), axis=1) * frame_rate, win)
@@ -108,7 +119,7 @@ def find_key_postures_from_points(
                 impact = lo + int(np.argmin(z[lo:hi]))
         lo = max(0, impact - sec(1.5))
         if impact - lo < 2:
-            raise ValueError("no backswing before the fastest hand motion")
+            raise MocapError("no backswing before the fastest hand motion")
         top = lo + int(np.argmax(height[lo:impact]))
         thr = max(0.25, 0.05 * float(v.max()))
         # the hands also slow down at the top: search before the backswing's fastest frame
@@ -117,7 +128,7 @@ def find_key_postures_from_points(
         address = int(still[-1]) if still.size else 0
         lo, hi = min(f - 1, impact + sec(0.25)), min(f, impact + sec(0.9) + 1)
         if hi - lo < 1:
-            raise ValueError("motion ends too soon after impact to find the finish")
+            raise MocapError("motion ends too soon after impact to find the finish")
         # first frame within 1 % of peak speed of the slowest (a still tail has no unique minimum)
         win_v = v[lo:hi]
         finish = lo + int(np.nonzero(win_v <= win_v.min() + 0.01 * float(v.max()))[0][0])
@@ -152,10 +163,10 @@ def find_key_postures_from_points(
         impact = max(impact, top + 1)
         slow = np.nonzero(vs[impact + 1:] < 0.1 * vs[i_fwd])[0]
         if not slow.size:
-            raise ValueError("motion ends before the putting stroke comes to rest")
+            raise MocapError("motion ends before the putting stroke comes to rest")
         finish = impact + 1 + int(slow[0])
     else:
-        raise ValueError(f"kind must be 'full_swing', 'putt' or 'auto', got {kind!r}")
+        raise MocapError(f"kind must be 'full_swing', 'putt' or 'auto', got {kind!r}")
     return KeyPostures(address, top, impact, finish)
 
 
@@ -172,7 +183,7 @@ def stance_axis(positions: FloatArray, handedness: str = "right") -> FloatArray:
     d = np.array([d[0], d[1], 0.0])
     n = float(np.linalg.norm(d))
     if n < 1e-6:
-        raise ValueError("ankles coincide horizontally: cannot tell the stance direction")
+        raise MocapError("ankles coincide horizontally: cannot tell the stance direction")
     return np.asarray(d / n)
 
 

@@ -34,6 +34,36 @@ from numpy.typing import NDArray
 
 from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.mocap.bvh import BvhMotion
+from golf_tracking.core.mocap.errors import MocapError
+
+__all__ = [
+    "ARTICULATED",
+    "ARTICULATED_INDEX",
+    "BONES",
+    "BVH_TO_CANONICAL",
+    "BVH_UNIT_M",
+    "CGSPEED_JOINTS",
+    "DEFAULT_OFFSETS",
+    "JOINT_INDEX",
+    "JOINT_NAMES",
+    "LEAVES",
+    "MIRROR_BODY",
+    "MIRROR_INDEX",
+    "MIRROR_WORLD",
+    "NUM_JOINTS",
+    "PARENTS",
+    "VARIANT_JOINT_NAMES",
+    "MotionClip",
+    "Skeleton",
+    "bvh_joint_positions",
+    "clip_from_bvh",
+    "detect_rig",
+    "forward_kinematics",
+    "identity_rotations",
+    "mirror_clip",
+    "mirror_rotations",
+    "mirror_skeleton",
+]
 
 JOINT_NAMES: tuple[str, ...] = (
     "pelvis",
@@ -101,16 +131,16 @@ class Skeleton:
         j = len(self.names)
         off = np.asarray(self.offsets, dtype=np.float64)
         if len(self.parents) != j or off.shape != (j, 3):
-            raise ValueError(
+            raise MocapError(
                 f"Skeleton: {j} names, {len(self.parents)} parents, offsets shape {off.shape}; "
                 f"expected ({j}, 3)"
             )
         for i, p in enumerate(self.parents):
             if (i == 0) != (p == -1) or p >= i:
-                raise ValueError(f"Skeleton: joint {self.names[i]!r} has parent {p}; the root must "
+                raise MocapError(f"Skeleton: joint {self.names[i]!r} has parent {p}; the root must "
                                  "be first and parents must precede children")
         if not np.all(np.isfinite(off)):
-            raise ValueError("Skeleton: offsets must be finite")
+            raise MocapError("Skeleton: offsets must be finite")
         object.__setattr__(self, "offsets", off)
 
     @property
@@ -143,7 +173,7 @@ class Skeleton:
     def scaled(self, scale: float) -> Skeleton:
         """Same skeleton with every offset multiplied by ``scale`` (body size)."""
         if not (np.isfinite(scale) and scale > 0):
-            raise ValueError(f"Skeleton.scaled: scale must be > 0, got {scale}")
+            raise MocapError(f"Skeleton.scaled: scale must be > 0, got {scale}")
         return Skeleton(self.names, self.parents, self.offsets * float(scale))
 
     def height(self) -> float:
@@ -179,7 +209,7 @@ def forward_kinematics(
     jr = np.asarray(joint_rotations, dtype=np.float64)
     j = skeleton.num_joints
     if rp.shape[-1:] != (3,) or rr.shape[-2:] != (3, 3) or jr.shape[-3:] != (j, 3, 3):
-        raise ValueError(
+        raise MocapError(
             f"forward_kinematics: got root_position {rp.shape}, root_rotation {rr.shape}, "
             f"joint_rotations {jr.shape}; expected (...,3), (...,3,3), (...,{j},3,3)"
         )
@@ -233,17 +263,17 @@ class MotionClip:
         j = self.skeleton.num_joints
         if (self.root_positions.shape != (f, 3) or self.root_rotations.shape != (f, 3, 3)
                 or self.joint_rotations.shape != (f, j, 3, 3)):
-            raise ValueError(
+            raise MocapError(
                 f"MotionClip {self.source!r}: shapes root_positions {self.root_positions.shape}, "
                 f"root_rotations {self.root_rotations.shape}, joint_rotations "
                 f"{self.joint_rotations.shape} do not agree (F={f}, J={j})"
             )
         if self.club is not None and self.club.shape != (f, 2, 3):
-            raise ValueError(f"MotionClip {self.source!r}: club shape {self.club.shape} != ({f}, 2, 3)")
+            raise MocapError(f"MotionClip {self.source!r}: club shape {self.club.shape} != ({f}, 2, 3)")
         if self.handedness not in ("right", "left"):
-            raise ValueError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
+            raise MocapError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
         if not self.frame_rate > 0:
-            raise ValueError(f"frame_rate must be > 0, got {self.frame_rate}")
+            raise MocapError(f"frame_rate must be > 0, got {self.frame_rate}")
 
     @property
     def num_frames(self) -> int:
@@ -316,7 +346,7 @@ def mirror_clip(clip: MotionClip) -> MotionClip:
 
 
 # canonical joint -> (cgspeed BVH joints whose rotations compose into it, position joint)
-_CGSPEED: dict[str, tuple[tuple[str, ...], str]] = {
+CGSPEED_JOINTS: dict[str, tuple[tuple[str, ...], str]] = {
     "pelvis": (("Hips",), "Hips"),
     "left_hip": (("LeftUpLeg",), "LeftUpLeg"),
     "left_knee": (("LeftLeg",), "LeftLeg"),
@@ -345,7 +375,7 @@ _CGSPEED: dict[str, tuple[tuple[str, ...], str]] = {
     "right_wrist": (("RightHand", "RightFingerBase"), "RightHand"),
     "right_hand": ((), "RightHandIndex1"),
 }
-_VARIANT_NAMES: dict[str, str] = {
+VARIANT_JOINT_NAMES: dict[str, str] = {
     "LeftUpLeg": "LeftHip", "LeftLeg": "LeftKnee", "LeftFoot": "LeftAnkle", "LeftToeBase": "LeftToe",
     "LeftToeBase_end": "LeftToe_end",
     "RightUpLeg": "RightHip", "RightLeg": "RightKnee", "RightFoot": "RightAnkle",
@@ -363,13 +393,13 @@ _VARIANT_ARM_A = {"left": _RZ_M90, "right": _RZ_M90.T}  # right: -X -> -Y
 
 
 def detect_rig(bvh: BvhMotion) -> str:
-    """'cgspeed' or 'variant' from the joint names; raises ValueError for unknown rigs."""
+    """'cgspeed' or 'variant' from the joint names; raises MocapError for unknown rigs."""
     names = set(bvh.names)
     if {"LeftUpLeg", "LeftArm", "Spine1"} <= names:
         return "cgspeed"
     if {"LeftHip", "LeftShoulder", "Chest2", "lhand"} <= names:
         return "variant"
-    raise ValueError(
+    raise MocapError(
         f"{bvh.source}: unknown BVH rig (joints {sorted(names)[:8]}...); supported: CMU cgspeed and "
         "the re-rigged CMU variant"
     )
@@ -382,10 +412,10 @@ def _chain_offset(bvh: BvhMotion, joint: int, ancestor: int) -> FloatArray:
     p = bvh.joints[joint].parent
     while p != ancestor:
         if p < 0:
-            raise ValueError(f"{bvh.source}: {bvh.joints[ancestor].name} is not an ancestor of "
+            raise MocapError(f"{bvh.source}: {bvh.joints[ancestor].name} is not an ancestor of "
                              f"{bvh.joints[joint].name}")
         if np.any(bvh.joints[p].offset != 0):
-            raise ValueError(f"{bvh.source}: unexpected non-zero offset at {bvh.joints[p].name}")
+            raise MocapError(f"{bvh.source}: unexpected non-zero offset at {bvh.joints[p].name}")
         total = total + bvh.joints[p].offset
         p = bvh.joints[p].parent
     return total
@@ -400,7 +430,7 @@ def clip_from_bvh(bvh: BvhMotion, drop_tpose: bool = True) -> MotionClip:
     Raises ValueError for rigs that do not fit.
     """
     rig = detect_rig(bvh)
-    rename = _VARIANT_NAMES if rig == "variant" else {}
+    rename = VARIANT_JOINT_NAMES if rig == "variant" else {}
 
     def bi(name: str) -> int:
         return bvh.index(rename.get(name, name))
@@ -411,7 +441,7 @@ def clip_from_bvh(bvh: BvhMotion, drop_tpose: bool = True) -> MotionClip:
     for nm in fixed:
         dev = float(np.abs(local[:, bvh.index(nm)] - np.eye(3)).max())
         if dev > 1e-9:
-            raise ValueError(f"{bvh.source}: joint {nm} rotates (by up to {dev:.3g}); the canonical "
+            raise MocapError(f"{bvh.source}: joint {nm} rotates (by up to {dev:.3g}); the canonical "
                              "skeleton treats it as fixed")
     if rig == "variant":
         for side, prefix in (("left", "Left"), ("right", "Right")):
@@ -427,10 +457,10 @@ def clip_from_bvh(bvh: BvhMotion, drop_tpose: bool = True) -> MotionClip:
     offsets = np.zeros((NUM_JOINTS, 3))
     rots = np.tile(np.eye(3), (bvh.num_frames, NUM_JOINTS, 1, 1))
     for ji, name in enumerate(JOINT_NAMES):
-        srcs, pos_joint = _CGSPEED[name]
+        srcs, pos_joint = CGSPEED_JOINTS[name]
         if ji > 0:
             parent_name = JOINT_NAMES[PARENTS[ji]]
-            parent_pos_joint = _CGSPEED[parent_name][1]
+            parent_pos_joint = CGSPEED_JOINTS[parent_name][1]
             if rig == "variant" and name.endswith("_hand"):
                 # LFingers offset in the variant is the rotated cgspeed one: map back
                 off_b = _VARIANT_ARM_A[name.split("_")[0]].T @ _chain_offset(
@@ -460,7 +490,7 @@ def clip_from_bvh(bvh: BvhMotion, drop_tpose: bool = True) -> MotionClip:
         while start < bvh.num_frames and still[start]:
             start += 1
         if start == bvh.num_frames:
-            raise ValueError(f"{bvh.source}: every frame is a T-pose")
+            raise MocapError(f"{bvh.source}: every frame is a T-pose")
     skel = Skeleton(JOINT_NAMES, PARENTS, offsets)
     return MotionClip(skel, root_pos[start:], root_rot[start:], rots[start:], bvh.frame_rate,
                       bvh.source)

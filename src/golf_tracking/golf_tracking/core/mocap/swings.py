@@ -16,9 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from golf_tracking.core.mocap.bvh import read_bvh
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.mocap.ik import clip_from_c3d
 from golf_tracking.core.mocap.keyposes import KeyPostures, find_key_postures, stance_axis
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, MotionClip, clip_from_bvh
+
+__all__ = ["SUPPORTED_SUFFIXES", "Swing", "load_clip", "load_swing", "normalise_to_golfer_frame"]
 
 SUPPORTED_SUFFIXES: tuple[str, ...] = (".bvh", ".c3d")
 
@@ -64,7 +67,7 @@ def load_clip(path: str | Path, write_ik_cache: bool = False, use_ik_cache: bool
         return clip_from_bvh(read_bvh(p))
     if suffix == ".c3d":
         return clip_from_c3d(p, write_cache=write_ik_cache, use_cache=use_ik_cache)
-    raise ValueError(f"{p}: unsupported mocap format {suffix!r}; supported: {', '.join(SUPPORTED_SUFFIXES)}")
+    raise MocapError(f"{p}: unsupported mocap format {suffix!r}; supported: {', '.join(SUPPORTED_SUFFIXES)}")
 
 
 def load_swing(path: str | Path, kind: str = "auto", write_ik_cache: bool = False,

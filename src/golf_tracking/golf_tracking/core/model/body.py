@@ -22,6 +22,18 @@ from numpy.typing import NDArray
 
 from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.mocap.skeleton import DEFAULT_OFFSETS, JOINT_INDEX, Skeleton
+from golf_tracking.core.model.errors import ModelError
+
+__all__ = [
+    "NUM_PARTS",
+    "PART_NAMES",
+    "BodyModel",
+    "ClubModel",
+    "body_model",
+    "club_points",
+    "ellipsoids",
+    "hands_frame",
+]
 
 # name, frame joint, a, b, r1 (forward-ish), r2, pad along (metres, subject 64)
 _PARTS: tuple[tuple[str, str, str, str, float, float, float], ...] = (
@@ -56,7 +68,7 @@ def _rest_offset_in_frame(skeleton: Skeleton, frame: int, joint: int) -> FloatAr
     if joint == frame:
         return np.zeros(3)
     if skeleton.parents[joint] != frame:
-        raise ValueError(f"{skeleton.names[joint]} is not rigid in {skeleton.names[frame]}'s frame")
+        raise ModelError(f"{skeleton.names[joint]} is not rigid in {skeleton.names[frame]}'s frame")
     return np.asarray(skeleton.offsets[joint])
 
 
@@ -79,7 +91,7 @@ class BodyModel:
 def body_model(skeleton: Skeleton, girth: float = 1.0) -> BodyModel:
     """Ellipsoid layout for ``skeleton`` (any size) and a thickness factor ``girth`` (> 0)."""
     if not (np.isfinite(girth) and girth > 0):
-        raise ValueError(f"girth must be > 0, got {girth}")
+        raise ModelError(f"girth must be > 0, got {girth}")
     default_height = Skeleton(offsets=DEFAULT_OFFSETS).height()
     size = skeleton.height() / default_height
     k = len(_PARTS)
@@ -95,7 +107,7 @@ def body_model(skeleton: Skeleton, girth: float = 1.0) -> BodyModel:
         d = pb - pa
         length = float(np.linalg.norm(d))
         if length < 1e-9:
-            raise ValueError(f"body part {PART_NAMES[i]} has zero length")
+            raise ModelError(f"body part {PART_NAMES[i]} has zero length")
         z = d / length
         x = np.array([1.0, 0.0, 0.0]) - z[0] * z
         if np.linalg.norm(x) < 1e-6:
@@ -161,15 +173,15 @@ class ClubModel:
 
     def __post_init__(self) -> None:
         if not self.length > 0:
-            raise ValueError(f"club length must be > 0, got {self.length}")
+            raise ModelError(f"club length must be > 0, got {self.length}")
         if self.handedness not in ("right", "left"):
-            raise ValueError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
+            raise ModelError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
         if not float(np.linalg.norm(self.direction_local)) > 0:
-            raise ValueError("club direction_local must be non-zero")
+            raise ModelError("club direction_local must be non-zero")
         if self.direction_table is not None:
             t = np.asarray(self.direction_table, dtype=np.float64)
             if t.ndim != 2 or t.shape[1] != 3 or t.shape[0] < 2 or not np.all(np.isfinite(t)):
-                raise ValueError(f"direction_table must be finite (T>=2, 3), got {t.shape}")
+                raise ModelError(f"direction_table must be finite (T>=2, 3), got {t.shape}")
             object.__setattr__(self, "direction_table", t / np.linalg.norm(t, axis=1, keepdims=True))
 
     def direction(self, mu: FloatArray | None = None) -> FloatArray:

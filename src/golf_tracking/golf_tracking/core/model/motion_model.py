@@ -49,8 +49,24 @@ from golf_tracking.core.mocap.skeleton import (
 )
 from golf_tracking.core.mocap.swings import Swing, load_swing
 from golf_tracking.core.model.body import ClubModel, hands_frame
+from golf_tracking.core.model.errors import ModelError
 from golf_tracking.core.model.timewarp import check_key_times, mean_key_times, normalised_clip
 from golf_tracking.core.paths import LIBRARY, MODEL_KINDS, data_path, model_filename
+
+__all__ = [
+    "FORMAT_VERSION",
+    "NUM_ROT",
+    "ROOT_POSITION_SCALE",
+    "SAMPLE_DIM",
+    "MotionModel",
+    "build_model",
+    "leave_one_out_mpjpe",
+    "load_default_model",
+    "load_training_swings",
+    "measured_club_direction",
+    "swing_joint_positions",
+    "swing_psi",
+]
 
 FORMAT_VERSION = 1
 ROOT_POSITION_SCALE = 0.1  # metres per Psi unit
@@ -92,13 +108,13 @@ class MotionModel:
     def __post_init__(self) -> None:
         d = self.n_samples * SAMPLE_DIM
         if self.mean.shape != (d,) or self.components.ndim != 2 or self.components.shape[1] != d:
-            raise ValueError(f"MotionModel: mean {self.mean.shape} / components {self.components.shape} do "
+            raise ModelError(f"MotionModel: mean {self.mean.shape} / components {self.components.shape} do "
                              f"not match N={self.n_samples} samples x {SAMPLE_DIM}")
         if self.reference.shape != (NUM_ROT, 3, 3):
-            raise ValueError(f"MotionModel: reference must be ({NUM_ROT}, 3, 3), got {self.reference.shape}")
+            raise ModelError(f"MotionModel: reference must be ({NUM_ROT}, 3, 3), got {self.reference.shape}")
         check_key_times(self.key_times)
         if self.handedness not in ("right", "left"):
-            raise ValueError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
+            raise ModelError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
 
     # ---------------------------------------------------------------- evaluation
     @property
@@ -114,7 +130,7 @@ class MotionModel:
         a = np.asarray(alpha, dtype=np.float64)
         m = a.shape[-1]
         if m > self.num_components:
-            raise ValueError(f"alpha has {m} weights, the model has {self.num_components} components")
+            raise ModelError(f"alpha has {m} weights, the model has {self.num_components} components")
         flat = self.mean + a @ self.components[:m]
         return np.asarray(flat.reshape(*a.shape[:-1], self.n_samples, SAMPLE_DIM))
 
@@ -126,7 +142,7 @@ class MotionModel:
         w = (u - i0)[..., None]
         m = a.shape[-1]
         if m > self.num_components:
-            raise ValueError(f"alpha has {m} weights, the model has {self.num_components} components")
+            raise ModelError(f"alpha has {m} weights, the model has {self.num_components} components")
         mean = self.mean.reshape(self.n_samples, SAMPLE_DIM)
         comps = self.components[:m].reshape(m, self.n_samples, SAMPLE_DIM)
         v0 = mean[i0] + np.einsum("...m,m...d->...d", a, comps[:, i0])
@@ -168,7 +184,7 @@ class MotionModel:
     def project(self, psi: FloatArray, m: int) -> FloatArray:
         """Weights (..., m) of flat motion vectors psi (..., D) on the first m components."""
         if m > self.num_components:
-            raise ValueError(f"m={m} > {self.num_components} components")
+            raise ModelError(f"m={m} > {self.num_components} components")
         return np.asarray((np.asarray(psi, dtype=np.float64) - self.mean) @ self.components[:m].T)
 
     def club(self, length: float = 1.1) -> ClubModel:
@@ -232,22 +248,22 @@ class MotionModel:
 
     @staticmethod
     def load(path: str | Path) -> MotionModel:
-        """Read a model written by :meth:`save`; raises ValueError on a wrong format or version."""
+        """Read a model written by :meth:`save`; raises ModelError on a wrong format or version."""
         try:
             z = np.load(path, allow_pickle=False)
         except (OSError, ValueError) as e:
-            raise ValueError(f"{path}: not a motion model npz ({e})") from None
+            raise ModelError(f"{path}: not a motion model npz ({e})") from None
         with z:
             if "format_version" not in z:
-                raise ValueError(f"{path}: not a motion model npz (no format_version)")
+                raise ModelError(f"{path}: not a motion model npz (no format_version)")
             ver = int(z["format_version"])
             if ver != FORMAT_VERSION:
-                raise ValueError(f"{path}: model format version {ver}, this code reads {FORMAT_VERSION}")
+                raise ModelError(f"{path}: model format version {ver}, this code reads {FORMAT_VERSION}")
             names = tuple(str(n) for n in z["joint_names"])
             if names != JOINT_NAMES:
-                raise ValueError(f"{path}: model skeleton joints differ from JOINT_NAMES")
+                raise ModelError(f"{path}: model skeleton joints differ from JOINT_NAMES")
             if float(z["root_position_scale"]) != ROOT_POSITION_SCALE:
-                raise ValueError(f"{path}: root_position_scale {float(z['root_position_scale'])} unsupported")
+                raise ModelError(f"{path}: root_position_scale {float(z['root_position_scale'])} unsupported")
             return MotionModel(
                 kind=str(z["kind"]),
                 handedness=str(z["handedness"]),
@@ -290,10 +306,10 @@ def build_model(
 ) -> MotionModel:
     """PCA model from >= 1 right-handed normalised swings (all components kept: K = n - 1)."""
     if not swings:
-        raise ValueError("build_model needs at least one swing")
+        raise ModelError("build_model needs at least one swing")
     for s in swings:
         if s.clip.handedness != "right":
-            raise ValueError(f"{s.clip.source}: build models from right-handed swings and mirror them")
+            raise ModelError(f"{s.clip.source}: build models from right-handed swings and mirror them")
     kt = mean_key_times([s.keys for s in swings]) if key_times is None else check_key_times(key_times)
     rots = np.stack([_resampled_rotations(s, kt, n_samples) for s in swings])  # (n, N, R, 3, 3)
     ref = np.stack([Rotation.from_matrix(rots[:, :, k].reshape(-1, 3, 3)).mean().as_matrix()
@@ -348,9 +364,9 @@ def load_default_model(kind: str = "full_swing", handedness: str = "right") -> M
 
     Cached: every caller shares one instance (treat its arrays as read-only)."""
     if kind not in MODEL_KINDS:
-        raise ValueError(f"unknown model kind {kind!r}; available: {', '.join(MODEL_KINDS)}")
+        raise ModelError(f"unknown model kind {kind!r}; available: {', '.join(MODEL_KINDS)}")
     if handedness not in ("right", "left"):
-        raise ValueError(f"handedness must be 'right' or 'left', got {handedness!r}")
+        raise ModelError(f"handedness must be 'right' or 'left', got {handedness!r}")
     ref = resources.files("golf_tracking").joinpath("data", model_filename(kind))
     with resources.as_file(ref) as p:
         if not p.is_file():
@@ -364,7 +380,7 @@ def load_training_swings(
 ) -> list[Swing]:
     """Normalised swings of a library kind (default files: LIBRARY[kind] in the package data)."""
     if kind not in MODEL_KINDS:
-        raise ValueError(f"unknown model kind {kind!r}; available: {', '.join(MODEL_KINDS)}")
+        raise ModelError(f"unknown model kind {kind!r}; available: {', '.join(MODEL_KINDS)}")
     paths = [data_path(f) for f in LIBRARY[kind]] if files is None else [Path(f) for f in files]
     return [load_swing(p, kind, write_ik_cache, use_ik_cache) for p in paths]
 
@@ -386,7 +402,7 @@ def leave_one_out_mpjpe(
     the n - 2 the model has) and the mean per-joint position error (golfer frame, over the N samples
     and all joints, model root included) is averaged over the held-out swings. Returns {m: mm}."""
     if len(swings) < 2:
-        raise ValueError("leave-one-out needs at least 2 swings")
+        raise ModelError("leave-one-out needs at least 2 swings")
     errs: dict[int, list[float]] = {m: [] for m in ms}
     for i, held in enumerate(swings):
         model = build_model([s for k, s in enumerate(swings) if k != i], "loo", n_samples)

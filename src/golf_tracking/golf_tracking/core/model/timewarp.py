@@ -16,12 +16,23 @@ from scipy.spatial.transform import Rotation, Slerp
 from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.mocap.keyposes import KeyPostures
 from golf_tracking.core.mocap.skeleton import MotionClip
+from golf_tracking.core.model.errors import ModelError
+
+__all__ = [
+    "check_key_times",
+    "frames_at",
+    "mean_key_times",
+    "mu_of_frames",
+    "normalised_clip",
+    "resample_positions",
+    "resample_rotations",
+]
 
 
 def mean_key_times(keys: Sequence[KeyPostures]) -> FloatArray:
     """(4,) normalised key times: each posture's mean fraction of the address->finish duration."""
     if not keys:
-        raise ValueError("mean_key_times needs at least one swing")
+        raise ModelError("mean_key_times needs at least one swing")
     k = np.array([kp.as_array() for kp in keys], dtype=np.float64)
     frac = (k - k[:, :1]) / (k[:, 3:] - k[:, :1])
     out = frac.mean(axis=0)
@@ -32,7 +43,7 @@ def mean_key_times(keys: Sequence[KeyPostures]) -> FloatArray:
 def check_key_times(key_times: FloatArray) -> FloatArray:
     kt = np.asarray(key_times, dtype=np.float64)
     if kt.shape != (4,) or kt[0] != 0.0 or kt[3] != 1.0 or not np.all(np.diff(kt) > 0):
-        raise ValueError(f"key_times must be (4,) increasing from 0 to 1, got {kt}")
+        raise ModelError(f"key_times must be (4,) increasing from 0 to 1, got {kt}")
     return kt
 
 
@@ -77,9 +88,9 @@ def normalised_clip(clip: MotionClip, keys: KeyPostures, key_times: FloatArray, 
     """The clip resampled at ``n`` equally spaced normalised times in [0, 1]; ``frame_rate`` of the
     result is ``n - 1`` samples per unit mu."""
     if n < 2:
-        raise ValueError(f"n must be >= 2, got {n}")
+        raise ModelError(f"n must be >= 2, got {n}")
     if keys.finish >= clip.num_frames:
-        raise ValueError(f"{clip.source}: finish frame {keys.finish} beyond the clip ({clip.num_frames})")
+        raise ModelError(f"{clip.source}: finish frame {keys.finish} beyond the clip ({clip.num_frames})")
     mu = np.linspace(0.0, 1.0, n)
     t = frames_at(keys, key_times, mu)
     club = None if clip.club is None else resample_positions(clip.club, t)

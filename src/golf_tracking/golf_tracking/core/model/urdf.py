@@ -23,6 +23,15 @@ from golf_tracking.core.mocap.skeleton import (
     NUM_JOINTS,
     Skeleton,
 )
+from golf_tracking.core.model.errors import ModelError
+
+__all__ = [
+    "AXES",
+    "URDF_JOINT_NAMES",
+    "generate_urdf",
+    "joint_angles_to_rotations",
+    "rotations_to_joint_angles",
+]
 
 AXES = ("x", "y", "z")
 #: JointState / URDF revolute joint names, 3 per articulated joint in ARTICULATED order.
@@ -45,7 +54,7 @@ def joint_angles_to_rotations(angles: FloatArray) -> FloatArray:
     a = np.asarray(angles, dtype=np.float64)
     n = len(ARTICULATED)
     if a.shape[-1] != 3 * n:
-        raise ValueError(f"expected {3 * n} joint angles, got {a.shape[-1]}")
+        raise ModelError(f"expected {3 * n} joint angles, got {a.shape[-1]}")
     lead = a.shape[:-1]
     rots = Rotation.from_euler("XYZ", a.reshape(-1, 3)).as_matrix().reshape(*lead, n, 3, 3)
     out = np.broadcast_to(np.eye(3), (*lead, NUM_JOINTS, 3, 3)).copy()
@@ -79,7 +88,7 @@ def generate_urdf(skeleton: Skeleton | None = None, name: str = "golfer") -> str
     """URDF text of the skeleton (default: the subject-64 skeleton of the shipped models)."""
     sk = skeleton or Skeleton()
     if sk.names != JOINT_NAMES:
-        raise ValueError("generate_urdf needs the canonical joint names")
+        raise ModelError("generate_urdf needs the canonical joint names")
     children: dict[int, list[int]] = {i: [] for i in range(sk.num_joints)}
     for j in range(1, sk.num_joints):
         children[sk.parents[j]].append(j)

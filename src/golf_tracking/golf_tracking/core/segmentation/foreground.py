@@ -29,6 +29,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from golf_tracking.core.segmentation.errors import SegmentationError
+
+__all__ = ["LEARN_MODES", "ForegroundConfig", "ForegroundModel", "mask_iou"]
+
 LEARN_MODES = ("none", "median", "mog2")
 
 
@@ -111,7 +115,7 @@ class ForegroundModel:
         """Use ``background`` ((H, W, 3) or (H, W) uint8) as the plate."""
         bg = np.asarray(background)
         if bg.dtype != np.uint8 or bg.ndim not in (2, 3) or (bg.ndim == 3 and bg.shape[2] not in (1, 3)):
-            raise ValueError(
+            raise SegmentationError(
                 f"background must be (H, W) or (H, W, 3) uint8, got {bg.shape} {bg.dtype}"
             )
         self._bg = _as3(bg).astype(np.float32)
@@ -122,10 +126,10 @@ class ForegroundModel:
     def _check(self, frame: np.ndarray) -> np.ndarray:
         f = np.asarray(frame)
         if f.dtype != np.uint8 or f.ndim not in (2, 3) or (f.ndim == 3 and f.shape[2] not in (1, 3)):
-            raise ValueError(f"frame must be (H, W) or (H, W, 3) uint8, got {f.shape} {f.dtype}")
+            raise SegmentationError(f"frame must be (H, W) or (H, W, 3) uint8, got {f.shape} {f.dtype}")
         f3 = _as3(f)
         if self._bg is not None and f3.shape != self._bg.shape:
-            raise ValueError(
+            raise SegmentationError(
                 f"frame shape {f3.shape[:2]}x{f3.shape[2]} does not match the background "
                 f"{self._bg.shape[:2]}x{self._bg.shape[2]}"
             )
@@ -255,7 +259,7 @@ def mask_iou(mask: np.ndarray, truth: np.ndarray) -> float:
     a = np.asarray(mask) > 0
     b = np.asarray(truth) > 0
     if a.shape != b.shape:
-        raise ValueError(f"mask shapes differ: {a.shape} vs {b.shape}")
+        raise SegmentationError(f"mask shapes differ: {a.shape} vs {b.shape}")
     union = np.count_nonzero(a | b)
     if union == 0:
         return 1.0

@@ -28,6 +28,9 @@ from numpy.typing import NDArray
 from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera
 from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Lighting, Renderer
+from golf_tracking.core.synth.errors import SynthError
+
+__all__ = ["SUN_DIRECTION", "Scene", "SceneConfig"]
 
 
 @dataclass(frozen=True)
@@ -43,11 +46,11 @@ class SceneConfig:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.noise) and 0.0 <= self.noise <= 50.0):
-            raise ValueError(f"noise level must be in [0, 50] grey levels, got {self.noise}")
+            raise SynthError(f"noise level must be in [0, 50] grey levels, got {self.noise}")
         if not (math.isfinite(self.drift) and 0.0 <= self.drift < 0.5):
-            raise ValueError(f"illumination drift must be in [0, 0.5), got {self.drift}")
+            raise SynthError(f"illumination drift must be in [0, 0.5), got {self.drift}")
         if not self.drift_period > 0:
-            raise ValueError(f"drift period must be positive, got {self.drift_period}")
+            raise SynthError(f"drift period must be positive, got {self.drift_period}")
 
 
 def _value_noise(rng: np.random.Generator, n: int = 256) -> NDArray[np.float32]:

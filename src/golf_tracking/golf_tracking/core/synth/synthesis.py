@@ -36,7 +36,23 @@ from golf_tracking.core.mocap.swings import Swing, load_swing
 from golf_tracking.core.model.body import ClubModel, body_model, club_points, ellipsoids
 from golf_tracking.core.model.motion_model import MotionModel, load_default_model
 from golf_tracking.core.model.timewarp import mean_key_times, mu_of_frames
+from golf_tracking.core.synth.errors import SynthError
 from golf_tracking.core.synth.scene import SUN_DIRECTION, Scene, SceneConfig
+
+__all__ = [
+    "STAMP_BASE_NS",
+    "ClipSampler",
+    "FrameGeometry",
+    "SynthConfig",
+    "SynthFrame",
+    "SynthResult",
+    "Synthesizer",
+    "golfer_appearance",
+    "parse_range",
+    "parse_size",
+    "sample_clip",
+    "synthesize",
+]
 
 #: Stamp of the first video frame, ns (a fixed date so that rebuilt bags hold identical messages).
 STAMP_BASE_NS = 1_700_000_000_000_000_000
@@ -86,31 +102,31 @@ class SynthConfig:
     def __post_init__(self) -> None:
         view_azimuth(self.view)  # raises for unknown views
         if self.handedness not in ("right", "left"):
-            raise ValueError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
+            raise SynthError(f"handedness must be 'right' or 'left', got {self.handedness!r}")
         if not (math.isfinite(self.fps) and 1.0 <= self.fps <= 1000.0):
-            raise ValueError(f"fps must be in [1, 1000], got {self.fps}")
+            raise SynthError(f"fps must be in [1, 1000], got {self.fps}")
         if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
-            raise ValueError(
+            raise SynthError(
                 f"image size must be between 16 and 8192 px per side, got {self.width}x{self.height}"
             )
         if self.focal is not None and not (math.isfinite(self.focal) and self.focal > 0):
-            raise ValueError(f"focal length must be positive, got {self.focal}")
+            raise SynthError(f"focal length must be positive, got {self.focal}")
         if not (math.isfinite(self.focal_error) and -0.5 < self.focal_error < 0.5):
-            raise ValueError(f"focal_error must be in (-0.5, 0.5), got {self.focal_error}")
+            raise SynthError(f"focal_error must be in (-0.5, 0.5), got {self.focal_error}")
         if not (math.isfinite(self.body_scale) and 0.5 <= self.body_scale <= 1.5):
-            raise ValueError(f"body scale must be in [0.5, 1.5], got {self.body_scale}")
+            raise SynthError(f"body scale must be in [0.5, 1.5], got {self.body_scale}")
         if not (self.distance > 0.5 and math.isfinite(self.distance)):
-            raise ValueError(f"camera distance must be > 0.5 m, got {self.distance}")
+            raise SynthError(f"camera distance must be > 0.5 m, got {self.distance}")
         if not (0.0 <= self.margin <= 5.0):
-            raise ValueError(f"margin must be in [0, 5] s, got {self.margin}")
+            raise SynthError(f"margin must be in [0, 5] s, got {self.margin}")
         if self.frames_range is not None:
             a, b = self.frames_range
             if not (0 <= a < b):
-                raise ValueError(f"frames range must be 0 <= start < stop, got {a}:{b}")
+                raise SynthError(f"frames range must be 0 <= start < stop, got {a}:{b}")
         if not (0.0 <= self.exposure <= 1.0):
-            raise ValueError(f"exposure must be in [0, 1] s, got {self.exposure}")
+            raise SynthError(f"exposure must be in [0, 1] s, got {self.exposure}")
         if not (1 <= self.max_subframes <= 101):
-            raise ValueError(f"max_subframes must be in [1, 101], got {self.max_subframes}")
+            raise SynthError(f"max_subframes must be in [1, 101], got {self.max_subframes}")
         SceneConfig(seed=self.seed, noise=self.noise, drift=self.drift)  # validates noise / drift
 
     @property
@@ -119,32 +135,32 @@ class SynthConfig:
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """'WxH' -> (W, H); raises ValueError naming the bad string."""
+    """'WxH' -> (W, H); raises SynthError naming the bad string."""
     parts = text.lower().split("x")
     try:
         if len(parts) != 2:
             raise ValueError
         w, h = int(parts[0]), int(parts[1])
     except ValueError:
-        raise ValueError(f"bad size {text!r}: expected WIDTHxHEIGHT, e.g. 640x480") from None
+        raise SynthError(f"bad size {text!r}: expected WIDTHxHEIGHT, e.g. 640x480") from None
     if w < 16 or h < 16 or w > 8192 or h > 8192:
-        raise ValueError(f"bad size {text!r}: each side must be 16..8192 px")
+        raise SynthError(f"bad size {text!r}: each side must be 16..8192 px")
     return w, h
 
 
 def parse_range(text: str) -> tuple[int, int]:
-    """'START:STOP' (mocap frames, stop exclusive) -> (start, stop); raises ValueError."""
+    """'START:STOP' (mocap frames, stop exclusive) -> (start, stop); raises SynthError."""
     parts = text.split(":")
     try:
         if len(parts) != 2:
             raise ValueError
         a, b = int(parts[0]), int(parts[1])
     except ValueError:
-        raise ValueError(
+        raise SynthError(
             f"bad frames range {text!r}: expected START:STOP mocap frames, e.g. 60:320"
         ) from None
     if not 0 <= a < b:
-        raise ValueError(f"bad frames range {text!r}: need 0 <= START < STOP")
+        raise SynthError(f"bad frames range {text!r}: need 0 <= START < STOP")
     return a, b
 
 
@@ -327,14 +343,14 @@ class Synthesizer:
         if cfg.frames_range is not None:
             a, b = cfg.frames_range
             if b > clip.num_frames:
-                raise ValueError(f"frames range {a}:{b} is outside the mocap clip ({clip.num_frames} frames)")
+                raise SynthError(f"frames range {a}:{b} is outside the mocap clip ({clip.num_frames} frames)")
             t_start, t_stop = a / clip.frame_rate, (b - 1) / clip.frame_rate
         else:
             t_start = max(0.0, keys[0] / clip.frame_rate - cfg.margin)
             t_stop = min((clip.num_frames - 1) / clip.frame_rate, keys[3] / clip.frame_rate + cfg.margin)
         n = int(math.floor((t_stop - t_start) * cfg.fps + 1e-9)) + 1
         if n < 2:
-            raise ValueError(f"the selected mocap span gives fewer than 2 video frames at {cfg.fps} fps")
+            raise SynthError(f"the selected mocap span gives fewer than 2 video frames at {cfg.fps} fps")
         self.num_frames = n
         self.t_start = t_start
         self.times = np.arange(n) / cfg.fps  # video time, s from the first frame
