@@ -61,7 +61,7 @@ def read_c3d(path: str | Path, up: str = "auto") -> MarkerTrajectories:
 
     up: the file's vertical axis, "y", "z" or "auto" (by the data: the POINT:X_SCREEN parameters of some
     exporters are wrong). Output is z up. Missing samples (negative residual, or all-zero coordinates)
-    become NaN. Raises ValueError for unreadable files or unknown units.
+    become NaN. Raises MocapError for unreadable files or unknown units.
     """
     import c3d  # pinned reader; imported here so core stays importable without it
 

@@ -14,6 +14,7 @@ from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Renderer
 from golf_tracking.core.mocap.keyposes import KEY_POSTURES
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
 from golf_tracking.core.mocap.swings import Swing, load_swing
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.synth.synthesis import (
     SynthConfig,
     Synthesizer,
@@ -23,7 +24,7 @@ from golf_tracking.core.synth.synthesis import (
     synthesize,
 )
 
-DATA = Path(__file__).resolve().parents[1] / "golf_tracking" / "data" / "cmu_golf"
+DATA = data_path("cmu_golf")
 SWING_FILE = DATA / "64_08.bvh"
 
 

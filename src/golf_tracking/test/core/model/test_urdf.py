@@ -17,7 +17,7 @@ from golf_tracking.core.model.urdf import (
     rotations_to_joint_angles,
 )
 
-URDF_FILE = Path(__file__).resolve().parents[1] / "urdf" / "golfer.urdf"
+URDF_FILE = Path(__file__).resolve().parents[3] / "urdf" / "golfer.urdf"
 
 
 def test_shipped_urdf_is_up_to_date() -> None:

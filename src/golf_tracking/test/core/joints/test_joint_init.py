@@ -18,9 +18,10 @@ from golf_tracking.core.joints.address_init import (
     load_yaml,
     parse_flat,
 )
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.synth import synthesis as synth
 
-MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
+MOCAP = data_path("cmu_golf", "64_08.bvh")
 
 
 def test_parse_flat_and_mapping() -> None:

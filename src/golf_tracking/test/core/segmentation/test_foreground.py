@@ -3,15 +3,14 @@ noise-adaptive threshold, illumination drift, blob removal, learned backgrounds,
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.segmentation.foreground import ForegroundConfig, ForegroundModel, mask_iou
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
-MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
+MOCAP = data_path("cmu_golf", "64_08.bvh")
 
 
 @pytest.fixture(scope="module")

@@ -137,4 +137,9 @@ def test_shipped_models(kind: str, hand: str) -> None:
 def test_leave_one_out_uses_n_minus_2_components(swings: list) -> None:
     err = leave_one_out_mpjpe(swings[:3], ms=(1, 2, 3), n_samples=40)
     assert err[2] == err[3]  # a 2-swing model has one non-trivial component
-    assert 5.0 < err[1] < 200.0
+    # 39.8 mm measured. Upper bound: the accuracy target of the 3-D fit, MPJPE <= 60 mm (docs/BENCHMARKS.md,
+    # requirement 6): a model whose own floor on an unseen swing exceeds it could not meet it. Lower bound:
+    # half the measured value (50 % margin for sampling changes), far from the ~0 mm of a swing kept in
+    # its own model (test_all_components_reconstruct_training_swings), so a held-out swing leaking into
+    # its model fails.
+    assert 0.5 * 39.8 < err[1] <= 60.0

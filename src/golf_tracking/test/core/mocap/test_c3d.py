@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
+import c3d
 import numpy as np
 import pytest
 
@@ -13,13 +15,27 @@ from golf_tracking.core.paths import data_path
 DRIVER = data_path("gears", "C3D_TA_Driver.c3d")
 
 
+def _flagged_gaps(path: Path) -> np.ndarray:
+    """(F, M) bool: samples stored with a negative residual, read straight from the file with the c3d
+    package (independently of read_c3d)."""
+    with path.open("rb") as fh, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "No analog data found in file."
+        flags = [pts[:, 3] < 0 for _, pts, _ in c3d.Reader(fh).read_frames()]
+    return np.asarray(flags)
+
+
 def test_read_driver_markers() -> None:
     m = read_c3d(DRIVER)
     assert m.num_frames == 654 and m.frame_rate == pytest.approx(360.0)
     assert len(m.labels) == 38 and m.labels[1] == "WaistLeft" and m.labels[-1] == "Uname*38"
-    # gaps are NaN, as counted in data/SOURCE.md
-    assert int(np.isnan(m.marker("RShoulderTop")[:, 0]).sum()) == 526
-    assert int(np.isnan(m.marker("Marker_2:2:1")[:, 0]).sum()) == 36
+    # gaps are NaN: exactly the samples the file flags with a negative residual (data/SOURCE.md)
+    flagged = _flagged_gaps(DRIVER)
+    for label in ("RShoulderTop", "Marker_2:2:1"):
+        nan = np.isnan(m.marker(label)[:, 0])
+        np.testing.assert_array_equal(nan, flagged[:, m.index(label)], err_msg=label)
+    # the counts of the shipped file (sha256 545405cc... in data/SOURCE.md), from those residuals
+    assert int(flagged[:, m.index("RShoulderTop")].sum()) == 526
+    assert int(flagged[:, m.index("Marker_2:2:1")].sum()) == 36
     # z up, metres: head at ~1.6 m, toes a few cm above the floor
     assert 1.5 < np.nanmedian(m.marker("HeadTop")[:, 2]) < 1.8
     assert 0.0 < np.nanmedian(m.marker("LToeOut")[:, 2]) < 0.08
