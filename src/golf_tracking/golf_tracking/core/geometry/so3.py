@@ -78,7 +78,8 @@ def quaternion_to_matrix(q: FloatArray) -> FloatArray:
 
 
 def slerp(q0: FloatArray, q1: FloatArray, a: FloatArray) -> FloatArray:
-    """Shortest-arc slerp of unit quaternions (..., 4) with weights ``a`` broadcast over (...)."""
+    """Shortest-arc slerp of unit quaternions (..., 4) xyzw with weights ``a`` in [0, 1] of shape (..., 1)
+    (or broadcastable to it: the last axis is the quaternion's)."""
     d = np.sum(q0 * q1, axis=-1, keepdims=True)
     q1 = np.where(d < 0, -q1, q1)
     d = np.abs(d)
