@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera, look_at, standard_view, view_azimuth
+from golf_tracking.core.geometry.errors import GeometryError
 
 
 def test_project_matches_hand_computed() -> None:
@@ -58,17 +59,17 @@ def test_standard_views() -> None:
 
 
 def test_bad_input_errors() -> None:
-    with pytest.raises(ValueError, match="unknown view 'side'"):
+    with pytest.raises(GeometryError, match="unknown view 'side'"):
         view_azimuth("side")
-    with pytest.raises(ValueError, match="focal"):
+    with pytest.raises(GeometryError, match="focal"):
         PinholeCamera(0.0, 1.0, 0.0, 0.0, 10, 10)
-    with pytest.raises(ValueError, match="image size"):
+    with pytest.raises(GeometryError, match="image size"):
         PinholeCamera.centered(0, 10, 100.0)
-    with pytest.raises(ValueError, match="coincide"):
+    with pytest.raises(GeometryError, match="coincide"):
         look_at([1, 2, 3], [1, 2, 3])
-    with pytest.raises(ValueError, match="parallel"):
+    with pytest.raises(GeometryError, match="parallel"):
         look_at([0, 0, 3], [0, 0, 0])
-    with pytest.raises(ValueError, match="orthonormal"):
+    with pytest.raises(GeometryError, match="orthonormal"):
         CameraPose(np.diag([1.0, 2.0, 1.0]), np.zeros(3))
-    with pytest.raises(ValueError, match=r"\(\.\.\., 3\)"):
+    with pytest.raises(GeometryError, match=r"\(\.\.\., 3\)"):
         PinholeCamera.centered(10, 10, 10.0).project(np.zeros((4, 2)))

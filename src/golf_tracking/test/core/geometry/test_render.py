@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.geometry.errors import GeometryError
 from golf_tracking.core.geometry.render import (
     CLUB_PART,
     Appearance,
@@ -146,16 +147,16 @@ def test_club_mask_occlusion_and_blur() -> None:
 
 
 def test_bad_inputs() -> None:
-    with pytest.raises(ValueError, match="radii must be positive"):
+    with pytest.raises(GeometryError, match="radii must be positive"):
         Ellipsoids(np.zeros((1, 3)), np.eye(3)[None], np.zeros((1, 3)))
-    with pytest.raises(ValueError, match=r"centers \(K,3\)"):
+    with pytest.raises(GeometryError, match=r"centers \(K,3\)"):
         Ellipsoids(np.zeros((2, 3)), np.eye(3)[None], np.ones((2, 3)))
-    with pytest.raises(ValueError, match="S odd"):
+    with pytest.raises(GeometryError, match="S odd"):
         ClubPose(np.zeros((2, 3)), np.ones((2, 3)))
     ell = random_ellipsoids(0, 2)
-    with pytest.raises(ValueError, match="background must be"):
+    with pytest.raises(GeometryError, match="background must be"):
         render(CAM, ell, Appearance.uniform(2), np.zeros((10, 10, 3), np.uint8))
-    with pytest.raises(ValueError, match="appearance has 3 parts"):
+    with pytest.raises(GeometryError, match="appearance has 3 parts"):
         render(CAM, ell, Appearance.uniform(3), BG)
 
 

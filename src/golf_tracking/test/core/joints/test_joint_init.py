@@ -10,6 +10,7 @@ import pytest
 
 from golf_msgs_py.contract import JOINTS_2D
 from golf_tracking.core.joints.address_init import (
+    JointInitError,
     address_templates,
     body_silhouette,
     fit_address,
@@ -27,17 +28,17 @@ MOCAP = data_path("cmu_golf", "64_08.bvh")
 def test_parse_flat_and_mapping() -> None:
     uv = parse_flat(list(range(10)), JOINTS_2D)
     np.testing.assert_array_equal(uv[1], [2.0, 3.0])
-    with pytest.raises(ValueError, match="expected 10 numbers, got 3"):
+    with pytest.raises(JointInitError, match="expected 10 numbers, got 3"):
         parse_flat([1, 2, 3], JOINTS_2D)
     m = from_mapping({"joints": {"head": [10, 20], "left_ankle": [1.5, 2.5]}}, JOINTS_2D)
     np.testing.assert_array_equal(m[0], [10, 20])
     np.testing.assert_array_equal(m[3], [1.5, 2.5])
     assert np.isnan(m[[1, 2, 4]]).all()
-    with pytest.raises(ValueError, match="unknown joint names"):
+    with pytest.raises(JointInitError, match="unknown joint names"):
         from_mapping({"nose": [1, 2]}, JOINTS_2D)
-    with pytest.raises(ValueError, match="expected \\[u, v\\]"):
+    with pytest.raises(JointInitError, match="expected \\[u, v\\]"):
         from_mapping({"head": [1, 2, 3]}, JOINTS_2D)
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(JointInitError, match="finite"):
         from_mapping({"head": [1, float("nan")]}, JOINTS_2D)
 
 
@@ -47,12 +48,12 @@ def test_load_yaml(tmp_path: Path) -> None:
     uv = load_yaml(p, JOINTS_2D)
     np.testing.assert_array_equal(uv[[0, 2]], [[100, 50], [90.5, 200]])
     p.write_text("joints: [1, 2\n")
-    with pytest.raises(ValueError, match="not valid YAML"):
+    with pytest.raises(JointInitError, match="not valid YAML"):
         load_yaml(p, JOINTS_2D)
     p.write_text("- 1\n- 2\n")
-    with pytest.raises(ValueError, match="must hold a mapping"):
+    with pytest.raises(JointInitError, match="must hold a mapping"):
         load_yaml(p, JOINTS_2D)
-    with pytest.raises(ValueError, match="not found"):
+    with pytest.raises(JointInitError, match="not found"):
         load_yaml(tmp_path / "missing.yaml", JOINTS_2D)
 
 

@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.metrics import pose3d as m3
+from golf_tracking.core.metrics.errors import MetricsError
 
 
 def _poses(n: int = 5, j: int = 12, seed: int = 0) -> np.ndarray:
@@ -65,5 +66,5 @@ def test_reprojection_median_and_wrist_depth() -> None:
 
 
 def test_shape_mismatch_is_a_clear_error() -> None:
-    with pytest.raises(ValueError, match=r"\(N, J, 3\)"):
+    with pytest.raises(MetricsError, match=r"\(N, J, 3\)"):
         m3.mpjpe(np.zeros((2, 3, 3)), np.zeros((2, 4, 3)))

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from golf_tracking.core.metrics.errors import MetricsError
 from golf_tracking.core.metrics.swing import METRIC_NAMES, compute_metrics, grip_speeds, running_median
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
 
@@ -148,9 +149,9 @@ def test_frames_without_a_fit_stay_nan() -> None:
 
 def test_bad_input_is_named() -> None:
     s = _stamps(4, 30.0)
-    with pytest.raises(ValueError, match="joints must be"):
+    with pytest.raises(MetricsError, match="joints must be"):
         compute_metrics(s, np.zeros((4, J - 1, 3)), {})
-    with pytest.raises(ValueError, match="joints must be"):
+    with pytest.raises(MetricsError, match="joints must be"):
         compute_metrics(s, np.zeros((3, J, 3)), {})
-    with pytest.raises(ValueError, match="strictly increasing"):
+    with pytest.raises(MetricsError, match="strictly increasing"):
         compute_metrics(s[::-1], np.zeros((4, J, 3)), {})

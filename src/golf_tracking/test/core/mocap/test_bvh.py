@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.mocap.bvh import BvhError, parse_bvh, read_bvh
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.paths import data_path
 
 TINY = """HIERARCHY
@@ -64,8 +65,9 @@ def test_parse_tiny(eol: str) -> None:
     ],
 )
 def test_bad_input(bad: str, msg: str) -> None:
-    with pytest.raises(BvhError, match=msg):
+    with pytest.raises(BvhError, match=msg) as info:
         parse_bvh(bad, source="x.bvh")
+    assert isinstance(info.value, MocapError)  # callers catch the package's error (and ValueError)
 
 
 def test_shipped_files_both_rigs() -> None:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from golf_tracking.core.mocap.c3d import Y_UP_TO_Z_UP, read_c3d
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.paths import data_path
 
 DRIVER = data_path("gears", "C3D_TA_Driver.c3d")
@@ -47,14 +48,14 @@ def test_explicit_up_axis_matches_auto() -> None:
     auto = read_c3d(DRIVER)
     raw = read_c3d(DRIVER, up="z")  # no conversion: the file's own (Y-up) axes
     np.testing.assert_allclose(auto.positions[5], raw.positions[5] @ Y_UP_TO_Z_UP.T)
-    with pytest.raises(ValueError, match="up must be"):
+    with pytest.raises(MocapError, match="up must be"):
         read_c3d(DRIVER, up="x")
 
 
 def test_bad_files(tmp_path: Path) -> None:
     bad = tmp_path / "bad.c3d"
     bad.write_bytes(b"\x00" * 1024)
-    with pytest.raises(ValueError, match="C3D"):
+    with pytest.raises(MocapError, match="C3D"):
         read_c3d(bad)
     with pytest.raises(FileNotFoundError):
         read_c3d(tmp_path / "missing.c3d")

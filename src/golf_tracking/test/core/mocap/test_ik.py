@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.mocap.c3d import MarkerTrajectories
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.mocap.ik import GROUP_NAMES, IkConfig, MarkerModel, MarkerSpec, fit_markers
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, NUM_JOINTS, Skeleton
 
@@ -66,6 +67,6 @@ def test_calibration_fits_wrong_offset_guesses() -> None:
 def test_ik_rejects_too_few_markers() -> None:
     traj, _, _ = synth(2)
     traj.positions[:, 3:] = np.nan
-    with pytest.raises(ValueError, match="fewer than 4"):
+    with pytest.raises(MocapError, match="fewer than 4"):
         fit_markers(traj, MARKERS, IkConfig(active=ACTIVE), reference=np.tile(np.eye(3), (NUM_JOINTS, 1, 1)),
                     frames=np.arange(3), calibration=(np.zeros((len(MARKERS), 3)), np.ones(len(GROUP_NAMES))))

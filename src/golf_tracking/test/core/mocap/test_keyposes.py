@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicHermiteSpline
 
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.mocap.keyposes import (
     KeyPostures,
     find_key_postures,
@@ -64,13 +65,13 @@ def test_synthetic_full_swing() -> None:
 def test_bad_input() -> None:
     hands, _ = synthetic()
     hands[10, 2] = np.nan
-    with pytest.raises(ValueError, match="NaN"):
+    with pytest.raises(MocapError, match="NaN"):
         find_key_postures_from_points(hands, 120.0)
-    with pytest.raises(ValueError, match="F>=8"):
+    with pytest.raises(MocapError, match="F>=8"):
         find_key_postures_from_points(np.zeros((3, 3)), 120.0)
-    with pytest.raises(ValueError, match="kind"):
+    with pytest.raises(MocapError, match="kind"):
         find_key_postures_from_points(synthetic()[0], 120.0, kind="chip")
-    with pytest.raises(ValueError, match="increasing"):
+    with pytest.raises(MocapError, match="increasing"):
         KeyPostures(5, 4, 6, 7)
 
 

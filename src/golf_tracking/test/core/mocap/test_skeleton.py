@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.mocap.bvh import read_bvh
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.mocap.skeleton import (
     ARTICULATED,
     CGSPEED_JOINTS,
@@ -75,11 +76,11 @@ def test_fk_vectorised_matches_single() -> None:
 
 
 def test_fk_bad_shapes() -> None:
-    with pytest.raises(ValueError, match="joint_rotations"):
+    with pytest.raises(MocapError, match="joint_rotations"):
         forward_kinematics(Skeleton(), np.zeros(3), np.eye(3), identity_rotations(5))
-    with pytest.raises(ValueError, match="offsets shape"):
+    with pytest.raises(MocapError, match="offsets shape"):
         Skeleton(offsets=np.zeros((3, 3)))
-    with pytest.raises(ValueError, match="scale"):
+    with pytest.raises(MocapError, match="scale"):
         Skeleton().scaled(0.0)
 
 
@@ -116,7 +117,7 @@ def test_unknown_rig() -> None:
 
     bvh = parse_bvh("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n}\n"
                     "MOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n")
-    with pytest.raises(ValueError, match="unknown BVH rig"):
+    with pytest.raises(MocapError, match="unknown BVH rig"):
         clip_from_bvh(bvh)
 
 

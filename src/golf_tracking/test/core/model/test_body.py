@@ -25,6 +25,7 @@ from golf_tracking.core.model.body import (
     ellipsoids,
     hands_frame,
 )
+from golf_tracking.core.model.errors import ModelError
 
 
 def posed(seed: int = 0, lead: tuple[int, ...] = (4,)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -56,7 +57,7 @@ def test_body_scale_and_girth() -> None:
     thick = body_model(Skeleton(), girth=1.5).radii
     np.testing.assert_allclose(thick[:, :2], 1.5 * base[:, :2], rtol=1e-12)
     np.testing.assert_allclose(thick[:, 2], base[:, 2], rtol=1e-12)
-    with pytest.raises(ValueError, match="girth"):
+    with pytest.raises(ModelError, match="girth"):
         body_model(Skeleton(), girth=0.0)
 
 
@@ -71,7 +72,7 @@ def test_club_rigid_in_grip_frame() -> None:
     d = np.asarray(club.direction_local) / np.linalg.norm(club.direction_local)
     np.testing.assert_allclose(np.einsum("nji,nj->ni", w, pts[:, 1] - pts[:, 0]) / 1.1,
                                np.broadcast_to(d, (6, 3)), atol=1e-12)
-    with pytest.raises(ValueError, match="length"):
+    with pytest.raises(ModelError, match="length"):
         ClubModel(length=0.0)
 
 

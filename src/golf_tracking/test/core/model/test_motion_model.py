@@ -17,6 +17,7 @@ from golf_tracking.core.mocap.skeleton import (
     forward_kinematics,
 )
 from golf_tracking.core.mocap.swings import load_swing
+from golf_tracking.core.model.errors import ModelError
 from golf_tracking.core.model.motion_model import (
     NUM_ROT,
     SAMPLE_DIM,
@@ -82,7 +83,7 @@ def test_pose_interpolates_and_vectorises(model: MotionModel) -> None:
     alphas = np.stack([a, 2 * a])
     pair = model.pose(alphas, np.array([0.3, 0.3]))
     np.testing.assert_allclose(pair[1], model.pose(2 * a, 0.3), atol=1e-12)
-    with pytest.raises(ValueError, match="components"):
+    with pytest.raises(ModelError, match="components"):
         model.pose(np.zeros(model.num_components + 1), 0.5)
 
 
@@ -115,10 +116,10 @@ def test_save_load_roundtrip(model: MotionModel, tmp_path: Path) -> None:
     z = dict(np.load(f))
     z["format_version"] = np.int64(99)
     np.savez(tmp_path / "v99.npz", **z)
-    with pytest.raises(ValueError, match="version 99"):
+    with pytest.raises(ModelError, match="version 99"):
         MotionModel.load(tmp_path / "v99.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    with pytest.raises(ValueError, match="not a motion model"):
+    with pytest.raises(ModelError, match="not a motion model"):
         MotionModel.load(tmp_path / "junk.npz")
 
 
@@ -130,7 +131,7 @@ def test_shipped_models(kind: str, hand: str) -> None:
     assert m.mean.shape == (200 * SAMPLE_DIM,) and m.num_components >= 1
     pos, _ = forward_kinematics(m.skeleton, *m.full_pose(np.zeros(1), 0.0))
     assert np.isfinite(pos).all() and abs(pos[:, 2].min()) < 0.03  # toes on the floor at address
-    with pytest.raises(ValueError, match="unknown model kind"):
+    with pytest.raises(ModelError, match="unknown model kind"):
         load_default_model("chip")
 
 

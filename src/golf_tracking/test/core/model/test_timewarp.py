@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.mocap.keyposes import KeyPostures
 from golf_tracking.core.mocap.swings import load_swing
+from golf_tracking.core.model.errors import ModelError
 from golf_tracking.core.model.timewarp import (
     frames_at,
     mean_key_times,
@@ -27,7 +28,7 @@ def test_warp_puts_keys_at_key_times() -> None:
     np.testing.assert_allclose(frames_at(KEYS, KT, np.array([0.2, 0.5, 0.8])), [30, 60, 90])
     np.testing.assert_allclose(mu_of_frames(KEYS, KT, frames_at(KEYS, KT, np.linspace(0, 1, 9))),
                                np.linspace(0, 1, 9), atol=1e-12)
-    with pytest.raises(ValueError, match="key_times"):
+    with pytest.raises(ModelError, match="key_times"):
         frames_at(KEYS, np.array([0.0, 0.7, 0.6, 1.0]), KT)
 
 
@@ -55,5 +56,5 @@ def test_normalised_clip_hits_key_frames() -> None:
     for k, frame in zip((0, 90, 140, 200), s.keys.as_array()):  # mu = k / 200
         np.testing.assert_allclose(c.joint_rotations[k], s.clip.joint_rotations[frame], atol=1e-9)
         np.testing.assert_allclose(c.root_positions[k], s.clip.root_positions[frame], atol=1e-12)
-    with pytest.raises(ValueError, match="n must be"):
+    with pytest.raises(ModelError, match="n must be"):
         normalised_clip(s.clip, s.keys, kt, 1)

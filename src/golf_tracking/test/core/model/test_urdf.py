@@ -10,6 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.mocap.skeleton import ARTICULATED, JOINT_NAMES, Skeleton, forward_kinematics
+from golf_tracking.core.model.errors import ModelError
 from golf_tracking.core.model.urdf import (
     URDF_JOINT_NAMES,
     generate_urdf,
@@ -46,7 +47,7 @@ def test_angles_roundtrip() -> None:
     r = Rotation.random(len(JOINT_NAMES), random_state=2).as_matrix()
     back = joint_angles_to_rotations(rotations_to_joint_angles(r))
     np.testing.assert_allclose(back[1:3], r[1:3], atol=1e-10)
-    with pytest.raises(ValueError, match="joint angles"):
+    with pytest.raises(ModelError, match="joint angles"):
         joint_angles_to_rotations(np.zeros(7))
 
 

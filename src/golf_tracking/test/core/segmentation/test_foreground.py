@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from golf_tracking.core.paths import data_path
+from golf_tracking.core.segmentation.errors import SegmentationError
 from golf_tracking.core.segmentation.foreground import ForegroundConfig, ForegroundModel, mask_iou
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
@@ -104,9 +105,9 @@ def test_background_learned_without_a_plate(learn: str) -> None:
 def test_bad_input_is_rejected_clearly() -> None:
     plate = np.zeros((20, 30, 3), np.uint8)
     model = ForegroundModel(background=plate)
-    with pytest.raises(ValueError, match="does not match the background"):
+    with pytest.raises(SegmentationError, match="does not match the background"):
         model.apply(np.zeros((21, 30, 3), np.uint8))
-    with pytest.raises(ValueError, match="uint8"):
+    with pytest.raises(SegmentationError, match="uint8"):
         model.apply(np.zeros((20, 30, 3), np.float32))
     with pytest.raises(RuntimeError, match="no background plate"):
         ForegroundModel().apply(plate)
@@ -114,6 +115,6 @@ def test_bad_input_is_rejected_clearly() -> None:
         ForegroundConfig(learn="magic")
     with pytest.raises(ValueError, match="threshold_sigmas"):
         ForegroundConfig(threshold_sigmas=0.0)
-    with pytest.raises(ValueError, match="shapes differ"):
+    with pytest.raises(SegmentationError, match="shapes differ"):
         mask_iou(np.zeros((2, 2)), np.zeros((3, 2)))
     assert mask_iou(np.zeros((2, 2)), np.zeros((2, 2))) == 1.0

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from golf_tracking.core.geometry.camera import PinholeCamera, standard_view
+from golf_tracking.core.synth.errors import SynthError
 from golf_tracking.core.synth.scene import Scene, SceneConfig
 
 CAM = PinholeCamera.centered(160, 120, 150.0)
@@ -67,7 +68,7 @@ def test_illumination_drifts_slowly(scene: Scene) -> None:
 
 
 def test_bad_config() -> None:
-    with pytest.raises(ValueError, match="noise level"):
+    with pytest.raises(SynthError, match="noise level"):
         SceneConfig(noise=-1.0)
-    with pytest.raises(ValueError, match="drift"):
+    with pytest.raises(SynthError, match="drift"):
         SceneConfig(drift=0.7)

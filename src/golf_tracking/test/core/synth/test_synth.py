@@ -15,6 +15,7 @@ from golf_tracking.core.mocap.keyposes import KEY_POSTURES
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
 from golf_tracking.core.mocap.swings import Swing, load_swing
 from golf_tracking.core.paths import data_path
+from golf_tracking.core.synth.errors import SynthError
 from golf_tracking.core.synth.synthesis import (
     SynthConfig,
     Synthesizer,
@@ -130,21 +131,21 @@ def test_sixty_fps_and_views(swing: Swing) -> None:
 
 
 def test_bad_arguments(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="bad size '640x'"):
+    with pytest.raises(SynthError, match="bad size '640x'"):
         parse_size("640x")
-    with pytest.raises(ValueError, match="bad size 'axb'"):
+    with pytest.raises(SynthError, match="bad size 'axb'"):
         parse_size("axb")
-    with pytest.raises(ValueError, match="bad frames range"):
+    with pytest.raises(SynthError, match="bad frames range"):
         parse_range("10-20")
     with pytest.raises(ValueError, match="unknown view 'top-down'"):
         SynthConfig(view="top-down")
-    with pytest.raises(ValueError, match="body scale"):
+    with pytest.raises(SynthError, match="body scale"):
         SynthConfig(body_scale=3.0)
-    with pytest.raises(ValueError, match="noise level"):
+    with pytest.raises(SynthError, match="noise level"):
         SynthConfig(noise=-2.0)
     with pytest.raises(FileNotFoundError, match="mocap file not found"):
         Synthesizer(tmp_path / "nope.bvh")
-    with pytest.raises(ValueError, match="outside the mocap clip"):
+    with pytest.raises(SynthError, match="outside the mocap clip"):
         Synthesizer(SWING_FILE, quiet(frames_range=(0, 100000)))
 
 
