@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from golf_msgs_py.types import Keypoints
-from golf_tracking.core.joints import MultiJointTracker, WSLConfig, WSLTracker, to_gray
+from golf_tracking.core.config import settings_of
+from golf_tracking.core.joints import FilterBankConfig, MultiJointTracker, WSLConfig, WSLTracker, to_gray
 from golf_tracking.evaluation.joints2d import joint_metrics
 
 H, W = 240, 320
@@ -282,3 +283,20 @@ def test_joint_metrics_split_confident_and_occluded_estimates() -> None:
     every = np.r_[np.ones(10), 10.0 + np.arange(10)]
     assert m["joint_err_px_p90"] == pytest.approx(np.percentile(every, 90))
     assert m["joint_losses"] == 0.0
+
+
+def test_exposed_settings_name_the_node_parameters() -> None:
+    wsl = {st.param_name: st for st in settings_of(WSLConfig)}
+    bank = {st.param_name: st for st in settings_of(FilterBankConfig)}
+    assert set(wsl) == {"patch_radius_px", "pyramid_levels", "iterations", "search_margin_px", "forgetting",
+                        "lost_frames", "reacquire_radius_px"}
+    assert set(bank) == {"wavelength_px", "orientations"}
+    assert wsl["pyramid_levels"].name == "n_levels" and bank["orientations"].name == "n_orientations"
+    defaults = WSLConfig()
+    for st in wsl.values():
+        assert st.default == getattr(defaults, st.name) and st.description and st.read_only
+        st.check(st.default)  # the default lies in its own range
+    with pytest.raises(ValueError, match="pyramid_levels"):
+        wsl["pyramid_levels"].check(5)
+    for st in bank.values():
+        st.check(st.default)
