@@ -7,14 +7,15 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.mocap.bvh import read_bvh
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.mocap.skeleton import (
-    _CGSPEED,
-    _VARIANT_NAMES,
     ARTICULATED,
+    CGSPEED_JOINTS,
     JOINT_INDEX,
     JOINT_NAMES,
     MIRROR_WORLD,
     PARENTS,
+    VARIANT_JOINT_NAMES,
     Skeleton,
     bvh_joint_positions,
     clip_from_bvh,
@@ -75,11 +76,11 @@ def test_fk_vectorised_matches_single() -> None:
 
 
 def test_fk_bad_shapes() -> None:
-    with pytest.raises(ValueError, match="joint_rotations"):
+    with pytest.raises(MocapError, match="joint_rotations"):
         forward_kinematics(Skeleton(), np.zeros(3), np.eye(3), identity_rotations(5))
-    with pytest.raises(ValueError, match="offsets shape"):
+    with pytest.raises(MocapError, match="offsets shape"):
         Skeleton(offsets=np.zeros((3, 3)))
-    with pytest.raises(ValueError, match="scale"):
+    with pytest.raises(MocapError, match="scale"):
         Skeleton().scaled(0.0)
 
 
@@ -95,9 +96,9 @@ def test_rig_mapping_reproduces_file_fk(name: str) -> None:
     clip = clip_from_bvh(bvh, drop_tpose=False)
     ours = clip.positions()
     theirs = bvh_joint_positions(bvh)
-    rename = _VARIANT_NAMES if detect_rig(bvh) == "variant" else {}
+    rename = VARIANT_JOINT_NAMES if detect_rig(bvh) == "variant" else {}
     for j, n in enumerate(JOINT_NAMES):
-        src = _CGSPEED[n][1]
+        src = CGSPEED_JOINTS[n][1]
         ref = theirs[:, bvh.index(rename.get(src, src))]
         if n == "head":
             ref = 0.5 * (ref + theirs[:, bvh.index("Head")])
@@ -116,7 +117,7 @@ def test_unknown_rig() -> None:
 
     bvh = parse_bvh("HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n}\n"
                     "MOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n")
-    with pytest.raises(ValueError, match="unknown BVH rig"):
+    with pytest.raises(MocapError, match="unknown BVH rig"):
         clip_from_bvh(bvh)
 
 

@@ -17,6 +17,7 @@ from golf_tracking.core.mocap.skeleton import (
     forward_kinematics,
 )
 from golf_tracking.core.mocap.swings import load_swing
+from golf_tracking.core.model.errors import ModelError
 from golf_tracking.core.model.motion_model import (
     NUM_ROT,
     SAMPLE_DIM,
@@ -82,7 +83,7 @@ def test_pose_interpolates_and_vectorises(model: MotionModel) -> None:
     alphas = np.stack([a, 2 * a])
     pair = model.pose(alphas, np.array([0.3, 0.3]))
     np.testing.assert_allclose(pair[1], model.pose(2 * a, 0.3), atol=1e-12)
-    with pytest.raises(ValueError, match="components"):
+    with pytest.raises(ModelError, match="components"):
         model.pose(np.zeros(model.num_components + 1), 0.5)
 
 
@@ -115,10 +116,10 @@ def test_save_load_roundtrip(model: MotionModel, tmp_path: Path) -> None:
     z = dict(np.load(f))
     z["format_version"] = np.int64(99)
     np.savez(tmp_path / "v99.npz", **z)
-    with pytest.raises(ValueError, match="version 99"):
+    with pytest.raises(ModelError, match="version 99"):
         MotionModel.load(tmp_path / "v99.npz")
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
-    with pytest.raises(ValueError, match="not a motion model"):
+    with pytest.raises(ModelError, match="not a motion model"):
         MotionModel.load(tmp_path / "junk.npz")
 
 
@@ -130,11 +131,16 @@ def test_shipped_models(kind: str, hand: str) -> None:
     assert m.mean.shape == (200 * SAMPLE_DIM,) and m.num_components >= 1
     pos, _ = forward_kinematics(m.skeleton, *m.full_pose(np.zeros(1), 0.0))
     assert np.isfinite(pos).all() and abs(pos[:, 2].min()) < 0.03  # toes on the floor at address
-    with pytest.raises(ValueError, match="unknown model kind"):
+    with pytest.raises(ModelError, match="unknown model kind"):
         load_default_model("chip")
 
 
 def test_leave_one_out_uses_n_minus_2_components(swings: list) -> None:
     err = leave_one_out_mpjpe(swings[:3], ms=(1, 2, 3), n_samples=40)
     assert err[2] == err[3]  # a 2-swing model has one non-trivial component
-    assert 5.0 < err[1] < 200.0
+    # 39.8 mm measured. Upper bound: the accuracy target of the 3-D fit, MPJPE <= 60 mm (docs/BENCHMARKS.md,
+    # requirement 6): a model whose own floor on an unseen swing exceeds it could not meet it. Lower bound:
+    # half the measured value (50 % margin for sampling changes), far from the ~0 mm of a swing kept in
+    # its own model (test_all_components_reconstruct_training_swings), so a held-out swing leaking into
+    # its model fails.
+    assert 0.5 * 39.8 < err[1] <= 60.0
