@@ -45,8 +45,9 @@ from golf_msgs_py.image import bgr_from_image, image_to_array
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints, NamedScalars, PhaseEvent
 from golf_msgs_py.typestore import msg_class
+from golf_tracking.core.club.config import ClubConfig
 from golf_tracking.core.club.phases import DEFAULT_KEY_TIMES, PhaseConfig, PhaseDetection, PhaseDetector
-from golf_tracking.core.club.tracker import ClubConfig, ClubEstimate, ClubTracker
+from golf_tracking.core.club.tracker import ClubEstimate, ClubTracker
 from golf_tracking.core.model.motion_model import load_default_model
 from golf_tracking.nodes.common import Diagnostics, declare_param, run_node
 

@@ -46,7 +46,20 @@ from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import median_filter
 
 from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.club.config import ClubError
+from golf_tracking.core.config import setting
 from golf_tracking.core.mocap.keyposes import moving_average
+
+__all__ = [
+    "DEFAULT_KEY_TIMES",
+    "PHASES",
+    "PhaseConfig",
+    "PhaseDetection",
+    "PhaseDetector",
+    "mu_from_keys",
+    "robust_vertex",
+    "still_fraction",
+]
 
 PHASES: tuple[str, ...] = ("address", "top", "impact", "finish")
 
@@ -60,16 +73,22 @@ DEFAULT_KEY_TIMES: tuple[float, float, float, float] = (0.0, 0.45, 0.70, 1.0)
 class PhaseConfig:
     """Parameters of :class:`PhaseDetector`. Speeds in image heights per second (scale-free)."""
 
-    key_times: tuple[float, float, float, float] = DEFAULT_KEY_TIMES
+    key_times: tuple[float, float, float, float] = setting(
+        DEFAULT_KEY_TIMES,
+        "Normalised model times of address, top, impact, finish for mu_init (empty = the shipped motion "
+        "model's)",
+    )
     smooth_s: float = 0.05
     median_s: float = 0.15  # running-median window against tracking outliers (0 = off)
     impact_window_s: float = 0.1  # impact: lowest hands within this of the peak speed
     top_window_s: float = 1.5
     top_plateau: float = 0.03  # image heights below the highest hands that still count as the top
     top_fit_s: float = 0.35  # top: vertex of a robust quadratic over this much either side (0 = off)
+    top_fit_rounds: int = 3  # ... recentred this many times on the vertex
     still_fraction: float = 0.05  # address: speed below this fraction of the peak (down the line)
     still_fraction_lateral: float = 0.065  # ... face-on (the hands' backswing seen sideways)
     lateral_ratio: tuple[float, float] = (0.3, 0.45)  # backswing width / height: down the line, face-on
+    lateral_percentiles: tuple[float, float] = (20.0, 80.0)  # % of the hands' range that measures them
     finish_window_s: tuple[float, float] = (0.25, 0.9)
     takeaway_speed: float = 0.2  # image heights / s: hands faster than this have left address
     min_drop: float = 0.12  # image heights the hands rise to the top and fall from it to impact
@@ -77,15 +96,19 @@ class PhaseConfig:
     finish_tolerance: float = 0.04  # finish: first frame this fraction of the peak above the slowest
     rise_confirm: float = 0.04  # image heights the hands rise after impact before it is decided
     impact_angle_s: float = 0.1  # impact: shaft back at its address angle within this of the hands' low
-    nominal_swing_s: float = 2.0  # address -> finish, for mu before the next key is seen
+    address_angle_s: float = 0.1  # ... the address angle: the median over this much up to address
+    angle_median_frames: int = 3  # frames of the running median against single-frame shaft flips
+    nominal_swing_s: float = setting(
+        2.0, "Nominal address-to-finish duration, s (mu before the next key posture is seen)", lo=0.2, hi=20.0
+    )
 
     def __post_init__(self) -> None:
         kt = self.key_times
         if len(kt) != 4 or not all(0.0 <= a < b <= 1.0 for a, b in zip(kt[:-1], kt[1:], strict=True)):
-            raise ValueError(f"key_times must be 4 increasing values in [0, 1], got {kt}")
+            raise ClubError(f"key_times must be 4 increasing values in [0, 1], got {kt}")
         lo, hi = self.finish_window_s
         if not 0 < lo < hi:
-            raise ValueError(f"finish_window_s must be 0 < lo < hi, got {self.finish_window_s}")
+            raise ClubError(f"finish_window_s must be 0 < lo < hi, got {self.finish_window_s}")
         for name in (
             "smooth_s",
             "impact_window_s",
@@ -94,21 +117,27 @@ class PhaseConfig:
             "nominal_swing_s",
             "impact_angle_s",
             "peak_window_s",
+            "address_angle_s",
         ):
             if not getattr(self, name) > 0:
-                raise ValueError(f"PhaseConfig.{name} must be > 0, got {getattr(self, name)}")
+                raise ClubError(f"PhaseConfig.{name} must be > 0, got {getattr(self, name)}")
+        if self.top_fit_rounds < 1 or self.angle_median_frames < 1:
+            raise ClubError("top_fit_rounds and angle_median_frames must be >= 1")
         if not 0.0 <= self.top_fit_s <= 1.0:
-            raise ValueError(f"top_fit_s must be in [0, 1] s, got {self.top_fit_s}")
+            raise ClubError(f"top_fit_s must be in [0, 1] s, got {self.top_fit_s}")
         if not 0.0 <= self.top_plateau < 1.0:
-            raise ValueError(f"top_plateau must be in [0, 1), got {self.top_plateau}")
+            raise ClubError(f"top_plateau must be in [0, 1), got {self.top_plateau}")
         if not 0.0 <= self.finish_tolerance < 1.0:
-            raise ValueError(f"finish_tolerance must be in [0, 1), got {self.finish_tolerance}")
+            raise ClubError(f"finish_tolerance must be in [0, 1), got {self.finish_tolerance}")
         if not all(0 < x < 1 for x in (self.still_fraction, self.still_fraction_lateral, self.rise_confirm,
                                         self.min_drop)):
-            raise ValueError("still_fraction(_lateral), rise_confirm and min_drop must be in (0, 1)")
+            raise ClubError("still_fraction(_lateral), rise_confirm and min_drop must be in (0, 1)")
         lr = self.lateral_ratio
         if len(lr) != 2 or not 0 <= lr[0] < lr[1]:
-            raise ValueError(f"lateral_ratio must be 0 <= lo < hi, got {lr}")
+            raise ClubError(f"lateral_ratio must be 0 <= lo < hi, got {lr}")
+        lp = self.lateral_percentiles
+        if len(lp) != 2 or not 0 <= lp[0] < lp[1] <= 100:
+            raise ClubError(f"lateral_percentiles must be 0 <= lo < hi <= 100, got {lp}")
 
 
 @dataclass(frozen=True)
@@ -143,9 +172,9 @@ class PhaseDetector:
 
     def __init__(self, fps: float, image_height: int, config: PhaseConfig | None = None):
         if not (math.isfinite(fps) and fps > 0):
-            raise ValueError(f"fps must be positive, got {fps}")
+            raise ClubError(f"fps must be positive, got {fps}")
         if image_height < 1:
-            raise ValueError(f"image_height must be >= 1, got {image_height}")
+            raise ClubError(f"image_height must be >= 1, got {image_height}")
         self.config = config or PhaseConfig()
         self.fps = float(fps)
         self.height = int(image_height)
@@ -217,7 +246,7 @@ class PhaseDetector:
             top, impact = ev
             # address: takeaway onset, the last still frame before the backswing's fastest hands
             lo = max(0, impact - self._sec(cfg.top_window_s))
-            thr = self._still_fraction(hs[lo : top + 1]) * self._peak(v, impact, cfg.peak_window_s)
+            thr = still_fraction(hs[lo : top + 1], cfg) * self._peak(v, impact, cfg.peak_window_s)
             i_back = lo + int(np.argmax(v[lo:top])) if top > lo else top
             still = np.nonzero(v[:i_back] < thr)[0]
             address = int(still[-1]) if still.size else 0
@@ -243,19 +272,6 @@ class PhaseDetector:
                 self.keys = {}
                 self._takeaway = None
         return out
-
-    def _still_fraction(self, backswing: FloatArray) -> float:
-        """Address threshold as a fraction of the peak speed, from how much of the backswing the image
-        sees sideways: the hands' horizontal over vertical spread ((N, 2) px hands, 20-80 % range; the
-        tracker's runs of errors at the top widen a full range), 0.46-1.7 face-on and 0.10-0.35 down
-        the line on the benchmark's tracked swings. Face-on the takeaway and the downswing both move in the
-        image plane, and the truth's threshold (0.25 m/s) is 5.3-6.6 % of these golfers' peak; down the
-        line the takeaway runs along the line of sight, and the image sees less of it than of the
-        downswing."""
-        cfg = self.config
-        lo, hi = np.percentile(backswing, [20.0, 80.0], axis=0)
-        ratio = float((hi[0] - lo[0]) / max(hi[1] - lo[1], 1.0))
-        return float(np.interp(ratio, cfg.lateral_ratio, (cfg.still_fraction, cfg.still_fraction_lateral)))
 
     def _peak(self, v: FloatArray, impact: int, window_s: float) -> float:
         """The swing's peak hands speed, taken within ``window_s`` of the hands' impact (the truth has it
@@ -304,8 +320,8 @@ class PhaseDetector:
         top = int(round(0.5 * (lo + hi)))
         if cfg.top_fit_s > 0:
             w = self._sec(cfg.top_fit_s)
-            for _ in range(3):  # recentred: a window off to one side fits the fast rise, not the top
-                top = _robust_vertex(height, max(lo_t, top - w), min(impact - 1, top + w), top)
+            for _ in range(cfg.top_fit_rounds):  # recentred: a window off to one side fits the fast rise
+                top = robust_vertex(height, max(lo_t, top - w), min(impact - 1, top + w), top)
         return top, impact
 
     def _impact_on_angle(self, address: int, top: int, impact: int) -> int:
@@ -314,11 +330,11 @@ class PhaseDetector:
         On the true club this is within 1 frame of the true impact in 16 of 16 rendered cases."""
         a = np.array(self._angle[self._start :], dtype=np.float64)
         n = len(a)
-        k = self._sec(0.1)
+        k = self._sec(self.config.address_angle_s)
         ref = a[max(0, address - k) : address + 1]
         if not np.all(np.isfinite(a[top:])) or not np.isfinite(ref).any():
             return impact
-        a = median_filter(a, size=3, mode="nearest")  # single-frame flips of the tracked shaft
+        a = median_filter(a, size=self.config.angle_median_frames, mode="nearest")  # single-frame flips
         s = a - float(np.nanmedian(ref))
         w = self._sec(self.config.impact_angle_s)
         lo, hi = max(top, impact - w), min(n - 1, impact + w)
@@ -365,7 +381,22 @@ class PhaseDetector:
         return len(self._idx) - 1 - self._idx[::-1].index(int(index))
 
 
-def _robust_vertex(
+def still_fraction(backswing: FloatArray, config: PhaseConfig) -> float:
+    """Address threshold as a fraction of the peak speed, from how much of the backswing the image
+    sees sideways: the hands' horizontal over vertical spread ((N, 2) px hands, over the
+    ``lateral_percentiles`` range; the tracker's runs of errors at the top widen a full range),
+    0.46-1.7 face-on and 0.10-0.35 down the line on the benchmark's tracked swings, mapped linearly
+    over ``lateral_ratio`` onto ``still_fraction`` .. ``still_fraction_lateral``. Face-on the takeaway
+    and the downswing both move in the image plane, and the truth's threshold (0.25 m/s) is 5.3-6.6 %
+    of these golfers' peak; down the line the takeaway runs along the line of sight, and the image
+    sees less of it than of the downswing."""
+    lo, hi = np.percentile(backswing, list(config.lateral_percentiles), axis=0)
+    ratio = float((hi[0] - lo[0]) / max(hi[1] - lo[1], 1.0))
+    fractions = (config.still_fraction, config.still_fraction_lateral)
+    return float(np.interp(ratio, config.lateral_ratio, fractions))
+
+
+def robust_vertex(
     y: FloatArray, lo: int, hi: int, fallback: int, floor: float = 0.5, iterations: int = 8
 ) -> int:
     """Frame of the maximum of a quadratic fitted to ``y[lo:hi + 1]`` (px) by iteratively reweighted
@@ -402,11 +433,11 @@ def mu_from_keys(frames: FloatArray, key_frames: FloatArray, key_mu: FloatArray)
     km = np.asarray(key_mu, dtype=np.float64)
     f = np.asarray(frames, dtype=np.float64)
     if kf.ndim != 1 or kf.shape != km.shape or len(kf) < 1:
-        raise ValueError("key_frames and key_mu must be 1-D of equal length >= 1")
+        raise ClubError("key_frames and key_mu must be 1-D of equal length >= 1")
     if len(kf) == 1:
         return np.full(f.shape, km[0])
     if np.any(np.diff(kf) <= 0):
-        raise ValueError(f"key frames must be strictly increasing, got {kf}")
+        raise ClubError(f"key frames must be strictly increasing, got {kf}")
     if len(kf) == 2:
         return np.asarray(np.interp(f, kf, km))
     out = PchipInterpolator(kf, km, extrapolate=False)(np.clip(f, kf[0], kf[-1]))

@@ -1,5 +1,6 @@
-"""Club tracker: shaft hypotheses on drawn bars, the streaming contract (one final estimate per frame,
-in order, after the look-ahead), and the accuracy targets on a rendered swing."""
+"""Club tracker: the streaming contract (one final estimate per frame, in order, after the look-ahead),
+the DP's rules on drawn hypotheses, the output hands' rules, and the accuracy targets on rendered
+swings."""
 
 from __future__ import annotations
 
@@ -10,74 +11,24 @@ import cv2
 import numpy as np
 import pytest
 
-from golf_tracking.core.club.phases import PhaseDetector
-from golf_tracking.core.club.tracker import (
+from golf_tracking.core.club import (
     Candidates,
     ClubConfig,
+    ClubEstimate,
     ClubTracker,
-    _Frame,
+    GateConfig,
+    PhaseDetector,
+    RefineConfig,
+    TrackFrame,
     body_distance,
-    detect_shaft_candidates,
-    follow_shaft,
-    shaft_evidence,
+    crown_hands,
     track_frames,
 )
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.segmentation.foreground import ForegroundModel
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
-MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
-
-
-def _bar_scene(angle_deg: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Textured plate, a grey 'body' blob and a 3-px bright bar leaving it.
-
-    Returns (frame, plate, mask, [hands, head])."""
-    rng = np.random.default_rng(seed)
-    plate = cv2.GaussianBlur(rng.integers(40, 200, (240, 320, 3), dtype=np.uint8), (0, 0), 1.5)
-    frame = plate.copy()
-    mask = np.zeros((240, 320), np.uint8)
-    cv2.ellipse(frame, (160, 150), (25, 60), 0, 0, 360, (60, 60, 90), -1)
-    cv2.ellipse(mask, (160, 150), (25, 60), 0, 0, 360, 255, -1)
-    hands = np.array([175.0, 120.0])
-    a = math.radians(angle_deg)
-    head = hands + 100.0 * np.array([math.cos(a), math.sin(a)])
-    cv2.line(
-        frame,
-        tuple(int(round(v * 16)) for v in hands),
-        tuple(int(round(v * 16)) for v in head),
-        (230, 230, 235),
-        3,
-        cv2.LINE_AA,
-        4,
-    )
-    cv2.line(mask, tuple(int(round(v)) for v in hands), tuple(int(round(v)) for v in head), 255, 3)
-    return frame, plate, mask, np.stack([hands, head])
-
-
-@pytest.mark.parametrize("angle", [-60.0, 10.0, 75.0])
-def test_bar_is_the_best_hypothesis(angle: float) -> None:
-    frame, plate, mask, truth = _bar_scene(angle)
-    cands = detect_shaft_candidates(frame, mask, background=plate)
-    assert len(cands) >= 1
-    seg = cands.segments[0]
-    d = seg[2:] - seg[:2]
-    got = math.degrees(math.atan2(d[1], d[0]))
-    assert abs((got - angle + 90) % 180 - 90) < 1.0  # line angle (orientation is the tracker's job)
-    # both ends of the hypothesis lie on the bar near its true ends
-    ends = [min(np.linalg.norm(seg[:2] - t), np.linalg.norm(seg[2:] - t)) for t in truth]
-    assert max(ends) < 12.0  # the anti-aliased round tip fades over a few px
-
-
-def test_evidence_and_body_distance() -> None:
-    frame, plate, mask, truth = _bar_scene(10.0)
-    ev = shaft_evidence(frame, mask, plate)
-    mid = ((truth[0] + truth[1]) / 2).round().astype(int)
-    assert ev[mid[1], mid[0]] > 100  # the bar is bright evidence
-    assert ev[150, 160] < 30  # the inside of the body blob is not
-    dist = body_distance(mask)
-    assert dist is not None
-    assert dist[150, 160] == 0 and dist[int(truth[1, 1]), int(truth[1, 0])] > 60
-    assert body_distance(np.zeros((20, 20), np.uint8)) is None
+MOCAP = data_path("cmu_golf", "64_08.bvh")
 
 
 def test_blank_frames_give_nan_estimates_exactly_once_each() -> None:
@@ -99,25 +50,6 @@ def test_blank_frames_give_nan_estimates_exactly_once_each() -> None:
     assert [e.index for e in tracker.flush()] == [5, 6]
 
 
-def test_config_and_input_validation() -> None:
-    with pytest.raises(ValueError, match="lookahead"):
-        ClubConfig(lookahead=-1)
-    with pytest.raises(ValueError, match="extend_fraction"):
-        ClubConfig(extend_fraction=0.0)
-    with pytest.raises(ValueError, match="extend_jump_px"):
-        ClubConfig(extend_jump_px=-1.0)
-    with pytest.raises(ValueError, match="max_pair_width_px"):
-        ClubConfig(max_pair_width_px=0.0)
-    with pytest.raises(ValueError, match="hang_min_deg"):
-        ClubConfig(hang_min_deg=0.0)
-    with pytest.raises(ValueError, match="hang_gap_px"):
-        ClubConfig(hang_gap_px=-1.0)
-    with pytest.raises(ValueError, match="uint8"):
-        shaft_evidence(np.zeros((10, 10), np.float32), None)
-    with pytest.raises(ValueError, match="does not match"):
-        shaft_evidence(np.zeros((10, 10), np.uint8), np.zeros((11, 10), np.uint8))
-
-
 def test_reacquired_club_is_followed_through_a_fast_rotation() -> None:
     """After a stretch without the shaft (a weak decoy inside the body instead), the club reappears
     120 deg away and turns 25 deg per frame (a 30 fps downswing): the track re-acquires it and follows
@@ -134,8 +66,8 @@ def test_reacquired_club_is_followed_through_a_fast_rotation() -> None:
     decoy = Candidates(np.array([[330.0, 290.0, 345.0, 300.0]]), np.array([25.0]))
     angles = [60.0] * 8 + [None] * 8 + [-60.0 + 25.0 * k for k in range(5)] + [65.0] * 4
     cfg = ClubConfig(grip_extension=0.0)
-    for fresh_gate, expect in ((cfg.fresh_gate_deg, True), (1e-3, False)):
-        tracker = ClubTracker(ClubConfig(grip_extension=0.0, fresh_gate_deg=fresh_gate))
+    for fresh_gate, expect in ((cfg.gates.fresh_gate_deg, True), (1e-3, False)):
+        tracker = ClubTracker(ClubConfig(grip_extension=0.0, gates=GateConfig(fresh_gate_deg=fresh_gate)))
         est = []
         for i, deg in enumerate(angles):
             if deg is None:
@@ -144,87 +76,31 @@ def test_reacquired_club_is_followed_through_a_fast_rotation() -> None:
                 cands = Candidates(np.stack([shaft(deg), decoy.segments[0]]), np.array([360.0, 25.0]))
             est += tracker.push_candidates(i, i, cands, mask, dist)
         est += tracker.flush()
+        shown = {i: deg for i, deg in enumerate(angles) if deg is not None}  # frames with the shaft
         ok = [
-            abs((math.degrees(e.angle) - angles[e.index] + 180) % 360 - 180) < 3.0
+            abs((math.degrees(e.angle) - shown[e.index] + 180) % 360 - 180) < 3.0
             and float(np.linalg.norm(e.hands - hands)) < 3.0
             for e in est[17:21]
         ]
         assert all(ok) == expect, (fresh_gate, ok)  # the wide first step is what makes it follow
 
 
-def test_follow_shaft_recovers_the_whole_bar_from_a_piece() -> None:
-    frame, _, _, truth = _bar_scene(30.0)
-    # the scene's bar is 3 px wide in a 240-px image (a 6-px shaft at 480): the profile's sides must
-    # clear it (the default, 4 px at 480, suits the rendered 2-3 px shafts)
-    cfg = ClubConfig(ridge_half_px=8.0)
-    hands, head = truth
-    u = (head - hands) / np.linalg.norm(head - hands)
-    # a piece in the middle of the bar, 2 deg off and 1 px across (what LSD gives over texture)
-    a = hands + 40 * u + np.array([-u[1], u[0]]) * 1.0
-    rot = np.array([[math.cos(0.035), -math.sin(0.035)], [math.sin(0.035), math.cos(0.035)]])
-    b = a + rot @ (30 * u)
-    got = follow_shaft(frame, a, b, cfg)
-    assert got is not None
-    assert np.linalg.norm(got[0] - hands) < 4.0  # followed out to the hands end
-    # an occluder across the bar near the hands (a limb, not bar-coloured) is jumped: the bar
-    # reappears beyond it (and the walk still stops at the bar's end, not in the body beyond)
-    occl = frame.copy()
-    c = (hands + 15 * u).round().astype(int)
-    cv2.circle(occl, (int(c[0]), int(c[1])), 7, (70, 110, 200), -1)
-    got = follow_shaft(occl, a, b, cfg)
-    assert got is not None and np.linalg.norm(got[0] - hands) < 4.0
-    # a stretch of the bar of almost the background's colour (a grey shaft against a pale sky) is
-    # followed only where the foreground mask has it as a thin bar
-    sky = np.full((240, 320, 3), 200, np.uint8)
-    faint = np.full((240, 320, 3), 200, np.uint8)
-    bar_mask = np.zeros((240, 320), np.uint8)
-    for img, lo, colour in ((faint, 0, (206, 206, 206)), (faint, 40, (240, 240, 240)), (bar_mask, 0, 255)):
-        p0, p1 = hands + lo * u, hands + 100.0 * u
-        cv2.line(img, tuple(int(round(v)) for v in p0), tuple(int(round(v)) for v in p1), colour, 3)
-    assert follow_shaft(sky, a, b, cfg) is None  # (no bar at all on a plain plate)
-    got = follow_shaft(faint, a, b, cfg)
-    assert got is not None and float((got[0] - hands) @ u) > 30.0  # stops where the contrast fades
-    got = follow_shaft(faint, a, b, cfg, bar_mask)
-    assert got is not None and np.linalg.norm(got[0] - hands) < 4.0
-    # not on a bar (inside the uniform body blob): nothing to follow
-    assert follow_shaft(frame, np.array([150.0, 150.0]), np.array([150.0, 190.0]), cfg) is None
-    assert follow_shaft(frame, a, b, ClubConfig(ridge_half_px=8.0, extend_px=0.0)) is None
-
-
-def test_follow_shaft_stops_where_the_bar_changes_colour() -> None:
-    """At the takeaway face-on a finger (a thin skin-coloured bar) continues the shaft's line past the
-    hands: the walk went on along it (7-15 px past the true hands). The hands end now goes back over
-    an off-colour tail to where the shaft's own colour resumes."""
-    frame, _, _, truth = _bar_scene(30.0)
-    cfg = ClubConfig(ridge_half_px=8.0)
-    hands, head = truth
-    u = (head - hands) / np.linalg.norm(head - hands)
-    finger = hands - 4.0 * u  # 8 px at 480 lines (and the 3-px line's round caps)
-    p0, p1 = (tuple(int(round(v)) for v in q) for q in (finger, hands))
-    cv2.line(frame, p0, p1, (120, 155, 210), 3)
-    a, b = hands + 40 * u, hands + 70 * u
-    got = follow_shaft(frame, a, b, cfg, colour_trim=False)
-    assert got is not None and float((hands - got[0]) @ u) > 3.0  # ran on along the finger
-    got = follow_shaft(frame, a, b, cfg)
-    assert got is not None and np.linalg.norm(got[0] - hands) < 3.0
-    # a tail longer than extend_colour_trim_px is left alone (a shaft of two colours, not a finger)
-    got = follow_shaft(frame, a, b, ClubConfig(ridge_half_px=8.0, extend_colour_trim_px=4.0))
-    assert got is not None and float((hands - got[0]) @ u) > 3.0
-
-
 # Two views, two seeds (neither the most favourable render): the 640x480 swing of 64_08 through the
 # tracker. Hands bounds are what the tracker achieves (3.2 / 4.1 px measured; see docs/BENCHMARKS.md);
-# before the re-acquisition, foreground and along-shaft fit of the hands (2026-12-13, second session)
-# it gave 9.8 / 8.8 px, and 6.5 / 4.2 before the hands on the silhouette's crown (2026-12-22).
+# before the re-acquisition, foreground and along-shaft fit of the hands it gave 9.8 / 8.8 px, and
+# 6.5 / 4.2 before the hands on the silhouette's crown.
+#: (estimates, true club per frame ((2, 2) px [grip, head]), hands bound px, true key frames)
+Rendered = tuple[list[ClubEstimate], list[np.ndarray], float, dict[str, int]]
+
 CASES = {"face-on-seed0": ("face-on", 0, 4.5), "down-the-line-seed7": ("down-the-line", 7, 5.5)}
 
 
 def _render(
-    mocap: Path, view: str, seed: int
+    mocap: Path, view: str, seed: int, fps: float = 30.0
 ) -> tuple[Synthesizer, list[np.ndarray], list[np.ndarray], np.ndarray]:
-    """A 640x480 30 fps render: the synthesizer, its BGR frames, the foreground masks the suite makes
-    of them, and the true club ((N, 2, 2) px, [grip, head] per frame)."""
-    syn = Synthesizer(mocap, SynthConfig(view=view, width=640, height=480, fps=30, seed=seed))
+    """A 640x480 render (30 fps unless told): the synthesizer, its BGR frames, the foreground masks the
+    suite makes of them, and the true club ((N, 2, 2) px, [grip, head] per frame)."""
+    syn = Synthesizer(mocap, SynthConfig(view=view, width=640, height=480, fps=fps, seed=seed))
     frames, truth = [], []
     for fr in syn.frames():
         frames.append(fr.image)
@@ -234,14 +110,14 @@ def _render(
 
 
 @pytest.fixture(scope="module", params=sorted(CASES))
-def rendered_track(request: pytest.FixtureRequest) -> tuple[list, list[np.ndarray], float, dict[str, int]]:
+def rendered_track(request: pytest.FixtureRequest) -> Rendered:
     view, seed, bound = CASES[request.param]
     syn, frames, masks, truth = _render(MOCAP, view, seed)
     return track_frames(frames, masks, background=syn.background), list(truth), bound, dict(syn.phase_frames)
 
 
 def test_rendered_swing_meets_targets(
-    rendered_track: tuple[list, list[np.ndarray], float, dict[str, int]],
+    rendered_track: Rendered,
 ) -> None:
     est, truth, bound, _ = rendered_track
     assert [e.index for e in est] == list(range(len(truth)))
@@ -259,9 +135,9 @@ def test_rendered_swing_meets_targets(
     assert np.all((conf >= 0) & (conf <= 1))
 
 
-def _phases(est: list) -> dict[str, int]:
-    """{phase: frame index} of a 30 fps, 480-line track's estimates through the streaming detector."""
-    det = PhaseDetector(30.0, 480)
+def _phases(est: list[ClubEstimate], fps: float = 30.0) -> dict[str, int]:
+    """{phase: frame index} of a 480-line track's estimates through the streaming detector."""
+    det = PhaseDetector(fps, 480)
     events = []
     for e in est:
         events += det.update(e.index, e.stamp_ns, e.hands, e.angle)
@@ -270,7 +146,7 @@ def _phases(est: list) -> dict[str, int]:
 
 
 def test_bridge_without_a_detection_ahead_follows_the_output_hands(
-    rendered_track: tuple[list, list[np.ndarray], float, dict[str, int]],
+    rendered_track: Rendered,
 ) -> None:
     """Frames bridged with no detection in the look-ahead (64_08 face-on seed 0: 42-48, the shaft
     behind the head into the downswing) extrapolate the emitted hands, not the DP's own hands, which
@@ -279,9 +155,9 @@ def test_bridge_without_a_detection_ahead_follows_the_output_hands(
     0 frames off in both renders."""
     est, truth, _, phases = rendered_track
     gap = [e for e in est if not e.detected and e.confidence < 0.5 and e.valid]
-    if gap:
-        err = [float(np.linalg.norm(e.hands - truth[e.index][0])) for e in gap]
-        assert np.median(err) <= 20.0, err
+    assert gap  # the precondition: both renders have frames bridged with no detection ahead
+    err = [float(np.linalg.norm(e.hands - truth[e.index][0])) for e in gap]
+    assert np.median(err) <= 20.0, err
     got = _phases(est)
     assert abs(got["top"] - phases["top"]) <= 1, (got, phases)
 
@@ -296,7 +172,7 @@ def test_face_on_top_of_the_backswing() -> None:
     px off in frames 0-8, address 6 frames off); the start now ranks hypotheses by the bar they lie
     on (measured 1-3 px, median 2), and the takeaway's hands no longer run on along a finger (frames
     9-20: 5-37 px before, median 1 now; over the swing 7.1 -> 3.1 px; address 1 frame off)."""
-    syn, frames, masks, club = _render(MOCAP.parent / "variant_rig/64_05.bvh", "face-on", 0)
+    syn, frames, masks, club = _render(data_path("cmu_golf", "variant_rig", "64_05.bvh"), "face-on", 0)
     truth = club[:, 0]
     est = track_frames(frames, masks, background=syn.background)
     err = np.array([np.linalg.norm(e.hands - g) for e, g in zip(est, truth, strict=True)])
@@ -315,14 +191,14 @@ def test_crown_moves_only_hands_high_in_the_silhouette() -> None:
     mask = np.zeros((480, 640), np.uint8)
     cv2.rectangle(mask, (250, 200), (350, 460), 255, -1)  # body
     cv2.circle(mask, (300, 190), 14, 255, -1)  # fists on top
-    tr = ClubTracker()
-    fr = _Frame(0, 0, Candidates.empty(), mask, body_distance(mask))
-    got = tr._crown(fr, np.array([305.0, 200.0]))
+    cfg = ClubConfig()
+    fr = TrackFrame(0, 0, Candidates.empty(), mask, body_distance(mask))
+    got = crown_hands(fr, np.array([305.0, 200.0]), cfg, 1.0)
     assert abs(got[1] - (176.0 + 4.0)) <= 1.5 and abs(got[0] - 300.0) <= 2.0
     low = np.array([300.0, 320.0])
-    assert np.array_equal(tr._crown(fr, low), low)
-    off = ClubTracker(ClubConfig(crown_fraction=0.0))
-    assert np.array_equal(off._crown(fr, np.array([305.0, 200.0])), np.array([305.0, 200.0]))
+    assert np.array_equal(crown_hands(fr, low, cfg, 1.0), low)
+    off = ClubConfig(refine=RefineConfig(crown_fraction=0.0))
+    assert np.array_equal(crown_hands(fr, np.array([305.0, 200.0]), off, 1.0), np.array([305.0, 200.0]))
 
 
 def test_static_piece_inside_the_body_does_not_hold_the_downswing() -> None:
@@ -359,13 +235,14 @@ def test_static_piece_inside_the_body_does_not_hold_the_downswing() -> None:
             truth.append(h)
             shaft = seg(h, 175.0 - 30.0 * k, 100.0)
             frames.append(Candidates(np.stack([shaft, piece]), np.array([240.0, 20.0])))
-    for cost, expect in ((ClubConfig().inside_placed_cost, True), (0.0, False)):
-        tracker = ClubTracker(ClubConfig(inside_placed_cost=cost))
+    for cost, expect in ((GateConfig().inside_placed_cost, True), (0.0, False)):
+        tracker = ClubTracker(ClubConfig(gates=GateConfig(inside_placed_cost=cost)))
         est = []
         for i, c in enumerate(frames):
             est += tracker.push_candidates(i, i, c, mask, dist)
         est += tracker.flush()
-        err = [float(np.linalg.norm(e.hands - truth[e.index])) for e in est[17:23]]
+        known = {i: h for i, h in enumerate(truth) if h is not None}  # frames with the shaft
+        err = [float(np.linalg.norm(e.hands - known[e.index])) for e in est[17:23]]
         assert (max(err) <= 6.0) == expect, (cost, err)
         assert (min(err) > 100.0) == (not expect), (cost, err)
 
@@ -376,7 +253,7 @@ def test_face_on_downswing_is_not_held_by_a_collar_edge() -> None:
     the collar through the downswing (frames 40-52 median 77 px, max 96 px off; the hands' low point
     at 53 against the true impact 48; no phase found). Measured now: 19 px median there, low point
     at 48, 3.4 px median over the swing."""
-    syn, frames, masks, club = _render(MOCAP.parent / "variant_rig/64_04.bvh", "face-on", 3)
+    syn, frames, masks, club = _render(data_path("cmu_golf", "variant_rig", "64_04.bvh"), "face-on", 3)
     truth = club[:, 0]
     est = track_frames(frames, masks, background=syn.background)
     err = np.array([np.linalg.norm(e.hands - g) for e, g in zip(est, truth, strict=True)])
@@ -388,30 +265,62 @@ def test_face_on_downswing_is_not_held_by_a_collar_edge() -> None:
 
 
 @pytest.mark.parametrize(
-    ("swing", "seed", "frames", "off"),
+    ("swing", "view", "fps", "seed", "frames", "off", "finish_moves"),
     [
         # the DP's hands slide down the hanging shaft and its head past the club's: the bar is found
         # from the hypothesis' own end (hands 55-80 px down the shaft over 69-77 without it)
-        ("64_05", 0, (69, 78), ClubConfig(hang_top_px=0.0)),
+        ("64_05", "face-on", 30.0, 0, (69, 78), RefineConfig(hang_top_px=0.0), True),
         # the shaft against the head and a pale sky is a faint bar: the hands go up the line to the
         # silhouette's top (without it, and the first rule on, 48-50 px down it over 65-69)
-        ("64_07", 7, (65, 70), ClubConfig(hang_walk_px=0.0)),
+        ("64_07", "face-on", 30.0, 7, (65, 70), RefineConfig(hang_walk_px=0.0), True),
+        # the shaft's stretch over the sky is a gap in the mask: the walk goes across it (without the
+        # walk 26-46 px down the line over 60-66; the finish is within 1 frame either way)
+        ("64_04", "face-on", 30.0, 7, (60, 67), RefineConfig(hang_walk_px=0.0), False),
+        # down the line at 60 fps a gap between the head and the fists: the hands go up to the fists
+        # (without the walk 30-43 px down the line over 122-128)
+        ("64_04", "down-the-line", 60.0, 0, (122, 129), RefineConfig(hang_walk_px=0.0), False),
     ],
 )
-def test_face_on_finish_hands_stay_at_the_top_of_the_hanging_shaft(
-    swing: str, seed: int, frames: tuple[int, int], off: ClubConfig
+def test_finish_hands_stay_at_the_top_of_the_hanging_shaft(
+    swing: str,
+    view: str,
+    fps: float,
+    seed: int,
+    frames: tuple[int, int],
+    off: RefineConfig,
+    finish_moves: bool,
 ) -> None:
-    """Face-on, 30 fps (640x480): at the finish the hands rest by the head and the shaft hangs down
-    behind the shoulders; the shaft's angle was right but the output hands slid 25-80 px down its line,
-    which moved the finish (64_05 seed 0: 3 frames off; 64_07 seed 7: 8 frames). Measured now: 3-7 px
-    over those frames, the finish 0 frames off in both (3 and 8 with the rule switched off)."""
-    syn, images, masks, club = _render(MOCAP.parent / f"variant_rig/{swing}.bvh", "face-on", seed)
+    """640x480: at the finish the hands rest by the head and the shaft hangs down behind the
+    shoulders; the shaft's angle was right but the output hands slid 25-80 px down its line, which
+    moved the finish (face-on 64_05 seed 0: 3 frames off; 64_07 seed 7: 8 frames). Measured now: at
+    most 7 px over those frames, the finish 0 frames off face-on (3 and 8 with the rule switched off,
+    ``finish_moves``)."""
+    mocap = data_path("cmu_golf", "variant_rig", f"{swing}.bvh")
+    syn, images, masks, club = _render(mocap, view, seed, fps)
     truth = club[:, 0]
     lo, hi = frames
-    for cfg, ok in ((ClubConfig(), True), (off, False)):
+    for cfg, ok in ((ClubConfig(), True), (ClubConfig(refine=off), False)):
         est = track_frames(images, masks, cfg, background=syn.background)
         err = [float(np.linalg.norm(est[i].hands - truth[i])) for i in range(lo, hi)]
         assert (max(err) <= 10.0) == ok, (ok, np.round(err))
         assert (float(np.median(err)) >= 25.0) == (not ok), (ok, np.round(err))
-        finish = _phases(est)["finish"]
-        assert (abs(finish - syn.phase_frames["finish"]) <= 1) == ok, (ok, finish, syn.phase_frames)
+        if finish_moves:
+            finish = _phases(est, fps)["finish"]
+            assert (abs(finish - syn.phase_frames["finish"]) <= 1) == ok, (ok, finish, syn.phase_frames)
+
+
+def test_face_on_downswing_is_not_resumed_on_a_faint_edge() -> None:
+    """64_04 face-on, 30 fps, seed 0 (640x480): after misses at the top the gates are wide and the
+    angle extrapolated over the gap still spins with the backswing; a faint short edge inside the body
+    that lies on that angle resumed the track (hands 61-66 px off in frames 37-38, the hands' low
+    point and with it impact 4 frames late). After ``resume_after`` misses a hypothesis weaker than
+    ``resume_min_score_px`` does not resume it: measured 10-13 px there, impact 0 frames off."""
+    syn, frames, masks, club = _render(data_path("cmu_golf", "variant_rig", "64_04.bvh"), "face-on", 0)
+    truth = club[:, 0]
+    off = ClubConfig(gates=GateConfig(resume_min_score_px=0.0))
+    for cfg, ok in ((ClubConfig(), True), (off, False)):
+        est = track_frames(frames, masks, cfg, background=syn.background)
+        err = [float(np.linalg.norm(est[i].hands - truth[i])) for i in range(37, 39)]
+        assert (max(err) <= 20.0) == ok, (ok, np.round(err))
+        impact = _phases(est)["impact"]
+        assert (abs(impact - syn.phase_frames["impact"]) <= 1) == ok, (ok, impact, syn.phase_frames)

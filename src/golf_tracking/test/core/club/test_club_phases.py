@@ -3,24 +3,34 @@ re-arming, the mu interpolation, and bad input."""
 
 from __future__ import annotations
 
-from pathlib import Path
+from functools import cache
 
 import numpy as np
 import pytest
 
-from golf_tracking.core.club.phases import PHASES, PhaseConfig, PhaseDetector, mu_from_keys
+from golf_tracking.core.club import PHASES, ClubError, PhaseConfig, PhaseDetector, mu_from_keys
+from golf_tracking.core.club.phases import still_fraction
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 
-DATA = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf"
+DATA = data_path("cmu_golf")
+SWINGS = [("64_08.bvh", "face-on"), ("variant_rig/64_05.bvh", "down-the-line")]
+
+#: true 'hands' px per frame of a rendered 30 fps swing, stamps, true key frames, image height
+Swing = tuple[np.ndarray, np.ndarray, dict[str, int], int]
 
 
-@pytest.fixture(scope="module", params=[("64_08.bvh", "face-on"), ("variant_rig/64_05.bvh", "down-the-line")])
-def swing(request: pytest.FixtureRequest) -> tuple[np.ndarray, np.ndarray, dict[str, int], int]:
-    """True 'hands' px per frame of a rendered 30 fps swing, stamps, true key frames, image height."""
-    mocap, view = request.param
+@cache
+def _rendered(mocap: str, view: str) -> Swing:
     syn = Synthesizer(DATA / mocap, SynthConfig(view=view, width=320, height=240, fps=30, seed=0))
     hands = np.array([fr.club_px[0] for fr in syn.frames()])
     return hands, syn.stamps_ns, dict(syn.phase_frames), 240
+
+
+@pytest.fixture(scope="module", params=SWINGS, ids=[view for _, view in SWINGS])
+def swing(request: pytest.FixtureRequest) -> Swing:
+    """A rendered swing of each view (see ``Swing``)."""
+    return _rendered(*request.param)
 
 
 def _run(
@@ -36,7 +46,7 @@ def _run(
     return det, events + det.finish_stream()
 
 
-def test_key_postures_within_one_frame(swing: tuple[np.ndarray, np.ndarray, dict[str, int], int]) -> None:
+def test_key_postures_within_one_frame(swing: Swing) -> None:
     hands, stamps, truth, height = swing
     _, events = _run(hands, stamps, height)
     got = {ev.phase: ev.index for ev in events}
@@ -47,7 +57,7 @@ def test_key_postures_within_one_frame(swing: tuple[np.ndarray, np.ndarray, dict
     assert all(ev.detected_index >= ev.index for ev in events)
 
 
-def test_top_under_tracking_noise(swing: tuple[np.ndarray, np.ndarray, dict[str, int], int]) -> None:
+def test_top_under_tracking_noise(swing: Swing) -> None:
     """Hands with 1.5 px of tracking noise (10 seeds): the top, the middle of the hands' plateau, stays
     within 2 frames and within 1.2 on average (measured 1.1 face-on, 0.7 down the line; the highest
     frame alone, top_plateau=0, gives 1.4 with a 3-frame miss face-on)."""
@@ -61,7 +71,7 @@ def test_top_under_tracking_noise(swing: tuple[np.ndarray, np.ndarray, dict[str,
 
 
 def test_mu_is_monotone_and_hits_the_key_times(
-    swing: tuple[np.ndarray, np.ndarray, dict[str, int], int],
+    swing: Swing,
 ) -> None:
     hands, stamps, _, height = swing
     det = PhaseDetector(30.0, height)
@@ -104,7 +114,7 @@ def test_mu_from_keys() -> None:
 
 
 def test_bad_configuration() -> None:
-    with pytest.raises(ValueError, match="key_times"):
+    with pytest.raises(ClubError, match="key_times"):
         PhaseConfig(key_times=(0.0, 0.8, 0.7, 1.0))
     with pytest.raises(ValueError, match="fps"):
         PhaseDetector(0.0, 240)
@@ -145,7 +155,7 @@ def test_impact_on_the_shaft_angle_at_60fps(mocap: str) -> None:
         assert got[True][ph] == got[False][ph]
 
 
-def test_finish_under_tracking_noise(swing: tuple[np.ndarray, np.ndarray, dict[str, int], int]) -> None:
+def test_finish_under_tracking_noise(swing: Swing) -> None:
     """Hands with 1 px of noise (10 seeds; 2 px at 640x480): the finish, the first frame within 4 % of
     the peak speed of the slowest, is within 1 frame in 10 / 10 (64_08 face-on) and 8 / 10 (64_05 down
     the line) runs; the slowest frame itself (finish_tolerance=0) picks any frame of the resting tail:
@@ -184,45 +194,57 @@ def test_address_ignores_a_start_transient_at_60fps(mocap: str) -> None:
     assert got[True] == got[False]
 
 
-def test_top_survives_a_run_of_tracking_errors(
-    swing: tuple[np.ndarray, np.ndarray, dict[str, int], int],
-) -> None:
-    """The club tracker's errors at the top come in runs (a shaft piece or an arm edge taken for the
-    shaft for a few frames): 5 frames displaced by 8-24 px, starting 2 frames before to 2 after the
-    true top, 9 runs. The robust quadratic's vertex (top_fit_s) against the plateau's middle alone:
-    measured mean error 3.4 -> 1.7 frames face-on (where the runs fall on the fast rise) and 2.0 -> 0.3
-    down the line, all 9 within 1 frame there."""
+def _top_errors_under_runs(swing: Swing, top_fit_s: float) -> list[int]:
+    """Top errors (frames) with 5 frames displaced by 8-24 px, starting 2 frames before to 2 after the
+    true top: 9 runs."""
     hands, stamps, truth, height = swing
     top = truth["top"]
-    errs: dict[float, list[int]] = {0.0: [], 0.35: []}
+    errs = []
     for shift in ([-20.0, 12.0], [15.0, 10.0], [0.0, -8.0]):
         for start in (-2, 0, 2):
             run = hands.copy()
             run[top + start : top + start + 5] += np.array(shift) * height / 240.0
-            for fit, e in errs.items():
-                _, events = _run(run, stamps, height, PhaseConfig(top_fit_s=fit))
-                e.append(abs({ev.phase: ev.index for ev in events}["top"] - top))
-    assert np.mean(errs[0.35]) <= 0.6 * np.mean(errs[0.0]), errs
-    if np.mean(errs[0.0]) < 2.5:  # down the line
-        assert max(errs[0.35]) <= 1, errs
+            _, events = _run(run, stamps, height, PhaseConfig(top_fit_s=top_fit_s))
+            errs.append(abs({ev.phase: ev.index for ev in events}["top"] - top))
+    return errs
 
 
-def test_address_threshold_follows_the_view(
-    swing: tuple[np.ndarray, np.ndarray, dict[str, int], int],
-) -> None:
+def test_top_survives_a_run_of_tracking_errors(swing: Swing) -> None:
+    """The club tracker's errors at the top come in runs (a shaft piece or an arm edge taken for the
+    shaft for a few frames). The robust quadratic's vertex (top_fit_s) against the plateau's middle
+    alone: measured mean error 3.4 -> 1.7 frames face-on (where the runs fall on the fast rise) and
+    2.0 -> 0.3 down the line."""
+    fitted, plateau = _top_errors_under_runs(swing, 0.35), _top_errors_under_runs(swing, 0.0)
+    assert np.mean(fitted) <= 0.6 * np.mean(plateau), (fitted, plateau)
+
+
+def test_top_survives_a_run_of_tracking_errors_down_the_line() -> None:
+    """Down the line the runs fall on the top's plateau: with the robust vertex all 9 are within 1
+    frame."""
+    errs = _top_errors_under_runs(_rendered(*SWINGS[1]), PhaseConfig().top_fit_s)
+    assert max(errs) <= 1, errs
+
+
+@pytest.mark.parametrize(("mocap", "view"), SWINGS)
+def test_address_threshold_follows_the_view(mocap: str, view: str) -> None:
     """The still threshold is a larger fraction of the peak speed face-on, where the image sees the
     takeaway sideways (the hands' backswing is wide: lateral fraction), than down the line, where
-    the takeaway runs along the line of sight. With 1 px of white noise on the hands (10 seeds) face-on
-    64_08's address is within 1 frame in 10 of 10 runs (measured; 8 of 10 with the down-the-line
-    fraction)."""
-    hands, stamps, truth, height = swing
+    the takeaway runs along the line of sight."""
+    hands, _, truth, _ = _rendered(mocap, view)
     cfg = PhaseConfig()
-    det = PhaseDetector(30.0, height, cfg)
     backswing = hands[: truth["top"] + 1]  # as the detector sees it: from the rest before address
-    face_on = float(np.ptp(backswing[:, 0]) / np.ptp(backswing[:, 1])) > 0.5
-    assert det._still_fraction(backswing) == (cfg.still_fraction_lateral if face_on else cfg.still_fraction)
-    if not face_on:
-        return
+    face_on = view == "face-on"
+    assert (float(np.ptp(backswing[:, 0]) / np.ptp(backswing[:, 1])) > 0.5) == face_on  # the precondition
+    assert still_fraction(backswing, cfg) == (cfg.still_fraction_lateral if face_on else cfg.still_fraction)
+
+
+def test_face_on_address_under_noise() -> None:
+    """With 1 px of white noise on the hands (10 seeds) face-on 64_08's address is within 1 frame in 10
+    of 10 runs with the face-on (lateral) still fraction (measured; 8 of 10 with the down-the-line
+    fraction)."""
+    hands, stamps, truth, height = _rendered(*SWINGS[0])
+    cfg = PhaseConfig()
+    assert still_fraction(hands[: truth["top"] + 1], cfg) == cfg.still_fraction_lateral  # the precondition
     hits: dict[float, int] = {}
     for frac in (cfg.still_fraction_lateral, cfg.still_fraction):
         hits[frac] = 0

@@ -1,4 +1,4 @@
-"""Robust hands fit along the shaft (core/club_smooth.py): RANSAC quadratic over a few frames, and the
+"""Robust hands fit along the shaft (core/club/smooth.py): RANSAC quadratic over a few frames, and the
 along-shaft correction that leaves the shaft line alone."""
 
 from __future__ import annotations
