@@ -62,6 +62,39 @@ def _kernel(cfg: EvidenceConfig, s: float) -> NDArray[np.uint8]:
     return np.asarray(cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)), dtype=np.uint8)
 
 
+def _against_plate(
+    frame: NDArray[np.uint8], background: NDArray[np.uint8], cfg: EvidenceConfig, s: float
+) -> NDArray[np.uint8]:
+    """(H, W) uint8: the top-hat (``blur_kernel_px``) of the per-pixel maximum channel difference of
+    ``frame`` to the plate ``background`` (same size), after the plate's global gain is matched."""
+    b = (
+        background
+        if background.ndim == frame.ndim
+        else (
+            cv2.cvtColor(background, cv2.COLOR_BGR2GRAY)
+            if background.ndim == 3
+            else cv2.cvtColor(background, cv2.COLOR_GRAY2BGR)
+        )
+    )
+    # compensate global illumination drift first: an uncompensated gain change leaves every
+    # brightness step of the plate (the horizon!) as a long thin ridge in the top-hat
+    k = cfg.illumination_stride
+    fs = frame[::k, ::k].reshape(-1, frame.shape[2] if frame.ndim == 3 else 1).astype(np.float32)
+    bs = b[::k, ::k].reshape(fs.shape).astype(np.float32)
+    gain = np.median(fs / np.maximum(bs, cfg.illumination_floor), axis=0)
+    if np.any(np.abs(gain - 1.0) > cfg.illumination_tol):
+        levels = np.arange(256, dtype=np.float32)[:, None]
+        lut = np.clip(levels * gain[None, :] + 0.5, 0, 255).astype(np.uint8)
+        b = cv2.LUT(b, lut.reshape(1, 256, -1)) if b.ndim == 3 else cv2.LUT(b, lut[:, 0])
+    diff = cv2.absdiff(frame, b)
+    if diff.ndim == 3:
+        diff = cv2.max(cv2.max(diff[:, :, 0], diff[:, :, 1]), diff[:, :, 2])
+    # wider top-hat against the plate: a motion-blurred shaft is a fan several px wide
+    kd = max(3, int(round(cfg.blur_kernel_px * s)) | 1)
+    kern = cv2.getStructuringElement(cv2.MORPH_RECT, (kd, kd))
+    return np.asarray(cv2.morphologyEx(diff, cv2.MORPH_TOPHAT, kern), dtype=np.uint8)
+
+
 def shaft_evidence(
     frame: NDArray[np.uint8],
     mask: NDArray[np.uint8] | None,
@@ -103,34 +136,7 @@ def shaft_evidence(
     if background is not None:
         if background.shape[:2] != (h, w):
             raise ClubError(f"background shape {background.shape[:2]} does not match the image {(h, w)}")
-        b = (
-            background
-            if background.ndim == frame.ndim
-            else (
-                cv2.cvtColor(background, cv2.COLOR_BGR2GRAY)
-                if background.ndim == 3
-                else cv2.cvtColor(background, cv2.COLOR_GRAY2BGR)
-            )
-        )
-        # compensate global illumination drift first: an uncompensated gain change leaves every
-        # brightness step of the plate (the horizon!) as a long thin ridge in the top-hat
-        k = cfg.illumination_stride
-        fs = frame[::k, ::k].reshape(-1, frame.shape[2] if frame.ndim == 3 else 1).astype(np.float32)
-        bs = b[::k, ::k].reshape(fs.shape).astype(np.float32)
-        gain = np.median(fs / np.maximum(bs, cfg.illumination_floor), axis=0)
-        if np.any(np.abs(gain - 1.0) > cfg.illumination_tol):
-            lut = np.clip(np.arange(256, dtype=np.float32)[:, None] * gain[None, :] + 0.5, 0, 255).astype(
-                np.uint8
-            )
-            b = cv2.LUT(b, lut.reshape(1, 256, -1)) if b.ndim == 3 else cv2.LUT(b, lut[:, 0])
-        diff = cv2.absdiff(frame, b)
-        if diff.ndim == 3:
-            diff = cv2.max(cv2.max(diff[:, :, 0], diff[:, :, 1]), diff[:, :, 2])
-        # wider top-hat against the plate: a motion-blurred shaft is a fan several px wide
-        kd = max(3, int(round(cfg.blur_kernel_px * s)) | 1)
-        ev = cv2.max(
-            ev, cv2.morphologyEx(diff, cv2.MORPH_TOPHAT, cv2.getStructuringElement(cv2.MORPH_RECT, (kd, kd)))
-        )
+        ev = cv2.max(ev, _against_plate(frame, background, cfg, s))
     ev = cv2.convertScaleAbs(ev, alpha=cfg.evidence_gain)
     _, ev = cv2.threshold(ev, cfg.evidence_floor, 0, cv2.THRESH_TOZERO)
     return np.asarray(ev, dtype=np.uint8)

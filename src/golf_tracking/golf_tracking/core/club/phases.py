@@ -101,6 +101,7 @@ class PhaseConfig:
     nominal_swing_s: float = setting(
         2.0, "Nominal address-to-finish duration, s (mu before the next key posture is seen)", lo=0.2, hi=20.0
     )
+    mu_clamp: float = 0.98  # ... and that mu stays below this share of the way to the next key's
 
     def __post_init__(self) -> None:
         kt = self.key_times
@@ -121,6 +122,8 @@ class PhaseConfig:
         ):
             if not getattr(self, name) > 0:
                 raise ClubError(f"PhaseConfig.{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 < self.mu_clamp < 1.0:
+            raise ClubError(f"mu_clamp must be in (0, 1), got {self.mu_clamp}")
         if self.top_fit_rounds < 1 or self.angle_median_frames < 1:
             raise ClubError("top_fit_rounds and angle_median_frames must be >= 1")
         if not 0.0 <= self.top_fit_s <= 1.0:
@@ -129,8 +132,10 @@ class PhaseConfig:
             raise ClubError(f"top_plateau must be in [0, 1), got {self.top_plateau}")
         if not 0.0 <= self.finish_tolerance < 1.0:
             raise ClubError(f"finish_tolerance must be in [0, 1), got {self.finish_tolerance}")
-        if not all(0 < x < 1 for x in (self.still_fraction, self.still_fraction_lateral, self.rise_confirm,
-                                        self.min_drop)):
+        if not all(
+            0 < x < 1
+            for x in (self.still_fraction, self.still_fraction_lateral, self.rise_confirm, self.min_drop)
+        ):
             raise ClubError("still_fraction(_lateral), rise_confirm and min_drop must be in (0, 1)")
         lr = self.lateral_ratio
         if len(lr) != 2 or not 0 <= lr[0] < lr[1]:
@@ -374,7 +379,7 @@ class PhaseDetector:
         else:  # before a takeaway: address; after a swing: its finish until the next one is found
             return float(kt[3] if self.history else kt[0])
         mu = base_mu + max(0, p - base_pos) * rate
-        return float(min(mu, base_mu + 0.98 * (nxt - base_mu)))
+        return float(min(mu, base_mu + self.config.mu_clamp * (nxt - base_mu)))
 
     def _abs(self, index: int) -> int:
         """Absolute history position of frame ``index`` (its latest occurrence)."""
