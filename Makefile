@@ -11,8 +11,8 @@ REQS   := requirements.txt requirements-dev.txt src/golf_msgs_py/setup.py src/go
 DEMO_BAG = $(firstword $(wildcard bags/face_on_driver bags/down_the_line bags/small_golfer))
 GT     := src/golf_tracking/golf_tracking
 TYPED  := src/golf_msgs_py/golf_msgs_py $(GT)/core $(GT)/bagio.py $(GT)/pipeline.py $(GT)/swing_json.py \
-          $(GT)/graph.py $(GT)/cli.py $(GT)/nodes/common.py $(GT)/nodes/bag_player.py \
-          $(GT)/nodes/bag_recorder.py $(GT)/evaluation
+          $(GT)/graph.py $(GT)/cli.py $(GT)/commands $(GT)/nodes \
+          $(GT)/evaluation
 
 .PHONY: setup demo test lint clean
 

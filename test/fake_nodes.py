@@ -20,7 +20,7 @@ from golf_msgs_py.convert import keypoints_to_msg, stamp_to_ns
 from golf_msgs_py.image import array_to_image, bgr_from_image
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints
-from golf_tracking.nodes.common import Diagnostics, declare_param, run_node
+from golf_tracking.nodes.base import Diagnostics, declare_param, run_node
 
 
 def expected_outputs(bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

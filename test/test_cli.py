@@ -38,13 +38,13 @@ def _video(path: Path, n: int = 12, w: int = 80, h: int = 60, fps: float = 25.0)
     return frames
 
 
-def test_parser_lists_existing_commands() -> None:
-    from golf_tracking.cli import _load
-
-    _, modules = build_parser()
-    assert {"ingest", "track", "eval"} <= set(modules) <= set(COMMANDS)
+def test_parser_lists_every_command() -> None:
+    parser, modules = build_parser()
+    assert list(modules) == ["ingest", "synth", "track", "eval", "model", "bench"] == list(COMMANDS)
+    for mod in modules.values():
+        assert callable(mod.add_arguments) and callable(mod.run)
+    assert "track" in parser.format_help()
     assert main([]) == 2
-    assert _load("no_such_command") is None  # a command not written yet is left out
 
 
 def test_ingest_video(tmp_path: Path) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 import shutil
 import subprocess
 import sys
@@ -10,15 +9,14 @@ from pathlib import Path
 
 import pytest
 
+from golf_tracking.graph import console_scripts
+
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow
 
 
 def _console_scripts() -> list[str]:
-    text = (ROOT / "src/golf_tracking/setup.py").read_text()
-    nodes = re.search(r"NODES = \[(.*?)\]", text, re.S)
-    assert nodes is not None
-    return re.findall(r'"(\w+)"', nodes.group(1)) + ["golf-swing"]
+    return [entry.split(" = ")[0] for entry in console_scripts()]
 
 
 def test_colcon_build(tmp_path: Path) -> None:

@@ -23,7 +23,7 @@ from golf_msgs_py.types import Keypoints
 from golf_tracking.evaluation.data import TruthData
 from golf_tracking.evaluation.joints2d import joint_metrics
 from golf_tracking.nodes.bag_player import BagPlayerNode
-from golf_tracking.nodes.common import make_executor
+from golf_tracking.nodes.base import make_executor
 from golf_tracking.nodes.joint_tracker import JointTrackerNode
 
 NAMES = contract.JOINTS_2D

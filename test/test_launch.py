@@ -1,59 +1,98 @@
-"""The launch file parses and names exactly the nodes that exist as console scripts; graph rows agree
-with their nodes."""
+"""The launch file builds its nodes from golf_tracking.graph (run against stand-ins for launch /
+launch_ros, which exist only on a real ROS install); graph rows agree with their nodes, the contract
+and setup.py."""
 
 from __future__ import annotations
 
-import ast
 import importlib
+import importlib.util
 import os
+import sys
+import types
 from pathlib import Path
+from typing import Any
 
 import pytest
 import rclpy
 from rclpy.context import Context
 
-from golf_tracking.graph import GRAPH_NODES
+from golf_msgs_py import contract
+from golf_tracking.graph import (
+    EXECUTABLES,
+    GRAPH_NODES,
+    PLAYER,
+    RECORDER,
+    console_scripts,
+    max_lead,
+    node_parameters,
+    pace_topics,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / "src/golf_tracking/launch/golf_pipeline.launch.py"
 
 
-def _graph_table() -> list[tuple[str, str]]:
-    tree = ast.parse(LAUNCH.read_text())  # launch / launch_ros exist only on a real ROS install
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "GRAPH":
-            return [tuple(e) for e in ast.literal_eval(node.value)]  # type: ignore[misc]
-    raise AssertionError("GRAPH table not found")
+class _Recorded:
+    """Stand-in for a launch action or substitution: keeps its arguments."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.args, self.kwargs = args, kwargs
 
 
-def test_launch_parses_and_matches_setup() -> None:
-    tree = ast.parse(LAUNCH.read_text())
-    names = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
-    assert "generate_launch_description" in names
-    setup = (ROOT / "src/golf_tracking/setup.py").read_text()
-    for exe, topic in _graph_table():
-        assert f'"{exe}"' in setup
-        assert topic.startswith("/golf/")
+def _stub_modules(monkeypatch: pytest.MonkeyPatch) -> None:
+    names = {"launch": ("LaunchDescription",), "launch.actions": ("DeclareLaunchArgument",),
+             "launch.conditions": ("IfCondition",),
+             "launch.substitutions": ("LaunchConfiguration", "PythonExpression"),
+             "launch_ros": (), "launch_ros.actions": ("Node",)}
+    for mod_name, classes in names.items():
+        mod = types.ModuleType(mod_name)
+        for cls in classes:
+            setattr(mod, cls, type(cls, (_Recorded,), {}))
+        monkeypatch.setitem(sys.modules, mod_name, mod)
 
 
-def test_graph_nodes_are_in_launch() -> None:
-    table = dict(_graph_table())
+def _launch_nodes(monkeypatch: pytest.MonkeyPatch) -> dict[str, dict[str, Any]]:
+    _stub_modules(monkeypatch)
+    spec = importlib.util.spec_from_file_location("golf_pipeline_launch", LAUNCH)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    description = module.generate_launch_description()
+    actions = description.args[0]
+    return {a.kwargs["executable"]: a.kwargs for a in actions if type(a).__name__ == "Node"}
+
+
+def test_launch_runs_the_graph(monkeypatch: pytest.MonkeyPatch) -> None:
+    nodes = _launch_nodes(monkeypatch)
+    assert list(nodes) == [RECORDER] + [row.executable for row in GRAPH_NODES] + [PLAYER]
     for row in GRAPH_NODES:
-        exe = row.module.rsplit(".", 1)[-1]
-        assert table.get(exe) == row.per_frame_topic, f"{exe} missing or different in the launch file"
+        (params,) = nodes[row.executable]["parameters"]
+        assert set(params) == set(node_parameters(row))
+    (player,) = nodes[PLAYER]["parameters"]
+    assert player["pace_topics"] == pace_topics() and player["max_lead"] == max_lead()
+    assert player["offline"] is True
 
 
-def test_launch_max_lead_covers_node_delays() -> None:
-    tree = ast.parse(LAUNCH.read_text())
-    lead = next(ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
-                and getattr(n.targets[0], "id", "") == "MAX_LEAD")
-    assert lead >= max([3] + [row.delay_frames + 2 for row in GRAPH_NODES])
+def test_graph_rows_are_contract_topics_and_console_scripts() -> None:
+    for row in GRAPH_NODES:
+        assert row.per_frame_topic in contract.BY_NAME, row.per_frame_topic
+        assert importlib.import_module(row.module).main is not None
+    scripts = console_scripts()
+    assert [s.split(" = ")[0] for s in scripts] == [*EXECUTABLES, "golf-swing"]
+    assert len(set(EXECUTABLES)) == len(EXECUTABLES)
+    assert "console_scripts()" in (ROOT / "src/golf_tracking/setup.py").read_text()
+
+
+def test_max_lead_covers_node_delays() -> None:
+    assert max_lead() >= max(row.delay_frames + 2 for row in GRAPH_NODES)
+    assert max_lead([]) == 3
 
 
 @pytest.mark.dds
 def test_graph_delays_cover_each_nodes_latency() -> None:
     """A row's delay_frames must cover the latency its node declares by default (the club tracker's
-    ``lookahead``), else the player's pacing would wait on a message that is not due yet."""
+    ``lookahead``), else the player's pacing would wait on a message that is not due yet; a row
+    passes ``offline`` exactly to the nodes that declare it."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     ctx = Context()
     rclpy.init(context=ctx, domain_id=96)
@@ -63,6 +102,7 @@ def test_graph_delays_cover_each_nodes_latency() -> None:
             try:
                 if node.has_parameter("lookahead"):
                     assert row.delay_frames >= node.get_parameter("lookahead").value, row.cls
+                assert node.has_parameter("offline") == row.offline, row.cls
             finally:
                 node.destroy_node()
     finally:

@@ -23,7 +23,7 @@ from golf_msgs_py.image import image_to_array
 from golf_tracking.bagio import BagReader
 from golf_tracking.nodes.bag_player import BagPlayerNode
 from golf_tracking.nodes.bag_recorder import BagRecorderNode
-from golf_tracking.nodes.common import make_executor
+from golf_tracking.nodes.base import make_executor
 
 pytestmark = pytest.mark.dds
 HERE = Path(__file__).parent

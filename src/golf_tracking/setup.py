@@ -1,19 +1,13 @@
+import sys
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
-PACKAGE = "golf_tracking"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from golf_tracking.graph import console_scripts  # noqa: E402 - the graph module is standard-library only
 
-# One console_scripts entry per node (what `ros2 run golf_tracking <node>` finds) plus the CLI.
-NODES = [
-    "bag_player",
-    "bag_recorder",
-    "foreground_masking",
-    "club_tracker",
-    "joint_tracker",
-    "motion_optimizer",
-    "swing_metrics",
-]
+PACKAGE = "golf_tracking"
 
 setup(
     name=PACKAGE,
@@ -35,7 +29,7 @@ setup(
     license="Apache-2.0",
     tests_require=["pytest"],
     entry_points={
-        "console_scripts": [f"{n} = {PACKAGE}.nodes.{n}:main" for n in NODES]
-        + ["golf-swing = golf_tracking.cli:main"],
+        # One per node (what `ros2 run golf_tracking <node>` finds) plus the CLI, from the graph.
+        "console_scripts": console_scripts(),
     },
 )

@@ -1,46 +1,37 @@
 """``golf-swing``: the suite's command line, one sub-command per module in golf_tracking.commands.
 
 Each command module exposes ``add_arguments(parser)`` and ``run(args) -> int`` and its docstring's
-first line is its help. The list is fixed; a module that is not there yet is left out.
+first line is its help.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import signal
 import sys
 import threading
 from collections.abc import Sequence
 from types import FrameType, ModuleType
 
-COMMANDS: tuple[str, ...] = ("ingest", "synth", "track", "eval", "model", "bench")
+from golf_tracking.commands import bench, ingest, model, synth, track
+from golf_tracking.commands import eval as evaluate
 
-
-def _load(name: str) -> ModuleType | None:
-    try:
-        return importlib.import_module(f"golf_tracking.commands.{name}")
-    except ModuleNotFoundError as exc:
-        if exc.name == f"golf_tracking.commands.{name}":
-            return None  # not written yet
-        raise
+#: Sub-commands in the order of the help text.
+COMMANDS: dict[str, ModuleType] = {"ingest": ingest, "synth": synth, "track": track, "eval": evaluate,
+                                   "model": model, "bench": bench}
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, ModuleType]]:
+    """The argument parser and the command module of each sub-command."""
     parser = argparse.ArgumentParser(
         prog="golf-swing", description="Monocular 3-D tracking of the golf swing (ROS 2 suite).")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    modules: dict[str, ModuleType] = {}
-    for name in COMMANDS:
-        mod = _load(name)
-        if mod is None:
-            continue
+    for name, mod in COMMANDS.items():
         doc = (mod.__doc__ or name).strip().splitlines()[0]
         p = sub.add_parser(name, help=doc, description=(mod.__doc__ or doc).strip(),
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         mod.add_arguments(p)
-        modules[name] = mod
-    return parser, modules
+    return parser, dict(COMMANDS)
 
 
 def _terminate(signum: int, frame: FrameType | None) -> None:
@@ -48,6 +39,7 @@ def _terminate(signum: int, frame: FrameType | None) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``golf-swing ARGV``; returns the exit code (2 without a command, 130 when interrupted)."""
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _terminate)
     parser, modules = build_parser()

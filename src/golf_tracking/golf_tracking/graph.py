@@ -1,9 +1,14 @@
-"""The node graph that ``golf-swing track`` runs between bag_player and bag_recorder.
+"""The node graph, defined once: what ``golf-swing track`` (golf_tracking.pipeline), the launch file
+(launch/golf_pipeline.launch.py) and the package's console scripts (setup.py) are made from.
 
-Each row names a node class (module under ``golf_tracking.nodes`` and class name) and its per-frame
-topic: the topic on which it publishes exactly one message per input image. The player paces itself
-on these topics (lossless offline runs) and the pipeline waits for them before it stops. Rows are in
-data-flow order; each engineer adds the row of their node when it works.
+Each :class:`GraphNode` row names a node (module under ``golf_tracking.nodes``, whose name is also its
+executable, and class name), its per-frame topic -- the contract topic on which it publishes exactly
+one message per input image -- and the frames it may hold back. bag_player replays the input and
+paces itself on the per-frame topics (lossless offline runs); bag_recorder records the outputs and
+waits for one message per image on each per-frame topic. Rows are in data-flow order.
+
+This module uses the standard library only: setup.py imports it while building the package, where
+golf_msgs_py need not be importable. The topic names are contract names (checked by the tests).
 """
 
 from __future__ import annotations
@@ -11,18 +16,37 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+__all__ = ["CLI_SCRIPT", "EXECUTABLES", "GRAPH_NODES", "PLAYER", "RECORDER", "GraphNode",
+           "console_scripts", "max_lead", "node_parameters", "pace_topics"]
+
+#: The nodes that feed the graph a bag and record its outputs (executables as well).
+PLAYER, RECORDER = "bag_player", "bag_recorder"
+#: ``golf-swing``: the command line, as a console script "name = module:function".
+CLI_SCRIPT = "golf-swing = golf_tracking.cli:main"
+
 
 @dataclass(frozen=True)
 class GraphNode:
-    module: str  # e.g. "golf_tracking.nodes.club_tracker"
-    cls: str  # e.g. "ClubTrackerNode"
-    per_frame_topic: str  # contract topic with one message per input image
-    # Frames the node may hold back before publishing for an image (a sliding window); the player's
-    # max_lead is set above the largest delay so pacing never waits on a message not yet due.
+    """One node of the graph.
+
+    module: e.g. ``golf_tracking.nodes.club_tracker`` (its last part is the executable); cls: e.g.
+    ``ClubTrackerNode``; per_frame_topic: contract topic with one message per input image;
+    delay_frames: frames the node may hold back before publishing for an image (a sliding window),
+    so that the player's lead covers it; params: extra (name, value) parameter overrides for offline
+    runs; offline: whether the node takes the ``offline`` parameter (lossless QoS).
+    """
+
+    module: str
+    cls: str
+    per_frame_topic: str
     delay_frames: int = 0
-    # Extra parameter overrides for this node in `golf-swing track` runs (offline:=true is always set),
-    # as (name, value) pairs, e.g. (("flush_timeout_s", 5.0),).
     params: tuple[tuple[str, Any], ...] = ()
+    offline: bool = True
+
+    @property
+    def executable(self) -> str:
+        """The console script (``ros2 run golf_tracking <executable>``) and node name."""
+        return self.module.rsplit(".", 1)[-1]
 
 
 GRAPH_NODES: list[GraphNode] = [
@@ -30,5 +54,31 @@ GRAPH_NODES: list[GraphNode] = [
     GraphNode("golf_tracking.nodes.club_tracker", "ClubTrackerNode", "/golf/club", delay_frames=3),
     GraphNode("golf_tracking.nodes.joint_tracker", "JointTrackerNode", "/golf/joints_2d"),
     GraphNode("golf_tracking.nodes.motion_optimizer", "MotionOptimizerNode", "/golf/joint_states"),
-    GraphNode("golf_tracking.nodes.swing_metrics", "SwingMetricsNode", "/golf/swing_metrics"),
+    GraphNode("golf_tracking.nodes.swing_metrics", "SwingMetricsNode", "/golf/swing_metrics", offline=False),
 ]
+
+#: Every node executable of the package: player, recorder and the graph.
+EXECUTABLES: tuple[str, ...] = (PLAYER, RECORDER, *(row.executable for row in GRAPH_NODES))
+
+
+def console_scripts() -> list[str]:
+    """setup.py's console_scripts: one per executable (``main`` of its module) and the CLI."""
+    return [f"{exe} = golf_tracking.nodes.{exe}:main" for exe in EXECUTABLES] + [CLI_SCRIPT]
+
+
+def pace_topics(nodes: list[GraphNode] | None = None) -> list[str]:
+    """The per-frame topics of ``nodes`` (default: the graph), on which the player paces itself."""
+    return [row.per_frame_topic for row in (GRAPH_NODES if nodes is None else nodes)]
+
+
+def max_lead(nodes: list[GraphNode] | None = None) -> int:
+    """Images the player may run ahead of the slowest node: above every node's delay_frames + 1, so
+    pacing never waits on a message that is not due yet."""
+    return max([3] + [row.delay_frames + 2 for row in (GRAPH_NODES if nodes is None else nodes)])
+
+
+def node_parameters(row: GraphNode, offline: Any = True) -> dict[str, Any]:
+    """Parameter overrides of ``row``'s node: ``offline`` (a bool, or a launch substitution) when
+    the node takes it, then the row's own ``params``."""
+    base: dict[str, Any] = {"offline": offline} if row.offline else {}
+    return {**base, **dict(row.params)}

@@ -1,4 +1,5 @@
-"""Run the node graph on a bag: bag_player -> GRAPH_NODES -> bag_recorder, over real ROS topics.
+"""Run the node graph on a bag: bag_player -> golf_tracking.graph's nodes -> bag_recorder, over real ROS
+topics.
 
 In one process by default (all nodes on one executor with a private Context and automatic discovery
 OFF, so concurrent runs on the same machine cannot hear each other), or one process per node with
@@ -31,8 +32,18 @@ from rclpy.signals import SignalHandlerOptions
 
 from golf_msgs_py import contract
 from golf_tracking.bagio import BagError, BagReader
-from golf_tracking.graph import GRAPH_NODES, GraphNode
-from golf_tracking.nodes.common import EXECUTORS, make_executor
+from golf_tracking.graph import (
+    GRAPH_NODES,
+    PLAYER,
+    RECORDER,
+    GraphNode,
+    max_lead,
+    node_parameters,
+    pace_topics,
+)
+from golf_tracking.nodes.bag_player import BagPlayerNode
+from golf_tracking.nodes.bag_recorder import BagRecorderNode
+from golf_tracking.nodes.base import EXECUTORS, make_executor
 
 RESULT_DIR = "result"
 # Inputs that the result bag does not copy (the input bag has them); camera_info is small and kept.
@@ -92,7 +103,7 @@ def _prepare_out(out_dir: Path) -> Path:
     return result
 
 
-def _player_params(bag: Path, pace: list[str], max_lead: int, wait_subscribers: int,
+def _player_params(bag: Path, pace: list[str], lead: int, wait_subscribers: int,
                    start_offset: float) -> dict[str, Any]:
     with BagReader(bag) as r:
         present = r.topics()
@@ -100,7 +111,7 @@ def _player_params(bag: Path, pace: list[str], max_lead: int, wait_subscribers: 
     # Node start-up can take tens of seconds on a loaded machine; a node that dies is caught by the
     # pipeline itself, so the player may wait long for its subscribers.
     return {"bag": str(bag), "topics": played, "rate": 0.0, "offline": True, "pace_topics": pace,
-            "max_lead": max_lead, "ack_every": 0 if pace else max_lead,  # pacing bounds in-flight
+            "max_lead": lead, "ack_every": 0 if pace else lead,  # pacing bounds in-flight
             "wait_subscribers": wait_subscribers, "wait_timeout": 120.0,
             "start_offset": start_offset}
 
@@ -110,10 +121,6 @@ def _recorder_params(result: Path, topics: list[str], expect: list[str], frames:
     return {"output": str(result), "storage": storage, "topics": topics, "offline": True,
             "expect_topics": expect, "expect_count": frames, "idle_timeout": idle_timeout,
             "progress": progress}
-
-
-def _node_params(row: GraphNode) -> dict[str, Any]:
-    return {"offline": True, **dict(row.params)}
 
 
 def _overrides(params: dict[str, Any]) -> list[Parameter]:
@@ -151,11 +158,9 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
     frames = count_frames(input_bag, start_offset)
     result = _prepare_out(out_dir)
     topics = _recorded_topics(nodes, record_images)
-    expect = [n.per_frame_topic for n in nodes] or [contract.IMAGE.name]
-    pace = [n.per_frame_topic for n in nodes]
-    max_lead = max([3] + [n.delay_frames + 2 for n in nodes])
+    expect = pace_topics(nodes) or [contract.IMAGE.name]
     idle = idle_timeout_s  # s without any message: give up, keep what was recorded
-    player = _player_params(input_bag, pace, max_lead, 1, start_offset)
+    player = _player_params(input_bag, pace_topics(nodes), max_lead(nodes), 1, start_offset)
     recorder = _recorder_params(result, topics, expect, frames, storage, progress, idle)
     t0 = time.perf_counter()
     if processes:
@@ -177,9 +182,6 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
 
 def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict[str, Any],
                     executor: str, timeout_s: float) -> tuple[dict[str, int], dict[str, Any]]:
-    from golf_tracking.nodes.bag_player import BagPlayerNode
-    from golf_tracking.nodes.bag_recorder import BagRecorderNode
-
     ctx = Context()
     saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"  # read by rcl at init: this context only
@@ -199,7 +201,7 @@ def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dic
         built.append(rec)
         for row in nodes:
             cls = getattr(importlib.import_module(row.module), row.cls)
-            built.append(cls(context=ctx, parameter_overrides=_overrides(_node_params(row))))
+            built.append(cls(context=ctx, parameter_overrides=_overrides(node_parameters(row, True))))
         player = BagPlayerNode(context=ctx, parameter_overrides=_overrides(player_p))
         built.append(player)
         ex = make_executor(ctx, executor)
@@ -260,10 +262,10 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
         return procs[name]
 
     try:
-        rec = start("bag_recorder", "golf_tracking.nodes.bag_recorder", rec_p)
+        rec = start(RECORDER, f"golf_tracking.nodes.{RECORDER}", rec_p)
         for row in nodes:
-            start(row.cls, row.module, _node_params(row))
-        player = start("bag_player", "golf_tracking.nodes.bag_player", player_p)
+            start(row.cls, row.module, node_parameters(row, True))
+        player = start(PLAYER, f"golf_tracking.nodes.{PLAYER}", player_p)
         deadline = time.monotonic() + timeout_s
         while rec.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)

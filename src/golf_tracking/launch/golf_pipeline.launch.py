@@ -3,9 +3,10 @@
     ros2 launch golf_tracking golf_pipeline.launch.py                       # live camera topics
     ros2 launch golf_tracking golf_pipeline.launch.py bag:=bags/face_on_driver record:=out/run1
 
-With ``bag`` set, bag_player replays it with lossless offline QoS and pacing (every node gets
-``offline:=true``); with ``record`` set, bag_recorder writes every output topic there. The graph nodes
-are the same as golf_tracking.graph.GRAPH_NODES (kept in sync by test/test_launch.py).
+With ``bag`` set, bag_player replays it with lossless offline QoS and pacing (every node that takes it
+gets ``offline:=true``); with ``record`` set, bag_recorder writes every output topic there. The nodes,
+their per-frame topics and the player's lead are those of golf_tracking.graph, as for
+``golf-swing track``.
 """
 
 from launch import LaunchDescription
@@ -14,17 +15,7 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 
-# (executable, per-frame topic) in data-flow order.
-GRAPH = [
-    ("foreground_masking", "/golf/foreground_mask"),
-    ("club_tracker", "/golf/club"),
-    ("joint_tracker", "/golf/joints_2d"),
-    ("motion_optimizer", "/golf/joint_states"),
-    ("swing_metrics", "/golf/swing_metrics"),
-]
-# Images the player may run ahead of the slowest node: above every node's delay_frames + 1, as
-# golf_tracking.pipeline chooses it (checked by test/test_launch.py).
-MAX_LEAD = 5
+from golf_tracking.graph import GRAPH_NODES, PLAYER, RECORDER, max_lead, node_parameters, pace_topics
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -38,19 +29,19 @@ def generate_launch_description() -> LaunchDescription:
                               description="replay speed, x real time (0 = as fast as the graph)"),
     ]
     nodes = [
-        Node(package="golf_tracking", executable=exe, name=exe, output="screen",
-             parameters=[{"offline": offline}])
-        for exe, _ in GRAPH
+        Node(package="golf_tracking", executable=row.executable, name=row.executable, output="screen",
+             parameters=[node_parameters(row, offline)])
+        for row in GRAPH_NODES
     ]
     player = Node(
-        package="golf_tracking", executable="bag_player", name="bag_player", output="screen",
+        package="golf_tracking", executable=PLAYER, name=PLAYER, output="screen",
         condition=IfCondition(PythonExpression(["'", bag, "' != ''"])),
         parameters=[{"bag": bag, "rate": LaunchConfiguration("rate"), "offline": True,
-                     "pace_topics": [t for _, t in GRAPH], "max_lead": MAX_LEAD,
+                     "pace_topics": pace_topics(), "max_lead": max_lead(),
                      "wait_subscribers": 1, "wait_timeout": 120.0}],
     )
     recorder = Node(
-        package="golf_tracking", executable="bag_recorder", name="bag_recorder", output="screen",
+        package="golf_tracking", executable=RECORDER, name=RECORDER, output="screen",
         condition=IfCondition(PythonExpression(["'", record, "' != ''"])),
         parameters=[{"output": record, "offline": offline}],
     )

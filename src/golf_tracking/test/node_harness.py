@@ -16,7 +16,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from golf_tracking.nodes.common import make_executor
+from golf_tracking.nodes.base import make_executor
 
 H = TypeVar("H", bound="NodeHarness")
 

@@ -1,11 +1,6 @@
-"""Sub-commands of ``golf-swing`` (see golf_tracking.cli.COMMANDS)."""
+"""Sub-commands of ``golf-swing`` (see golf_tracking.cli.COMMANDS): one module each, with
+``add_arguments(parser)`` and ``run(args) -> int``."""
 
-from __future__ import annotations
+from golf_tracking.commands.errors import fail
 
-import sys
-
-
-def fail(message: str, code: int = 1) -> int:
-    """Print one clear error line on stderr and return the exit code."""
-    print(f"golf-swing: error: {message}", file=sys.stderr)
-    return code
+__all__ = ["fail"]

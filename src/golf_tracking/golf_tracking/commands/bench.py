@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from golf_tracking.commands import fail
+from golf_tracking.commands.errors import fail
 
 DEFAULT_MOCAP = Path(__file__).resolve().parents[1] / "data" / "cmu_golf" / "64_08.bvh"
 

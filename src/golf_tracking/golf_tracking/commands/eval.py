@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from golf_tracking.bagio import BagError
-from golf_tracking.commands import fail
+from golf_tracking.commands.errors import fail
 from golf_tracking.evaluation.data import RunData, TruthData
 from golf_tracking.evaluation.runner import EvaluationError, evaluate
 

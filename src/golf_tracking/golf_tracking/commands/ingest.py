@@ -19,7 +19,7 @@ from golf_msgs_py.convert import intrinsics_to_msg
 from golf_msgs_py.image import array_to_image
 from golf_msgs_py.types import CameraIntrinsics
 from golf_tracking.bagio import STORAGES, BagError, BagWriter
-from golf_tracking.commands import fail
+from golf_tracking.commands.errors import fail
 
 DEFAULT_HFOV_DEG = 60.0
 

@@ -15,10 +15,10 @@ from pathlib import Path
 
 from golf_tracking import swing_json
 from golf_tracking.bagio import BagError
-from golf_tracking.commands import fail
+from golf_tracking.commands.errors import fail
 from golf_tracking.commands.ingest import IngestError, add_video_options, ingest
 from golf_tracking.graph import GRAPH_NODES
-from golf_tracking.nodes.common import EXECUTORS
+from golf_tracking.nodes.base import EXECUTORS
 from golf_tracking.pipeline import PipelineError, run_graph
 
 # (key, label, format) of the swing metrics shown on the console; swing.json has them all.
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
             return fail(str(exc))
         except BagError as exc:
             return fail(str(exc))
-    nodes = ", ".join(n.cls for n in GRAPH_NODES) or "none yet (replay only)"
+    nodes = ", ".join(n.cls for n in GRAPH_NODES) or "none (replay only)"
     recorded = {t: c for t, c in sorted(res.counts.items()) if c}
     stream = f", {res.stream_fps:.1f} frames/s after start-up" if res.stream_fps else ""
     print(f"tracked {data['frames']} frames ({data['fps']:.2f} fps video) in {res.seconds:.2f} s "

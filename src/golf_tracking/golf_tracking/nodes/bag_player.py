@@ -33,7 +33,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import ReliabilityPolicy
 from rclpy.task import Future
@@ -45,7 +44,7 @@ from golf_msgs_py.convert import diagnostics_msg, ns_to_stamp
 from golf_msgs_py.qos import profile, qos_for
 from golf_msgs_py.typestore import msg_class
 from golf_tracking.bagio import BagReader, cdr_header_stamp
-from golf_tracking.nodes.common import STRING_ARRAY, declare_param, run_node
+from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
 Record = tuple[str, str, int, bytes]
 ACK_TIMEOUT_S = 10.0
@@ -57,12 +56,13 @@ def _has_header(msgtype: str) -> bool:
     return bool(fields) and fields[0] == ("header", "std_msgs/Header")
 
 
-class BagPlayerNode(Node):
+class BagPlayerNode(GolfNode):
     """Publishes a bag's messages; see the module docstring for the parameters."""
 
     def __init__(self, *, context: Context | None = None,
                  parameter_overrides: list[Parameter] | None = None) -> None:
-        super().__init__("bag_player", context=context, parameter_overrides=parameter_overrides)
+        super().__init__("bag_player", context=context, parameter_overrides=parameter_overrides,
+                         diagnostics_period_s=None)
         p = self._declare()
         self.reader = BagReader(p["bag"])
         bag_topics = self.reader.topics()

@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.task import Future
@@ -34,17 +33,18 @@ from golf_msgs_py.qos import qos_for
 from golf_msgs_py.typestore import msg_class
 from golf_tracking.bagio import STORAGES, BagWriter, cdr_header_stamp
 from golf_tracking.nodes.bag_player import _has_header
-from golf_tracking.nodes.common import STRING_ARRAY, declare_param, run_node
+from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
 DEFAULT_TOPICS: tuple[str, ...] = tuple(t.name for t in contract.ALL_TOPICS if t is not contract.CLOCK)
 
 
-class BagRecorderNode(Node):
+class BagRecorderNode(GolfNode):
     """Writes every message of the chosen topics to a bag; see the module docstring."""
 
     def __init__(self, *, context: Context | None = None,
                  parameter_overrides: list[Parameter] | None = None) -> None:
-        super().__init__("bag_recorder", context=context, parameter_overrides=parameter_overrides)
+        super().__init__("bag_recorder", context=context, parameter_overrides=parameter_overrides,
+                         diagnostics_period_s=None)
         d = declare_param
         output = d(self, "output", "", "Path of the bag to create (must not exist)", read_only=True)
         storage = d(self, "storage", "mcap", "Bag storage plugin", choices=STORAGES, read_only=True)

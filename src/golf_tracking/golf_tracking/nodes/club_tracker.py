@@ -17,9 +17,9 @@ pending image is finalised. The end of the stream is, live, ``flush_timeout_s`` 
 /diagnostics (``contract.END_OF_STREAM``) once its last image (and that image's mask) has arrived, so
 a run's result never depends on machine load. An image waits for its mask until ``mask_wait_frames``
 newer images have arrived (then it is processed without one); offline it waits for every mask. Only
-a graph that cannot deliver what an offline run waits for (no foreground node, no plate in the bag)
-falls back on the wall clock, with a warning: after ``flush_timeout_s`` of silence the node stops
-waiting for masks / the plate. The graph row declares ``delay_frames = lookahead`` so the player's
+a graph that cannot deliver what an offline run waits for (no foreground node, no plate in the bag:
+none arrived and nobody publishes it) stops waiting for it, with a warning, after ``flush_timeout_s``
+of silence; a slow publisher is waited for, so the result does not depend on machine load. The graph row declares ``delay_frames = lookahead`` so the player's
 lead covers the latency.
 
 Bad input never stalls the stream: an image with an unsupported encoding or a mask whose size differs
@@ -29,14 +29,12 @@ from the image is reported (error log + diagnostics) and its club message is NaN
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
@@ -48,7 +46,8 @@ from golf_msgs_py.typestore import msg_class
 from golf_tracking.core.club.phases import DEFAULT_KEY_TIMES, PhaseConfig, PhaseDetection, PhaseDetector
 from golf_tracking.core.club.tracker import ClubConfig, ClubEstimate, ClubTracker
 from golf_tracking.core.model.motion_model import load_default_model
-from golf_tracking.nodes.common import Diagnostics, declare_param, run_node
+from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
+from golf_tracking.nodes.base import GolfNode, declare_param, run_node
 
 DEFAULT_FPS = 30.0
 
@@ -64,16 +63,17 @@ def model_key_times() -> tuple[float, float, float, float]:
     return DEFAULT_KEY_TIMES
 
 
-class _Pending:
-    __slots__ = ("index", "stamp", "frame_id", "frame", "error", "mask")
+class _Image:
+    """An image as received: frame id, (H, W, 3) uint8 BGR pixels (None when it could not be decoded)
+    and what was wrong with it."""
 
-    def __init__(self, index: int, stamp: int, frame_id: str, frame: np.ndarray | None, error: str | None):
-        self.index, self.stamp, self.frame_id = index, stamp, frame_id
-        self.frame, self.error = frame, error
-        self.mask: np.ndarray | None = None
+    __slots__ = ("frame_id", "frame", "error")
+
+    def __init__(self, frame_id: str, frame: np.ndarray | None, error: str | None) -> None:
+        self.frame_id, self.frame, self.error = frame_id, frame, error
 
 
-class ClubTrackerNode(Node):
+class ClubTrackerNode(GolfNode):
     """Thin ROS wrapper around :class:`ClubTracker` and :class:`PhaseDetector`."""
 
     def __init__(
@@ -102,7 +102,7 @@ class ClubTrackerNode(Node):
             "Use the background plate for shaft evidence when it is published",
             read_only=True,
         )
-        self.mask_wait: int = d(
+        mask_wait: int = d(
             self,
             "mask_wait_frames",
             2,
@@ -112,10 +112,8 @@ class ClubTrackerNode(Node):
             int_range=(0, 100, 1),
             read_only=True,
         )
-        self._mask_wait_live = self.mask_wait
+        self._mask_wait_live = mask_wait
         self._no_plate = False
-        if self.offline:
-            self.mask_wait = 1 << 30
         self.flush_timeout: float = d(
             self,
             "flush_timeout_s",
@@ -176,9 +174,14 @@ class ClubTrackerNode(Node):
             raise ValueError(f"club_tracker parameters: {exc}") from None
         self.tracker = ClubTracker(self.club_config)
         self.phases: PhaseDetector | None = None
-        self._pending: OrderedDict[int, _Pending] = OrderedDict()  # stamp -> image awaiting its mask
-        self._masks: OrderedDict[int, np.ndarray | None] = OrderedDict()  # masks that came first
-        self._in_tracker: dict[int, _Pending] = {}  # index -> frame pushed, estimate not yet final
+        # Image + mask by stamp. Live, an image waits for its mask until mask_wait_frames newer images
+        # have arrived; offline it waits for every mask (until _stop_waiting gives up on them).
+        self._join = FrameJoiner(JoinConfig("image", ("mask",), max_orphans=200,
+                                            max_behind=None if self.offline else mask_wait))
+        if not self.use_mask:
+            self._join.set_expected(())
+        self._in_tracker: dict[int, _Image] = {}  # index -> frame pushed, estimate not yet final
+        self._images = 0  # images received
         self._stamps: list[int] = []
         self._background: np.ndarray | None = None
         self._next_index = 0
@@ -190,7 +193,6 @@ class ClubTrackerNode(Node):
         self.published = 0
         self.detected = 0
         self.errors = 0
-        self.diag = Diagnostics(self)
         image_t, mask_t, bg_t = contract.IMAGE, contract.FOREGROUND_MASK, contract.BACKGROUND
         self._pub_club = self.create_publisher(
             msg_class(contract.CLUB.msgtype), contract.CLUB.name, qos_for(contract.CLUB)
@@ -234,14 +236,17 @@ class ClubTrackerNode(Node):
             frame = bgr_from_image(msg)
         except ValueError as exc:
             error = f"image {stamp}: {exc}"
-        p = _Pending(self._next_index, stamp, msg.header.frame_id or contract.CAMERA_FRAME, frame, error)
-        self._next_index += 1
-        self._pending[stamp] = p
+        image = _Image(msg.header.frame_id or contract.CAMERA_FRAME, frame, error)
+        self._images += 1
+        if not self._join.add("image", stamp, image):
+            # older than an image already processed (out of order): processed now, without a mask
+            self._process(JoinedFrame(stamp, {"image": image}, False))
+            return
+        if error is not None:
+            self._join.settle(stamp)  # an image that cannot be used needs no mask
         if not self.use_mask:
             self._drain(force=True)
             return
-        if stamp in self._masks:
-            p.mask = self._masks.pop(stamp)
         self._drain()
         self._check_end_of_stream()
 
@@ -254,15 +259,10 @@ class ClubTrackerNode(Node):
                 raise ValueError(f"mask encoding must be mono8, got {msg.encoding!r}")
         except ValueError as exc:
             self.get_logger().error(f"mask {stamp} rejected: {exc}")
-            mask = None
-        if stamp in self._pending:
-            self._pending[stamp].mask = mask if mask is not None else np.zeros((0, 0), np.uint8)
+            mask = np.zeros((0, 0), np.uint8)  # arrived, unusable (zero size: already reported)
+        if self._join.add("mask", stamp, mask):
             self._drain()
             self._check_end_of_stream()
-        else:
-            self._masks[stamp] = mask
-            while len(self._masks) > 200:  # masks of images never seen: bounded
-                self._masks.popitem(last=False)
 
     def _on_diagnostics(self, msg: Any) -> None:
         for st in msg.status:
@@ -278,19 +278,15 @@ class ClubTrackerNode(Node):
 
     def _check_end_of_stream(self) -> None:
         """Offline: finalise everything once the player's last image and every held mask are in."""
-        if self._eos_images is None or self._next_index < self._eos_images:
+        if self._eos_images is None or self._images < self._eos_images:
             return
-        waiting = self.use_mask and self.mask_wait > self._mask_wait_live
-        if waiting and any(p.mask is None and p.error is None for p in self._pending.values()):
+        if self.use_mask and self.mask_wait is None and self._join.waiting:
             return  # the masks of the last images are still on their way
         self._eos_images = None
         self._end_stream()
 
     def _end_stream(self) -> None:
-        self._drain(force=True)
-        self._finalise(self.tracker.flush())
-        if self.phases is not None:
-            self._publish_phases(self.phases.finish_stream())
+        self.flush()
         self._flushed = True
         self.diag.publish()
 
@@ -300,33 +296,44 @@ class ClubTrackerNode(Node):
         if self.offline:
             # Offline the stream ends on the player's marker; silence only means that something an
             # offline run waits for is not coming (a graph without masks, a bag without a plate).
-            if self._pending and (
-                (self.use_background and self._background is None and not self._no_plate)
-                or (self.use_mask and self.mask_wait > self._mask_wait_live and not self._masks_seen)
-            ):
-                self._stop_waiting()
+            plate = (self.use_background and self._background is None and not self._no_plate
+                     and self.count_publishers(contract.BACKGROUND.name) == 0)
+            masks = (self.use_mask and self.mask_wait is None and not self._masks_seen
+                     and self.count_publishers(contract.FOREGROUND_MASK.name) == 0)
+            if self._join.pending and (plate or masks):
+                self._stop_waiting(plate, masks)
                 self._drain(force=True)
                 self._check_end_of_stream()
             return
-        self._stop_waiting()
+        self._stop_waiting(True, True)
         self._end_stream()
 
-    def _stop_waiting(self) -> None:
-        if self._pending:
-            # the stream stalled on held images: what they wait for is not coming; stop waiting for
-            # it from now on (no plate in this bag, or no foreground node in this graph)
-            if self._background is None:
+    def _stop_waiting(self, plate: bool, masks: bool) -> None:
+        """The stream stalled on held images: stop waiting for the plate (``plate``) and / or the
+        masks (``masks``) from now on (no plate in this bag, or no foreground node in this graph)."""
+        if self._join.pending:
+            if plate and self._background is None:
                 self._no_plate = True
                 self.get_logger().warning("no background plate: club evidence from the image alone")
-            if any(p.mask is None for p in self._pending.values()) and not (
-                self.offline and self._masks_seen
-            ):
-                self.mask_wait = self._mask_wait_live
+            if masks and self._join.missing("mask") and not (self.offline and self._masks_seen):
+                self._join.set_max_behind(self._mask_wait_live)
                 self.get_logger().warning("foreground masks missing: processing images without them")
 
     # -- processing ---------------------------------------------------------------------------------
+    @property
+    def has_plate(self) -> bool:
+        """True once a usable background plate has arrived."""
+        return self._background is not None
+
+    @property
+    def mask_wait(self) -> int | None:
+        """Newer images after which an image is processed without its mask now (None = it waits for
+        its mask: offline, until the node gives up on masks that are not coming)."""
+        return self._join.max_behind
+
     def _drain(self, force: bool = False) -> None:
-        """Process pending images in arrival order while the oldest has its mask (or waited enough)."""
+        """Process pending images in stamp order while the oldest has its mask (or waited enough);
+        ``force``: all of them now."""
         if (
             self.offline
             and self.use_background
@@ -335,22 +342,21 @@ class ClubTrackerNode(Node):
             and not force
         ):
             return  # offline: the plate is latched and comes first; wait for it (bounded by the timer)
-        while self._pending:
-            stamp, p = next(iter(self._pending.items()))
-            newer = len(self._pending) - 1
-            if p.mask is None and p.error is None and not force and newer < self.mask_wait:
-                return
-            del self._pending[stamp]
-            self._process(p)
+        for joined in self._join.flush() if force else self._join.poll():
+            self._process(joined)
 
-    def _process(self, p: _Pending) -> None:
+    def _process(self, joined: JoinedFrame) -> None:
         t0 = time.perf_counter()
-        mask = p.mask
+        stamp = joined.stamp_ns
+        p: _Image = joined.get("image")
+        mask: np.ndarray | None = joined.get("mask")
+        index = self._next_index
+        self._next_index += 1
         if p.frame is not None and mask is not None and mask.shape != p.frame.shape[:2]:
             if mask.size:  # zero-size = a mask we rejected, already reported
                 p.error = (
                     f"mask size {mask.shape[1]}x{mask.shape[0]} differs from the image "
-                    f"{p.frame.shape[1]}x{p.frame.shape[0]} (stamp {p.stamp})"
+                    f"{p.frame.shape[1]}x{p.frame.shape[0]} (stamp {stamp})"
                 )
             mask = None
         bg = self._background
@@ -363,17 +369,17 @@ class ClubTrackerNode(Node):
         frame = None if p.error is not None else p.frame
         if frame is not None:
             self._height = int(frame.shape[0])
-        self._stamps.append(p.stamp)
-        self._in_tracker[p.index] = p
-        p.frame, p.mask = None, None  # the tracker keeps what it needs
+        self._stamps.append(stamp)
+        self._in_tracker[index] = p
+        p.frame = None  # the tracker keeps what it needs
         try:
-            out = self.tracker.push(p.index, p.stamp, frame, mask, bg)
+            out = self.tracker.push(index, stamp, frame, mask, bg)
         except ValueError as exc:  # defensive: a core check rejected the input
-            self.get_logger().error(f"club tracker: frame {p.stamp} skipped: {exc}")
+            self.get_logger().error(f"club tracker: frame {stamp} skipped: {exc}")
             p.error = str(exc)
-            out = self.tracker.push(p.index, p.stamp, None, None)
+            out = self.tracker.push(index, stamp, None, None)
         self._finalise(out)
-        self.diag.record(time.perf_counter() - t0, p.stamp)
+        self.diag.record(time.perf_counter() - t0, stamp)
 
     def _fps(self) -> float:
         if self.fps_param > 0:
@@ -414,24 +420,20 @@ class ClubTrackerNode(Node):
             self.diag.set("detection_rate", self.detected / max(self.published, 1))
             self.diag.set("published", self.published)
             self.diag.set("errors", self.errors)
-            self.diag.set("pending", self.tracker.pending + len(self._pending))
+            self.diag.set("pending", self.tracker.pending + self._join.pending)
 
     def _publish_phases(self, events: list[PhaseDetection]) -> None:
         for ev in events:
             self._pub_phase.publish(phase_to_msg(PhaseEvent(ev.detected_stamp_ns, ev.phase, ev.stamp_ns)))
             self.get_logger().info(f"swing phase {ev.phase} at image {ev.stamp_ns} (frame {ev.index})")
 
-    def destroy_node(self) -> None:
-        # Nothing computed is lost: pending images are finalised and published before the node goes.
-        try:
-            self._drain(force=True)
-            self._finalise(self.tracker.flush())
-            if self.phases is not None:
-                self._publish_phases(self.phases.finish_stream())
-            self.diag.publish()
-        except Exception:  # noqa: BLE001 - the context may already be shut down
-            pass
-        super().destroy_node()
+    def flush(self) -> None:
+        """Nothing computed is lost: every pending image is processed, the tracker's estimates are
+        finalised and the phases still open are decided and published."""
+        self._drain(force=True)
+        self._finalise(self.tracker.flush())
+        if self.phases is not None:
+            self._publish_phases(self.phases.finish_stream())
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -27,7 +27,6 @@ from typing import Any
 import cv2
 import numpy as np
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
@@ -35,8 +34,8 @@ from golf_msgs_py.convert import stamp_to_ns
 from golf_msgs_py.image import array_to_image, bgr_from_image
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.typestore import msg_class
-from golf_tracking.core.segmentation.foreground import LEARN_MODES, ForegroundConfig, ForegroundModel
-from golf_tracking.nodes.common import Diagnostics, declare_param, run_node
+from golf_tracking.core.segmentation.foreground import ForegroundConfig, ForegroundModel
+from golf_tracking.nodes.base import GolfNode, declare_param, run_node
 
 
 def _pixels(msg: Any) -> np.ndarray:
@@ -44,7 +43,7 @@ def _pixels(msg: Any) -> np.ndarray:
     return bgr_from_image(msg)
 
 
-class ForegroundMaskingNode(Node):
+class ForegroundMaskingNode(GolfNode):
     """Thin ROS wrapper around :class:`ForegroundModel` (see the module docstring)."""
 
     def __init__(self, *, context: Context | None = None,
@@ -55,27 +54,7 @@ class ForegroundMaskingNode(Node):
                                "runs)", read_only=True)
         bg_file: str = d(self, "background_file", "", "Background plate image file (any format OpenCV "
                          "reads); empty = use the latched /camera/background topic", read_only=True)
-        learn: str = d(self, "learn", "none", "Learn the background from the frames when there is no "
-                       "clean plate: none | median (running median) | mog2", choices=LEARN_MODES,
-                       read_only=True)
-        self.config = ForegroundConfig(
-            threshold_sigmas=d(self, "threshold_sigmas", 4.0, "Colour-difference threshold in estimated "
-                               "noise sigmas", float_range=(0.5, 50.0, 0.0), read_only=True),
-            min_threshold=d(self, "min_threshold", 20.0, "Floor of the summed |channel difference| "
-                            "threshold, grey levels", float_range=(0.0, 765.0, 0.0), read_only=True),
-            gain_compensation=d(self, "gain_compensation", True, "Compensate global illumination drift "
-                                "(per-channel gain against the plate)", read_only=True),
-            open_radius=d(self, "open_radius", 1, "Morphological opening radius, px (0 = off)",
-                          int_range=(0, 20, 1), read_only=True),
-            close_radius=d(self, "close_radius", 2, "Morphological closing radius, px (0 = off)",
-                           int_range=(0, 20, 1), read_only=True),
-            min_blob_area=d(self, "min_blob_area", 60, "Connected components smaller than this are "
-                            "dropped, px", int_range=(0, 1000000, 1), read_only=True),
-            min_blob_fraction=d(self, "min_blob_fraction", 0.02, "Components smaller than this fraction "
-                                "of the largest are dropped", float_range=(0.0, 0.99, 0.0),
-                                read_only=True),
-            learn=learn,
-        )
+        self.config = self.declare_config(ForegroundConfig)
         self.max_wait: int = d(self, "max_wait_frames", 30, "Images held while waiting for the "
                                "background plate", int_range=(0, 10000, 1), read_only=True)
         self.model = ForegroundModel(self.config)
@@ -89,7 +68,6 @@ class ForegroundMaskingNode(Node):
         self.frames = 0
         self.errors = 0
         self.fg_fraction = 0.0
-        self.diag = Diagnostics(self)
         image_t, bg_t, mask_t = contract.IMAGE, contract.BACKGROUND, contract.FOREGROUND_MASK
         self._pub = self.create_publisher(msg_class(mask_t.msgtype), mask_t.name, qos_for(mask_t))
         self.create_subscription(msg_class(image_t.msgtype), image_t.name, self._on_image,
@@ -156,18 +134,10 @@ class ForegroundMaskingNode(Node):
         self._pub.publish(array_to_image(empty, "mono8", stamp, msg.header.frame_id or contract.CAMERA_FRAME))
         self.diag.record(0.0, stamp)
 
-    def destroy_node(self) -> None:
-        # Nothing computed is dropped: held images get (empty) masks before the node goes.
+    def flush(self) -> None:
+        """Nothing computed is dropped: held images get (empty) masks before the node goes."""
         while self._held:
-            try:
-                self._publish_empty(self._held.popleft())
-            except Exception:  # noqa: BLE001 - context may already be shut down
-                break
-        try:
-            self.diag.publish()
-        except Exception:  # noqa: BLE001
-            pass
-        super().destroy_node()
+            self._publish_empty(self._held.popleft())
 
 
 def main(args: Sequence[str] | None = None) -> int:

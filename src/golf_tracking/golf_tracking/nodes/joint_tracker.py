@@ -16,8 +16,9 @@ The fitted posture also says which joints are behind others at address
 (:func:`golf_tracking.core.joints.address_init.hidden_at_address`, down the line: the far knee and ankle);
 with ``report_hidden`` those are reported with confidence 0 while their patch still coincides with
 the nearer joint's. Explicit positions carry no depth, so no joint is declared hidden then.
-While waiting for a mask the node buffers up to ``max_pending`` images; images before the
-initialisation frame get an all-NaN message, so the one-message-per-image rule holds.
+While waiting for a mask the node buffers up to ``max_pending`` images, each at most ``mask_wait_s``
+(the node's clock); images before the initialisation frame get an all-NaN message, so the
+one-message-per-image rule holds.
 
 The tracking itself is :class:`golf_tracking.core.joints.wsl.MultiJointTracker`; this node converts
 messages, holds the initialisation logic and publishes diagnostics.
@@ -27,27 +28,23 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from golf_msgs_py import contract
 from golf_msgs_py.convert import keypoints_to_msg, msg_to_intrinsics, msg_to_keypoints, stamp_to_ns
 from golf_msgs_py.image import bgr_from_image, image_to_array
-from golf_msgs_py.qos import profile, qos_for
+from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints
 from golf_tracking.core.joints import address_init as joint_init
 from golf_tracking.core.joints.filters import FilterBankConfig
 from golf_tracking.core.joints.wsl import MultiJointTracker, WSLConfig
-from golf_tracking.nodes.common import STRING_ARRAY, Diagnostics, declare_param, run_node
-
-#: Initial positions topic (keypoints table, same convention as /golf/joints_2d).
-INIT_TOPIC = "/golf/joints_2d_init"
+from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
+from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
 
 @dataclass(frozen=True)
@@ -69,7 +66,7 @@ class JointTrackerConfig:
     wsl: WSLConfig
 
 
-class JointTrackerNode(Node):
+class JointTrackerNode(GolfNode):
     """See the module docstring."""
 
     def __init__(self, *, context: Context | None = None,
@@ -89,21 +86,22 @@ class JointTrackerNode(Node):
             self._init_source = ""
         self._templates: list[joint_init.AddressTemplate] | None = None
         self._focal: float | None = None
-        self._pending: dict[int, tuple[np.ndarray, str]] = {}  # stamp -> (BGR image, frame id)
-        self._arrival: dict[int, float] = {}  # stamp -> monotonic arrival time of a pending image
-        self._masks: dict[int, np.ndarray] = {}
+        # Image + mask by stamp until the automatic initialisation: a frame whose mask came releases
+        # the older ones (overtake); each waits for at most max_pending newer images / mask_wait_s.
+        self._join = FrameJoiner(JoinConfig("image", ("mask",), max_behind=c.max_pending,
+                                            wait_ns=int(c.mask_wait_s * 1e9),
+                                            max_orphans=2 * c.max_pending, overtake=True))
         self._shape: tuple[int, int] | None = None
         self._bg_pending: np.ndarray | None = None
         self.frames_published = 0
 
         self._pub = self.create_publisher(JointState, contract.JOINTS_2D_TOPIC.name,
                                           qos_for(contract.JOINTS_2D_TOPIC))
-        self.diag = Diagnostics(self)
         self.diag.set("init_source", self._init_source or "waiting")
         self.create_subscription(Image, contract.IMAGE.name, self._on_image,
                                  qos_for(contract.IMAGE, offline=c.offline))
-        self.create_subscription(JointState, INIT_TOPIC, self._on_init,
-                                 profile(contract.QosProfile.RESULT))
+        self.create_subscription(JointState, contract.JOINTS_2D_INIT.name, self._on_init,
+                                 qos_for(contract.JOINTS_2D_INIT))
         self.create_subscription(CameraInfo, contract.CAMERA_INFO.name, self._on_info,
                                  qos_for(contract.CAMERA_INFO))
         if c.auto_init:
@@ -209,7 +207,7 @@ class JointTrackerNode(Node):
             table = {n: kp.uv[i].tolist() for i, n in enumerate(kp.names) if np.all(np.isfinite(kp.uv[i]))}
             self._explicit = joint_init.from_mapping(table, self.cfg.joints)
         except ValueError as exc:
-            self.get_logger().error(f"ignoring {INIT_TOPIC} message: {exc}")
+            self.get_logger().error(f"ignoring {contract.JOINTS_2D_INIT.name} message: {exc}")
             return
         self._init_source = "topic"
 
@@ -223,14 +221,12 @@ class JointTrackerNode(Node):
             return
         stamp = stamp_to_ns(msg.header.stamp)
         try:
-            self._masks[stamp] = image_to_array(msg)
+            mask = image_to_array(msg)
         except ValueError as exc:
             self.get_logger().warning(f"ignoring mask: {exc}")
             return
-        while len(self._masks) > 2 * self.cfg.max_pending:
-            del self._masks[min(self._masks)]
-        if stamp in self._pending:
-            self._try_auto_init(stamp)
+        if self._join.add("mask", stamp, mask, self.now_ns()):
+            self._release(self._join.poll(self.now_ns()))
 
     def _on_image(self, msg: Image) -> None:
         t0 = time.perf_counter()
@@ -258,14 +254,10 @@ class JointTrackerNode(Node):
         elif self.cfg.auto_init and self.count_publishers(self.cfg.mask_topic) == 0:
             self._publish_empty(stamp, frame_id)  # nobody makes masks: waiting would stall the graph
         elif self.cfg.auto_init:
-            self._pending[stamp] = (image, frame_id)
-            self._arrival[stamp] = time.monotonic()
-            if stamp in self._masks:
-                self._try_auto_init(stamp)
-            while len(self._pending) > self.cfg.max_pending:
-                old = min(self._pending)
-                self._arrival.pop(old, None)
-                self._publish_empty(old, self._pending.pop(old)[1])
+            if self._join.add("image", stamp, (image, frame_id), self.now_ns()):
+                self._release(self._join.poll(self.now_ns()))
+            else:  # older than a frame already settled
+                self._publish_empty(stamp, frame_id)
         else:
             self._publish_empty(stamp, frame_id)
         self.diag.record(time.perf_counter() - t0, stamp)
@@ -284,12 +276,23 @@ class JointTrackerNode(Node):
 
     def _expire_pending(self) -> None:
         """Images whose mask has not come within ``mask_wait_s`` get their empty message."""
-        now = time.monotonic()
-        self._arrival = {st: t for st, t in self._arrival.items() if st in self._pending}
-        for stamp in sorted(self._pending):
-            if now - self._arrival.get(stamp, now) > self.cfg.mask_wait_s:
-                self._publish_empty(stamp, self._pending.pop(stamp)[1])
-                self._arrival.pop(stamp, None)
+        self._release(self._join.poll(self.now_ns()))
+
+    def _release(self, frames: list[JoinedFrame]) -> None:
+        """Settle released frames in stamp order: one with its mask tries the automatic
+        initialisation, the others get their empty message; once initialised, every later image
+        (released or still waiting) is tracked."""
+        for i, f in enumerate(frames):
+            image, frame_id = f.get("image")
+            if f.get("mask") is None or self.tracking:
+                self._publish_empty(f.stamp_ns, frame_id)
+                continue
+            self._try_auto_init(image, f.get("mask"), f.stamp_ns, frame_id)
+            if self.tracking:
+                for later in frames[i + 1:] + self._join.flush():
+                    later_image, later_id = later.get("image")
+                    self._track(later_image, later.stamp_ns, later_id)
+                return
 
     # -- work --------------------------------------------------------------------------------------------
     def _publish(self, stamp: int, frame_id: str, uv: np.ndarray, conf: np.ndarray) -> None:
@@ -326,9 +329,7 @@ class JointTrackerNode(Node):
         self.diag.set("occluded_joints", float(obs.occluded.sum()))
         self.diag.set("mean_confidence", float(obs.confidence.mean()))
 
-    def _try_auto_init(self, stamp: int) -> None:
-        image, frame_id = self._pending[stamp]
-        mask = self._masks.pop(stamp)
+    def _try_auto_init(self, image: np.ndarray, mask: np.ndarray, stamp: int, frame_id: str) -> None:
         try:
             if self._templates is None:
                 h, w = image.shape[:2]
@@ -338,10 +339,6 @@ class JointTrackerNode(Node):
         except (ValueError, FileNotFoundError) as exc:
             self.get_logger().warning(f"automatic initialisation at {stamp} failed: {exc}")
             fit = None
-        # Frames up to this one are settled either way: empty messages, in stamp order.
-        for old in sorted(s for s in self._pending if s < stamp):
-            self._publish_empty(old, self._pending.pop(old)[1])
-        self._pending.pop(stamp)
         if fit is None or fit.iou < self.cfg.init_min_iou:
             if fit is not None:
                 self.get_logger().warning(f"address fit at {stamp} too poor (IoU {fit.iou:.2f})")
@@ -353,17 +350,11 @@ class JointTrackerNode(Node):
                          fit.iou, hidden if self.cfg.report_hidden else None)
         self.diag.set("hidden_at_init", ",".join(n for n, h in zip(self.cfg.joints, hidden) if h) or "none")
         self.diag.set("init_iou", fit.iou)
-        for later in sorted(self._pending):
-            img, fid = self._pending.pop(later)
-            self._track(img, later, fid)
-        self._masks.clear()
 
-    def destroy_node(self) -> Any:
-        # Whatever is still waiting for a mask gets its (empty) message: one per image, always.
-        for stamp in sorted(self._pending):
-            self._publish_empty(stamp, self._pending.pop(stamp)[1])
-        self.diag.publish()
-        return super().destroy_node()
+    def flush(self) -> None:
+        """Whatever is still waiting for a mask gets its (empty) message: one per image, always."""
+        for f in self._join.flush():
+            self._publish_empty(f.stamp_ns, f.get("image")[1])
 
 
 def main(args: list[str] | None = None) -> int:

@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
@@ -53,8 +52,8 @@ from golf_tracking.core.fit.fitter import (
 from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
 from golf_tracking.core.geometry.camera import PinholeCamera
-from golf_tracking.core.streams.joiner import StampSync, SyncConfig, SyncedFrame
-from golf_tracking.nodes.common import STRING_ARRAY, Diagnostics, declare_param, run_node
+from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
+from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
 INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init")
 _TOPIC_OF = {
@@ -66,13 +65,14 @@ _TOPIC_OF = {
 }
 
 
-class MotionOptimizerNode(Node):
+class MotionOptimizerNode(GolfNode):
     """Thin ROS wrapper around :class:`MotionFitter`; see the module docstring."""
 
     def __init__(
         self, *, context: Context | None = None, parameter_overrides: list[Parameter] | None = None
     ) -> None:
-        super().__init__("motion_optimizer", context=context, parameter_overrides=parameter_overrides)
+        super().__init__("motion_optimizer", context=context, parameter_overrides=parameter_overrides,
+                         diagnostics_period_s=0.5)
         p = self._declare()
         self.fit_config = p["fit"]
         self.offline: bool = p["offline"]
@@ -83,11 +83,10 @@ class MotionOptimizerNode(Node):
         wait_for = tuple(p["wait_for"])
         # Offline (bag) runs are lossless: every input comes, however loaded the machine, so wait long.
         wait_s = max(p["sync_wait_s"], p["offline_wait_s"]) if self.offline else p["sync_wait_s"]
-        self.sync = StampSync(
-            SyncConfig("image", wait_for, wait_ns=int(wait_s * 1e9), max_pending=p["max_pending"])
+        self.joiner = FrameJoiner(
+            JoinConfig("image", wait_for, wait_ns=int(wait_s * 1e9), max_behind=p["max_pending"])
         )
         self._mu_cache: dict[int, float] = {}
-        self.diag = Diagnostics(self, period_s=0.5)
         self._wall_first: float | None = None
         self.frames_out = 0
         self.failures = 0
@@ -262,15 +261,17 @@ class MotionOptimizerNode(Node):
             stamp = stamp_to_ns(msg.header.stamp)
             if key == "mu_init":
                 self._store_mu(stamp, msg)
-                if "mu_init" not in self.sync.config.expected:
+                if "mu_init" not in self.joiner.config.inputs:
                     return
             if key == "image":
                 # Wait only for inputs someone publishes: a graph without, say, the club tracker must
                 # not cost the bounded wait on every frame.
-                self.sync.set_expected(
-                    [k for k in self.sync.config.expected if self.count_publishers(_TOPIC_OF[k].name) > 0]
+                self.joiner.set_expected(
+                    [k for k in self.joiner.config.inputs if self.count_publishers(_TOPIC_OF[k].name) > 0]
                 )
-            for frame in self.sync.add(key, stamp, msg, time.monotonic_ns()):
+            now = self.now_ns()
+            self.joiner.add(key, stamp, msg, now)
+            for frame in self.joiner.poll(now):
                 self._process(frame)
 
         return cb
@@ -286,16 +287,16 @@ class MotionOptimizerNode(Node):
                 del self._mu_cache[s]
 
     def _poll(self) -> None:
-        for frame in self.sync.poll(time.monotonic_ns()):
+        for frame in self.joiner.poll(self.now_ns()):
             self._process(frame)
 
     def flush(self) -> None:
-        """Fit every frame still waiting (end of stream)."""
-        for frame in self.sync.flush():
+        """Fit every frame still waiting (end of stream, shutdown)."""
+        for frame in self.joiner.flush():
             self._process(frame)
 
     # -- per frame --------------------------------------------------------------------------------
-    def _frame_input(self, frame: SyncedFrame, camera: PinholeCamera) -> FrameInput:
+    def _frame_input(self, frame: JoinedFrame, camera: PinholeCamera) -> FrameInput:
         stamp = frame.stamp_ns
         image = bgr_from_image(frame.get("image"))
         if image.shape[:2] != (camera.height, camera.width):
@@ -327,7 +328,7 @@ class MotionOptimizerNode(Node):
                 club_px = np.stack([kp.get("hands")[0], kp.get("club_head")[0]])
         return FrameInput(stamp, image, mask, uv, conf, club_px, self._mu_cache.get(stamp, float("nan")))
 
-    def _process(self, frame: SyncedFrame) -> None:
+    def _process(self, frame: JoinedFrame) -> None:
         t0 = time.perf_counter()
         stamp = frame.stamp_ns
         result: FrameResult | None = None
@@ -353,7 +354,7 @@ class MotionOptimizerNode(Node):
         self.diag.set("frames_done", float(self.frames_out))
         self.diag.set("wall_span_s", now - self._wall_first)
         self.diag.set("failures", float(self.failures))
-        self.diag.set("incomplete_frames", float(self.sync.stats.released_incomplete))
+        self.diag.set("incomplete_frames", float(self.joiner.stats.released_incomplete))
         if result is not None:
             self.diag.set("cost", result.cost)
             self.diag.set("nfev", float(result.nfev))
@@ -400,15 +401,6 @@ class MotionOptimizerNode(Node):
                 NamedScalars(stamp, cam, res_names, np.array([r.terms.get(k, 0.0) for k in res_names]))
             )
         )
-
-    def destroy_node(self) -> None:
-        try:
-            if self.diag.count:
-                self.diag.publish()
-        except Exception:  # noqa: BLE001 - the context may already be shut down
-            pass
-        super().destroy_node()
-
 
 def main(args: list[str] | None = None) -> int:
     return run_node(MotionOptimizerNode, args)

@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
@@ -32,10 +31,10 @@ from golf_msgs_py.types import NamedScalars
 from golf_msgs_py.typestore import msg_class
 from golf_tracking.core.metrics.swing import METRIC_NAMES, compute_metrics
 from golf_tracking.core.mocap.skeleton import JOINT_NAMES
-from golf_tracking.nodes.common import Diagnostics, declare_param, run_node
+from golf_tracking.nodes.base import GolfNode, declare_param, run_node
 
 
-class SwingMetricsNode(Node):
+class SwingMetricsNode(GolfNode):
     """Thin ROS wrapper around :func:`compute_metrics` (see the module docstring)."""
 
     def __init__(self, *, context: Context | None = None,
@@ -48,11 +47,15 @@ class SwingMetricsNode(Node):
         self._joints: deque[np.ndarray] = deque(maxlen=self.max_frames)
         self._phases: dict[str, int] = {}
         self._metrics = dict.fromkeys(METRIC_NAMES, float("nan"))
-        self.diag = Diagnostics(self)
         out = contract.METRICS
         self._pub = self.create_publisher(msg_class(out.msgtype), out.name, qos_for(out))
         for topic, cb in ((contract.JOINTS_3D, self._on_joints), (contract.SWING_PHASE, self._on_phase)):
             self.create_subscription(msg_class(topic.msgtype), topic.name, cb, qos_for(topic))
+
+    @property
+    def phases(self) -> dict[str, int]:
+        """Key postures of the current swing seen so far: phase name -> image stamp, ns."""
+        return dict(self._phases)
 
     def _on_phase(self, msg: Any) -> None:
         ev = msg_to_phase(msg)
@@ -89,14 +92,6 @@ class SwingMetricsNode(Node):
             stamp, contract.METRICS.frame_id, names, np.array([self._metrics[n] for n in names]))))
         self.diag.set("frames", float(len(self._stamps)))
         self.diag.record(time.perf_counter() - t0, stamp)
-
-    def destroy_node(self) -> None:
-        try:
-            self.diag.publish()
-        except Exception:  # noqa: BLE001 - context may already be shut down
-            pass
-        super().destroy_node()
-
 
 def main(args: Sequence[str] | None = None) -> int:
     return run_node(SwingMetricsNode, args)

@@ -29,23 +29,32 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from golf_tracking.core.config import setting
+
 LEARN_MODES = ("none", "median", "mog2")
 
 
 @dataclass(frozen=True)
 class ForegroundConfig:
-    """Parameters of :class:`ForegroundModel` (pixels refer to the processed image)."""
+    """Parameters of :class:`ForegroundModel` (pixels refer to the processed image). The ``setting``
+    fields are the foreground_masking node's parameters; the others are internal constants."""
 
-    threshold_sigmas: float = 4.0  # k: per-pixel colour distance threshold in noise sigmas
+    threshold_sigmas: float = setting(4.0, "Colour-difference threshold in estimated noise sigmas",
+                                      lo=0.5, hi=50.0)  # k
     min_sigma: float = 1.0  # floor on the noise estimate, grey levels (clean synthetic plates)
-    min_threshold: float = 20.0  # floor on the summed |channel difference| threshold, grey levels
-    gain_compensation: bool = True
-    open_radius: int = 1  # px; 0 disables the opening
-    close_radius: int = 2  # px; 0 disables the closing
-    min_blob_area: int = 60  # px; components smaller than this are dropped
-    min_blob_fraction: float = 0.02  # components smaller than this fraction of the largest are dropped
+    min_threshold: float = setting(20.0, "Floor of the summed |channel difference| threshold, grey levels",
+                                   lo=0.0, hi=765.0)
+    gain_compensation: bool = setting(True, "Compensate global illumination drift (per-channel gain "
+                                      "against the plate)")
+    open_radius: int = setting(1, "Morphological opening radius, px (0 = off)", lo=0, hi=20)
+    close_radius: int = setting(2, "Morphological closing radius, px (0 = off)", lo=0, hi=20)
+    min_blob_area: int = setting(60, "Connected components smaller than this are dropped, px",
+                                 lo=0, hi=1000000)
+    min_blob_fraction: float = setting(0.02, "Components smaller than this fraction of the largest are "
+                                       "dropped", lo=0.0, hi=0.99)
     grid_step: int = 8  # px; stride of the sparse grid for gain and noise statistics
-    learn: str = "none"  # "none" (plate required), "median" or "mog2"
+    learn: str = setting("none", "Learn the background from the frames when there is no clean plate: "
+                         "none | median (running median) | mog2", choices=LEARN_MODES)
     learn_step: float = 1.0  # grey levels per frame of the running-median update
     mog2_history: int = 200
 

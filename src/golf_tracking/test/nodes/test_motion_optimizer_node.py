@@ -5,7 +5,6 @@ from __future__ import annotations
 import itertools
 import os
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,13 +31,14 @@ from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import CameraIntrinsics, Keypoints, NamedScalars
 from golf_tracking.core.metrics import pose3d as m3
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
 from golf_tracking.nodes.motion_optimizer import MotionOptimizerNode
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 pytestmark = pytest.mark.dds
 CAM = contract.CAMERA_FRAME
-MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
+MOCAP = data_path("cmu_golf", "64_08.bvh")
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +134,7 @@ def test_one_joint_state_per_image_and_accurate_joints(video: tuple[Synthesizer,
         assert st.names[-3:] == ("mu", "scale", "focal_px") and abs(st.as_dict()["mu"] - frames[-1].mu) < 0.1
         assert set(h.got["res"][-1].names) >= {"silhouette", "joints", "correspondences", "priors", "total"}
         assert len(h.got["markers"]) == len(frames) and len(h.got["markers"][0].markers) > 20
-        assert h.node.sync.stats.released_incomplete == 1
+        assert h.node.joiner.stats.released_incomplete == 1
 
     _run(61, {"sync_wait_s": 0.3, "offline_wait_s": 0.3, "wait_for": ["mask", "joints_2d", "club"]}, body)
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 import math
 import os
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,14 +22,15 @@ from golf_msgs_py import contract
 from golf_msgs_py.convert import diagnostics_msg, msg_to_keypoints, msg_to_phase, msg_to_scalars
 from golf_msgs_py.image import array_to_image
 from golf_msgs_py.qos import qos_for
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.segmentation.foreground import ForegroundModel
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
+from golf_tracking.nodes.base import make_executor
 from golf_tracking.nodes.club_tracker import ClubTrackerNode
-from golf_tracking.nodes.common import make_executor
 
 pytestmark = pytest.mark.dds
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
+MOCAP = data_path("cmu_golf", "64_08.bvh")
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +116,7 @@ def test_swing_through_the_node(swing: tuple[np.ndarray, list, list[np.ndarray],
     def body(h: _Harness) -> None:
         node = h.node
         h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
-        h.spin_until(lambda: node._background is not None)
+        h.spin_until(lambda: node.has_plate)
         for k, (fr, m) in enumerate(zip(frames, masks, strict=True)):
             h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
             h.pub_mask.publish(array_to_image(m, "mono8", fr.stamp_ns, contract.CAMERA_FRAME))
@@ -199,6 +199,42 @@ def test_parameter_validation() -> None:
         rclpy.try_shutdown(context=ctx)
 
 
+def test_offline_slow_masks_are_waited_for(
+    swing: tuple[np.ndarray, list, list[np.ndarray], dict[str, int]],
+) -> None:
+    """Offline, a foreground node that is slow to deliver its first masks (a loaded machine) is waited
+    for: the images keep waiting for their masks however long the silence, so the estimates are those
+    of a run where every mask came at once."""
+    plate, frames, masks, _ = swing
+    n = 10
+
+    def run(delay_s: float) -> list:
+        got: list = []
+
+        def body(h: _Harness) -> None:
+            h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
+            h.spin_until(lambda: h.node.has_plate)
+            for fr in frames[:n]:
+                h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+            t_end = time.monotonic() + delay_s
+            while time.monotonic() < t_end:
+                h.ex.spin_once(timeout_sec=0.02)
+            assert h.club == [] and h.node.mask_wait is None  # still waiting for the masks
+            for fr, m in zip(frames[:n], masks[:n], strict=True):
+                h.pub_mask.publish(array_to_image(m, "mono8", fr.stamp_ns, contract.CAMERA_FRAME))
+            h.end_of_stream(n, frames[n - 1].stamp_ns)
+            h.spin_until(lambda: len(h.club) == n)
+            got.extend(h.club)
+
+        run_node(43, ClubTrackerNode, _Harness, {"flush_timeout_s": 0.1}, body)
+        return got
+
+    slow, prompt = run(0.6), run(0.0)
+    for a, b in zip(slow, prompt, strict=True):
+        np.testing.assert_array_equal(a.uv, b.uv)
+        np.testing.assert_array_equal(a.confidence, b.confidence)
+
+
 def test_missing_masks_and_plate_do_not_stall_an_offline_run(
     swing: tuple[np.ndarray, list, list[np.ndarray], dict[str, int]],
 ) -> None:
@@ -207,7 +243,10 @@ def test_missing_masks_and_plate_do_not_stall_an_offline_run(
     def body(h: _Harness) -> None:
         node = h.node
         t0 = time.monotonic()
-        for fr in frames[:12]:  # images only: no foreground node, no plate in this "bag"
+        # images only: no foreground node, no plate in this "bag" (nobody publishes them)
+        h.io.destroy_publisher(h.pub_mask)
+        h.io.destroy_publisher(h.pub_bg)
+        for fr in frames[:12]:
             h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
         h.spin_until(lambda: len(h.club) == 12 - 3)  # processed without masks after one timeout
         assert time.monotonic() - t0 < 10.0  # one flush timeout, then no more waiting

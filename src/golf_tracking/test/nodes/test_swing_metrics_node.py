@@ -50,7 +50,7 @@ class _Harness(NodeHarness):
     def phase(self, name: str, stamp: int) -> None:
         self.pub_p.publish(phase_to_msg(PhaseEvent(stamp, name, stamp)))
         node: SwingMetricsNode = self.node  # type: ignore[assignment]
-        self.spin_for_count(lambda: int(node._phases.get(name) == stamp), 1, 10.0, 0.02, f"{name} event")
+        self.spin_for_count(lambda: int(node.phases.get(name) == stamp), 1, 10.0, 0.02, f"{name} event")
 
 
 def _swing(n: int, rng: np.random.Generator) -> np.ndarray:

@@ -20,11 +20,11 @@ from sensor_msgs.msg import Image, JointState
 from golf_msgs_py import contract
 from golf_msgs_py.convert import keypoints_to_msg, msg_to_keypoints
 from golf_msgs_py.image import array_to_image
-from golf_msgs_py.qos import profile, qos_for
+from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints
 from golf_tracking.core.paths import data_path
 from golf_tracking.core.synth import synthesis as synth
-from golf_tracking.nodes.joint_tracker import INIT_TOPIC, JointTrackerNode
+from golf_tracking.nodes.joint_tracker import JointTrackerNode
 
 pytestmark = pytest.mark.dds
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -57,7 +57,8 @@ class _Harness(NodeHarness):
                                                 qos_for(contract.IMAGE, offline=True))
         self.pub_mask = self.io.create_publisher(Image, contract.FOREGROUND_MASK.name,
                                                  qos_for(contract.FOREGROUND_MASK))
-        self.pub_init = self.io.create_publisher(JointState, INIT_TOPIC, profile(contract.QosProfile.RESULT))
+        self.pub_init = self.io.create_publisher(JointState, contract.JOINTS_2D_INIT.name,
+                                                 qos_for(contract.JOINTS_2D_INIT))
         self.got: list[Keypoints] = []
         self.io.create_subscription(JointState, contract.JOINTS_2D_TOPIC.name,
                                     lambda m: self.got.append(msg_to_keypoints(m)),

@@ -1,19 +1,26 @@
-"""Shared node plumbing: process entry point, parameter declaration, executors, diagnostics.
+"""The node base and the plumbing every node shares: process entry point, parameters, diagnostics.
 
-Every node module has one Node class with the constructor
+Every node module has one :class:`GolfNode` subclass with the constructor
 ``XNode(*, context=None, parameter_overrides=None)`` and ``main(args=None)`` that calls
-:func:`run_node`. A node that finishes on its own (the bag player) exposes ``done`` (an
-``rclpy.task.Future``) and optionally ``exit_code``; :func:`run_node` then spins until it completes.
+:func:`run_node`. The base owns the node's :class:`Diagnostics` (``self.diag``), declares parameters
+from a config class (:meth:`GolfNode.declare_config`), reports parameter overrides that no declaration
+used (a misspelt ``-p name:=...``), and on ``destroy_node`` calls the subclass's :meth:`GolfNode.flush`
+(publish what it holds back), publishes the final diagnostics, then destroys the node.
+
+A node that finishes on its own (the bag player) exposes ``done`` (an ``rclpy.task.Future``) and
+optionally ``exit_code``; :func:`run_node` then spins until it completes.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
 from types import FrameType
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -33,10 +40,17 @@ from rclpy.signals import SignalHandlerOptions
 from golf_msgs_py import contract
 from golf_msgs_py.convert import diagnostics_msg
 from golf_msgs_py.qos import qos_for
+from golf_tracking.core.config import Setting, settings_of
+
+__all__ = ["EXECUTORS", "STRING_ARRAY", "Diagnostics", "GolfNode", "declare_param", "make_executor",
+           "run_node"]
 
 N = TypeVar("N", bound=Node)
+C = TypeVar("C")
 
 EXECUTORS = ("single", "events")
+STRING_ARRAY = ParameterType.PARAMETER_STRING_ARRAY
+_INT64_MIN, _INT64_MAX = -(2**63), 2**63 - 1
 
 
 def make_executor(context: Context | None = None, kind: str = "single") -> Any:
@@ -153,8 +167,6 @@ def declare_param(node: Node, name: str, default: Any, description: str, *,
     return value
 
 
-STRING_ARRAY = ParameterType.PARAMETER_STRING_ARRAY
-
 
 class Diagnostics:
     """Per-node processing statistics on /diagnostics.
@@ -182,12 +194,15 @@ class Diagnostics:
         self._last_pub = self._t0
 
     def set(self, key: str, value: float | str) -> None:
+        """Report ``value`` under ``key`` from now on."""
         self.values[key] = value
 
     def status(self, level: int, message: str) -> None:
+        """Set the status level (0 ok, 1 warn, 2 error) and message."""
         self.level, self.message = level, message
 
     def record(self, seconds: float, stamp_ns: int) -> None:
+        """Count one frame processed in ``seconds`` (wall) with header stamp ``stamp_ns`` (ns)."""
         self.count += 1
         self.total_s += seconds
         self.last_s = seconds
@@ -198,6 +213,7 @@ class Diagnostics:
             self.publish(now)
 
     def snapshot(self, now: float | None = None) -> dict[str, float | str]:
+        """The values published now (``now``: time.monotonic(), s)."""
         elapsed = (now if now is not None else time.monotonic()) - self._t0
         vals: dict[str, float | str] = {
             "frames": self.count,
@@ -210,9 +226,124 @@ class Diagnostics:
         return vals
 
     def publish(self, now: float | None = None) -> None:
+        """Publish the statistics now (nothing once the context is shut down)."""
         if not self._node.context.ok():
             return  # shutting down after the context went: nothing can be sent any more
         now = now if now is not None else time.monotonic()
         self._last_pub = now
         self._pub.publish(diagnostics_msg(self._stamp_ns, self._node.get_fully_qualified_name(),
                                           self.level, self.message, self.snapshot(now)))
+
+
+def _descriptor_for(s: Setting) -> dict[str, Any]:
+    """declare_param keyword arguments for one config setting (ranges open where ``s`` is)."""
+    kw: dict[str, Any] = {"read_only": s.read_only, "choices": s.choices}
+    if isinstance(s.default, bool) or (s.lo is None and s.hi is None):
+        pass
+    elif isinstance(s.default, int):
+        kw["int_range"] = (int(s.lo) if s.lo is not None else _INT64_MIN,
+                           int(s.hi) if s.hi is not None else _INT64_MAX, 1)
+    elif isinstance(s.default, float):
+        kw["float_range"] = (float(s.lo) if s.lo is not None else -math.inf,
+                             float(s.hi) if s.hi is not None else math.inf, 0.0)
+    return kw
+
+
+class _ReportsUnknownOverrides(type):
+    """Metaclass of :class:`GolfNode`: once a node is fully constructed (every parameter declared),
+    the overrides that no declaration used are reported."""
+
+    def __call__(cls, *args: Any, **kwargs: Any) -> Any:
+        node = super().__call__(*args, **kwargs)
+        node.report_unknown_overrides()
+        return node
+
+
+class GolfNode(Node, metaclass=_ReportsUnknownOverrides):
+    """Base of every node of the suite (see the module docstring).
+
+    ``diagnostics_period_s`` is the shortest wall time between two periodic diagnostics messages;
+    None = the node publishes no diagnostics (bag player and recorder) and ``diag`` raises.
+    """
+
+    def __init__(self, name: str, *, context: Context | None = None,
+                 parameter_overrides: list[Parameter] | None = None,
+                 diagnostics_period_s: float | None = 1.0) -> None:
+        super().__init__(name, context=context, parameter_overrides=parameter_overrides)
+        self._diag = Diagnostics(self, diagnostics_period_s) if diagnostics_period_s is not None else None
+
+    @property
+    def diag(self) -> Diagnostics:
+        """The node's processing statistics on /diagnostics."""
+        if self._diag is None:
+            raise RuntimeError(f"node {self.get_name()!r} publishes no diagnostics")
+        return self._diag
+
+    def now_ns(self) -> int:
+        """The node's clock (ROS time: sim time with use_sim_time), ns."""
+        return int(self.get_clock().now().nanoseconds)
+
+    def declare_config(self, config_cls: type[C], **fixed: Any) -> C:
+        """Declare one parameter per :func:`~golf_tracking.core.config.settings_of` entry of the frozen
+        dataclass ``config_cls`` (its description, range, choices and read_only), except the fields
+        given in ``fixed``, and return ``config_cls`` built from the values read and ``fixed``.
+
+        A value outside a setting's range or choices, or one the config rejects, raises ValueError
+        naming the parameter and the node. Tuple settings are array parameters (read back as tuples).
+        """
+        fields = {f.name for f in dataclasses.fields(cast(Any, config_cls))}
+        unknown = sorted(set(fixed) - fields)
+        if unknown:
+            raise TypeError(f"declare_config({config_cls.__name__}): no fields {unknown}")
+        values: dict[str, Any] = {}
+        for s in settings_of(config_cls):
+            if s.name in fixed:
+                continue
+            if isinstance(s.default, tuple) and not s.default:
+                raise TypeError(f"{config_cls.__name__}.{s.name}: an empty tuple default has no "
+                                "parameter type")
+            default = list(s.default) if isinstance(s.default, tuple) else s.default
+            value = declare_param(self, s.param_name, default, s.description, **_descriptor_for(s))
+            if isinstance(s.default, tuple):
+                value = tuple(value)
+            try:
+                s.check(value)
+            except ValueError as exc:
+                raise ValueError(f"parameter of node {self.get_name()!r}: {exc}") from None
+            values[s.name] = value
+        try:
+            return config_cls(**values, **fixed)
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"parameters of node {self.get_name()!r}: {exc}") from None
+
+    def unknown_overrides(self) -> list[str]:
+        """Names of the parameter overrides (``-p name:=value``, ``parameter_overrides``) that no
+        declaration used, sorted."""
+        return sorted(n for n in self._parameter_overrides if not self.has_parameter(n))
+
+    def report_unknown_overrides(self) -> list[str]:
+        """Log an error naming the node and each unknown override (called once the node is built);
+        returns the names."""
+        unknown = self.unknown_overrides()
+        if unknown:
+            declared = ", ".join(sorted(self._parameters))
+            self.get_logger().error(f"node {self.get_name()!r}: unknown parameter(s) {', '.join(unknown)} "
+                                    f"ignored (misspelt?); it declares: {declared}")
+        return unknown
+
+    def flush(self) -> None:
+        """Publish whatever the node holds back (end of stream, shutdown). Subclasses override."""
+
+    def destroy_node(self) -> None:
+        """Flush, publish the final diagnostics, destroy. Nothing computed is lost, and a context that
+        is already shut down (nothing can be sent any more) does not stop the destruction."""
+        try:
+            self.flush()
+        except Exception:  # noqa: BLE001 - the context may already be shut down
+            pass
+        if self._diag is not None:
+            try:
+                self._diag.publish()
+            except Exception:  # noqa: BLE001 - idem
+                pass
+        super().destroy_node()

@@ -21,14 +21,15 @@ from golf_msgs_py import contract
 from golf_msgs_py.convert import stamp_to_ns
 from golf_msgs_py.image import array_to_image, image_to_array
 from golf_msgs_py.qos import qos_for
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.segmentation.foreground import mask_iou
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
-from golf_tracking.nodes.common import make_executor
+from golf_tracking.nodes.base import make_executor
 from golf_tracking.nodes.foreground_masking import ForegroundMaskingNode
 
 pytestmark = pytest.mark.dds
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-MOCAP = Path(__file__).resolve().parents[1] / "golf_tracking/data/cmu_golf/64_08.bvh"
+MOCAP = data_path("cmu_golf", "64_08.bvh")
 
 
 @pytest.fixture(scope="module")
