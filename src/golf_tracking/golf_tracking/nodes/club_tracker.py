@@ -19,8 +19,8 @@ a run's result never depends on machine load. An image waits for its mask until 
 newer images have arrived (then it is processed without one); offline it waits for every mask. Only
 a graph that cannot deliver what an offline run waits for (no foreground node, no plate in the bag:
 none arrived and nobody publishes it) stops waiting for it, with a warning, after ``flush_timeout_s``
-of silence; a slow publisher is waited for, so the result does not depend on machine load. The graph row declares ``delay_frames = lookahead`` so the player's
-lead covers the latency.
+of silence; a slow publisher is waited for, so the result does not depend on machine load. The
+graph row declares ``delay_frames = lookahead`` so the player's lead covers the latency.
 
 Bad input never stalls the stream: an image with an unsupported encoding or a mask whose size differs
 from the image is reported (error log + diagnostics) and its club message is NaN with confidence 0.
