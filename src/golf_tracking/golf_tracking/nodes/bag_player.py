@@ -33,6 +33,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.duration import Duration
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import ReliabilityPolicy
 from rclpy.task import Future
@@ -56,6 +57,50 @@ def _has_header(msgtype: str) -> bool:
     return bool(fields) and fields[0] == ("header", "std_msgs/Header")
 
 
+def _declare_parameters(node: Node) -> dict[str, Any]:
+    """Declare the player's parameters on ``node``; returns their validated values by name."""
+    d = declare_param
+    return {
+        "bag": d(node, "bag", "", "Path of the rosbag2 bag (directory, .mcap or .db3) to play",
+                 read_only=True),
+        "rate": d(node, "rate", 1.0, "Playback speed, multiple of real time; 0 = as fast as "
+                  "pacing allows", float_range=(0.0, 1000.0, 0.0)),
+        "topics": d(node, "topics", [], "Topics to play; empty = every topic in the bag",
+                    param_type=STRING_ARRAY, read_only=True),
+        "loop": d(node, "loop", False, "Start over at the end of the bag (never finishes)"),
+        "start_offset": d(node, "start_offset", 0.0, "Skip this many seconds of the bag",
+                          float_range=(0.0, 1e6, 0.0), read_only=True),
+        "publish_clock": d(node, "publish_clock", False, "Publish bag time on /clock",
+                           read_only=True),
+        "pace_topics": d(node, "pace_topics", [], "Per-frame topics the player waits for "
+                         "(lossless offline runs); empty = no pacing", param_type=STRING_ARRAY,
+                         read_only=True),
+        "pace_on": d(node, "pace_on", contract.IMAGE.name, "Topic whose messages are paced",
+                     read_only=True),
+        "max_lead": d(node, "max_lead", 3, "Images the player may run ahead of the slowest pace "
+                      "topic", int_range=(1, 10000, 1)),
+        "pace_timeout": d(node, "pace_timeout", 10.0, "Seconds to wait for pace topics before "
+                          "going on without them", float_range=(0.01, 3600.0, 0.0)),
+        "offline": d(node, "offline", False, "Reliable QoS on the image topic (lossless offline "
+                     "runs) instead of sensor-data QoS", read_only=True),
+        "wait_subscribers": d(node, "wait_subscribers", 0, "Start only once pace_on has this "
+                              "many subscribers (0 = start at once)",
+                              int_range=(0, 1000, 1), read_only=True),
+        "wait_timeout": d(node, "wait_timeout", 10.0, "Seconds to wait for wait_subscribers",
+                          float_range=(0.0, 3600.0, 0.0), read_only=True),
+        "settle": d(node, "settle", 0.3, "Seconds to let endpoint matching settle once the "
+                    "subscribers are seen (graph discovery runs slightly ahead of it)",
+                    float_range=(0.0, 60.0, 0.0), read_only=True),
+        "ack_every": d(node, "ack_every", 0, "After every n images wait until all subscribers "
+                       "acknowledged them (DDS flow control for unpaced lossless runs; 0 = off)",
+                       int_range=(0, 10000, 1), read_only=True),
+        "stats_file": d(node, "stats_file", "", "Write the playback statistics (JSON) here "
+                        "when done (empty = no file)", read_only=True),
+        "burst": d(node, "burst", 1, "Messages published per executor turn (1 = fair to nodes "
+                   "sharing the executor)", int_range=(1, 100000, 1)),
+    }
+
+
 class BagPlayerNode(GolfNode):
     """Publishes a bag's messages; see the module docstring for the parameters."""
 
@@ -63,7 +108,7 @@ class BagPlayerNode(GolfNode):
                  parameter_overrides: list[Parameter] | None = None) -> None:
         super().__init__("bag_player", context=context, parameter_overrides=parameter_overrides,
                          diagnostics_period_s=None)
-        p = self._declare()
+        p = _declare_parameters(self)
         self.reader = BagReader(p["bag"])
         bag_topics = self.reader.topics()
         self.topics = list(p["topics"]) if p["topics"] else sorted(bag_topics)
@@ -129,48 +174,6 @@ class BagPlayerNode(GolfNode):
         self._kick = self.create_timer(0.0, self._on_kick, autostart=False)
         self._timer = self.create_timer(0.002, self._on_timer, autostart=False)
         self._kick.reset()
-
-    def _declare(self) -> dict[str, Any]:
-        d = declare_param
-        return {
-            "bag": d(self, "bag", "", "Path of the rosbag2 bag (directory, .mcap or .db3) to play",
-                     read_only=True),
-            "rate": d(self, "rate", 1.0, "Playback speed, multiple of real time; 0 = as fast as "
-                      "pacing allows", float_range=(0.0, 1000.0, 0.0)),
-            "topics": d(self, "topics", [], "Topics to play; empty = every topic in the bag",
-                        param_type=STRING_ARRAY, read_only=True),
-            "loop": d(self, "loop", False, "Start over at the end of the bag (never finishes)"),
-            "start_offset": d(self, "start_offset", 0.0, "Skip this many seconds of the bag",
-                              float_range=(0.0, 1e6, 0.0), read_only=True),
-            "publish_clock": d(self, "publish_clock", False, "Publish bag time on /clock",
-                               read_only=True),
-            "pace_topics": d(self, "pace_topics", [], "Per-frame topics the player waits for "
-                             "(lossless offline runs); empty = no pacing", param_type=STRING_ARRAY,
-                             read_only=True),
-            "pace_on": d(self, "pace_on", contract.IMAGE.name, "Topic whose messages are paced",
-                         read_only=True),
-            "max_lead": d(self, "max_lead", 3, "Images the player may run ahead of the slowest pace "
-                          "topic", int_range=(1, 10000, 1)),
-            "pace_timeout": d(self, "pace_timeout", 10.0, "Seconds to wait for pace topics before "
-                              "going on without them", float_range=(0.01, 3600.0, 0.0)),
-            "offline": d(self, "offline", False, "Reliable QoS on the image topic (lossless offline "
-                         "runs) instead of sensor-data QoS", read_only=True),
-            "wait_subscribers": d(self, "wait_subscribers", 0, "Start only once pace_on has this "
-                                  "many subscribers (0 = start at once)",
-                                  int_range=(0, 1000, 1), read_only=True),
-            "wait_timeout": d(self, "wait_timeout", 10.0, "Seconds to wait for wait_subscribers",
-                              float_range=(0.0, 3600.0, 0.0), read_only=True),
-            "settle": d(self, "settle", 0.3, "Seconds to let endpoint matching settle once the "
-                        "subscribers are seen (graph discovery runs slightly ahead of it)",
-                        float_range=(0.0, 60.0, 0.0), read_only=True),
-            "ack_every": d(self, "ack_every", 0, "After every n images wait until all subscribers "
-                           "acknowledged them (DDS flow control for unpaced lossless runs; 0 = off)",
-                           int_range=(0, 10000, 1), read_only=True),
-            "stats_file": d(self, "stats_file", "", "Write the playback statistics (JSON) here "
-                            "when done (empty = no file)", read_only=True),
-            "burst": d(self, "burst", 1, "Messages published per executor turn (1 = fair to nodes "
-                       "sharing the executor)", int_range=(1, 100000, 1)),
-        }
 
     # --- stream ------------------------------------------------------------------------------------
 

@@ -30,11 +30,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
@@ -63,6 +65,27 @@ def model_key_times() -> tuple[float, float, float, float]:
     return DEFAULT_KEY_TIMES
 
 
+def stamp_rate(stamps: list[int]) -> float:
+    """Frame rate, Hz, from the median positive step of the last 30 image stamps (ns); DEFAULT_FPS
+    when that is not known."""
+    if len(stamps) >= 2:
+        dt = np.diff(np.asarray(stamps[-min(len(stamps), 30) :], dtype=np.float64))
+        dt = dt[dt > 0]
+        if dt.size:
+            return float(1e9 / np.median(dt))
+    return DEFAULT_FPS
+
+
+def _announced_images(status: Any, logger: Any) -> int:
+    """Image count of bag_player's end-of-stream marker (a DiagnosticStatus); 0, logged, if bad."""
+    values = {kv.key: kv.value for kv in status.values}
+    try:
+        return int(values.get("images", "0"))
+    except ValueError:
+        logger.error(f"end-of-stream marker with a bad image count: {values}")
+        return 0
+
+
 class _Image:
     """An image as received: frame id, (H, W, 3) uint8 BGR pixels (None when it could not be decoded)
     and what was wrong with it."""
@@ -73,6 +96,131 @@ class _Image:
         self.frame_id, self.frame, self.error = frame_id, frame, error
 
 
+def _matching(p: _Image, mask: np.ndarray | None, bg: np.ndarray | None,
+              stamp: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The mask ((H, W) uint8) and plate ((H, W, 3) uint8) that fit image ``p`` (None where not); a
+    mask of another size is an error of the image (``p.error``)."""
+    if p.frame is not None and mask is not None and mask.shape != p.frame.shape[:2]:
+        if mask.size:  # zero-size = a mask we rejected, already reported
+            p.error = (
+                f"mask size {mask.shape[1]}x{mask.shape[0]} differs from the image "
+                f"{p.frame.shape[1]}x{p.frame.shape[0]} (stamp {stamp})"
+            )
+        mask = None
+    if bg is not None and p.frame is not None and bg.shape != p.frame.shape:
+        bg = None
+    return mask, bg
+
+
+@dataclass(frozen=True)
+class _Params:
+    """The node's validated parameters."""
+
+    offline: bool
+    use_mask: bool
+    use_background: bool
+    mask_wait: int
+    flush_timeout: float
+    fps: float
+    club: ClubConfig
+    phase: PhaseConfig
+
+
+def _declare_parameters(node: Node) -> _Params:
+    """Declare the club tracker's parameters on ``node`` and return their validated values."""
+    d = declare_param
+    offline: bool = d(
+        node, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
+    )
+    lookahead = d(
+        node,
+        "lookahead",
+        3,
+        "Frames of look-ahead of the club smoother (its latency)",
+        int_range=(0, 30, 1),
+        read_only=True,
+    )
+    use_mask: bool = d(
+        node, "use_mask", True, "Join each image with its foreground mask", read_only=True
+    )
+    use_background: bool = d(
+        node,
+        "use_background",
+        True,
+        "Use the background plate for shaft evidence when it is published",
+        read_only=True,
+    )
+    mask_wait: int = d(
+        node,
+        "mask_wait_frames",
+        2,
+        "Newer images after which an image is "
+        "processed without its mask (live runs; offline runs wait for every "
+        "mask, up to flush_timeout_s, so results do not depend on timing)",
+        int_range=(0, 100, 1),
+        read_only=True,
+    )
+    flush_timeout: float = d(
+        node,
+        "flush_timeout_s",
+        0.5,
+        "Live: seconds without a new image after which every pending image is finalised. "
+        "Offline (the stream ends on bag_player's end-of-stream marker): seconds of silence after "
+        "which a graph that never delivered a mask or a plate is processed without them",
+        float_range=(0.05, 60.0, 0.0),
+    )
+    fps: float = d(
+        node,
+        "fps",
+        0.0,
+        "Frame rate for phase timing, Hz (0 = from the image stamps)",
+        float_range=(0.0, 1000.0, 0.0),
+        read_only=True,
+    )
+    kt_param = d(
+        node,
+        "key_times",
+        [0.0] * 0,
+        "Normalised model times of address, top, impact, "
+        "finish for mu_init (empty = the shipped motion model's)",
+        param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+        read_only=True,
+    )
+    grip = d(
+        node,
+        "grip_extension",
+        ClubConfig().grip_extension,
+        "Hands point = visible shaft end + this x shaft length",
+        float_range=(0.0, 0.5, 0.0),
+        read_only=True,
+    )
+    max_gap = d(
+        node,
+        "max_gap",
+        ClubConfig().max_gap,
+        "Frames bridged without a detection before the track is lost",
+        int_range=(1, 1000, 1),
+        read_only=True,
+    )
+    swing_s = d(
+        node,
+        "nominal_swing_s",
+        2.0,
+        "Nominal address-to-finish duration, s (mu before the next key posture is seen)",
+        float_range=(0.2, 20.0, 0.0),
+        read_only=True,
+    )
+    if kt_param and len(kt_param) != 4:
+        raise ValueError(f"parameter 'key_times' must have 4 values, got {len(kt_param)}")
+    key_times = tuple(float(v) for v in kt_param) if kt_param else model_key_times()
+    try:
+        club = ClubConfig(lookahead=lookahead, grip_extension=grip, max_gap=max_gap)
+        phase = PhaseConfig(key_times=key_times, nominal_swing_s=swing_s)  # type: ignore[arg-type]
+    except ValueError as exc:
+        raise ValueError(f"club_tracker parameters: {exc}") from None
+    return _Params(offline, use_mask, use_background, mask_wait, flush_timeout, fps, club, phase)
+
+
 class ClubTrackerNode(GolfNode):
     """Thin ROS wrapper around :class:`ClubTracker` and :class:`PhaseDetector`."""
 
@@ -80,98 +228,12 @@ class ClubTrackerNode(GolfNode):
         self, *, context: Context | None = None, parameter_overrides: list[Parameter] | None = None
     ) -> None:
         super().__init__("club_tracker", context=context, parameter_overrides=parameter_overrides)
-        d = declare_param
-        self.offline: bool = d(
-            self, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
-        )
-        lookahead = d(
-            self,
-            "lookahead",
-            3,
-            "Frames of look-ahead of the club smoother (its latency)",
-            int_range=(0, 30, 1),
-            read_only=True,
-        )
-        self.use_mask: bool = d(
-            self, "use_mask", True, "Join each image with its foreground mask", read_only=True
-        )
-        self.use_background: bool = d(
-            self,
-            "use_background",
-            True,
-            "Use the background plate for shaft evidence when it is published",
-            read_only=True,
-        )
-        mask_wait: int = d(
-            self,
-            "mask_wait_frames",
-            2,
-            "Newer images after which an image is "
-            "processed without its mask (live runs; offline runs wait for every "
-            "mask, up to flush_timeout_s, so results do not depend on timing)",
-            int_range=(0, 100, 1),
-            read_only=True,
-        )
-        self._mask_wait_live = mask_wait
+        p = _declare_parameters(self)
+        self.offline, self.use_mask, self.use_background = p.offline, p.use_mask, p.use_background
+        self.flush_timeout, self.fps_param = p.flush_timeout, p.fps
+        self.club_config, self.phase_config = p.club, p.phase
+        mask_wait = self._mask_wait_live = p.mask_wait
         self._no_plate = False
-        self.flush_timeout: float = d(
-            self,
-            "flush_timeout_s",
-            0.5,
-            "Live: seconds without a new image after which every pending image is finalised. "
-            "Offline (the stream ends on bag_player's end-of-stream marker): seconds of silence after "
-            "which a graph that never delivered a mask or a plate is processed without them",
-            float_range=(0.05, 60.0, 0.0),
-        )
-        self.fps_param: float = d(
-            self,
-            "fps",
-            0.0,
-            "Frame rate for phase timing, Hz (0 = from the image stamps)",
-            float_range=(0.0, 1000.0, 0.0),
-            read_only=True,
-        )
-        kt_param = d(
-            self,
-            "key_times",
-            [0.0] * 0,
-            "Normalised model times of address, top, impact, "
-            "finish for mu_init (empty = the shipped motion model's)",
-            param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-            read_only=True,
-        )
-        grip = d(
-            self,
-            "grip_extension",
-            ClubConfig().grip_extension,
-            "Hands point = visible shaft end + this x shaft length",
-            float_range=(0.0, 0.5, 0.0),
-            read_only=True,
-        )
-        max_gap = d(
-            self,
-            "max_gap",
-            ClubConfig().max_gap,
-            "Frames bridged without a detection before the track is lost",
-            int_range=(1, 1000, 1),
-            read_only=True,
-        )
-        swing_s = d(
-            self,
-            "nominal_swing_s",
-            2.0,
-            "Nominal address-to-finish duration, s (mu before the next key posture is seen)",
-            float_range=(0.2, 20.0, 0.0),
-            read_only=True,
-        )
-        if kt_param and len(kt_param) != 4:
-            raise ValueError(f"parameter 'key_times' must have 4 values, got {len(kt_param)}")
-        key_times = tuple(float(v) for v in kt_param) if kt_param else model_key_times()
-        try:
-            self.club_config = ClubConfig(lookahead=lookahead, grip_extension=grip, max_gap=max_gap)
-            self.phase_config = PhaseConfig(key_times=key_times, nominal_swing_s=swing_s)  # type: ignore[arg-type]
-        except ValueError as exc:
-            raise ValueError(f"club_tracker parameters: {exc}") from None
         self.tracker = ClubTracker(self.club_config)
         self.phases: PhaseDetector | None = None
         # Image + mask by stamp. Live, an image waits for its mask until mask_wait_frames newer images
@@ -194,14 +256,9 @@ class ClubTrackerNode(GolfNode):
         self.detected = 0
         self.errors = 0
         image_t, mask_t, bg_t = contract.IMAGE, contract.FOREGROUND_MASK, contract.BACKGROUND
-        self._pub_club = self.create_publisher(
-            msg_class(contract.CLUB.msgtype), contract.CLUB.name, qos_for(contract.CLUB)
-        )
-        self._pub_phase = self.create_publisher(
-            msg_class(contract.SWING_PHASE.msgtype), contract.SWING_PHASE.name, qos_for(contract.SWING_PHASE)
-        )
-        self._pub_mu = self.create_publisher(
-            msg_class(contract.MU_INIT.msgtype), contract.MU_INIT.name, qos_for(contract.MU_INIT)
+        self._pub_club, self._pub_phase, self._pub_mu = (
+            self.create_publisher(msg_class(t.msgtype), t.name, qos_for(t))
+            for t in (contract.CLUB, contract.SWING_PHASE, contract.MU_INIT)
         )
         self.create_subscription(
             msg_class(image_t.msgtype), image_t.name, self._on_image, qos_for(image_t, offline=self.offline)
@@ -268,12 +325,7 @@ class ClubTrackerNode(GolfNode):
         for st in msg.status:
             if st.name != contract.END_OF_STREAM:
                 continue
-            values = {kv.key: kv.value for kv in st.values}
-            try:
-                self._eos_images = int(values.get("images", "0"))
-            except ValueError:
-                self.get_logger().error(f"end-of-stream marker with a bad image count: {values}")
-                self._eos_images = 0
+            self._eos_images = _announced_images(st, self.get_logger())
             self._check_end_of_stream()
 
     def _check_end_of_stream(self) -> None:
@@ -352,16 +404,7 @@ class ClubTrackerNode(GolfNode):
         mask: np.ndarray | None = joined.get("mask")
         index = self._next_index
         self._next_index += 1
-        if p.frame is not None and mask is not None and mask.shape != p.frame.shape[:2]:
-            if mask.size:  # zero-size = a mask we rejected, already reported
-                p.error = (
-                    f"mask size {mask.shape[1]}x{mask.shape[0]} differs from the image "
-                    f"{p.frame.shape[1]}x{p.frame.shape[0]} (stamp {stamp})"
-                )
-            mask = None
-        bg = self._background
-        if bg is not None and p.frame is not None and bg.shape != p.frame.shape:
-            bg = None
+        mask, bg = _matching(p, mask, self._background, stamp)
         if p.error is not None:
             self.errors += 1
             self.get_logger().error(f"club tracker: {p.error}; frame published as NaN")
@@ -382,14 +425,7 @@ class ClubTrackerNode(GolfNode):
         self.diag.record(time.perf_counter() - t0, stamp)
 
     def _fps(self) -> float:
-        if self.fps_param > 0:
-            return self.fps_param
-        if len(self._stamps) >= 2:
-            dt = np.diff(np.asarray(self._stamps[-min(len(self._stamps), 30) :], dtype=np.float64))
-            dt = dt[dt > 0]
-            if dt.size:
-                return float(1e9 / np.median(dt))
-        return DEFAULT_FPS
+        return self.fps_param if self.fps_param > 0 else stamp_rate(self._stamps)
 
     def _finalise(self, estimates: list[ClubEstimate]) -> None:
         for est in estimates:

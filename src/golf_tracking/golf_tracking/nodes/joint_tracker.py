@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -66,13 +67,76 @@ class JointTrackerConfig:
     wsl: WSLConfig
 
 
+def _read_parameters(node: Node) -> JointTrackerConfig:
+    """Declare the joint tracker's parameters on ``node``; returns the validated settings."""
+    d = declare_param
+    joints = tuple(d(node, "joints", list(contract.JOINTS_2D), "Joint names to track, in output "
+                     "order (skeleton joint names)", param_type=STRING_ARRAY, read_only=True))
+    if not joints or len(set(joints)) != len(joints):
+        raise ValueError(f"parameter 'joints' must be unique non-empty names, got {list(joints)}")
+    initial = d(node, "initial_uv", [], "Initial positions u0, v0, u1, v1, ... px in 'joints' "
+                "order (empty = not given)", param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                read_only=True)
+    initial_t = tuple(float(v) for v in initial)
+    if initial_t and len(initial_t) != 2 * len(joints):
+        raise ValueError(f"parameter 'initial_uv' needs {2 * len(joints)} values (u, v per joint "
+                         f"of {list(joints)}), got {len(initial_t)}")
+    init_file = d(node, "init_file", "", "YAML file {joints: {name: [u, v]}} of initial positions "
+                  "px ('' = none)", read_only=True)
+    auto = d(node, "auto_init", True, "Without explicit initial positions, fit the mean address "
+             "posture to the foreground mask", read_only=True)
+    mask_topic = d(node, "mask_topic", contract.FOREGROUND_MASK.name, "mono8 foreground mask "
+                   "topic used by the automatic initialisation", read_only=True)
+    min_iou = d(node, "init_min_iou", 0.6, "Smallest silhouette IoU accepted by the automatic "
+                "initialisation", float_range=(0.0, 1.0, 0.0))
+    offline = d(node, "offline", False, "Reliable image QoS (bag replay)", read_only=True)
+    use_bg = d(node, "use_background", True, "Ignore patch data matching the background plate",
+               read_only=True)
+    pending = d(node, "max_pending", 2, "Images buffered while waiting for the mask of the "
+                "initialisation frame (keep below the player's max_lead)",
+                int_range=(1, 1000, 1), read_only=True)
+    mask_wait = d(node, "mask_wait_s", 2.0, "Longest wait (wall time) for the mask of a buffered "
+                  "image before it is published empty", float_range=(0.0, 60.0, 0.0), read_only=True)
+    scale = d(node, "scale_with_image", True, "Pixel sizes below are for 480-line images; scale "
+              "them by image height / 480 (patch, wavelength, margins)", read_only=True)
+    # Off by default: end to end on bags/down_the_line the 3-D fit is better with the hidden
+    # joints' near-leg positions than without them (MPJPE 39.7 mm vs 46.1 mm, BENCHMARKS.md).
+    hidden = d(node, "report_hidden", False, "After an automatic initialisation, publish "
+               "confidence 0 for joints hidden behind a nearer one at address while their patch "
+               "still coincides with the nearer joint's", read_only=True)
+    wsl = WSLConfig(
+        patch_radius_px=d(node, "patch_radius_px", 12, "Half side of the tracked patch, px",
+                          int_range=(4, 64, 1), read_only=True),
+        n_levels=d(node, "pyramid_levels", 2, "Coarse-to-fine pyramid levels",
+                   int_range=(1, 4, 1), read_only=True),
+        filters=FilterBankConfig(
+            wavelength_px=d(node, "wavelength_px", 8.0, "Quadrature filter wavelength, px",
+                            float_range=(3.0, 64.0, 0.0), read_only=True),
+            n_orientations=d(node, "orientations", 4, "Quadrature filter orientations",
+                             int_range=(1, 16, 1), read_only=True)),
+        iterations=d(node, "iterations", 4, "Gauss-Newton iterations per pyramid level",
+                     int_range=(1, 50, 1), read_only=True),
+        search_margin_px=d(node, "search_margin_px", 16, "Largest unpredicted motion per frame "
+                           "the coarse level covers, px", int_range=(0, 128, 1), read_only=True),
+        forgetting=d(node, "forgetting", 0.05, "Online EM forgetting factor alpha per frame",
+                     float_range=(0.001, 0.5, 0.0), read_only=True),
+        lost_frames=d(node, "lost_frames", 6, "Frames of collapsed likelihood before a joint is "
+                      "flagged lost", int_range=(1, 1000, 1), read_only=True),
+        reacquire_radius_px=d(node, "reacquire_radius_px", 24, "Search radius around the last "
+                              "good position for re-acquisition, px", int_range=(1, 256, 1),
+                              read_only=True),
+    )
+    return JointTrackerConfig(joints, initial_t, init_file, auto, mask_topic, min_iou, offline,
+                              use_bg, pending, mask_wait, scale, hidden, wsl)
+
+
 class JointTrackerNode(GolfNode):
     """See the module docstring."""
 
     def __init__(self, *, context: Context | None = None,
                  parameter_overrides: list[Parameter] | None = None) -> None:
         super().__init__("joint_tracker", context=context, parameter_overrides=parameter_overrides)
-        self.cfg = self._read_params()
+        self.cfg = _read_parameters(self)
         c = self.cfg
         self.tracker: MultiJointTracker | None = None
         self._explicit: np.ndarray | None = None
@@ -111,68 +175,6 @@ class JointTrackerNode(GolfNode):
         if c.use_background:
             self.create_subscription(Image, contract.BACKGROUND.name, self._on_background,
                                      qos_for(contract.BACKGROUND))
-
-    # -- parameters ------------------------------------------------------------------------------------
-    def _read_params(self) -> JointTrackerConfig:
-        d = declare_param
-        joints = tuple(d(self, "joints", list(contract.JOINTS_2D), "Joint names to track, in output "
-                         "order (skeleton joint names)", param_type=STRING_ARRAY, read_only=True))
-        if not joints or len(set(joints)) != len(joints):
-            raise ValueError(f"parameter 'joints' must be unique non-empty names, got {list(joints)}")
-        initial = d(self, "initial_uv", [], "Initial positions u0, v0, u1, v1, ... px in 'joints' "
-                    "order (empty = not given)", param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-                    read_only=True)
-        initial_t = tuple(float(v) for v in initial)
-        if initial_t and len(initial_t) != 2 * len(joints):
-            raise ValueError(f"parameter 'initial_uv' needs {2 * len(joints)} values (u, v per joint "
-                             f"of {list(joints)}), got {len(initial_t)}")
-        init_file = d(self, "init_file", "", "YAML file {joints: {name: [u, v]}} of initial positions "
-                      "px ('' = none)", read_only=True)
-        auto = d(self, "auto_init", True, "Without explicit initial positions, fit the mean address "
-                 "posture to the foreground mask", read_only=True)
-        mask_topic = d(self, "mask_topic", contract.FOREGROUND_MASK.name, "mono8 foreground mask "
-                       "topic used by the automatic initialisation", read_only=True)
-        min_iou = d(self, "init_min_iou", 0.6, "Smallest silhouette IoU accepted by the automatic "
-                    "initialisation", float_range=(0.0, 1.0, 0.0))
-        offline = d(self, "offline", False, "Reliable image QoS (bag replay)", read_only=True)
-        use_bg = d(self, "use_background", True, "Ignore patch data matching the background plate",
-                   read_only=True)
-        pending = d(self, "max_pending", 2, "Images buffered while waiting for the mask of the "
-                    "initialisation frame (keep below the player's max_lead)",
-                    int_range=(1, 1000, 1), read_only=True)
-        mask_wait = d(self, "mask_wait_s", 2.0, "Longest wait (wall time) for the mask of a buffered "
-                      "image before it is published empty", float_range=(0.0, 60.0, 0.0), read_only=True)
-        scale = d(self, "scale_with_image", True, "Pixel sizes below are for 480-line images; scale "
-                  "them by image height / 480 (patch, wavelength, margins)", read_only=True)
-        # Off by default: end to end on bags/down_the_line the 3-D fit is better with the hidden
-        # joints' near-leg positions than without them (MPJPE 39.7 mm vs 46.1 mm, BENCHMARKS.md).
-        hidden = d(self, "report_hidden", False, "After an automatic initialisation, publish "
-                   "confidence 0 for joints hidden behind a nearer one at address while their patch "
-                   "still coincides with the nearer joint's", read_only=True)
-        wsl = WSLConfig(
-            patch_radius_px=d(self, "patch_radius_px", 12, "Half side of the tracked patch, px",
-                              int_range=(4, 64, 1), read_only=True),
-            n_levels=d(self, "pyramid_levels", 2, "Coarse-to-fine pyramid levels",
-                       int_range=(1, 4, 1), read_only=True),
-            filters=FilterBankConfig(
-                wavelength_px=d(self, "wavelength_px", 8.0, "Quadrature filter wavelength, px",
-                                float_range=(3.0, 64.0, 0.0), read_only=True),
-                n_orientations=d(self, "orientations", 4, "Quadrature filter orientations",
-                                 int_range=(1, 16, 1), read_only=True)),
-            iterations=d(self, "iterations", 4, "Gauss-Newton iterations per pyramid level",
-                         int_range=(1, 50, 1), read_only=True),
-            search_margin_px=d(self, "search_margin_px", 16, "Largest unpredicted motion per frame "
-                               "the coarse level covers, px", int_range=(0, 128, 1), read_only=True),
-            forgetting=d(self, "forgetting", 0.05, "Online EM forgetting factor alpha per frame",
-                         float_range=(0.001, 0.5, 0.0), read_only=True),
-            lost_frames=d(self, "lost_frames", 6, "Frames of collapsed likelihood before a joint is "
-                          "flagged lost", int_range=(1, 1000, 1), read_only=True),
-            reacquire_radius_px=d(self, "reacquire_radius_px", 24, "Search radius around the last "
-                                  "good position for re-acquisition, px", int_range=(1, 256, 1),
-                                  read_only=True),
-        )
-        return JointTrackerConfig(joints, initial_t, init_file, auto, mask_topic, min_iou, offline,
-                                  use_bg, pending, mask_wait, scale, hidden, wsl)
 
     # -- callbacks ---------------------------------------------------------------------------------------
     def _on_info(self, msg: CameraInfo) -> None:

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
@@ -65,6 +66,135 @@ _TOPIC_OF = {
 }
 
 
+def _declare_parameters(node: Node) -> dict[str, Any]:
+    """Declare the motion optimizer's parameters on ``node``; returns their validated values by name."""
+    d = declare_param
+    offline = d(
+        node, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
+    )
+    window = d(node, "window", 3, "Frames per sliding window (f)", int_range=(1, 10, 1), read_only=True)
+    handedness = d(
+        node,
+        "handedness",
+        "right",
+        "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model",
+        choices=("right", "left"),
+        read_only=True,
+    )
+    samples = d(
+        node,
+        "silhouette_samples",
+        80,
+        "Foreground samples per frame for the silhouette term",
+        int_range=(0, 2000, 1),
+    )
+    corr = d(
+        node,
+        "correspondence_points",
+        16,
+        "Most point correspondences per frame pair (0 = off)",
+        int_range=(0, 500, 1),
+    )
+    refine_scale = d(node, "refine_scale", True, "Estimate a global body scale over the first windows")
+    refine_focal = d(node, "refine_focal", False, "Estimate a focal-length factor over the first windows")
+    refine_windows = d(
+        node, "refine_windows", 12, "Windows over which scale/focal are refined", int_range=(0, 10000, 1)
+    )
+    scale_guess = d(
+        node,
+        "scale_guess",
+        1.0,
+        "Body size relative to the model skeleton (1.70 m)",
+        float_range=(0.5, 2.0, 0.0),
+    )
+    init_yaws = d(
+        node,
+        "init_yaws",
+        4,
+        "Orientations about the vertical tried at initialisation "
+        "(4 = face-on, down-the-line and their opposites)",
+        int_range=(1, 72, 1),
+    )
+    root = d(
+        node,
+        "root_override",
+        [0.0] * 0,
+        "Initial pose of the model's golfer frame in camera_optical [x, y, z (m), rx, ry, rz (rad, "
+        "rotation vector)] instead of the silhouette guess; empty = automatic",
+        param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+    )
+    default_mu = d(
+        node,
+        "default_mu",
+        0.0,
+        "Normalised time of the first frame when no mu_init arrived",
+        float_range=(0.0, 1.0, 0.0),
+    )
+    max_jac = d(
+        node,
+        "max_jacobians",
+        1,
+        "Jacobians (Levenberg-Marquardt steps) per window in steady state",
+        int_range=(1, 100, 1),
+    )
+    w = {
+        name: d(
+            node,
+            f"weight_{name}",
+            1.0,
+            f"Weight of the {name} term (0 = off)",
+            float_range=(0.0, 1000.0, 0.0),
+        )
+        for name in ("silhouette", "outside", "joints", "correspondences")
+    }
+    wait_for = d(
+        node,
+        "wait_for",
+        ["mask", "joints_2d", "club", "mu_init"],
+        "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)",
+        param_type=STRING_ARRAY,
+    )
+    sync_wait = d(
+        node, "sync_wait_s", 2.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0)
+    )
+    offline_wait = d(
+        node,
+        "offline_wait_s",
+        30.0,
+        "Longest wait for a frame's inputs when offline, s",
+        float_range=(0.0, 600.0, 0.0),
+    )
+    max_pending = d(node, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
+    bad = [k for k in wait_for if k not in INPUT_KEYS]
+    if bad:
+        raise ValueError(f"parameter 'wait_for': unknown inputs {bad}; allowed {INPUT_KEYS}")
+    if len(root) not in (0, 6):
+        raise ValueError(f"parameter 'root_override' must have 0 or 6 values, got {len(root)}")
+    fit = FitConfig(
+        window=window,
+        silhouette_samples=samples,
+        refine_scale=refine_scale,
+        refine_focal=refine_focal,
+        refine_windows=refine_windows,
+        scale_guess=scale_guess,
+        init_yaws=init_yaws,
+        default_mu=default_mu,
+        root_override=tuple(float(v) for v in root) if root else None,
+        weights=ObjectiveWeights(**w),
+        solver=SolverConfig(max_njev=max_jac),
+    )
+    fit = fit.with_matching(corr)
+    return {
+        "offline": offline,
+        "handedness": handedness,
+        "fit": fit,
+        "wait_for": wait_for,
+        "sync_wait_s": sync_wait,
+        "offline_wait_s": offline_wait,
+        "max_pending": max_pending,
+    }
+
+
 class MotionOptimizerNode(GolfNode):
     """Thin ROS wrapper around :class:`MotionFitter`; see the module docstring."""
 
@@ -73,7 +203,7 @@ class MotionOptimizerNode(GolfNode):
     ) -> None:
         super().__init__("motion_optimizer", context=context, parameter_overrides=parameter_overrides,
                          diagnostics_period_s=0.5)
-        p = self._declare()
+        p = _declare_parameters(self)
         self.fit_config = p["fit"]
         self.offline: bool = p["offline"]
         self.poser = default_poser(p["handedness"])
@@ -111,134 +241,6 @@ class MotionOptimizerNode(GolfNode):
             qos_for(contract.CAMERA_INFO),
         )
         self.create_timer(0.02, self._poll)
-
-    # -- parameters -------------------------------------------------------------------------------
-    def _declare(self) -> dict[str, Any]:
-        d = declare_param
-        offline = d(
-            self, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
-        )
-        window = d(self, "window", 3, "Frames per sliding window (f)", int_range=(1, 10, 1), read_only=True)
-        handedness = d(
-            self,
-            "handedness",
-            "right",
-            "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model",
-            choices=("right", "left"),
-            read_only=True,
-        )
-        samples = d(
-            self,
-            "silhouette_samples",
-            80,
-            "Foreground samples per frame for the silhouette term",
-            int_range=(0, 2000, 1),
-        )
-        corr = d(
-            self,
-            "correspondence_points",
-            16,
-            "Most point correspondences per frame pair (0 = off)",
-            int_range=(0, 500, 1),
-        )
-        refine_scale = d(self, "refine_scale", True, "Estimate a global body scale over the first windows")
-        refine_focal = d(self, "refine_focal", False, "Estimate a focal-length factor over the first windows")
-        refine_windows = d(
-            self, "refine_windows", 12, "Windows over which scale/focal are refined", int_range=(0, 10000, 1)
-        )
-        scale_guess = d(
-            self,
-            "scale_guess",
-            1.0,
-            "Body size relative to the model skeleton (1.70 m)",
-            float_range=(0.5, 2.0, 0.0),
-        )
-        init_yaws = d(
-            self,
-            "init_yaws",
-            4,
-            "Orientations about the vertical tried at initialisation "
-            "(4 = face-on, down-the-line and their opposites)",
-            int_range=(1, 72, 1),
-        )
-        root = d(
-            self,
-            "root_override",
-            [0.0] * 0,
-            "Initial pose of the model's golfer frame in camera_optical [x, y, z (m), rx, ry, rz (rad, "
-            "rotation vector)] instead of the silhouette guess; empty = automatic",
-            param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-        )
-        default_mu = d(
-            self,
-            "default_mu",
-            0.0,
-            "Normalised time of the first frame when no mu_init arrived",
-            float_range=(0.0, 1.0, 0.0),
-        )
-        max_jac = d(
-            self,
-            "max_jacobians",
-            1,
-            "Jacobians (Levenberg-Marquardt steps) per window in steady state",
-            int_range=(1, 100, 1),
-        )
-        w = {
-            name: d(
-                self,
-                f"weight_{name}",
-                1.0,
-                f"Weight of the {name} term (0 = off)",
-                float_range=(0.0, 1000.0, 0.0),
-            )
-            for name in ("silhouette", "outside", "joints", "correspondences")
-        }
-        wait_for = d(
-            self,
-            "wait_for",
-            ["mask", "joints_2d", "club", "mu_init"],
-            "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)",
-            param_type=STRING_ARRAY,
-        )
-        sync_wait = d(
-            self, "sync_wait_s", 2.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0)
-        )
-        offline_wait = d(
-            self,
-            "offline_wait_s",
-            30.0,
-            "Longest wait for a frame's inputs when offline, s",
-            float_range=(0.0, 600.0, 0.0),
-        )
-        max_pending = d(self, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
-        bad = [k for k in wait_for if k not in INPUT_KEYS]
-        if bad:
-            raise ValueError(f"parameter 'wait_for': unknown inputs {bad}; allowed {INPUT_KEYS}")
-        if len(root) not in (0, 6):
-            raise ValueError(f"parameter 'root_override' must have 0 or 6 values, got {len(root)}")
-        fit = FitConfig(
-            window=window,
-            silhouette_samples=samples,
-            refine_scale=refine_scale,
-            refine_focal=refine_focal,
-            refine_windows=refine_windows,
-            scale_guess=scale_guess,
-            init_yaws=init_yaws,
-            default_mu=default_mu,
-            root_override=tuple(float(v) for v in root) if root else None,
-            weights=ObjectiveWeights(**w),
-            solver=SolverConfig(max_njev=max_jac),
-        )
-        fit = fit.with_matching(corr)
-        return {
-            "offline": offline,
-            "handedness": handedness,
-            "fit": fit,
-            "wait_for": wait_for,
-            "sync_wait_s": sync_wait,
-            "offline_wait_s": offline_wait,
-            "max_pending": max_pending,
-        }
 
     def _pub(self, topic: contract.Topic) -> Any:
         return self.create_publisher(msg_class(topic.msgtype), topic.name, qos_for(topic))
