@@ -97,7 +97,7 @@ def _write_frame(bag: BagWriter, f: SynthFrame) -> None:
     bag.write(
         contract.GT_JOINTS_2D.name, keypoints_to_msg(Keypoints(st, CAM, JOINT_NAMES, f.joints_px, conf)), st
     )
-    club_conf = np.isfinite(f.club_px).all(axis=1).astype(np.float64)
+    club_conf = np.asarray(np.isfinite(f.club_px).all(axis=1), dtype=np.float64)
     bag.write(
         contract.GT_CLUB.name,
         keypoints_to_msg(Keypoints(st, CAM, contract.CLUB_KEYPOINTS, f.club_px, club_conf)),

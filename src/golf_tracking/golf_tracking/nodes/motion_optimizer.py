@@ -313,7 +313,7 @@ class MotionOptimizerNode(GolfNode):
                 raise ValueError(
                     f"mask is {m.shape[1]}x{m.shape[0]}, image {image.shape[1]}x{image.shape[0]}"
                 )
-            mask = (m if m.ndim == 2 else m[..., 0]) > 127
+            mask = np.greater(m if m.ndim == 2 else m[..., 0], 127)
         q = len(self.table.names)
         uv = np.full((q, 2), np.nan)
         conf = np.zeros(q)
