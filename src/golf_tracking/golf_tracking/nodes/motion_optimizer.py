@@ -53,8 +53,8 @@ from golf_tracking.core.fit import (
 from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
 from golf_tracking.core.geometry.camera import PinholeCamera
-from golf_tracking.core.streams.joiner import StampSync, SyncConfig, SyncedFrame
-from golf_tracking.nodes.common import STRING_ARRAY, Diagnostics, declare_param, run_node
+from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
+from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
 INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init")
 _TOPIC_OF = {
@@ -66,14 +66,144 @@ _TOPIC_OF = {
 }
 
 
-class MotionOptimizerNode(Node):
+def _declare_parameters(node: Node) -> dict[str, Any]:
+    """Declare the motion optimizer's parameters on ``node``; returns their validated values by name."""
+    d = declare_param
+    offline = d(
+        node, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
+    )
+    window = d(node, "window", 3, "Frames per sliding window (f)", int_range=(1, 10, 1), read_only=True)
+    handedness = d(
+        node,
+        "handedness",
+        "right",
+        "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model",
+        choices=("right", "left"),
+        read_only=True,
+    )
+    samples = d(
+        node,
+        "silhouette_samples",
+        80,
+        "Foreground samples per frame for the silhouette term",
+        int_range=(0, 2000, 1),
+    )
+    corr = d(
+        node,
+        "correspondence_points",
+        16,
+        "Most point correspondences per frame pair (0 = off)",
+        int_range=(0, 500, 1),
+    )
+    refine_scale = d(node, "refine_scale", True, "Estimate a global body scale over the first windows")
+    refine_focal = d(node, "refine_focal", False, "Estimate a focal-length factor over the first windows")
+    refine_windows = d(
+        node, "refine_windows", 12, "Windows over which scale/focal are refined", int_range=(0, 10000, 1)
+    )
+    scale_guess = d(
+        node,
+        "scale_guess",
+        1.0,
+        "Body size relative to the model skeleton (1.70 m)",
+        float_range=(0.5, 2.0, 0.0),
+    )
+    init_yaws = d(
+        node,
+        "init_yaws",
+        4,
+        "Orientations about the vertical tried at initialisation "
+        "(4 = face-on, down-the-line and their opposites)",
+        int_range=(1, 72, 1),
+    )
+    root = d(
+        node,
+        "root_override",
+        [0.0] * 0,
+        "Initial pose of the model's golfer frame in camera_optical [x, y, z (m), rx, ry, rz (rad, "
+        "rotation vector)] instead of the silhouette guess; empty = automatic",
+        param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+    )
+    default_mu = d(
+        node,
+        "default_mu",
+        0.0,
+        "Normalised time of the first frame when no mu_init arrived",
+        float_range=(0.0, 1.0, 0.0),
+    )
+    max_jac = d(
+        node,
+        "max_jacobians",
+        1,
+        "Jacobians (Levenberg-Marquardt steps) per window in steady state",
+        int_range=(1, 100, 1),
+    )
+    w = {
+        name: d(
+            node,
+            f"weight_{name}",
+            1.0,
+            f"Weight of the {name} term (0 = off)",
+            float_range=(0.0, 1000.0, 0.0),
+        )
+        for name in ("silhouette", "outside", "joints", "correspondences")
+    }
+    wait_for = d(
+        node,
+        "wait_for",
+        ["mask", "joints_2d", "club", "mu_init"],
+        "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)",
+        param_type=STRING_ARRAY,
+    )
+    sync_wait = d(
+        node, "sync_wait_s", 2.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0)
+    )
+    offline_wait = d(
+        node,
+        "offline_wait_s",
+        30.0,
+        "Longest wait for a frame's inputs when offline, s",
+        float_range=(0.0, 600.0, 0.0),
+    )
+    max_pending = d(node, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
+    bad = [k for k in wait_for if k not in INPUT_KEYS]
+    if bad:
+        raise ValueError(f"parameter 'wait_for': unknown inputs {bad}; allowed {INPUT_KEYS}")
+    if len(root) not in (0, 6):
+        raise ValueError(f"parameter 'root_override' must have 0 or 6 values, got {len(root)}")
+    fit = FitConfig(
+        window=window,
+        silhouette_samples=samples,
+        refine_scale=refine_scale,
+        refine_focal=refine_focal,
+        refine_windows=refine_windows,
+        scale_guess=scale_guess,
+        init_yaws=init_yaws,
+        default_mu=default_mu,
+        root_override=tuple(float(v) for v in root) if root else None,
+        weights=ObjectiveWeights(**w),
+        solver=SolverConfig(max_njev=max_jac),
+    )
+    fit = fit.with_matching(corr)
+    return {
+        "offline": offline,
+        "handedness": handedness,
+        "fit": fit,
+        "wait_for": wait_for,
+        "sync_wait_s": sync_wait,
+        "offline_wait_s": offline_wait,
+        "max_pending": max_pending,
+    }
+
+
+class MotionOptimizerNode(GolfNode):
     """Thin ROS wrapper around :class:`MotionFitter`; see the module docstring."""
 
     def __init__(
         self, *, context: Context | None = None, parameter_overrides: list[Parameter] | None = None
     ) -> None:
-        super().__init__("motion_optimizer", context=context, parameter_overrides=parameter_overrides)
-        p = self._declare()
+        super().__init__("motion_optimizer", context=context, parameter_overrides=parameter_overrides,
+                         diagnostics_period_s=0.5)
+        p = _declare_parameters(self)
         self.fit_config = p["fit"]
         self.offline: bool = p["offline"]
         self.poser = default_poser(p["handedness"])
@@ -83,11 +213,10 @@ class MotionOptimizerNode(Node):
         wait_for = tuple(p["wait_for"])
         # Offline (bag) runs are lossless: every input comes, however loaded the machine, so wait long.
         wait_s = max(p["sync_wait_s"], p["offline_wait_s"]) if self.offline else p["sync_wait_s"]
-        self.sync = StampSync(
-            SyncConfig("image", wait_for, wait_ns=int(wait_s * 1e9), max_pending=p["max_pending"])
+        self.joiner = FrameJoiner(
+            JoinConfig("image", wait_for, wait_ns=int(wait_s * 1e9), max_behind=p["max_pending"])
         )
         self._mu_cache: dict[int, float] = {}
-        self.diag = Diagnostics(self, period_s=0.5)
         self._wall_first: float | None = None
         self.frames_out = 0
         self.failures = 0
@@ -113,134 +242,6 @@ class MotionOptimizerNode(Node):
         )
         self.create_timer(0.02, self._poll)
 
-    # -- parameters -------------------------------------------------------------------------------
-    def _declare(self) -> dict[str, Any]:
-        d = declare_param
-        offline = d(
-            self, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
-        )
-        window = d(self, "window", 3, "Frames per sliding window (f)", int_range=(1, 10, 1), read_only=True)
-        handedness = d(
-            self,
-            "handedness",
-            "right",
-            "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model",
-            choices=("right", "left"),
-            read_only=True,
-        )
-        samples = d(
-            self,
-            "silhouette_samples",
-            80,
-            "Foreground samples per frame for the silhouette term",
-            int_range=(0, 2000, 1),
-        )
-        corr = d(
-            self,
-            "correspondence_points",
-            16,
-            "Most point correspondences per frame pair (0 = off)",
-            int_range=(0, 500, 1),
-        )
-        refine_scale = d(self, "refine_scale", True, "Estimate a global body scale over the first windows")
-        refine_focal = d(self, "refine_focal", False, "Estimate a focal-length factor over the first windows")
-        refine_windows = d(
-            self, "refine_windows", 12, "Windows over which scale/focal are refined", int_range=(0, 10000, 1)
-        )
-        scale_guess = d(
-            self,
-            "scale_guess",
-            1.0,
-            "Body size relative to the model skeleton (1.70 m)",
-            float_range=(0.5, 2.0, 0.0),
-        )
-        init_yaws = d(
-            self,
-            "init_yaws",
-            4,
-            "Orientations about the vertical tried at initialisation "
-            "(4 = face-on, down-the-line and their opposites)",
-            int_range=(1, 72, 1),
-        )
-        root = d(
-            self,
-            "root_override",
-            [0.0] * 0,
-            "Initial pose of the model's golfer frame in camera_optical [x, y, z (m), rx, ry, rz (rad, "
-            "rotation vector)] instead of the silhouette guess; empty = automatic",
-            param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-        )
-        default_mu = d(
-            self,
-            "default_mu",
-            0.0,
-            "Normalised time of the first frame when no mu_init arrived",
-            float_range=(0.0, 1.0, 0.0),
-        )
-        max_jac = d(
-            self,
-            "max_jacobians",
-            1,
-            "Jacobians (Levenberg-Marquardt steps) per window in steady state",
-            int_range=(1, 100, 1),
-        )
-        w = {
-            name: d(
-                self,
-                f"weight_{name}",
-                1.0,
-                f"Weight of the {name} term (0 = off)",
-                float_range=(0.0, 1000.0, 0.0),
-            )
-            for name in ("silhouette", "outside", "joints", "correspondences")
-        }
-        wait_for = d(
-            self,
-            "wait_for",
-            ["mask", "joints_2d", "club", "mu_init"],
-            "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)",
-            param_type=STRING_ARRAY,
-        )
-        sync_wait = d(
-            self, "sync_wait_s", 2.0, "Longest wait for a frame's inputs, s", float_range=(0.0, 60.0, 0.0)
-        )
-        offline_wait = d(
-            self,
-            "offline_wait_s",
-            30.0,
-            "Longest wait for a frame's inputs when offline, s",
-            float_range=(0.0, 600.0, 0.0),
-        )
-        max_pending = d(self, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
-        bad = [k for k in wait_for if k not in INPUT_KEYS]
-        if bad:
-            raise ValueError(f"parameter 'wait_for': unknown inputs {bad}; allowed {INPUT_KEYS}")
-        if len(root) not in (0, 6):
-            raise ValueError(f"parameter 'root_override' must have 0 or 6 values, got {len(root)}")
-        fit = FitConfig(
-            window=window,
-            silhouette_samples=samples,
-            refine_scale=refine_scale,
-            refine_focal=refine_focal,
-            refine_windows=refine_windows,
-            scale_guess=scale_guess,
-            init_yaws=init_yaws,
-            default_mu=default_mu,
-            root_override=tuple(float(v) for v in root) if root else None,
-            weights=ObjectiveWeights(**w),
-            solver=SolverConfig(max_njev=max_jac),
-        )
-        fit = fit.with_matching(corr)
-        return {
-            "offline": offline,
-            "handedness": handedness,
-            "fit": fit,
-            "wait_for": wait_for,
-            "sync_wait_s": sync_wait,
-            "offline_wait_s": offline_wait,
-            "max_pending": max_pending,
-        }
-
     def _pub(self, topic: contract.Topic) -> Any:
         return self.create_publisher(msg_class(topic.msgtype), topic.name, qos_for(topic))
 
@@ -262,15 +263,17 @@ class MotionOptimizerNode(Node):
             stamp = stamp_to_ns(msg.header.stamp)
             if key == "mu_init":
                 self._store_mu(stamp, msg)
-                if "mu_init" not in self.sync.config.expected:
+                if "mu_init" not in self.joiner.config.inputs:
                     return
             if key == "image":
                 # Wait only for inputs someone publishes: a graph without, say, the club tracker must
                 # not cost the bounded wait on every frame.
-                self.sync.set_expected(
-                    [k for k in self.sync.config.expected if self.count_publishers(_TOPIC_OF[k].name) > 0]
+                self.joiner.set_expected(
+                    [k for k in self.joiner.config.inputs if self.count_publishers(_TOPIC_OF[k].name) > 0]
                 )
-            for frame in self.sync.add(key, stamp, msg, time.monotonic_ns()):
+            now = self.now_ns()
+            self.joiner.add(key, stamp, msg, now)
+            for frame in self.joiner.poll(now):
                 self._process(frame)
 
         return cb
@@ -286,16 +289,16 @@ class MotionOptimizerNode(Node):
                 del self._mu_cache[s]
 
     def _poll(self) -> None:
-        for frame in self.sync.poll(time.monotonic_ns()):
+        for frame in self.joiner.poll(self.now_ns()):
             self._process(frame)
 
     def flush(self) -> None:
-        """Fit every frame still waiting (end of stream)."""
-        for frame in self.sync.flush():
+        """Fit every frame still waiting (end of stream, shutdown)."""
+        for frame in self.joiner.flush():
             self._process(frame)
 
     # -- per frame --------------------------------------------------------------------------------
-    def _frame_input(self, frame: SyncedFrame, camera: PinholeCamera) -> FrameInput:
+    def _frame_input(self, frame: JoinedFrame, camera: PinholeCamera) -> FrameInput:
         stamp = frame.stamp_ns
         image = bgr_from_image(frame.get("image"))
         if image.shape[:2] != (camera.height, camera.width):
@@ -310,7 +313,7 @@ class MotionOptimizerNode(Node):
                 raise ValueError(
                     f"mask is {m.shape[1]}x{m.shape[0]}, image {image.shape[1]}x{image.shape[0]}"
                 )
-            mask = (m if m.ndim == 2 else m[..., 0]) > 127
+            mask = np.greater(m if m.ndim == 2 else m[..., 0], 127)
         q = len(self.table.names)
         uv = np.full((q, 2), np.nan)
         conf = np.zeros(q)
@@ -327,7 +330,7 @@ class MotionOptimizerNode(Node):
                 club_px = np.stack([kp.get("hands")[0], kp.get("club_head")[0]])
         return FrameInput(stamp, image, mask, uv, conf, club_px, self._mu_cache.get(stamp, float("nan")))
 
-    def _process(self, frame: SyncedFrame) -> None:
+    def _process(self, frame: JoinedFrame) -> None:
         t0 = time.perf_counter()
         stamp = frame.stamp_ns
         result: FrameResult | None = None
@@ -353,7 +356,7 @@ class MotionOptimizerNode(Node):
         self.diag.set("frames_done", float(self.frames_out))
         self.diag.set("wall_span_s", now - self._wall_first)
         self.diag.set("failures", float(self.failures))
-        self.diag.set("incomplete_frames", float(self.sync.stats.released_incomplete))
+        self.diag.set("incomplete_frames", float(self.joiner.stats.released_incomplete))
         if result is not None:
             self.diag.set("cost", result.cost)
             self.diag.set("nfev", float(result.nfev))
@@ -400,15 +403,6 @@ class MotionOptimizerNode(Node):
                 NamedScalars(stamp, cam, res_names, np.array([r.terms.get(k, 0.0) for k in res_names]))
             )
         )
-
-    def destroy_node(self) -> None:
-        try:
-            if self.diag.count:
-                self.diag.publish()
-        except Exception:  # noqa: BLE001 - the context may already be shut down
-            pass
-        super().destroy_node()
-
 
 def main(args: list[str] | None = None) -> int:
     return run_node(MotionOptimizerNode, args)
