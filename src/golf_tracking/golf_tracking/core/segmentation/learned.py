@@ -53,6 +53,7 @@ __all__ = [
     "SquareCrop",
     "fuse",
     "load_tflite",
+    "model_input",
     "mask_box",
 ]
 
@@ -83,7 +84,7 @@ def load_tflite(filename: str) -> cv2.dnn.Net:
     return net
 
 
-def _blob(bgr: UInt8Array, size: tuple[int, int]) -> np.ndarray:
+def model_input(bgr: UInt8Array, size: tuple[int, int]) -> np.ndarray:
     """(1, 3, h, w) float32 RGB in [0, 1] of an image squeezed to ``size`` = (w, h)."""
     img = bgr if bgr.ndim == 3 else cv2.cvtColor(bgr, cv2.COLOR_GRAY2BGR)
     shrink = img.shape[1] > size[0] or img.shape[0] > size[1]
@@ -189,7 +190,7 @@ class PersonSegmenter:
     def _run(self, layout: str, img: np.ndarray) -> FloatArray:
         """Model output for ``img`` squeezed to the model input, ``(h, w) float64`` at model size."""
         net = self._nets[layout]
-        net.setInput(_blob(img, SEGMENTATION_MODELS[layout][1]))
+        net.setInput(model_input(img, SEGMENTATION_MODELS[layout][1]))
         return np.asarray(net.forward()[0, 0], dtype=np.float64)
 
     def probability(self, frame: np.ndarray) -> FloatArray:

@@ -1,0 +1,98 @@
+"""BlazePose landmarks -> the suite's skeleton joints (``golf_tracking.core.mocap.skeleton.JOINT_NAMES``)
+and the club tracker's ``hands`` keypoint.
+
+Each mapped joint is the mean of one or more BlazePose landmarks (:data:`JOINT_LANDMARKS`); its
+confidence is the *smallest* confidence of those landmarks (pose presence x visibility x presence), so a
+joint is only as believable as its least believable part. Left and right are the person's own in both.
+
+Measured on 640 x 480 renders of CMU 64_08 (face-on) and 64_05 (down the line), BlazePose run on a crop
+1.25 x the true silhouette's box, median / p90 distance to the projected skeleton joint, px (the golfer
+is about 300 px tall):
+
+=================  ==========================================  ===========  ==============
+joint              landmarks                                   face-on      down the line
+=================  ==========================================  ===========  ==============
+head               eyes and ears (4)                           6 / 10       6 / 13
+neck               shoulders                                   5 / 9        6 / 10
+left_shoulder      left_shoulder                               22 / 35      11 / 20
+left_elbow         left_elbow                                  15 / 29      10 / 22
+left_wrist         left_wrist                                  7 / 17       6 / 20
+left_hand          left index, pinky, thumb                    8 / 18       6 / 22
+left_hip           left_hip                                    17 / 22      10 / 15
+left_knee          left_knee                                   11 / 46      8 / 13
+left_ankle         left_ankle                                  12 / 75      12 / 15
+=================  ==========================================  ===========  ==============
+
+BlazePose's shoulder sits on the outline of the arm, the skeleton's at the glenohumeral centre (a
+systematic offset of 10-20 px at this size); the hip landmarks sit lower and wider than the mocap hip
+joints. The skeleton's ``pelvis`` (the mocap root) is not mapped: it sits 13-15 px (at 320 x 240) off
+the middle of BlazePose's hips, in a direction that changes with the pose. The long tails in the face-on view are left / right swaps
+of the legs, where the two feet overlap in the image. Toes are not mapped: the skeleton's toe is the
+ball of the foot, between BlazePose's heel and foot index, and neither is a good stand-in.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.landmarks.blazepose import LANDMARK_INDEX, PoseLandmarks
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+
+__all__ = ["HANDS_LANDMARKS", "JOINT_LANDMARKS", "MAPPED_JOINTS", "hands_point", "joints_2d", "joints_world"]
+
+#: Skeleton joint name -> BlazePose landmark names averaged into it.
+JOINT_LANDMARKS: dict[str, tuple[str, ...]] = {
+    "left_hip": ("left_hip",),
+    "left_knee": ("left_knee",),
+    "left_ankle": ("left_ankle",),
+    "right_hip": ("right_hip",),
+    "right_knee": ("right_knee",),
+    "right_ankle": ("right_ankle",),
+    "neck": ("left_shoulder", "right_shoulder"),
+    "head": ("left_eye", "right_eye", "left_ear", "right_ear"),
+    "left_shoulder": ("left_shoulder",),
+    "left_elbow": ("left_elbow",),
+    "left_wrist": ("left_wrist",),
+    "left_hand": ("left_index", "left_pinky", "left_thumb"),
+    "right_shoulder": ("right_shoulder",),
+    "right_elbow": ("right_elbow",),
+    "right_wrist": ("right_wrist",),
+    "right_hand": ("right_index", "right_pinky", "right_thumb"),
+}
+#: Mapped joints in skeleton order.
+MAPPED_JOINTS: tuple[str, ...] = tuple(sorted(JOINT_LANDMARKS, key=JOINT_INDEX.__getitem__))
+#: Landmarks averaged into the club tracker's ``hands`` (the grip held by both hands).
+HANDS_LANDMARKS: tuple[str, ...] = ("left_wrist", "right_wrist", "left_index", "right_index")
+
+_IDX = {j: np.array([LANDMARK_INDEX[n] for n in lms], dtype=np.int64) for j, lms in JOINT_LANDMARKS.items()}
+
+
+def _mean_min(values: FloatArray, conf: FloatArray, idx: np.ndarray) -> tuple[FloatArray, float]:
+    return values[idx].mean(axis=0), float(conf[idx].min())
+
+
+def joints_2d(lm: PoseLandmarks, names: Sequence[str] = MAPPED_JOINTS) -> tuple[FloatArray, FloatArray]:
+    """``(uv (K, 2) float64 image px, confidence (K,) float64 in [0, 1])`` of the skeleton joints
+    ``names`` (each in :data:`JOINT_LANDMARKS`; KeyError otherwise)."""
+    conf = lm.confidence
+    uv = np.empty((len(names), 2))
+    c = np.empty(len(names))
+    for k, n in enumerate(names):
+        uv[k], c[k] = _mean_min(lm.uv, conf, _IDX[n])
+    return uv, c
+
+
+def joints_world(lm: PoseLandmarks, names: Sequence[str] = MAPPED_JOINTS) -> FloatArray:
+    """``(K, 3) float64`` metres: BlazePose world landmarks mapped to the skeleton joints ``names``
+    (hip-centred, image-aligned axes: x right, y down, z away from the camera)."""
+    return np.stack([lm.world[_IDX[n]].mean(axis=0) for n in names])
+
+
+def hands_point(lm: PoseLandmarks) -> tuple[FloatArray, float]:
+    """``((2,) float64 image px, confidence)`` of the grip: the mean of both wrists and index fingers,
+    confidence the smallest of theirs."""
+    idx = np.array([LANDMARK_INDEX[n] for n in HANDS_LANDMARKS], dtype=np.int64)
+    return _mean_min(lm.uv, lm.confidence, idx)
