@@ -1,33 +1,47 @@
 """Compare a run (golf-swing track output) with a ground-truth bag; print flat metrics.
 
 Every evaluator in golf_tracking.evaluation.EVALUATORS contributes its keys; --json prints one JSON
-object on stdout, otherwise one "key: value" line per metric.
+object on stdout, otherwise one "key: value" line per metric. On a real clip, --annotations (and
+--points) compare DIR/swing.json with hand annotations instead (golf_tracking.evaluation.annotations).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 from golf_tracking.bagio import BagError
 from golf_tracking.commands import fail
+from golf_tracking.evaluation.annotations import AnnotationError, evaluate_run
 from golf_tracking.evaluation.data import RunData, TruthData
 from golf_tracking.evaluation.runner import EvaluationError, evaluate
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run", type=Path, help="output directory of golf-swing track (or a result bag)")
-    p.add_argument("--truth", type=Path, required=True, help="ground-truth bag")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--truth", type=Path, help="ground-truth bag")
+    src.add_argument("--annotations", type=Path,
+                     help="hand-annotated phases of a real clip (CLIP.phases.json)")
+    p.add_argument("--points", type=Path, help="with --annotations: annotated points (CLIP.points.json)")
+    p.add_argument("--frame-map", type=Path, help="with --annotations: the ingested bag (or its "
+                   "frame_map.json) when DIR has no frame_map.json")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def run(args: argparse.Namespace) -> int:
+    metrics: dict[str, float | None]
     try:
-        run_data = RunData(args.run)
-        truth = TruthData(args.truth)
-        metrics = evaluate(run_data, truth)
-    except (BagError, EvaluationError) as exc:
+        if args.annotations is not None:
+            raw = evaluate_run(args.run, args.annotations, args.points, args.frame_map)
+            metrics = {k: (v if math.isfinite(v) else None) for k, v in raw.items()}
+        else:
+            if args.points is not None or args.frame_map is not None:
+                return fail("--points and --frame-map go with --annotations")
+            metrics = evaluate(RunData(args.run), TruthData(args.truth))
+    except (BagError, EvaluationError, AnnotationError) as exc:
         return fail(str(exc))
     if args.json:
         print(json.dumps(metrics, sort_keys=True))

@@ -30,12 +30,9 @@ from golf_msgs_py.image import array_to_image
 from golf_msgs_py.types import CameraIntrinsics
 from golf_tracking.bagio import STORAGES, BagError, BagWriter
 from golf_tracking.commands import fail
-from golf_tracking.core.video import FrameMap, LetterboxDetector
+from golf_tracking.core.video import FRAME_MAP_FILE, FrameMap, LetterboxDetector
 
 DEFAULT_HFOV_DEG = 60.0
-#: Sidecar of an ingested bag, in its directory: {"frame_map": FrameMap.to_json(), "focal_px",
-#: "focal_given", "golfer_height_m" (null when not given), "video"}.
-FRAME_MAP_FILE = "frame_map.json"
 LETTERBOX_MODES = ("auto", "off")
 
 

@@ -17,7 +17,12 @@ import numpy as np
 
 from golf_tracking.core.arrays import FloatArray
 
-__all__ = ["BAR_LEVEL", "MIN_BAR_FRACTION", "FrameMap", "LetterboxDetector", "detect_letterbox"]
+__all__ = ["BAR_LEVEL", "FRAME_MAP_FILE", "MIN_BAR_FRACTION", "FrameMap", "LetterboxDetector",
+           "detect_letterbox"]
+
+#: Sidecar of an ingested bag, in its directory (written by ``golf-swing ingest``): {"frame_map":
+#: FrameMap.to_json(), "focal_px", "focal_given", "golfer_height_m" (null when not given), "video"}.
+FRAME_MAP_FILE = "frame_map.json"
 
 #: Grey level (max over channels) at or below which a pixel counts as a black bar: bars of compressed
 #: video are not exactly 0 (a few levels of ringing and noise), picture content rarely stays this

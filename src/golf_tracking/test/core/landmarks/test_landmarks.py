@@ -41,7 +41,8 @@ def fake_landmarks(uv: np.ndarray, conf: np.ndarray) -> PoseLandmarks:
     n = len(LANDMARK_NAMES)
     return PoseLandmarks(uv=uv, depth=np.zeros(n), visibility=conf, presence=np.ones(n),
                          world=np.c_[uv, np.zeros(n)] / 100.0, pose_presence=1.0,
-                         crop=SquareCrop(0, 0, 256), hip_centre_px=np.array([50.0, 60.0]), body_radius_px=40.0)
+                         crop=SquareCrop(0, 0, 256), hip_centre_px=np.array([50.0, 60.0]),
+                         body_radius_px=40.0)
 
 
 def test_mapping_names_and_rules() -> None:
