@@ -20,7 +20,7 @@ from golf_tracking.core.video import FrameMap
 
 def letterboxed_video(path: Path, n: int = 6, w: int = 96, h: int = 80, bar: int = 12) -> list[np.ndarray]:
     """MJPG video of a moving bright square on a grey picture between black top / bottom bars."""
-    out = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 25.0, (w, h))
+    out = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"MJPG"), 25.0, (w, h))
     assert out.isOpened()
     frames = []
     for i in range(n):

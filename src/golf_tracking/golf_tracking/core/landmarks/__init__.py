@@ -9,6 +9,7 @@ from golf_tracking.core.landmarks.blazepose import (
     BlazePose,
     PoseLandmarks,
 )
+from golf_tracking.core.landmarks.cues import fastest_downswing, top_from_hands
 from golf_tracking.core.landmarks.mapping import (
     HANDS_LANDMARKS,
     JOINT_LANDMARKS,
@@ -31,7 +32,9 @@ __all__ = [
     "LandmarkTracker",
     "PoseLandmarks",
     "TrackedPose",
+    "fastest_downswing",
     "hands_point",
     "joints_2d",
     "joints_world",
+    "top_from_hands",
 ]

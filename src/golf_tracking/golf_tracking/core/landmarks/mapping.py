@@ -5,30 +5,32 @@ Each mapped joint is the mean of one or more BlazePose landmarks (:data:`JOINT_L
 confidence is the *smallest* confidence of those landmarks (pose presence x visibility x presence), so a
 joint is only as believable as its least believable part. Left and right are the person's own in both.
 
-Measured on 640 x 480 renders of CMU 64_08 (face-on) and 64_05 (down the line), BlazePose run on a crop
-1.25 x the true silhouette's box, median / p90 distance to the projected skeleton joint, px (the golfer
-is about 300 px tall):
+Measured with ``benchmarks/bench_learned.py`` on the example bags' swings rendered at 320 x 240 (the
+golfer about 150 px tall), BlazePose tracked from the learned mask's crop, median / p90 distance to
+the projected skeleton joint, px:
 
-=================  ==========================================  ===========  ==============
-joint              landmarks                                   face-on      down the line
-=================  ==========================================  ===========  ==============
-head               eyes and ears (4)                           6 / 10       6 / 13
-neck               shoulders                                   5 / 9        6 / 10
-left_shoulder      left_shoulder                               22 / 35      11 / 20
-left_elbow         left_elbow                                  15 / 29      10 / 22
-left_wrist         left_wrist                                  7 / 17       6 / 20
-left_hand          left index, pinky, thumb                    8 / 18       6 / 22
-left_hip           left_hip                                    17 / 22      10 / 15
-left_knee          left_knee                                   11 / 46      8 / 13
-left_ankle         left_ankle                                  12 / 75      12 / 15
-=================  ==========================================  ===========  ==============
+==============  ==============================  ===========  =============  ============
+joint           landmarks                       face-on      down the line  small golfer
+==============  ==============================  ===========  =============  ============
+head            eyes and ears (4)               2 / 4        3 / 5          2 / 4
+neck            shoulders                       3 / 4        2 / 4          3 / 3
+left_shoulder   left_shoulder                   8 / 17       4 / 10         5 / 11
+left_elbow      left_elbow                      6 / 11       6 / 12         5 / 9
+left_wrist      left_wrist                      3 / 6        5 / 10         3 / 6
+left_hand       left index, pinky, thumb        4 / 7        4 / 11         3 / 6
+right_wrist     right_wrist                     5 / 30       5 / 54         3 / 25
+left_hip        left_hip                        7 / 10       5 / 8          6 / 10
+left_knee       left_knee                       4 / 14       3 / 7          3 / 8
+left_ankle      left_ankle                      3 / 24       5 / 6          2 / 11
+==============  ==============================  ===========  =============  ============
 
-BlazePose's shoulder sits on the outline of the arm, the skeleton's at the glenohumeral centre (a
-systematic offset of 10-20 px at this size); the hip landmarks sit lower and wider than the mocap hip
-joints. The skeleton's ``pelvis`` (the mocap root) is not mapped: it sits 13-15 px (at 320 x 240) off
-the middle of BlazePose's hips, in a direction that changes with the pose. The long tails in the face-on view are left / right swaps
-of the legs, where the two feet overlap in the image. Toes are not mapped: the skeleton's toe is the
-ball of the foot, between BlazePose's heel and foot index, and neither is a good stand-in.
+BlazePose's shoulder sits on the outline of the arm, the skeleton's at the joint centre; its hips sit
+lower and wider than the mocap hip joints (systematic offsets of a few px at this size). The
+skeleton's ``pelvis`` (the mocap root) is not mapped: it sits 13-15 px off the middle of BlazePose's
+hips, in a direction that changes with the pose. The long tails are the trailing (right) arm hidden
+behind the body at the top and left / right swaps of the legs in the face-on view, where the feet
+overlap. Toes are not mapped: the skeleton's toe is the ball of the foot, between BlazePose's heel and
+foot index, and neither is a good stand-in.
 """
 
 from __future__ import annotations

@@ -14,9 +14,11 @@ from golf_tracking.core.landmarks import (
     BlazePose,
     LandmarkTracker,
     PoseLandmarks,
+    fastest_downswing,
     hands_point,
     joints_2d,
     joints_world,
+    top_from_hands,
 )
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
 from golf_tracking.core.segmentation.learned import SquareCrop, mask_box
@@ -110,3 +112,19 @@ def test_tracker_follows_then_refinds(render: SynthResult, model: BlazePose) -> 
     assert nothing.source == "none" and nothing.landmarks is None
     back = tracker.update(render.frames[0].image, render.frames[0].mask)
     assert back.source == "mask"
+
+
+def test_top_from_the_hands_path() -> None:
+    # grip y (px, down) over a swing: address 300, top 100 at frame 20, impact 300 at frame 30,
+    # finish high again (80) at frame 45: the finish must not be taken for the top
+    t = np.arange(50, dtype=np.float64)
+    y = np.interp(t, [0, 5, 20, 30, 45, 49], [300, 300, 100, 300, 80, 80])
+    y += np.random.default_rng(3).normal(0, 1.0, t.size)
+    path = np.c_[np.full(t.size, 200.0), y]
+    path[10, :] = np.nan  # a frame without an estimate
+    assert fastest_downswing(path) in range(21, 30)
+    assert top_from_hands(path) == 20
+    with pytest.raises(ValueError):
+        top_from_hands(path[:2])
+    with pytest.raises(ValueError):
+        top_from_hands(np.full((5, 2), np.nan))
