@@ -8,7 +8,8 @@ background, ``learn:=<--learn>``, as real clips come without a plate), ``swing.j
 
 Prints one row per clip: frames, processed size, tracking s, |phase error| per event (frames; ``-`` =
 not detected), the fraction of events within their tolerance, mean head / hands error over the
-annotated frames (px of the original frame), the fraction of points within tolerance.
+annotated frames where the run has an estimate (px of the original frame; n = estimated / annotated),
+the fraction of points within tolerance (a missing estimate is a miss).
 
     python benchmarks/bench_real_clips.py [DIR] [--max-side 640] [--learn median] [--in-process]
                                           [--keep OUT] [--json]
@@ -82,9 +83,11 @@ def run_clip(video: Path, work: Path, max_side: int, learn: str, processes: bool
     return {**base, **metrics}
 
 
-def _mean(m: dict[str, float], prefix: str) -> float:
-    v = [x for k, x in m.items() if k.startswith(prefix)]
-    return float(np.mean(v)) if v else math.nan  # NaN when any point has no estimate
+def _points(m: dict[str, float], prefix: str) -> str:
+    """Mean error of the estimated points with this key prefix and how many were estimated."""
+    v = np.array([x for k, x in m.items() if k.startswith(prefix)], dtype=np.float64)
+    ok = np.isfinite(v)
+    return f"{_fmt(float(v[ok].mean()) if ok.any() else math.nan)} ({ok.sum()}/{v.size})"
 
 
 def _fmt(v: float | None, spec: str = ".0f") -> str:
@@ -94,14 +97,14 @@ def _fmt(v: float | None, spec: str = ".0f") -> str:
 def table(results: dict[str, dict[str, float]]) -> str:
     head = (f"{'clip':28s} {'frames':>6s} {'size':>9s} {'s':>6s} "
             + " ".join(f"{e[:4]:>4s}" for e in PHASE_EVENTS)
-            + f" {'ph_tol':>6s} {'head_px':>7s} {'hand_px':>7s} {'pt_tol':>6s}")
+            + f" {'ph_tol':>6s} {'head_px (n)':>11s} {'hands_px (n)':>12s} {'pt_tol':>6s}")
     rows = [head]
     for name, m in results.items():
         size = f"{m['width']:.0f}x{m['height']:.0f}"
         rows.append(f"{name:28s} {m['frames']:6.0f} {size:>9s} {m['seconds']:6.1f} "
                     + " ".join(f"{_fmt(m.get(f'phase_err_frames_{e}')):>4s}" for e in PHASE_EVENTS)
                     + f" {_fmt(m.get('phases_within_tol'), '.2f'):>6s}"
-                    f" {_fmt(_mean(m, 'head_err_px_')):>7s} {_fmt(_mean(m, 'hands_err_px_')):>7s}"
+                    f" {_points(m, 'head_err_px_'):>11s} {_points(m, 'hands_err_px_'):>12s}"
                     f" {_fmt(m.get('points_within_tol'), '.2f'):>6s}"
                     + ("  (run failed; partial result)" if m.get("failed") else ""))
     return "\n".join(rows)
