@@ -120,14 +120,21 @@ class SquareCrop:
             out[sy0 - self.y0:sy1 - self.y0, sx0 - self.x0:sx1 - self.x0] = img[sy0:sy1, sx0:sx1]
         return out
 
-    def paste(self, patch: FloatArray, shape: tuple[int, int]) -> FloatArray:
-        """``patch`` (any square size, resized to ``side``) placed in a zero ``shape`` = (H, W) map."""
+    def window(self, shape: tuple[int, int]) -> tuple[int, int, int, int] | None:
+        """The part of the crop inside an image of ``shape`` = (H, W): (x0, y0, x1, y1) image px,
+        half-open; None when the crop lies wholly outside."""
         h, w = shape
-        big = cv2.resize(patch, (self.side, self.side), interpolation=cv2.INTER_LINEAR)
-        out = np.zeros((h, w), dtype=np.float64)
         sx0, sy0 = max(0, self.x0), max(0, self.y0)
         sx1, sy1 = min(w, self.x0 + self.side), min(h, self.y0 + self.side)
-        if sx1 > sx0 and sy1 > sy0:
+        return (sx0, sy0, sx1, sy1) if sx1 > sx0 and sy1 > sy0 else None
+
+    def paste(self, patch: FloatArray, shape: tuple[int, int]) -> FloatArray:
+        """``patch`` (any square size, resized to ``side``) placed in a zero ``shape`` = (H, W) map."""
+        out = np.zeros(shape, dtype=np.float64)
+        win = self.window(shape)
+        if win is not None:
+            sx0, sy0, sx1, sy1 = win
+            big = cv2.resize(patch, (self.side, self.side), interpolation=cv2.INTER_LINEAR)
             out[sy0:sy1, sx0:sx1] = big[sy0 - self.y0:sy1 - self.y0, sx0 - self.x0:sx1 - self.x0]
         return out
 
@@ -200,10 +207,11 @@ class PersonSegmenter:
         out = cv2.resize(self._run(layout, frame), (w, h), interpolation=cv2.INTER_LINEAR)
         return np.clip(out, 0.0, 1.0)
 
-    def _person(self, prob: FloatArray, near: tuple[float, float, float, float] | None
+    def _person(self, prob: FloatArray, near: tuple[float, float, float, float] | None, frame_area: int
                 ) -> tuple[UInt8Array, tuple[float, float, float, float] | None]:
-        """Mask of the person's component (and the ones attached to it) and its box; the person is the
-        component overlapping ``near`` most when given, else the best-scoring one."""
+        """Mask of the person's component (and the ones attached to it) and its box, px of ``prob``;
+        the person is the component overlapping ``near`` most when given, else the best-scoring one;
+        components smaller than ``min_area_fraction`` of ``frame_area`` (px) are not candidates."""
         cfg = self.config
         binary = (prob > cfg.threshold).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(binary, connectivity=8)
@@ -219,7 +227,7 @@ class PersonSegmenter:
             elong = np.clip(stats[1:, cv2.CC_STAT_HEIGHT] / np.maximum(stats[1:, cv2.CC_STAT_WIDTH], 1),
                             0.5, 3.0)
             score = mass * elong
-        score[area < cfg.min_area_fraction * prob.size] = 0.0
+        score[area < cfg.min_area_fraction * frame_area] = 0.0
         if not np.any(score > 0):
             return np.zeros(prob.shape, np.uint8), None
         main = (labels == 1 + int(np.argmax(score))).astype(np.uint8)
@@ -241,20 +249,36 @@ class PersonSegmenter:
         found = self._box is None
         box = self._box
         if box is None:
-            _, box = self._person(self.probability(frame), None)
+            _, box = self._person(self.probability(frame), None, h * w)
         if box is None:
             return SegmentationResult(np.zeros((h, w)), np.zeros((h, w), np.uint8), None, 0.0, True)
         scale = cfg.crop_scale
         for attempt in range(cfg.max_regrow + 1):
             crop = SquareCrop.around(box, scale)
-            prob = np.clip(crop.paste(self._run("square", crop.extract(frame)), (h, w)), 0.0, 1.0)
-            mask, new_box = self._person(prob, box)
+            prob, mask, new_box = self._segment_crop(frame, crop, box)
             if new_box is None or attempt == cfg.max_regrow or not _touches(new_box, crop, (h, w)):
                 break
             box, scale = new_box, scale * 1.5
         self._box = new_box
         conf = float(prob[mask > 0].mean()) if new_box is not None else 0.0
         return SegmentationResult(prob, mask, new_box, conf, found)
+
+    def _segment_crop(self, frame: np.ndarray, crop: SquareCrop, near: tuple[float, float, float, float]
+                      ) -> tuple[FloatArray, UInt8Array, tuple[float, float, float, float] | None]:
+        """Probability, person mask and box of the frame from the model run on ``crop`` (the
+        component search runs on the crop's window only: everything outside is 0)."""
+        h, w = frame.shape[:2]
+        prob = np.clip(crop.paste(self._run("square", crop.extract(frame)), (h, w)), 0.0, 1.0)
+        mask = np.zeros((h, w), np.uint8)
+        win = crop.window((h, w))
+        if win is None:
+            return prob, mask, None
+        x0, y0, x1, y1 = win
+        local = (near[0] - x0, near[1] - y0, near[2] - x0, near[3] - y0)
+        mask[y0:y1, x0:x1], box = self._person(prob[y0:y1, x0:x1], local, h * w)
+        if box is None:
+            return prob, mask, None
+        return prob, mask, (box[0] + x0, box[1] + y0, box[2] + x0, box[3] + y0)
 
 
 def _touches(box: tuple[float, float, float, float], crop: SquareCrop, shape: tuple[int, int]) -> bool:
