@@ -16,7 +16,7 @@ Per frame, :class:`PersonSegmenter`:
 2. *Segment in a square crop* around the person's box grown by ``crop_scale`` (the previous frame's
    box once tracking): the model sees the golfer at its full input resolution, which is what makes
    arms and legs come out (on the 320 x 240 example bags the median IoU against the true silhouette
-   goes from about 0.80 for the full frame to about 0.89 for the crop). Outside the crop the
+   goes from 0.50-0.81 for the full frame to 0.85-0.91 for the crop). Outside the crop the
    probability is 0, so distractors away from the golfer vanish. When the person's component touches
    a crop edge inside the image the crop is grown and segmented once more.
 3. *Binary mask*: ``p > threshold`` (:data:`DEFAULT_THRESHOLD`, 0.6: the model's boundary is a few
@@ -24,9 +24,12 @@ Per frame, :class:`PersonSegmenter`:
    0.01), keeping the person's component and those within ``attach_px`` of it.
 
 The model knows people, not golf clubs: the shaft is thin, blurred and absent from its training data.
-With a plate, :func:`fuse` adds it back from the plate mask. Without one, a motion cue (pixels that
-differ from both previous frames, attached to the person) was tried and lowered the median IoU on the
-example bags by about 0.02 (the body's own moving edges outweigh the shaft), so the shaft is left out.
+With a plate, :func:`fuse` adds it back from the plate mask (``benchmarks/bench_learned.py``, median IoU
+on the example bags' renders: learned alone 0.911 / 0.854 / 0.899, plate alone 0.948 / 0.911 / 0.926,
+fused 0.945 / 0.898 / 0.933 for face-on / down the line / small golfer). Without one, a motion cue
+(pixels that differ from both previous frames, attached to the person) was tried and lowered the
+median IoU on the example bags by about 0.02 (the body's own moving edges outweigh the shaft), so the
+shaft is left out.
 """
 
 from __future__ import annotations
@@ -53,8 +56,8 @@ __all__ = [
     "SquareCrop",
     "fuse",
     "load_tflite",
-    "model_input",
     "mask_box",
+    "model_input",
 ]
 
 #: Shipped model files (golf_tracking/data/models/) by layout, with their input size (width, height).
