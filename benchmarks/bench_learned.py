@@ -5,7 +5,8 @@ Renders the three example-bag swings in memory (same swing, view, body scale and
 the mask, then from the previous landmarks), plus the plate-based ForegroundModel and the fused mask for
 comparison. Prints per case:
 
-    mask IoU median / min (learned, plate, fused), ms/frame of segmentation and of landmarks,
+    mask IoU median / min (learned = selfie segmentation, pose = BlazePose's segmentation of its crop,
+    plate, fused = plate + learned), ms/frame of segmentation and of landmarks,
     2-D error of every mapped joint (median / p90 px), all joints and the confident ones (>= 0.5),
     hands (grip) error, and BlazePose's world-landmark MPJPE after aligning the hip centres (mm).
 
@@ -38,6 +39,7 @@ CASES: dict[str, tuple[Path, str, float, int]] = {
     "small_golfer": (DATA / "variant_rig/64_07.bvh", "face-on", 0.9, 3),
 }
 CONFIDENT = 0.5
+POSE_THRESHOLD = 0.5  # BlazePose's segmentation: probability above which a pixel is the person
 
 
 def _stats(values: list[float] | np.ndarray) -> tuple[float, float]:
@@ -55,7 +57,7 @@ def run_case(name: str, size: tuple[int, int]) -> dict[str, float]:
     names = list(MAPPED_JOINTS)
     gidx = [JOINT_INDEX[n] for n in names]
     hips = [names.index("left_hip"), names.index("right_hip")]
-    iou: dict[str, list[float]] = {"learned": [], "plate": [], "fused": []}
+    iou: dict[str, list[float]] = {"learned": [], "pose": [], "plate": [], "fused": []}
     t_seg, t_lm, err, conf, hand, mpjpe = [], [], [], [], [], []
     for f in syn.frames():
         t0 = time.perf_counter()
@@ -71,7 +73,9 @@ def run_case(name: str, size: tuple[int, int]) -> dict[str, float]:
         iou["fused"].append(mask_iou(fuse(pm, s.prob), f.mask))
         lm = pose.landmarks
         if lm is None:
+            iou["pose"].append(0.0)
             continue
+        iou["pose"].append(mask_iou(lm.person_probability(f.mask.shape) > POSE_THRESHOLD, f.mask))
         uv, c = joints_2d(lm, names)
         err.append(np.linalg.norm(uv - f.joints_px[gidx], axis=1))
         conf.append(c)
@@ -107,8 +111,8 @@ def main() -> None:
         return
     for name, r in res.items():
         print(f"{name} {args.size}, {r['frames']:.0f} frames")
-        print("  mask IoU median/min: " + ", ".join(
-            f"{k} {r[f'iou_{k}_median']:.3f}/{r[f'iou_{k}_min']:.3f}" for k in ("learned", "plate", "fused")))
+        print("  mask IoU median/min: " + ", ".join(f"{k} {r[f'iou_{k}_median']:.3f}/{r[f'iou_{k}_min']:.3f}"
+                                                    for k in ("learned", "pose", "plate", "fused")))
         print(f"  ms/frame: segmentation {r['ms_segmentation']:.1f}, landmarks {r['ms_landmarks']:.1f}")
         print(f"  joints px median/p90: all {r['joint_px_median']:.1f}/{r['joint_px_p90']:.1f}, confident "
               f"{r['confident_px_median']:.1f}/{r['confident_px_p90']:.1f} "

@@ -10,6 +10,9 @@ previous frame's landmarks, see :mod:`golf_tracking.core.landmarks.tracker`). Ou
   are the body (:data:`LANDMARK_NAMES`); 33 and 34 are the auxiliary hip centre and a point one
   body radius away (what MediaPipe uses to place the next crop); 35..38 are further auxiliaries.
 * pose presence, a probability (is a person in the crop at all);
+* a person segmentation of the crop (logits, 256 x 256), sharper than the selfie segmentation's
+  (``benchmarks/bench_learned.py``: median IoU 0.934 / 0.902 / 0.922 against 0.911 / 0.854 / 0.899 on the
+  example bags' renders) and it keeps light trousers the selfie model drops on real clips;
 * 39 world landmarks, metres, origin at the hip centre, axes aligned with the image (x right, y down,
   z away from the camera).
 
@@ -65,7 +68,8 @@ class PoseLandmarks:
     smaller = nearer); visibility, presence: (33,) float64 probabilities (in view and not occluded /
     inside the crop); world: (33, 3) float64 metres, hip-centred, image-aligned axes (x right, y down,
     z away); pose_presence: probability that the crop holds a person; crop: the crop the model saw;
-    hip_centre_px, body_radius_px: the auxiliary ROI landmarks (image px), to place the next crop.
+    hip_centre_px, body_radius_px: the auxiliary ROI landmarks (image px), to place the next crop;
+    segmentation: (256, 256) float64 person probability over the crop (model input pixels).
     """
 
     uv: FloatArray
@@ -77,6 +81,11 @@ class PoseLandmarks:
     crop: SquareCrop
     hip_centre_px: FloatArray
     body_radius_px: float
+    segmentation: FloatArray
+
+    def person_probability(self, shape: tuple[int, int]) -> FloatArray:
+        """The segmentation as an image-size ``shape`` = (H, W) float64 map (0 outside the crop)."""
+        return self.crop.paste(self.segmentation, shape)
 
     @property
     def confidence(self) -> FloatArray:
@@ -107,6 +116,7 @@ class BlazePose:
         raw = by_size[_N_ALL * 5].reshape(_N_ALL, 5)
         world = by_size[_N_ALL * 3].reshape(_N_ALL, 3)
         presence = float(by_size[1][0])
+        seg = _sigmoid(by_size[INPUT_SIZE * INPUT_SIZE].reshape(INPUT_SIZE, INPUT_SIZE))
         uv_all = crop.to_image(raw[:, :2], INPUT_SIZE)
         scale = crop.side / INPUT_SIZE
         hip = uv_all[_HIP_CENTRE]
@@ -120,4 +130,5 @@ class BlazePose:
             crop=crop,
             hip_centre_px=hip.copy(),
             body_radius_px=float(np.linalg.norm(uv_all[_BODY_RADIUS] - hip)),
+            segmentation=seg,
         )

@@ -21,6 +21,7 @@ from golf_tracking.core.landmarks import (
     top_from_hands,
 )
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
+from golf_tracking.core.segmentation.foreground import mask_iou
 from golf_tracking.core.segmentation.learned import SquareCrop, mask_box
 from golf_tracking.core.synth.synthesis import SynthConfig, SynthResult, synthesize
 
@@ -44,7 +45,7 @@ def fake_landmarks(uv: np.ndarray, conf: np.ndarray) -> PoseLandmarks:
     return PoseLandmarks(uv=uv, depth=np.zeros(n), visibility=conf, presence=np.ones(n),
                          world=np.c_[uv, np.zeros(n)] / 100.0, pose_presence=1.0,
                          crop=SquareCrop(0, 0, 256), hip_centre_px=np.array([50.0, 60.0]),
-                         body_radius_px=40.0)
+                         body_radius_px=40.0, segmentation=np.zeros((256, 256)))
 
 
 def test_mapping_names_and_rules() -> None:
@@ -89,6 +90,10 @@ def test_runner_on_a_render(render: SynthResult, model: BlazePose) -> None:
     w = joints_world(lm, ["head", "left_ankle", "left_hip", "right_hip"])
     assert np.linalg.norm(w[2:].mean(axis=0)) < 0.05
     assert 1.0 < w[1, 1] - w[0, 1] < 2.0
+    # its person segmentation, pasted at image size, matches the true silhouette
+    prob = lm.person_probability(f.mask.shape)
+    assert prob.shape == f.mask.shape
+    assert mask_iou(prob > 0.5, f.mask) > 0.8
     box_lm = lm.box()
     assert box_lm is not None and box_lm[0] < f.joints_px[:, 0].mean() < box_lm[2]
 
