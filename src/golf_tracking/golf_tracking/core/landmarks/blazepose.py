@@ -17,8 +17,8 @@ previous frame's landmarks, see :mod:`golf_tracking.core.landmarks.tracker`). Ou
   z away from the camera).
 
 :class:`PoseLandmarks` holds one frame's result in image pixels; probabilities are the sigmoid of the
-logits. Pixel convention: x right, y down, origin at the top-left corner of the top-left pixel, as the
-crop maps (``SquareCrop.to_image``).
+logits. Image pixels: x right, y down, pixel centres at integer coordinates (``SquareCrop.to_image``
+converts from the model's corner-origin crop pixels).
 """
 
 from __future__ import annotations

@@ -142,8 +142,11 @@ class SquareCrop:
         return out
 
     def to_image(self, uv: FloatArray, size: float) -> FloatArray:
-        """Points ``(N, 2)`` px of a ``size`` x ``size`` model input made from this crop -> image px."""
-        return np.asarray(uv, dtype=np.float64) * (self.side / size) + np.array([self.x0, self.y0], float)
+        """Points ``(N, 2)`` of a ``size`` x ``size`` model input made from this crop, in its pixels with
+        the origin at the input's top-left corner (MediaPipe's convention) -> image px with pixel
+        centres at integer coordinates (the camera model's convention)."""
+        return (np.asarray(uv, dtype=np.float64) * (self.side / size)
+                + np.array([self.x0, self.y0], dtype=np.float64) - 0.5)
 
 
 def mask_box(mask: np.ndarray) -> tuple[float, float, float, float] | None:

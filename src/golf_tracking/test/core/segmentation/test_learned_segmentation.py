@@ -43,7 +43,7 @@ def test_square_crop_extract_paste_and_points() -> None:
     back = crop.paste(np.ones((4, 4)), (20, 30))
     assert back.shape == (20, 30) and back[5:15, 25:].all() and back.sum() == 50
     uv = crop.to_image(np.array([[0.0, 0.0], [256.0, 128.0]]), 256.0)
-    np.testing.assert_allclose(uv, [[25.0, 5.0], [35.0, 10.0]])
+    np.testing.assert_allclose(uv, [[24.5, 4.5], [34.5, 9.5]])  # corners of the crop, in pixel centres
 
 
 def test_mask_box() -> None:
