@@ -40,10 +40,10 @@ def _bar(content: np.ndarray, min_len: int) -> tuple[int, int]:
     idx = np.flatnonzero(content)
     if idx.size == 0:
         return 0, 0
-    lead, trail = int(idx[0]), int(content.size - 1 - idx[-1])
-    if min(lead, trail) < min_len or abs(lead - trail) > max(4.0, 0.25 * max(lead, trail)):
+    start, end = int(idx[0]), int(content.size - 1 - idx[-1])
+    if min(start, end) < min_len or abs(start - end) > max(4.0, 0.25 * max(start, end)):
         return 0, 0
-    return lead, trail
+    return start, end
 
 
 class LetterboxDetector:
