@@ -11,7 +11,7 @@ previous frame's landmarks, see :mod:`golf_tracking.core.landmarks.tracker`). Ou
   body radius away (what MediaPipe uses to place the next crop); 35..38 are further auxiliaries.
 * pose presence, a probability (is a person in the crop at all);
 * a person segmentation of the crop (logits, 256 x 256), sharper than the selfie segmentation's
-  (``benchmarks/bench_learned.py``: median IoU 0.934 / 0.902 / 0.922 against 0.911 / 0.854 / 0.899 on the
+  (``benchmarks/bench_learned.py``: median IoU 0.931 / 0.903 / 0.921 against 0.911 / 0.854 / 0.899 on the
   example bags' renders) and it keeps light trousers the selfie model drops on real clips;
 * 39 world landmarks, metres, origin at the hip centre, axes aligned with the image (x right, y down,
   z away from the camera).

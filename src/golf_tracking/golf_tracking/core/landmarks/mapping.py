@@ -13,24 +13,23 @@ the projected skeleton joint, px:
 joint           landmarks                       face-on      down the line  small golfer
 ==============  ==============================  ===========  =============  ============
 head            eyes and ears (4)               2 / 4        3 / 5          2 / 4
-neck            shoulders                       3 / 4        2 / 4          3 / 3
-left_shoulder   left_shoulder                   8 / 17       4 / 10         5 / 11
-left_elbow      left_elbow                      6 / 11       6 / 12         5 / 9
-left_wrist      left_wrist                      3 / 6        5 / 10         3 / 6
-left_hand       left index, pinky, thumb        4 / 7        4 / 11         3 / 6
-right_wrist     right_wrist                     5 / 30       5 / 54         3 / 25
-left_hip        left_hip                        7 / 10       5 / 8          6 / 10
-left_knee       left_knee                       4 / 14       3 / 7          3 / 8
-left_ankle      left_ankle                      3 / 24       5 / 6          2 / 11
+neck            shoulders                       2 / 3        2 / 5          2 / 3
+left_shoulder   left_shoulder                   7 / 13       5 / 10         5 / 10
+left_elbow      left_elbow                      5 / 9        6 / 11         4 / 7
+left_wrist      left_wrist                      3 / 5        4 / 11         3 / 5
+left_hand       left index, pinky, thumb        4 / 5        4 / 12         3 / 5
+right_wrist     right_wrist                     3 / 33       5 / 54         4 / 26
+left_hip        left_hip                        6 / 10       5 / 6          6 / 10
+left_knee       left_knee                       4 / 9        3 / 6          2 / 7
+left_ankle      left_ankle                      3 / 11       4 / 6          2 / 5
 ==============  ==============================  ===========  =============  ============
 
 BlazePose's shoulder sits on the outline of the arm, the skeleton's at the joint centre; its hips sit
 lower and wider than the mocap hip joints (systematic offsets of a few px at this size). The
 skeleton's ``pelvis`` (the mocap root) is not mapped: it sits 13-15 px off the middle of BlazePose's
-hips, in a direction that changes with the pose. The long tails are the trailing (right) arm hidden
-behind the body at the top and left / right swaps of the legs in the face-on view, where the feet
-overlap. Toes are not mapped: the skeleton's toe is the ball of the foot, between BlazePose's heel and
-foot index, and neither is a good stand-in.
+hips, in a direction that changes with the pose. The long tails are the trailing (right) arm, hidden
+behind the body around the top of the backswing. Toes are not mapped: the skeleton's toe is the ball
+of the foot, between BlazePose's heel and foot index, and neither is a good stand-in.
 """
 
 from __future__ import annotations
