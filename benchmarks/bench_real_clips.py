@@ -6,13 +6,19 @@ optionally ``CLIP.points.json``): ``golf-swing ingest`` (black bars cropped, lon
 background, ``learn:=<--learn>``, as real clips come without a plate), ``swing.json``, then
 ``golf-swing eval --annotations`` (pixels mapped back to the original frame through the frame map).
 
+With --landmarks, each clip is also run through the new learned parts alone, frame by frame on the
+ingested bag's images: PersonSegmenter -> LandmarkTracker, the head (eyes and ears) and the grip
+(``hands_point``) as the estimates and the top of the backswing from the grip's path
+(``top_from_hands``), evaluated the same way (row ``<clip> [landmarks]``; the other events are left to
+the club tracker).
+
 Prints one row per clip: frames, processed size, tracking s, |phase error| per event (frames; ``-`` =
 not detected), the fraction of events within their tolerance, mean head / hands error over the
 annotated frames where the run has an estimate (px of the original frame; n = estimated / annotated),
 the fraction of points within tolerance (a missing estimate is a miss).
 
     python benchmarks/bench_real_clips.py [DIR] [--max-side 640] [--learn median] [--in-process]
-                                          [--keep OUT] [--json]
+                                          [--landmarks] [--keep OUT] [--json]
 """
 
 from __future__ import annotations
@@ -29,9 +35,23 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from golf_msgs_py import contract
+from golf_msgs_py.image import image_to_array
 from golf_tracking import swing_json
+from golf_tracking.bagio import BagReader
 from golf_tracking.commands.ingest import ingest
-from golf_tracking.evaluation.annotations import PHASE_EVENTS, evaluate_run
+from golf_tracking.core.landmarks.cues import top_from_hands
+from golf_tracking.core.landmarks.mapping import hands_point, joints_2d
+from golf_tracking.core.landmarks.tracker import LandmarkTracker
+from golf_tracking.core.segmentation.learned import PersonSegmenter
+from golf_tracking.evaluation.annotations import (
+    PHASE_EVENTS,
+    evaluate_annotations,
+    evaluate_run,
+    load_frame_map,
+    load_phases,
+    load_points,
+)
 from golf_tracking.graph import GRAPH_NODES, GraphNode
 from golf_tracking.pipeline import PipelineError, run_graph
 
@@ -83,6 +103,34 @@ def run_clip(video: Path, work: Path, max_side: int, learn: str, processes: bool
     return {**base, **metrics}
 
 
+def landmark_clip(video: Path, bag: Path) -> dict[str, float]:
+    """The learned parts alone on an ingested clip (see the module docstring); flat metrics."""
+    seg, tracker = PersonSegmenter(), LandmarkTracker()
+    rows: list[dict[str, object]] = []
+    grip: list[list[float]] = []
+    t0 = time.perf_counter()
+    with BagReader(bag) as reader:
+        for i, (_, msg) in enumerate(reader.read(contract.IMAGE.name)):
+            frame = image_to_array(msg)
+            pose = tracker.update(frame, seg.segment(frame).mask)
+            row: dict[str, object] = {"frame": i, "hands_px": None, "joints_px": {}}
+            if pose.tracked and pose.landmarks is not None:
+                hands, _ = hands_point(pose.landmarks)
+                head, _ = joints_2d(pose.landmarks, ["head"])
+                row = {"frame": i, "hands_px": hands.tolist(), "joints_px": {"head": head[0].tolist()}}
+                grip.append(hands.tolist())
+            else:
+                grip.append([math.nan, math.nan])
+            rows.append(row)
+    seconds = time.perf_counter() - t0
+    phases = {"top": {"frame": top_from_hands(np.asarray(grip))}} if np.isfinite(grip).any() else {}
+    points = video.with_suffix(".points.json")
+    metrics = evaluate_annotations({"phases": phases, "per_frame": rows},
+                                   load_phases(video.with_suffix(".phases.json")),
+                                   load_points(points) if points.is_file() else None, load_frame_map(bag))
+    return {"frames": float(len(rows)), "seconds": seconds, **metrics}
+
+
 def _points(m: dict[str, float], prefix: str) -> str:
     """Mean error of the estimated points with this key prefix and how many were estimated."""
     v = np.array([x for k, x in m.items() if k.startswith(prefix)], dtype=np.float64)
@@ -95,13 +143,13 @@ def _fmt(v: float | None, spec: str = ".0f") -> str:
 
 
 def table(results: dict[str, dict[str, float]]) -> str:
-    head = (f"{'clip':28s} {'frames':>6s} {'size':>9s} {'s':>6s} "
+    head = (f"{'clip':38s} {'frames':>6s} {'size':>9s} {'s':>6s} "
             + " ".join(f"{e[:4]:>4s}" for e in PHASE_EVENTS)
             + f" {'ph_tol':>6s} {'head_px (n)':>11s} {'hands_px (n)':>12s} {'pt_tol':>6s}")
     rows = [head]
     for name, m in results.items():
-        size = f"{m['width']:.0f}x{m['height']:.0f}"
-        rows.append(f"{name:28s} {m['frames']:6.0f} {size:>9s} {m['seconds']:6.1f} "
+        size = f"{m['width']:.0f}x{m['height']:.0f}" if "width" in m else ""
+        rows.append(f"{name:38s} {m['frames']:6.0f} {size:>9s} {m['seconds']:6.1f} "
                     + " ".join(f"{_fmt(m.get(f'phase_err_frames_{e}')):>4s}" for e in PHASE_EVENTS)
                     + f" {_fmt(m.get('phases_within_tol'), '.2f'):>6s}"
                     f" {_points(m, 'head_err_px_'):>11s} {_points(m, 'hands_err_px_'):>12s}"
@@ -118,6 +166,8 @@ def main() -> None:
     ap.add_argument("--in-process", action="store_true",
                     help="one process for the whole graph (default: one per node, so a node that fails "
                     "leaves a partial result instead of stopping the run)")
+    ap.add_argument("--landmarks", action="store_true",
+                    help="also run the learned segmentation + landmarks alone on each clip")
     ap.add_argument("--keep", type=Path, help="keep bags and runs under this folder (default: temporary)")
     ap.add_argument("--json", action="store_true", help="print one JSON object {clip: metrics}")
     args = ap.parse_args()
@@ -130,6 +180,8 @@ def main() -> None:
         for video in found:
             results[video.stem] = run_clip(video, root / video.stem, args.max_side, args.learn,
                                            not args.in_process)
+            if args.landmarks:
+                results[f"{video.stem} [landmarks]"] = landmark_clip(video, root / video.stem / "bag")
     if args.json:
         print(json.dumps({k: {n: (v if math.isfinite(v) else None) for n, v in m.items()}
                           for k, m in results.items()}, sort_keys=True))

@@ -4,9 +4,10 @@ The grip's image path over a swing (``hands_point`` per frame, (N, 2) float64 px
 top of the backswing, then falls fastest in the downswing just before impact. :func:`top_from_hands`
 takes the top as the highest grip position before the fastest downward motion, which keeps the
 finish (where the hands are high again) out of the search. On three hand-annotated real clips (two
-face-on, one down the line, 30 and 60 fps) this gave the annotated top within 0-2 frames, with every
-landmark kept whatever its confidence: the grip is often partly hidden, which lowers BlazePose's
-visibility of a wrist without moving the point much.
+face-on at 30 and 60 fps, one down the line at 30 fps; ``benchmarks/bench_real_clips.py --landmarks``)
+this put the top 1, 3 and 2 frames from the annotated one, with every landmark kept whatever its
+confidence: the grip is often partly hidden, which lowers BlazePose's visibility of a wrist without
+moving the point much.
 """
 
 from __future__ import annotations
