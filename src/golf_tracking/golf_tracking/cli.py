@@ -14,7 +14,7 @@ import threading
 from collections.abc import Sequence
 from types import FrameType, ModuleType
 
-COMMANDS: tuple[str, ...] = ("ingest", "synth", "track", "eval", "model", "bench")
+COMMANDS: tuple[str, ...] = ("ingest", "synth", "track", "eval", "model", "bench", "report", "compare")
 
 
 def _load(name: str) -> ModuleType | None:

@@ -1,4 +1,4 @@
-"""Track a swing: run the node graph on a bag or video and write DIR/result/ and DIR/swing.json.
+"""Track a swing: run the node graph on a bag or video; write DIR/result/, DIR/swing.json, DIR/report.html.
 
 INPUT is a rosbag2 bag (directory, .mcap or .db3) or a video file (ingested to a temporary bag
 first, with the ingest options). The graph is bag_player -> the nodes in golf_tracking.graph ->
@@ -20,6 +20,8 @@ from golf_tracking.commands.ingest import IngestError, add_video_options, ingest
 from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.nodes.common import EXECUTORS
 from golf_tracking.pipeline import PipelineError, run_graph
+from golf_tracking.report.run import ReportError
+from golf_tracking.report.swing_report import write_report
 
 # (key, label, format) of the swing metrics shown on the console; swing.json has them all.
 _SHOWN = (
@@ -52,6 +54,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record-images", action="store_true",
                    help="copy the input images into the result bag too")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
+    p.add_argument("--no-report", action="store_true", help="no DIR/report.html and overlay video")
     p.add_argument("--timeout", type=float, default=1800.0, help="give up after this many s")
     p.add_argument("--idle-timeout", type=float, default=20.0,
                    help="frames still missing after this many s without any message are lost")
@@ -93,6 +96,12 @@ def run(args: argparse.Namespace) -> int:
             return fail(str(exc))
         except BagError as exc:
             return fail(str(exc))
+        report = None
+        if not args.no_report:
+            try:  # the tracking result stands even if its report cannot be drawn
+                report = write_report(args.out, bag)
+            except (ReportError, BagError, OSError) as exc:
+                print(f"golf-swing: warning: no report: {exc}", file=sys.stderr)
     nodes = ", ".join(n.cls for n in GRAPH_NODES) or "none yet (replay only)"
     recorded = {t: c for t, c in sorted(res.counts.items()) if c}
     stream = f", {res.stream_fps:.1f} frames/s after start-up" if res.stream_fps else ""
@@ -105,4 +114,7 @@ def run(args: argparse.Namespace) -> int:
     print("result bag " + str(res.result_bag) + ": " +
           ", ".join(f"{t} x{c}" for t, c in recorded.items()))
     print(f"summary: {args.out / 'swing.json'}")
+    if report is not None:
+        video = f", overlay: {report.overlay} ({report.codec})" if report.overlay else ""
+        print(f"report: {report.html}{video}")
     return 0
