@@ -22,7 +22,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from golf_tracking.core.arrays import FloatArray, IntArray
+from golf_tracking.core.metrics.errors import MetricsError
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+
+__all__ = [
+    "CAMERA_UP", "HANDEDNESS", "GolferAxes", "direction_speeds_deg", "golfer_axes", "joint", "lead_side",
+    "line_of", "plane_inclination_deg", "rates", "seconds_of", "signed_angles_deg", "trail_side",
+    "unwrap_deg",
+]
 
 #: ``up`` in the camera optical frame (y down) of a level camera.
 CAMERA_UP: tuple[float, float, float] = (0.0, -1.0, 0.0)
@@ -30,9 +37,9 @@ HANDEDNESS: tuple[str, ...] = ("right", "left")
 
 
 def lead_side(handedness: str) -> str:
-    """'left' for a right-handed golfer, 'right' for a left-handed one; ValueError otherwise."""
+    """'left' for a right-handed golfer, 'right' for a left-handed one; MetricsError otherwise."""
     if handedness not in HANDEDNESS:
-        raise ValueError(f"handedness must be one of {HANDEDNESS}, got {handedness!r}")
+        raise MetricsError(f"handedness must be one of {HANDEDNESS}, got {handedness!r}")
     return "left" if handedness == "right" else "right"
 
 

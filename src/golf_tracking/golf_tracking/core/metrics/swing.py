@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from golf_tracking.core.arrays import FloatArray, IntArray
+from golf_tracking.core.metrics.errors import MetricsError
 from golf_tracking.core.metrics.kinematics import (
     CAMERA_UP,
     GolferAxes,
@@ -49,6 +50,11 @@ from golf_tracking.core.metrics.kinematics import (
     unwrap_deg,
 )
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+
+__all__ = [
+    "CLUB_LENGTH_M", "METRIC_INFO", "METRIC_NAMES", "SEQUENCE", "SEQUENCE_AFTER_IMPACT_S", "SPEED_MEDIAN_S",
+    "SwingCurves", "compute_metrics", "grip_speeds", "running_median", "swing_curves",
+]
 
 #: name -> (unit, what it means); the keys in publication order (:data:`METRIC_NAMES`).
 METRIC_INFO: dict[str, tuple[str, str]] = {
@@ -210,10 +216,10 @@ def _checked(stamps_ns: IntArray, joints: FloatArray) -> tuple[IntArray, FloatAr
     stamps = np.asarray(stamps_ns, dtype=np.int64)
     j = np.asarray(joints, dtype=np.float64)
     if j.ndim != 3 or j.shape[1:] != (_JOINTS, 3) or j.shape[0] != stamps.shape[0]:
-        raise ValueError(f"joints must be (T, {_JOINTS}, 3) with T = len(stamps) = {stamps.shape[0]}, "
-                         f"got {j.shape}")
+        raise MetricsError(f"joints must be (T, {_JOINTS}, 3) with T = len(stamps) = {stamps.shape[0]}, "
+                           f"got {j.shape}")
     if stamps.size > 1 and np.any(np.diff(stamps) <= 0):
-        raise ValueError("stamps must be strictly increasing")
+        raise MetricsError("stamps must be strictly increasing")
     return stamps, j
 
 
@@ -221,7 +227,7 @@ def swing_curves(stamps_ns: IntArray, joints: FloatArray, phases: Mapping[str, i
                  handedness: str = "right",
                  up: FloatArray | tuple[float, float, float] = CAMERA_UP) -> SwingCurves | None:
     """The :class:`SwingCurves` of (T,) int ns stamps and (T, J, 3) m joints; None until the address
-    frame is recorded with a complete pose that defines the golfer axes. ValueError as
+    frame is recorded with a complete pose that defines the golfer axes. MetricsError as
     :func:`compute_metrics`."""
     stamps, j = _checked(stamps_ns, joints)
     sign = -1.0 if lead_side(handedness) == "left" else 1.0  # backswing = clockwise from above (RH)
@@ -258,10 +264,15 @@ def swing_curves(stamps_ns: IntArray, joints: FloatArray, phases: Mapping[str, i
 
 
 def _peak(values: FloatArray, lo: int, hi: int) -> int | None:
-    """Index of the largest finite value in values[lo:hi + 1], else None."""
+    """Index of the largest finite value in values[lo:hi + 1] (None if there is none). A running median
+    flattens a peak narrower than its window into a run of equal values: the middle of that run is
+    taken, so a symmetric peak is found where it is."""
     seg = values[lo:hi + 1]
     ok = np.isfinite(seg)
-    return lo + int(np.argmax(np.where(ok, seg, -np.inf))) if ok.any() else None
+    if not ok.any():
+        return None
+    top = np.flatnonzero(seg == np.max(seg[ok]))
+    return lo + int(top[len(top) // 2])
 
 
 def _at(values: FloatArray, i: int | None) -> float:
@@ -331,7 +342,8 @@ def compute_metrics(stamps_ns: np.ndarray, joints: np.ndarray, phases: Mapping[s
     (NaN rows for frames without a fit); phases: {phase name: event image stamp ns}; handedness:
     'right' or 'left' (names the lead side); up: (3,) the upward direction in the joints' frame;
     club_length_m: grip -> club head, m, for the club-head speed estimate.
-    Raises ValueError on mismatched shapes, non-increasing stamps or an unknown handedness.
+    Raises MetricsError (a ValueError) on mismatched shapes, non-increasing stamps or an unknown
+    handedness.
     """
     lead_side(handedness)
     stamps, joints = _checked(stamps_ns, joints)
