@@ -40,6 +40,11 @@ def _mark_phases(ax: Axes, phases: dict[str, int], label: bool = True) -> None:
         ax.axvline(f, color=PHASE_COLOURS.get(p, "grey"), lw=1, ls="--", label=p if label else None)
 
 
+def _legend(ax: Axes, **kw: object) -> None:
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, **kw)  # type: ignore[arg-type]
+
+
 def _empty(ax: Axes, text: str) -> None:
     ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="grey")
     ax.set_xticks([])
@@ -101,7 +106,7 @@ def swing_3d(view: RunView, curves: SwingCurves | None) -> bytes:
         ax.set_xlabel("toward the target (m)")
         ax.set_ylabel(ylab)
         ax.grid(alpha=0.3)
-    top.legend(fontsize=8, loc="best")
+    _legend(top, loc="best")
     fig.tight_layout()
     return png(fig)
 
@@ -148,7 +153,7 @@ def mu_curve(view: RunView) -> bytes:
     ax.set_xlabel("frame")
     ax.set_ylabel("mu (normalised swing time)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    _legend(ax)
     fig.tight_layout()
     return png(fig)
 
@@ -179,7 +184,7 @@ def swing_curves(view: RunView, curves: SwingCurves | None) -> bytes:
         ax.set_ylabel(ylab)
         ax.set_xlabel("frame")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        _legend(ax)
     fig.tight_layout()
     return png(fig)
 
@@ -208,7 +213,6 @@ def confidence(view: RunView) -> bytes:
     for ax in (a, b, c):
         _mark_phases(ax, view.phases, label=False)
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8, loc="upper right")
+        _legend(ax, loc="upper right")
     fig.tight_layout()
     return png(fig)
