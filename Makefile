@@ -12,11 +12,20 @@ DEMO_BAG = $(firstword $(wildcard bags/face_on_driver bags/down_the_line bags/sm
 GT     := src/golf_tracking/golf_tracking
 TYPED  := src/golf_msgs_py/golf_msgs_py $(GT)/core $(GT)/bagio.py $(GT)/pipeline.py $(GT)/swing_json.py \
           $(GT)/graph.py $(GT)/cli.py $(GT)/nodes/common.py $(GT)/nodes/bag_player.py \
-          $(GT)/nodes/bag_recorder.py $(GT)/evaluation
+          $(GT)/nodes/bag_recorder.py $(GT)/evaluation $(GT)/report
 
-.PHONY: setup demo test lint clean
+.PHONY: setup browser demo test lint clean
 
-setup: $(STAMP)
+setup: $(STAMP) browser
+
+# Headless Chromium for the report's browser test (Debian: chromium; Ubuntu: chromium-browser).
+browser:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || { \
+	  echo "make setup: installing chromium (headless browser of the report test)"; \
+	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+	  $$SUDO apt-get update -qq && { $$SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium \
+	    >/dev/null 2>&1 || $$SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium-browser \
+	    >/dev/null; }; }
 
 $(STAMP): $(REQS)
 	@if [ ! -x $(BIN)/python ]; then \

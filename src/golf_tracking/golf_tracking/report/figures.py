@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -40,9 +41,9 @@ def _mark_phases(ax: Axes, phases: dict[str, int], label: bool = True) -> None:
         ax.axvline(f, color=PHASE_COLOURS.get(p, "grey"), lw=1, ls="--", label=p if label else None)
 
 
-def _legend(ax: Axes, **kw: object) -> None:
+def _legend(ax: Axes, loc: Literal["best", "upper right"] = "best") -> None:
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=8, **kw)  # type: ignore[arg-type]
+        ax.legend(fontsize=8, loc=loc)
 
 
 def _empty(ax: Axes, text: str) -> None:
@@ -122,8 +123,8 @@ def club_trajectory(view: RunView, background: UInt8Array | None) -> bytes:
         _empty(ax, "the club was never found")
         return png(fig)
     idx = np.flatnonzero(ok)
-    shafts = LineCollection(np.stack([view.hands_px[idx], view.club_head_px[idx]], axis=1), cmap="viridis",
-                            linewidths=1.2)
+    segments = list(np.stack([view.hands_px[idx], view.club_head_px[idx]], axis=1))  # (2, 2) each
+    shafts = LineCollection(segments, cmap="viridis", linewidths=1.2)
     shafts.set_array(idx.astype(np.float64))
     ax.add_collection(shafts)
     fig.colorbar(shafts, ax=ax, label="frame")

@@ -116,7 +116,7 @@ def unwrap_deg(angles: FloatArray) -> FloatArray:
 def seconds_of(stamps_ns: IntArray) -> FloatArray:
     """(T,) float64 s since the first stamp, from (T,) int ns."""
     s = np.asarray(stamps_ns, dtype=np.int64)
-    return (s - int(s[0])) * 1e-9 if s.size else np.zeros(0)
+    return np.asarray((s - int(s[0])) * 1e-9 if s.size else np.zeros(0), dtype=np.float64)
 
 
 def rates(stamps_ns: IntArray, values: FloatArray) -> FloatArray:
