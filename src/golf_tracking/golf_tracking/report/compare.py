@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from golf_msgs_py import contract
 from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.metrics.swing import METRIC_INFO, SwingCurves
-from golf_tracking.report import figures
+from golf_tracking.report.figures import PHASE_COLOURS, png, postures
 from golf_tracking.report.html import fmt, img, note, page, section, table
 from golf_tracking.report.overlay import write_overlay
 from golf_tracking.report.run import RunView, image_bag, load_run
@@ -68,14 +68,14 @@ def _curves_figure(a: RunView, ca: SwingCurves | None, b: RunView, cb: SwingCurv
                 y = getattr(curves, attr)
                 ax.plot(x, y if col is None else y[:, col], style, color=colour, label=f"{lab} ({who})")
         for p, f in a.phases.items():
-            ax.axvline(f, color=figures.PHASE_COLOURS[p], lw=1, ls=":")
+            ax.axvline(f, color=PHASE_COLOURS[p], lw=1, ls=":")
         ax.set_ylabel(ylab)
         ax.set_xlabel("frame of run A (B aligned on the key postures)")
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
     fig.tight_layout()
-    return figures.png(fig)
+    return png(fig)
 
 
 def metric_differences(a: dict[str, float], b: dict[str, float]) -> list[list[str]]:
@@ -92,7 +92,7 @@ def metric_differences(a: dict[str, float], b: dict[str, float]) -> list[list[st
 def _postures(view: RunView, input_bag: Path | None, title: str) -> bytes:
     kept = write_overlay(view, image_bag(view, input_bag), view.run_dir, keep=tuple(view.phases.values()),
                          video=False).kept
-    return figures.postures(view, {f: d for f, (_, d) in kept.items()}, title)
+    return postures(view, {f: d for f, (_, d) in kept.items()}, title)
 
 
 def write_compare(run_a: str | Path, run_b: str | Path, out_dir: str | Path, *, handedness: str = "right",

@@ -159,7 +159,7 @@ def mu_curve(view: RunView) -> bytes:
     return png(fig)
 
 
-def swing_curves(view: RunView, curves: SwingCurves | None) -> bytes:
+def body_curves(view: RunView, curves: SwingCurves | None) -> bytes:
     """Hip and shoulder turn and X-factor, hand speed, head position and segment speeds per frame."""
     fig = Figure(figsize=(11, 7.2))
     axes = fig.subplots(2, 2).ravel()

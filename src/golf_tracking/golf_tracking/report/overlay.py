@@ -68,11 +68,11 @@ def write_overlay(view: RunView, bag: Path | None, out_dir: Path, keep: tuple[in
     """Annotate every frame of ``bag`` that belongs to the run, write the video into ``out_dir`` (when
     ``video``) and keep the frames listed in ``keep``. Without an image bag nothing is written."""
     result = Overlay(None, "", 0)
-    if bag is None:
-        return result
     if video:  # a video of an earlier run must not survive next to a new report
         for stale in {name for _, name, _ in CODECS}:
             (out_dir / stale).unlink(missing_ok=True)
+    if bag is None:
+        return result
     writer: cv2.VideoWriter | None = None
     wanted = set(keep)
     try:

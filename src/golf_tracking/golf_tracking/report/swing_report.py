@@ -16,7 +16,14 @@ from pathlib import Path
 import numpy as np
 
 from golf_msgs_py import contract
-from golf_tracking.report import figures
+from golf_tracking.report.figures import (
+    body_curves,
+    club_trajectory,
+    confidence,
+    mu_curve,
+    postures,
+    swing_3d,
+)
 from golf_tracking.report.html import img, metric_rows, note, page, section, table
 from golf_tracking.report.overlay import Overlay, write_overlay
 from golf_tracking.report.run import RunView, image_bag, load_run
@@ -85,18 +92,18 @@ def report_sections(view: RunView, kept: dict[int, tuple[np.ndarray, np.ndarray]
     background = kept[adr][0] if adr is not None and adr in kept else (
         next(iter(kept.values()))[0] if kept else None)
     return [
-        section("Key postures", img(figures.postures(view, drawn), "key postures"),
+        section("Key postures", img(postures(view, drawn), "key postures"),
                 note("Fitted skeleton (projected with the run's camera) in yellow, club shaft in red, "
                      "2-D tracked joints in blue.")),
-        section("3-D swing", img(figures.swing_3d(view, curves), "3-D swing from above and from the side")),
-        section("Club shaft", img(figures.club_trajectory(view, background), "club shaft trajectory")),
-        section("Swing time mu_t", img(figures.mu_curve(view), "mu_t per frame")),
-        section("Body curves", img(figures.swing_curves(view, curves), "turns, hand speed, head, speeds")),
+        section("3-D swing", img(swing_3d(view, curves), "3-D swing from above and from the side")),
+        section("Club shaft", img(club_trajectory(view, background), "club shaft trajectory")),
+        section("Swing time mu_t", img(mu_curve(view), "mu_t per frame")),
+        section("Body curves", img(body_curves(view, curves), "turns, hand speed, head, speeds")),
         section("Metrics", table(["metric", "value", "unit", "meaning"], metric_rows(view.metrics),
                                  numeric=(1,)),
                 note(f"Lead side: {'left' if handedness == 'right' else 'right'} ({handedness}-handed "
                      "golfer). Definitions: docs/METRICS.md.")),
-        section("Confidence", img(figures.confidence(view), "per-stage confidence"),
+        section("Confidence", img(confidence(view), "per-stage confidence"),
                 table(["stage", "frames", "where it was unsure"], confidence_rows(view))),
     ]
 
