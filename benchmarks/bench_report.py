@@ -5,8 +5,9 @@ with ``golf-swing synth``'s renderer), ``golf-swing track`` runs the whole graph
 metric of the last /golf/swing_metrics message is compared with the same metric of the ground truth
 (:func:`golf_tracking.evaluation.swing_metrics.truth_metrics`: the true 3-D joints and key postures,
 the true up direction). Printed per metric: the median and the worst |error| over the cases, next to the
-issue's target where it has one. The tracker errors behind them (phase frames, MPJPE) are in
-``benchmarks/bench_metrics.py``.
+issue's target where it has one, and the median error of the run's fitted joints evaluated at the TRUE
+key postures (what is left of the error once the key postures are found exactly). The tracker errors
+behind them (phase frames, MPJPE) are in ``benchmarks/bench_metrics.py``.
 
 Cost: an 80-frame 640x480 render is tracked once, then ``write_report`` (page + overlay video) is timed
 ``--repeat`` times (median wall-clock s).
@@ -25,10 +26,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from golf_msgs_py import contract
 from golf_tracking.cli import main as cli
 from golf_tracking.commands.synth import synthesize_to_bag
-from golf_tracking.core.metrics.swing import METRIC_INFO
+from golf_tracking.core.metrics.swing import METRIC_INFO, compute_metrics
 from golf_tracking.core.synth.synthesis import SynthConfig
 from golf_tracking.evaluation.data import RunData, TruthData
 from golf_tracking.evaluation.swing_metrics import SWING_LEVEL, truth_metrics
@@ -60,31 +63,44 @@ def _track(bag: Path, out: Path) -> Path:
     return out
 
 
-def errors(run_dir: Path, bag: Path) -> dict[str, float]:
-    """{metric: |run - truth|} for every swing-level metric (NaN where either side lacks it)."""
-    run = RunData(run_dir)
+def errors(run_dir: Path, bag: Path) -> tuple[dict[str, float], dict[str, float]]:
+    """({metric: |run - truth|}, the same with the run's metric recomputed from its fitted joints at the
+    TRUE key postures -- the error left when the phase detection is perfect); NaN where a side lacks it."""
+    run, truth = RunData(run_dir), TruthData(bag)
     msgs = run.topic(contract.METRICS.name)
     est = msgs[max(msgs)].as_dict() if msgs else {}
-    true = truth_metrics(TruthData(bag))
-    return {k: abs(est.get(k, math.nan) - true.get(k, math.nan)) for k in SWING_LEVEL}
+    true = truth_metrics(truth)
+    fit: dict[str, float] = {}
+    if run.has(contract.JOINTS_3D.name):
+        j3d = run.topic(contract.JOINTS_3D.name)
+        stamps = np.array(sorted(j3d), dtype=np.int64)
+        fit = compute_metrics(stamps, np.array([j3d[s].positions for s in stamps]), truth.phases())
+    return ({k: abs(est.get(k, math.nan) - true.get(k, math.nan)) for k in SWING_LEVEL},
+            {k: abs(fit.get(k, math.nan) - true.get(k, math.nan)) for k in SWING_LEVEL})
 
 
 def _fmt(v: float) -> str:
     return "nan" if not math.isfinite(v) else f"{v:.3g}"
 
 
+def _median(vals: list[float]) -> float:
+    ok = [v for v in vals if math.isfinite(v)]
+    return statistics.median(ok) if ok else math.nan
+
+
 def accuracy(cases: list[tuple[str, Path, Path]]) -> None:
-    per_case = [errors(run, bag) for _, bag, run in cases]
+    both = [errors(run, bag) for _, bag, run in cases]
     print(f"\nmetric |error| over {len(cases)} rendered swings: " + ", ".join(n for n, _, _ in cases))
-    print(f"  {'metric':<32} {'unit':<6} {'median':>8} {'worst':>8} {'target':>7}  per case")
+    print("(true-phases: the run's fitted joints evaluated at the true key postures)")
+    print(f"  {'metric':<32} {'unit':<6} {'median':>8} {'worst':>8} {'target':>7} {'true-phases':>11}"
+          "  per case")
     for k in SWING_LEVEL:
-        vals = [e[k] for e in per_case]
+        vals = [e[k] for e, _ in both]
         ok = [v for v in vals if math.isfinite(v)]
-        med = statistics.median(ok) if ok else math.nan
         worst = max(ok) if ok else math.nan
         target = f"{TARGETS[k]:g}" if k in TARGETS else ""
-        print(f"  {k:<32} {METRIC_INFO[k][0]:<6} {_fmt(med):>8} {_fmt(worst):>8} {target:>7}  "
-              + " ".join(_fmt(v) for v in vals))
+        print(f"  {k:<32} {METRIC_INFO[k][0]:<6} {_fmt(_median(vals)):>8} {_fmt(worst):>8} {target:>7} "
+              f"{_fmt(_median([f[k] for _, f in both])):>11}  " + " ".join(_fmt(v) for v in vals))
 
 
 def timing(tmp: Path, repeat: int) -> None:

@@ -12,7 +12,8 @@ Schema (docs/ARCHITECTURE.md, "swing.json"); every key is always present::
                     "club_px": [[u, v], [u, v]] | null,     # /golf/club hands -> club_head
                     "joints_px": {name: [u, v]},            # /golf/joints_2d, observed joints only
                     "joints_3d": {name: [x, y, z]} | null}],  # /golf/joints_3d, camera_optical, m
-     "metrics": {name: float | null}}    # last /golf/swing_metrics message
+     "metrics": {name: float | null}}    # last /golf/swing_metrics message: the names of
+                                         # core.metrics.swing.METRIC_NAMES, defined in docs/METRICS.md
 
 Pixel values are rounded to 1e-3 px and metres to 1e-5 m, so identical runs give identical files.
 """
