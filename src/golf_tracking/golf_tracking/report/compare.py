@@ -111,8 +111,8 @@ def write_compare(run_a: str | Path, run_b: str | Path, out_dir: str | Path, *, 
                 img(_postures(b, Path(input_b) if input_b else None, f"B: {b.source}"), "postures of B")),
         section("Curves", img(_curves_figure(a, a.curves(handedness), b, b.curves(handedness), al),
                               "aligned curves"), note(f"B {how}. Solid: A, dashed: B.")),
-        section("Metrics", table(["metric", "A", "B", "B - A", "unit"],
-                                 metric_differences(a.metrics, b.metrics), numeric=(1, 2, 3)),
+        section("Metrics", table(["metric", "A", "B", "B - A", "unit"], metric_differences(
+            a.metrics_for(handedness), b.metrics_for(handedness)), numeric=(1, 2, 3)),
                 note("Definitions: docs/METRICS.md.")),
     ]
     sub = f"A = {a.run_dir} ({a.source}), B = {b.run_dir} ({b.source}); B {how}"

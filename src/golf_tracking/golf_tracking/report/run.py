@@ -23,7 +23,7 @@ from golf_msgs_py.types import CameraIntrinsics
 from golf_msgs_py.typestore import msg_class
 from golf_tracking.bagio import BagReader, cdr_header_stamp
 from golf_tracking.core.arrays import FloatArray, IntArray, UInt8Array
-from golf_tracking.core.metrics.swing import SwingCurves, swing_curves
+from golf_tracking.core.metrics.swing import SwingCurves, compute_metrics, swing_curves
 from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.evaluation.data import RunData
 
@@ -71,6 +71,14 @@ class RunView:
         of the address frame)."""
         phases = {p: int(self.stamps_ns[i]) for p, i in self.phases.items()}
         return swing_curves(self.stamps_ns, self.joints_3d, phases, handedness)
+
+    def metrics_for(self, handedness: str = "right") -> dict[str, float]:
+        """The run's metrics (swing.json's) for a right-handed golfer, the node's default; for a
+        left-handed one recomputed from the fitted joints and key postures with the lead side swapped."""
+        if handedness == "right":
+            return self.metrics
+        phases = {p: int(self.stamps_ns[i]) for p, i in self.phases.items()}
+        return compute_metrics(self.stamps_ns, self.joints_3d, phases, handedness=handedness)
 
     def project(self, i: int, points: FloatArray) -> FloatArray:
         """(N, 2) px of (N, 3) camera-frame points of frame i with the run's camera (the fitted focal

@@ -99,8 +99,8 @@ def report_sections(view: RunView, kept: dict[int, tuple[np.ndarray, np.ndarray]
         section("Club shaft", img(club_trajectory(view, background), "club shaft trajectory")),
         section("Swing time mu_t", img(mu_curve(view), "mu_t per frame")),
         section("Body curves", img(body_curves(view, curves), "turns, hand speed, head, speeds")),
-        section("Metrics", table(["metric", "value", "unit", "meaning"], metric_rows(view.metrics),
-                                 numeric=(1,)),
+        section("Metrics", table(["metric", "value", "unit", "meaning"],
+                                 metric_rows(view.metrics_for(handedness)), numeric=(1,)),
                 note(f"Lead side: {'left' if handedness == 'right' else 'right'} ({handedness}-handed "
                      "golfer). Definitions: docs/METRICS.md.")),
         section("Confidence", img(confidence(view), "per-stage confidence"),

@@ -92,3 +92,10 @@ def test_drawing_changes_only_where_estimates_are() -> None:
 def test_page_escapes_text() -> None:
     html = page("<t>", "a & b", [table(["h"], [["<x>"]])])
     assert "&lt;t&gt;" in html and "a &amp; b" in html and "&lt;x&gt;" in html and "<x>" not in html
+
+
+def test_metrics_for_a_left_handed_golfer_are_recomputed() -> None:
+    view = _view(12, {"address": 1, "top": 6, "impact": 9})
+    assert view.metrics_for("right") is view.metrics
+    left = view.metrics_for("left")
+    assert list(left) == list(METRIC_NAMES) and left["backswing_s"] == pytest.approx(5 * 0.033333333)
