@@ -60,7 +60,8 @@ def fmt(value: float | None, unit: str = "") -> str:
     if value is None or not math.isfinite(value):
         return "-"
     digits = {"deg": 1, "deg/s": 0, "m": 3, "m/s": 2, "s": 3, "frame": 0}.get(unit, 2)
-    return f"{value:.{digits}f}"
+    text = f"{value:.{digits}f}"
+    return text.lstrip("-") if float(text) == 0.0 else text  # no "-0.000"
 
 
 def metric_rows(metrics: dict[str, float]) -> list[list[str]]:

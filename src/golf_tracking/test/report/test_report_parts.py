@@ -71,6 +71,7 @@ def test_metric_tables() -> None:
     tempo = next(r for r in rows if r[0] == "tempo_ratio")
     assert tempo[1:4] == ["3.00", "2.50", "-0.50"]
     assert fmt(float("nan")) == "-" and fmt(None) == "-" and fmt(12.345, "deg") == "12.3"
+    assert fmt(-0.00001, "m") == "0.000" and fmt(-0.5) == "-0.50"
     assert [r[0] for r in metric_rows({})] == list(METRIC_NAMES)
 
 
