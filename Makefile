@@ -12,7 +12,7 @@ DEMO_BAG = $(firstword $(wildcard bags/face_on_driver bags/down_the_line bags/sm
 GT     := src/golf_tracking/golf_tracking
 TYPED  := src/golf_msgs_py/golf_msgs_py $(GT)/core $(GT)/bagio.py $(GT)/pipeline.py $(GT)/swing_json.py \
           $(GT)/graph.py $(GT)/cli.py $(GT)/nodes/common.py $(GT)/nodes/bag_player.py \
-          $(GT)/nodes/bag_recorder.py $(GT)/evaluation $(GT)/report
+          $(GT)/nodes/bag_recorder.py $(GT)/evaluation
 
 .PHONY: setup browser demo test lint clean
 

@@ -21,7 +21,7 @@ from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.nodes.common import EXECUTORS
 from golf_tracking.pipeline import PipelineError, run_graph
 from golf_tracking.report.run import ReportError
-from golf_tracking.report.swing_report import write_report
+from golf_tracking.report.swing_report import ReportFiles, write_report
 
 # (key, label, format) of the swing metrics shown on the console; swing.json has them all.
 _SHOWN = (
@@ -38,6 +38,16 @@ _SHOWN = (
 def _metrics_line(metrics: dict[str, float | None]) -> str:
     shown = [f"{label} {fmt.format(metrics[k])}" for k, label, fmt in _SHOWN if metrics.get(k) is not None]
     return ", ".join(shown) or "none (no 3-D fit or no phases)"
+
+def _report(out: Path, bag: Path) -> ReportFiles | None:
+    """DIR/report.html and the overlay video; a report that cannot be drawn is a warning, the tracking
+    result stands."""
+    try:
+        return write_report(out, bag)
+    except (ReportError, BagError, OSError) as exc:
+        print(f"golf-swing: warning: no report: {exc}", file=sys.stderr)
+        return None
+
 
 def is_bag(path: Path) -> bool:
     return (path.is_dir() and (path / "metadata.yaml").is_file()) or path.suffix in (".mcap", ".db3")
@@ -87,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
                             idle_timeout_s=args.idle_timeout)
             stamps = swing_json.input_stamps(bag)
             data = swing_json.write(res.result_bag, args.out / "swing.json", str(src), stamps)
+            report = None if args.no_report else _report(args.out, bag)  # while a temporary bag exists
         except PipelineError as exc:
             if exc.result_bag is not None and (exc.result_bag / "metadata.yaml").is_file():
                 # Keep what was computed: summarise the partial result, then report the failure.
@@ -96,12 +107,6 @@ def run(args: argparse.Namespace) -> int:
             return fail(str(exc))
         except BagError as exc:
             return fail(str(exc))
-        report = None
-        if not args.no_report:
-            try:  # the tracking result stands even if its report cannot be drawn
-                report = write_report(args.out, bag)
-            except (ReportError, BagError, OSError) as exc:
-                print(f"golf-swing: warning: no report: {exc}", file=sys.stderr)
     nodes = ", ".join(n.cls for n in GRAPH_NODES) or "none yet (replay only)"
     recorded = {t: c for t, c in sorted(res.counts.items()) if c}
     stream = f", {res.stream_fps:.1f} frames/s after start-up" if res.stream_fps else ""
