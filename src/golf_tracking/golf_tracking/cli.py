@@ -13,12 +13,13 @@ import threading
 from collections.abc import Sequence
 from types import FrameType, ModuleType
 
-from golf_tracking.commands import bench, ingest, model, synth, track
+from golf_tracking.commands import bench, compare, ingest, model, report, synth, track
 from golf_tracking.commands import eval as evaluate
 
 #: Sub-commands in the order of the help text.
 COMMANDS: dict[str, ModuleType] = {"ingest": ingest, "synth": synth, "track": track, "eval": evaluate,
-                                   "model": model, "bench": bench}
+                                   "model": model, "bench": bench, "report": report,
+                                   "compare": compare}
 
 
 def build_parser() -> tuple[argparse.ArgumentParser, dict[str, ModuleType]]:

@@ -1,4 +1,4 @@
-"""Track a swing: run the node graph on a bag or video and write DIR/result/ and DIR/swing.json.
+"""Track a swing: run the node graph on a bag or video; write DIR/result/, DIR/swing.json, DIR/report.html.
 
 INPUT is a rosbag2 bag (directory, .mcap or .db3) or a video file (ingested to a temporary bag
 first, with the ingest options). The graph is bag_player -> the nodes in golf_tracking.graph ->
@@ -20,6 +20,8 @@ from golf_tracking.commands.ingest import IngestError, add_video_options, ingest
 from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.nodes.base import EXECUTORS
 from golf_tracking.pipeline import PipelineError, run_graph
+from golf_tracking.report.run import ReportError
+from golf_tracking.report.swing_report import ReportFiles, write_report
 
 # (key, label, format) of the swing metrics shown on the console; swing.json has them all.
 _SHOWN = (
@@ -37,6 +39,16 @@ def _metrics_line(metrics: dict[str, float | None]) -> str:
     shown = [f"{label} {fmt.format(metrics[k])}" for k, label, fmt in _SHOWN if metrics.get(k) is not None]
     return ", ".join(shown) or "none (no 3-D fit or no phases)"
 
+def _report(out: Path, bag: Path) -> ReportFiles | None:
+    """DIR/report.html and the overlay video; a report that cannot be drawn is a warning, the tracking
+    result stands."""
+    try:
+        return write_report(out, bag)
+    except (ReportError, BagError, OSError) as exc:
+        print(f"golf-swing: warning: no report: {exc}", file=sys.stderr)
+        return None
+
+
 def is_bag(path: Path) -> bool:
     return (path.is_dir() and (path / "metadata.yaml").is_file()) or path.suffix in (".mcap", ".db3")
 
@@ -52,6 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record-images", action="store_true",
                    help="copy the input images into the result bag too")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
+    p.add_argument("--no-report", action="store_true", help="no DIR/report.html and overlay video")
     p.add_argument("--timeout", type=float, default=1800.0, help="give up after this many s")
     p.add_argument("--idle-timeout", type=float, default=20.0,
                    help="frames still missing after this many s without any message are lost")
@@ -84,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
                             idle_timeout_s=args.idle_timeout)
             stamps = swing_json.input_stamps(bag)
             data = swing_json.write(res.result_bag, args.out / "swing.json", str(src), stamps)
+            report = None if args.no_report else _report(args.out, bag)  # while a temporary bag exists
         except PipelineError as exc:
             if exc.result_bag is not None and (exc.result_bag / "metadata.yaml").is_file():
                 # Keep what was computed: summarise the partial result, then report the failure.
@@ -105,4 +119,7 @@ def run(args: argparse.Namespace) -> int:
     print("result bag " + str(res.result_bag) + ": " +
           ", ".join(f"{t} x{c}" for t, c in recorded.items()))
     print(f"summary: {args.out / 'swing.json'}")
+    if report is not None:
+        video = f", overlay: {report.overlay} ({report.codec})" if report.overlay else ""
+        print(f"report: {report.html}{video}")
     return 0
