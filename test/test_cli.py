@@ -40,7 +40,8 @@ def _video(path: Path, n: int = 12, w: int = 80, h: int = 60, fps: float = 25.0)
 
 def test_parser_lists_every_command() -> None:
     parser, modules = build_parser()
-    assert list(modules) == ["ingest", "synth", "track", "eval", "model", "bench", "report", "compare"] == list(COMMANDS)
+    expected = ["ingest", "synth", "track", "eval", "model", "bench", "report", "compare"]
+    assert list(modules) == expected == list(COMMANDS)
     for mod in modules.values():
         assert callable(mod.add_arguments) and callable(mod.run)
     assert "track" in parser.format_help()
