@@ -18,7 +18,7 @@ import math
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from types import FrameType
 from typing import Any, TypeVar, cast
 
@@ -167,7 +167,6 @@ def declare_param(node: Node, name: str, default: Any, description: str, *,
     return value
 
 
-
 class Diagnostics:
     """Per-node processing statistics on /diagnostics.
 
@@ -235,6 +234,27 @@ class Diagnostics:
                                           self.level, self.message, self.snapshot(now)))
 
 
+_ARRAY_TYPES = (ParameterType.PARAMETER_BOOL_ARRAY, ParameterType.PARAMETER_INTEGER_ARRAY,
+                ParameterType.PARAMETER_DOUBLE_ARRAY, ParameterType.PARAMETER_STRING_ARRAY)
+
+
+def _array_type(default: Any) -> int | None:
+    """The ParameterType of an array parameter whose elements are like ``default``'s (a non-empty tuple);
+    None when that cannot be told."""
+    if not isinstance(default, tuple) or not default:
+        return None
+    first = default[0]
+    if isinstance(first, bool):
+        return int(ParameterType.PARAMETER_BOOL_ARRAY)
+    if isinstance(first, int):
+        return int(ParameterType.PARAMETER_INTEGER_ARRAY)
+    if isinstance(first, float):
+        return int(ParameterType.PARAMETER_DOUBLE_ARRAY)
+    if isinstance(first, str):
+        return int(ParameterType.PARAMETER_STRING_ARRAY)
+    return None
+
+
 def _descriptor_for(s: Setting) -> dict[str, Any]:
     """declare_param keyword arguments for one config setting (ranges open where ``s`` is)."""
     kw: dict[str, Any] = {"read_only": s.read_only, "choices": s.choices}
@@ -283,35 +303,76 @@ class GolfNode(Node, metaclass=_ReportsUnknownOverrides):
         """The node's clock (ROS time: sim time with use_sim_time), ns."""
         return int(self.get_clock().now().nanoseconds)
 
-    def declare_config(self, config_cls: type[C], **fixed: Any) -> C:
-        """Declare one parameter per :func:`~golf_tracking.core.config.settings_of` entry of the frozen
-        dataclass ``config_cls`` (its description, range, choices and read_only), except the fields
-        given in ``fixed``, and return ``config_cls`` built from the values read and ``fixed``.
+    def declare_settings(self, config_cls: type, *, defaults: Mapping[str, Any] | None = None,
+                         types: Mapping[str, int] | None = None,
+                         descriptions: Mapping[str, str] | None = None,
+                         skip: Collection[str] = ()) -> dict[str, Any]:
+        """Declare one parameter per :func:`~golf_tracking.core.config.settings_of` entry of the
+        dataclass ``config_cls`` (its description, range, choices and read_only), except the fields in
+        ``skip``, and return the values read by field name (tuple settings read back as tuples).
 
-        A value outside a setting's range or choices, or one the config rejects, raises ValueError
-        naming the parameter and the node. Tuple settings are array parameters (read back as tuples).
+        ``defaults`` replaces a setting's default for this node (by field name), ``descriptions`` its
+        description (what the setting means in this node); ``types`` gives the ``ParameterType`` of a
+        setting whose default is None. An empty tuple default takes its array type
+        from the config's own (non-empty) default. A value outside a setting's range or choices raises
+        ValueError naming the parameter and the node.
         """
-        fields = {f.name for f in dataclasses.fields(cast(Any, config_cls))}
-        unknown = sorted(set(fixed) - fields)
+        defaults = defaults or {}
+        types = types or {}
+        descriptions = descriptions or {}
+        names = {s.name for s in settings_of(config_cls)}
+        unknown = sorted((set(defaults) | set(types) | set(descriptions)) - names)
         if unknown:
-            raise TypeError(f"declare_config({config_cls.__name__}): no fields {unknown}")
+            raise TypeError(f"declare_settings({config_cls.__name__}): no settings {unknown}")
         values: dict[str, Any] = {}
         for s in settings_of(config_cls):
-            if s.name in fixed:
+            if s.name in skip:
                 continue
-            if isinstance(s.default, tuple) and not s.default:
-                raise TypeError(f"{config_cls.__name__}.{s.name}: an empty tuple default has no "
-                                "parameter type")
-            default = list(s.default) if isinstance(s.default, tuple) else s.default
-            value = declare_param(self, s.param_name, default, s.description, **_descriptor_for(s))
-            if isinstance(s.default, tuple):
+            default = defaults.get(s.name, s.default)
+            param_type = types.get(s.name)
+            if param_type is None and isinstance(default, tuple) and not default:
+                param_type = _array_type(s.default)
+                if param_type is None:
+                    raise TypeError(f"{config_cls.__name__}.{s.name}: an empty tuple default has no "
+                                    "parameter type")
+            is_array = isinstance(default, tuple) or param_type in _ARRAY_TYPES
+            given = list(default) if isinstance(default, tuple) else default
+            value = declare_param(self, s.param_name, given, descriptions.get(s.name, s.description),
+                                  param_type=param_type, **_descriptor_for(s))
+            if is_array:
                 value = tuple(value)
             try:
                 s.check(value)
             except ValueError as exc:
                 raise ValueError(f"parameter of node {self.get_name()!r}: {exc}") from None
             values[s.name] = value
+        return values
+
+    def declare_config(self, config_cls: type[C], *, base: C | None = None,
+                       defaults: Mapping[str, Any] | None = None,
+                       descriptions: Mapping[str, str] | None = None, **fixed: Any) -> C:
+        """Declare the settings of the frozen dataclass ``config_cls`` (:meth:`declare_settings`), except
+        the fields given in ``fixed``, and return the config built from the values read and ``fixed``.
+
+        ``base`` (an instance of ``config_cls``) gives the parameters' defaults and the values of the
+        fields that are not settings (a config nested in another with defaults of its own, e.g.
+        ``FitConfig().solver``); without it they are the class's. ``defaults`` and ``descriptions``
+        replace single defaults and descriptions (:meth:`declare_settings`). A value the config
+        rejects raises ValueError naming the node.
+        """
+        fields = {f.name for f in dataclasses.fields(cast(Any, config_cls))}
+        unknown = sorted(set(fixed) - fields)
+        if unknown:
+            raise TypeError(f"declare_config({config_cls.__name__}): no fields {unknown}")
+        node_defaults = dict(defaults or {})
+        if base is not None:
+            for s in settings_of(config_cls):
+                node_defaults.setdefault(s.name, getattr(base, s.name))
+        values = self.declare_settings(config_cls, defaults=node_defaults, descriptions=descriptions,
+                                       skip=set(fixed))
         try:
+            if base is not None:
+                return cast(C, dataclasses.replace(cast(Any, base), **values, **fixed))
             return config_cls(**values, **fixed)
         except (ValueError, TypeError) as exc:
             raise ValueError(f"parameters of node {self.get_name()!r}: {exc}") from None

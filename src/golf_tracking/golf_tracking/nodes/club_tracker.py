@@ -34,9 +34,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
@@ -127,19 +125,11 @@ class _Params:
     phase: PhaseConfig
 
 
-def _declare_parameters(node: Node) -> _Params:
+def _declare_parameters(node: GolfNode) -> _Params:
     """Declare the club tracker's parameters on ``node`` and return their validated values."""
     d = declare_param
     offline: bool = d(
         node, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
-    )
-    lookahead = d(
-        node,
-        "lookahead",
-        3,
-        "Frames of look-ahead of the club smoother (its latency)",
-        int_range=(0, 30, 1),
-        read_only=True,
     )
     use_mask: bool = d(
         node, "use_mask", True, "Join each image with its foreground mask", read_only=True
@@ -178,45 +168,15 @@ def _declare_parameters(node: Node) -> _Params:
         float_range=(0.0, 1000.0, 0.0),
         read_only=True,
     )
-    kt_param = d(
-        node,
-        "key_times",
-        [0.0] * 0,
-        "Normalised model times of address, top, impact, "
-        "finish for mu_init (empty = the shipped motion model's)",
-        param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-        read_only=True,
-    )
-    grip = d(
-        node,
-        "grip_extension",
-        ClubConfig().grip_extension,
-        "Hands point = visible shaft end + this x shaft length",
-        float_range=(0.0, 0.5, 0.0),
-        read_only=True,
-    )
-    max_gap = d(
-        node,
-        "max_gap",
-        ClubConfig().max_gap,
-        "Frames bridged without a detection before the track is lost",
-        int_range=(1, 1000, 1),
-        read_only=True,
-    )
-    swing_s = d(
-        node,
-        "nominal_swing_s",
-        2.0,
-        "Nominal address-to-finish duration, s (mu before the next key posture is seen)",
-        float_range=(0.2, 20.0, 0.0),
-        read_only=True,
-    )
+    club = node.declare_config(ClubConfig)
+    # key_times: empty (the node's default) = the shipped motion model's
+    phase_values = node.declare_settings(PhaseConfig, defaults={"key_times": ()})
+    kt_param = phase_values.pop("key_times")
     if kt_param and len(kt_param) != 4:
         raise ValueError(f"parameter 'key_times' must have 4 values, got {len(kt_param)}")
     key_times = tuple(float(v) for v in kt_param) if kt_param else model_key_times()
     try:
-        club = ClubConfig(lookahead=lookahead, grip_extension=grip, max_gap=max_gap)
-        phase = PhaseConfig(key_times=key_times, nominal_swing_s=swing_s)  # type: ignore[arg-type]
+        phase = PhaseConfig(key_times=key_times, **phase_values)  # type: ignore[arg-type]  # 4 checked above
     except ValueError as exc:
         raise ValueError(f"club_tracker parameters: {exc}") from None
     return _Params(offline, use_mask, use_background, mask_wait, flush_timeout, fps, club, phase)

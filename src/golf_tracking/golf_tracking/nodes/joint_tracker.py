@@ -32,7 +32,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -68,7 +67,7 @@ class JointTrackerConfig:
     wsl: WSLConfig
 
 
-def _read_parameters(node: Node) -> JointTrackerConfig:
+def _read_parameters(node: GolfNode) -> JointTrackerConfig:
     """Declare the joint tracker's parameters on ``node``; returns the validated settings."""
     d = declare_param
     joints = tuple(d(node, "joints", list(contract.JOINTS_2D), "Joint names to track, in output "
@@ -105,28 +104,7 @@ def _read_parameters(node: Node) -> JointTrackerConfig:
     hidden = d(node, "report_hidden", False, "After an automatic initialisation, publish "
                "confidence 0 for joints hidden behind a nearer one at address while their patch "
                "still coincides with the nearer joint's", read_only=True)
-    wsl = WSLConfig(
-        patch_radius_px=d(node, "patch_radius_px", 12, "Half side of the tracked patch, px",
-                          int_range=(4, 64, 1), read_only=True),
-        n_levels=d(node, "pyramid_levels", 2, "Coarse-to-fine pyramid levels",
-                   int_range=(1, 4, 1), read_only=True),
-        filters=FilterBankConfig(
-            wavelength_px=d(node, "wavelength_px", 8.0, "Quadrature filter wavelength, px",
-                            float_range=(3.0, 64.0, 0.0), read_only=True),
-            n_orientations=d(node, "orientations", 4, "Quadrature filter orientations",
-                             int_range=(1, 16, 1), read_only=True)),
-        iterations=d(node, "iterations", 4, "Gauss-Newton iterations per pyramid level",
-                     int_range=(1, 50, 1), read_only=True),
-        search_margin_px=d(node, "search_margin_px", 16, "Largest unpredicted motion per frame "
-                           "the coarse level covers, px", int_range=(0, 128, 1), read_only=True),
-        forgetting=d(node, "forgetting", 0.05, "Online EM forgetting factor alpha per frame",
-                     float_range=(0.001, 0.5, 0.0), read_only=True),
-        lost_frames=d(node, "lost_frames", 6, "Frames of collapsed likelihood before a joint is "
-                      "flagged lost", int_range=(1, 1000, 1), read_only=True),
-        reacquire_radius_px=d(node, "reacquire_radius_px", 24, "Search radius around the last "
-                              "good position for re-acquisition, px", int_range=(1, 256, 1),
-                              read_only=True),
-    )
+    wsl = node.declare_config(WSLConfig, filters=node.declare_config(FilterBankConfig))
     return JointTrackerConfig(joints, initial_t, init_file, auto, mask_topic, min_iou, offline,
                               use_bg, pending, mask_wait, scale, hidden, wsl)
 

@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
@@ -50,6 +49,7 @@ from golf_tracking.core.fit import (
     default_poser,
     default_table,
 )
+from golf_tracking.core.fit.correspondences import MatchConfig
 from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
 from golf_tracking.core.geometry.camera import PinholeCamera
@@ -66,13 +66,12 @@ _TOPIC_OF = {
 }
 
 
-def _declare_parameters(node: Node) -> dict[str, Any]:
+def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     """Declare the motion optimizer's parameters on ``node``; returns their validated values by name."""
     d = declare_param
     offline = d(
         node, "offline", False, "Reliable QoS on the image topic (lossless offline runs)", read_only=True
     )
-    window = d(node, "window", 3, "Frames per sliding window (f)", int_range=(1, 10, 1), read_only=True)
     handedness = d(
         node,
         "handedness",
@@ -81,72 +80,6 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
         choices=("right", "left"),
         read_only=True,
     )
-    samples = d(
-        node,
-        "silhouette_samples",
-        80,
-        "Foreground samples per frame for the silhouette term",
-        int_range=(0, 2000, 1),
-    )
-    corr = d(
-        node,
-        "correspondence_points",
-        16,
-        "Most point correspondences per frame pair (0 = off)",
-        int_range=(0, 500, 1),
-    )
-    refine_scale = d(node, "refine_scale", True, "Estimate a global body scale over the first windows")
-    refine_focal = d(node, "refine_focal", False, "Estimate a focal-length factor over the first windows")
-    refine_windows = d(
-        node, "refine_windows", 12, "Windows over which scale/focal are refined", int_range=(0, 10000, 1)
-    )
-    scale_guess = d(
-        node,
-        "scale_guess",
-        1.0,
-        "Body size relative to the model skeleton (1.70 m)",
-        float_range=(0.5, 2.0, 0.0),
-    )
-    init_yaws = d(
-        node,
-        "init_yaws",
-        4,
-        "Orientations about the vertical tried at initialisation "
-        "(4 = face-on, down-the-line and their opposites)",
-        int_range=(1, 72, 1),
-    )
-    root = d(
-        node,
-        "root_override",
-        [0.0] * 0,
-        "Initial pose of the model's golfer frame in camera_optical [x, y, z (m), rx, ry, rz (rad, "
-        "rotation vector)] instead of the silhouette guess; empty = automatic",
-        param_type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-    )
-    default_mu = d(
-        node,
-        "default_mu",
-        0.0,
-        "Normalised time of the first frame when no mu_init arrived",
-        float_range=(0.0, 1.0, 0.0),
-    )
-    max_jac = d(
-        node,
-        "max_jacobians",
-        1,
-        "Jacobians (Levenberg-Marquardt steps) per window in steady state",
-        int_range=(1, 100, 1),
-    )
-    w = {
-        name: d(
-            node,
-            f"weight_{name}",
-            1.0,
-            f"Weight of the {name} term (0 = off)",
-            float_range=(0.0, 1000.0, 0.0),
-        )
-        for name in ("silhouette", "outside", "joints", "correspondences")
-    }
     wait_for = d(
         node,
         "wait_for",
@@ -168,22 +101,21 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
     bad = [k for k in wait_for if k not in INPUT_KEYS]
     if bad:
         raise ValueError(f"parameter 'wait_for': unknown inputs {bad}; allowed {INPUT_KEYS}")
+    # root_override: empty (the node's default) = automatic (None in FitConfig)
+    values = node.declare_settings(FitConfig, defaults={"root_override": ()},
+                                   types={"root_override": ParameterType.PARAMETER_DOUBLE_ARRAY})
+    root = values.pop("root_override")
     if len(root) not in (0, 6):
         raise ValueError(f"parameter 'root_override' must have 0 or 6 values, got {len(root)}")
+    base = FitConfig()
     fit = FitConfig(
-        window=window,
-        silhouette_samples=samples,
-        refine_scale=refine_scale,
-        refine_focal=refine_focal,
-        refine_windows=refine_windows,
-        scale_guess=scale_guess,
-        init_yaws=init_yaws,
-        default_mu=default_mu,
+        **values,
         root_override=tuple(float(v) for v in root) if root else None,
-        weights=ObjectiveWeights(**w),
-        solver=SolverConfig(max_njev=max_jac),
+        weights=node.declare_config(ObjectiveWeights),
+        solver=node.declare_config(SolverConfig, base=base.solver, descriptions={
+            "max_njev": "Jacobians (Levenberg-Marquardt steps) per window in steady state"}),
+        matching=node.declare_config(MatchConfig, base=base.matching),
     )
-    fit = fit.with_matching(corr)
     return {
         "offline": offline,
         "handedness": handedness,

@@ -13,6 +13,7 @@ from typing import Any
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -170,6 +171,34 @@ def test_declare_config_rejects_unknown_fixed_fields(ctx: Context) -> None:
     n = GolfNode("t_fixed", context=ctx)
     with pytest.raises(TypeError, match=r"no fields \['gian'\]"):
         n.declare_config(_Config, gian=1.0)
+    n.destroy_node()
+
+
+@dataclass(frozen=True)
+class _Outer:
+    inner: _Config = _Config(gain=1.5, internal=9)  # a nested config with defaults of its own
+    root: tuple[float, ...] | None = setting(None, "A pose (empty = automatic)")
+
+
+def test_declare_config_from_a_base_instance(ctx: Context) -> None:
+    n = GolfNode("t_nested", context=ctx, parameter_overrides=[Parameter("count", value=5)])
+    inner = n.declare_config(_Config, base=_Outer().inner, descriptions={"gain": "The inner gain"})
+    assert inner == _Config(gain=1.5, count=5, internal=9)  # defaults and non-settings from base
+    assert n.get_parameter("gain").value == 1.5
+    assert n.describe_parameter("gain").description == "The inner gain"
+    n.destroy_node()
+
+
+def test_declare_settings_node_defaults_and_types(ctx: Context) -> None:
+    n = GolfNode("t_settings", context=ctx, parameter_overrides=[Parameter("mode", value="b")])
+    values = n.declare_settings(_Config, defaults={"sizes": ()}, skip={"flag"})
+    assert values == {"gain": 0.5, "count": 3, "mode": "b", "sizes": ()}
+    assert n.describe_parameter("size_list").type == ParameterType.PARAMETER_DOUBLE_ARRAY  # from (1.0, 2.0)
+    root = n.declare_settings(_Outer, defaults={"root": ()},
+                              types={"root": ParameterType.PARAMETER_DOUBLE_ARRAY})
+    assert root == {"root": ()}
+    with pytest.raises(TypeError, match=r"no settings \['gian'\]"):
+        n.declare_settings(_Config, defaults={"gian": 1.0})
     n.destroy_node()
 
 
