@@ -10,9 +10,10 @@ STAMP  := $(VENV)/.setup-stamp
 REQS   := requirements.txt requirements-dev.txt src/golf_msgs_py/setup.py src/golf_tracking/setup.py
 DEMO_BAG = $(firstword $(wildcard bags/face_on_driver bags/down_the_line bags/small_golfer))
 GT     := src/golf_tracking/golf_tracking
-TYPED  := src/golf_msgs_py/golf_msgs_py $(GT)/core $(GT)/bagio.py $(GT)/pipeline.py $(GT)/swing_json.py \
-          $(GT)/graph.py $(GT)/cli.py $(GT)/commands $(GT)/nodes \
-          $(GT)/evaluation
+TYPED  := src/golf_msgs_py/golf_msgs_py src/golf_msgs_py/test $(GT) src/golf_tracking/test test benchmarks
+# checked apart: two modules named `setup`, and a launch file that must not see src/golf_tracking/launch
+# as the `launch` package
+TYPED_APART := src/golf_msgs_py/setup.py src/golf_tracking/setup.py src/golf_tracking/launch/golf_pipeline.launch.py
 
 .PHONY: setup demo test lint clean
 
@@ -52,8 +53,9 @@ test: setup
 	$(BIN)/python -m pytest -q
 
 lint: setup
-	$(BIN)/ruff check src test
+	$(BIN)/ruff check src test benchmarks
 	$(BIN)/mypy $(TYPED)
+	@for f in $(TYPED_APART); do $(BIN)/mypy --no-namespace-packages $$f || exit 1; done
 
 clean:
 	rm -rf out build install log .pytest_cache .mypy_cache .ruff_cache

@@ -40,6 +40,7 @@ import sys
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -191,7 +192,7 @@ def _peak(v: np.ndarray) -> float:
     return float(np.nanmax(v)) if np.isfinite(v).any() else float("nan")
 
 
-def run_case(case: Case, config: FitConfig) -> dict[str, float]:
+def run_case(case: Case, config: FitConfig) -> dict[str, Any]:
     poser = case.poser
     fitter = MotionFitter(poser, case.camera_nominal, default_table(poser), config)  # type: ignore[arg-type]
     results, cpu = track_results(fitter, case)
@@ -267,7 +268,9 @@ def replay_case(run_dir: str, truth_bag: str) -> Case:
         uv = np.full((len(table.names), 2), np.nan)
         conf = np.zeros(len(table.names))
         for src in (joints.get(s), club.get(s)):
-            for a, name in enumerate(src.names if src is not None else ()):
+            if src is None:
+                continue
+            for a, name in enumerate(src.names):
                 if name in table.names:
                     uv[table.names.index(name)], conf[table.names.index(name)] = src.uv[a], src.confidence[a]
         cp = np.stack([club[s].get("hands")[0], club[s].get("club_head")[0]]) if s in club else None

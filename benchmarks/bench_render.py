@@ -82,13 +82,13 @@ def main() -> None:
         f"{len(syn.body.names)} ellipsoids + club"
     )
     print("  all runs:")
-    for k, v in times.items():
-        print(f"  {k:6s} {stats(v)}")
+    for name, v in times.items():
+        print(f"  {name:6s} {stats(v)}")
     # the machine is shared: the per-frame best of the repeats is the cost without interference
     best = {k: list(np.min(np.asarray(v).reshape(args.repeat, n), axis=0)) for k, v in times.items()}
     print(f"  per-frame best of {args.repeat} runs:")
-    for k, v in best.items():
-        print(f"  {k:6s} {stats(v)}")
+    for name, v in best.items():
+        print(f"  {name:6s} {stats(v)}")
     print(f"  frame  CPU time (this thread): {stats(cpu)}")
     print(f"  load average before/after: {load0} / {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     wall = float(np.median(best["frame"]))

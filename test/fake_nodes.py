@@ -62,7 +62,7 @@ class FakeMaskNode(Node):
         mask, uv = expected_outputs(bgr_from_image(msg))
         self.mask_pub.publish(array_to_image(mask, "mono8", stamp, msg.header.frame_id))
         self.club_pub.publish(keypoints_to_msg(Keypoints(stamp, msg.header.frame_id,
-                                                         contract.CLUB_KEYPOINTS, uv, [1.0, 0.5])))
+                                                         contract.CLUB_KEYPOINTS, uv, np.array([1.0, 0.5]))))
         self.published += 1
         self.diag.record(time.perf_counter() - t, stamp)
 

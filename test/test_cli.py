@@ -27,7 +27,7 @@ pytestmark = pytest.mark.dds
 
 def _video(path: Path, n: int = 12, w: int = 80, h: int = 60, fps: float = 25.0) -> list[np.ndarray]:
     frames = []
-    out = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
+    out = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"MJPG"), fps, (w, h))
     assert out.isOpened()
     for i in range(n):
         img = np.zeros((h, w, 3), np.uint8)

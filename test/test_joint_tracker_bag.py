@@ -74,7 +74,9 @@ def test_bag_replay_through_node_meets_error_bounds(bag: Path) -> None:
         rclpy.try_shutdown(context=ctx)
     assert order == stamps  # exactly one message per image, in order, with the image stamps
     m = joint_metrics(got, gt)
-    scale = 480.0 / truth.intrinsics().height  # bounds are stated at 640x480
+    intrinsics = truth.intrinsics()
+    assert intrinsics is not None, "the bag has no camera_info"
+    scale = 480.0 / intrinsics.height  # bounds are stated at 640x480
     assert m["joint_losses"] == 0 and m["joint_coverage"] == 1.0
     assert m["joint_err_px_median"] * scale <= 4.0, m
     assert m["joint_err_px_p90"] * scale <= 10.0, m

@@ -125,17 +125,18 @@ def test_swing_json_from_all_topics(tmp_path: Path) -> None:
     with BagWriter(tmp_path / "r") as w:
         for i, st in enumerate(s):
             club = np.array([[10.0 + i, 20.0], [30.0, 40.123456]])
-            conf = [1.0, 0.0 if i == 2 else 0.8]
+            conf = np.array([1.0, 0.0 if i == 2 else 0.8])
             w.write(contract.CLUB.name, keypoints_to_msg(
                 Keypoints(st, cam, contract.CLUB_KEYPOINTS, club, conf)), st)
             j = np.array([[1.0, 2.0], [np.nan, np.nan]])
             w.write(contract.JOINTS_2D_TOPIC.name, keypoints_to_msg(
-                Keypoints(st, cam, ("head", "left_knee"), j, [0.9, 0.0])), st)
-        w.write(contract.JOINTS_3D.name, points3d_to_msg(Points3D(s[1], cam, [[0.1, 0.2, 3.0]])), s[1])
+                Keypoints(st, cam, ("head", "left_knee"), j, np.array([0.9, 0.0]))), st)
+        j3 = np.array([[0.1, 0.2, 3.0]])
+        w.write(contract.JOINTS_3D.name, points3d_to_msg(Points3D(s[1], cam, j3)), s[1])
         w.write(contract.SWING_PHASE.name, phase_to_msg(PhaseEvent(s[2], "top", s[1] + 5)), s[2])
         w.write(contract.SWING_PHASE.name, phase_to_msg(PhaseEvent(s[2], "address", s[0])), s[2])
         w.write(contract.METRICS.name, scalars_to_msg(
-            NamedScalars(s[2], contract.GOLFER_FRAME, ("tempo", "bad"), [3.0, np.nan])), s[2])
+            NamedScalars(s[2], contract.GOLFER_FRAME, ("tempo", "bad"), np.array([3.0, np.nan]))), s[2])
     data = swing_json.write(tmp_path / "r", tmp_path / "swing.json", "src")
     assert json.loads((tmp_path / "swing.json").read_text()) == data
     assert list(data) == list(swing_json.SCHEMA_KEYS)

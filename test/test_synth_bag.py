@@ -74,7 +74,7 @@ def test_bag_contents_match_the_generator(synth_bag: Path) -> None:
             assert st == f.stamp_ns == stamp_to_ns(im.header.stamp)
             assert im.encoding == "bgr8" and im.header.frame_id == contract.CAMERA_FRAME
             assert np.array_equal(bgr_from_image(im), f.image)
-            assert np.array_equal(image_to_array(mk) > 0, f.mask)
+            assert np.array_equal(np.greater(image_to_array(mk), 0), f.mask)
             np.testing.assert_allclose(msg_to_keypoints(kp).uv, f.joints_px)
             np.testing.assert_allclose(msg_to_points3d(p3).positions, f.joints_cam)
         if contract.GT_PHASES.name in topics:

@@ -8,14 +8,14 @@ from golf_msgs_py.qos import bag_qos, offline_image_qos, qos_for
 from golf_msgs_py.typestore import check_contract, msg_class, msgtype_of, typestore
 
 
-def test_names_unique_and_lookup():
+def test_names_unique_and_lookup() -> None:
     assert len(contract.BY_NAME) == len(contract.ALL_TOPICS)
     assert contract.topic("/golf/club") is contract.CLUB
     with pytest.raises(KeyError, match="/nope"):
         contract.topic("/nope")
 
 
-def test_every_type_in_typestore_and_rclpy():
+def test_every_type_in_typestore_and_rclpy() -> None:
     check_contract()
     store = typestore()
     for t in contract.ALL_TOPICS:
@@ -23,7 +23,7 @@ def test_every_type_in_typestore_and_rclpy():
         assert msgtype_of(msg_class(t.msgtype)) == t.msgtype
 
 
-def test_msg_class_errors():
+def test_msg_class_errors() -> None:
     with pytest.raises(ValueError, match="pkg/msg/Name"):
         msg_class("sensor_msgs/Image")
     with pytest.raises(ValueError, match="'sensor_msgs/msg/Nope'"):
@@ -32,7 +32,7 @@ def test_msg_class_errors():
         msg_class("no_such_pkg/msg/X")
 
 
-def test_qos_classes():
+def test_qos_classes() -> None:
     img = qos_for(contract.IMAGE)
     assert img.reliability == ReliabilityPolicy.BEST_EFFORT
     assert qos_for(contract.IMAGE, offline=True).reliability == ReliabilityPolicy.RELIABLE

@@ -1,5 +1,7 @@
 """Round trip of every converter, with the contract's field mappings checked on the wire side."""
 
+from typing import Any
+
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
@@ -23,7 +25,7 @@ RNG = np.random.default_rng(3)
 STAMP = 1_700_000_000_123_456_789
 
 
-def _wire(msg):
+def _wire(msg: Any) -> Any:
     """Through CDR and back, so the test covers what actually travels."""
     return deserialize_message(serialize_message(msg), type(msg))
 
@@ -40,21 +42,22 @@ def _random_rotations(n: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("ns", [0, 1, 999_999_999, 1_000_000_000, STAMP])
-def test_stamp_round_trip(ns):
+def test_stamp_round_trip(ns: int) -> None:
     t = cv.ns_to_stamp(ns)
     assert isinstance(t, Time) and 0 <= t.nanosec < 1_000_000_000
     assert cv.stamp_to_ns(t) == ns
 
 
-def test_negative_stamp_rejected():
+def test_negative_stamp_rejected() -> None:
     with pytest.raises(ValueError, match="-5"):
         cv.ns_to_stamp(-5)
 
 
-def test_keypoints_round_trip_and_mapping():
+def test_keypoints_round_trip_and_mapping() -> None:
     uv = RNG.uniform(0, 640, size=(3, 2))
     uv[1] = np.nan  # a lost keypoint
-    kp = Keypoints(STAMP, "camera_optical", ("head", "left_knee", "right_knee"), uv, [0.9, 0.0, 0.4])
+    conf = np.array([0.9, 0.0, 0.4])
+    kp = Keypoints(STAMP, "camera_optical", ("head", "left_knee", "right_knee"), uv, conf)
     msg = _wire(cv.keypoints_to_msg(kp))
     assert list(msg.name) == ["head", "left_knee", "right_knee"]
     assert msg.position[0] == uv[0, 0] and msg.velocity[2] == uv[2, 1] and msg.effort[2] == 0.4
@@ -67,25 +70,25 @@ def test_keypoints_round_trip_and_mapping():
         back.get("nose")
 
 
-def test_keypoints_bad_message():
+def test_keypoints_bad_message() -> None:
     msg = JointState(name=["a", "b"], position=[1.0, 2.0], velocity=[1.0], effort=[1.0, 1.0])
     with pytest.raises(ValueError, match="2 names, 2/1/2"):
         cv.msg_to_keypoints(msg)
 
 
-def test_keypoints_shape_checked():
+def test_keypoints_shape_checked() -> None:
     with pytest.raises(ValueError, match=r"uv must have shape \(2, 2\)"):
         Keypoints(0, "", ("a", "b"), np.zeros((3, 2)), np.zeros(2))
 
 
-def test_empty_keypoints():
+def test_empty_keypoints() -> None:
     kp = Keypoints(5, "f", (), np.zeros((0, 2)), np.zeros(0))
     back = cv.msg_to_keypoints(_wire(cv.keypoints_to_msg(kp)))
     assert back.names == () and back.uv.shape == (0, 2)
 
 
-def test_scalars_round_trip():
-    s = NamedScalars(STAMP, "camera_optical", ("alpha_0", "alpha_1", "mu"), [0.5, -1.25, 0.3])
+def test_scalars_round_trip() -> None:
+    s = NamedScalars(STAMP, "camera_optical", ("alpha_0", "alpha_1", "mu"), np.array([0.5, -1.25, 0.3]))
     back = cv.msg_to_scalars(_wire(cv.scalars_to_msg(s)))
     assert back.as_dict() == {"alpha_0": 0.5, "alpha_1": -1.25, "mu": 0.3}
     assert back.stamp_ns == STAMP
@@ -93,7 +96,7 @@ def test_scalars_round_trip():
         cv.msg_to_scalars(JointState(name=["a", "b"], position=[1.0]))
 
 
-def test_joint_angles_round_trip():
+def test_joint_angles_round_trip() -> None:
     names = tuple(f"j{i}" for i in range(20))
     q = RNG.uniform(-np.pi, np.pi, 20)
     back = cv.msg_to_joint_angles(_wire(cv.joint_angles_to_msg(JointAngles(STAMP, "golfer", names, q))))
@@ -101,7 +104,7 @@ def test_joint_angles_round_trip():
     np.testing.assert_array_equal(back.positions, q)
 
 
-def test_intrinsics_round_trip():
+def test_intrinsics_round_trip() -> None:
     c = CameraIntrinsics(640, 480, 812.5, 810.0, 319.5, 239.5, "camera_optical")
     msg = _wire(cv.intrinsics_to_msg(c, stamp_ns=STAMP))
     assert msg.distortion_model == "plumb_bob" and list(msg.d) == [0.0] * 5
@@ -113,32 +116,32 @@ def test_intrinsics_round_trip():
     assert cv.msg_to_intrinsics(msg) == c
 
 
-def test_intrinsics_validation():
+def test_intrinsics_validation() -> None:
     with pytest.raises(ValueError, match="focal"):
         CameraIntrinsics(640, 480, 0.0, 1.0, 0, 0, "")
     with pytest.raises(ValueError, match="0x480"):
         CameraIntrinsics(0, 480, 1.0, 1.0, 0, 0, "")
 
 
-def test_phase_round_trip():
+def test_phase_round_trip() -> None:
     p = PhaseEvent(STAMP, "impact", STAMP - 33_000_000)
     msg = _wire(cv.phase_to_msg(p))
     assert msg.source == "impact" and cv.stamp_to_ns(msg.time_ref) == STAMP - 33_000_000
     assert cv.msg_to_phase(msg) == p
 
 
-def test_pose_round_trip():
+def test_pose_round_trip() -> None:
     q = RNG.normal(size=4)
-    p = Pose(STAMP, "camera_optical", [0.1, -0.2, 3.5], q)
+    p = Pose(STAMP, "camera_optical", np.array([0.1, -0.2, 3.5]), q)
     assert abs(np.linalg.norm(p.quaternion_xyzw) - 1) < 1e-15
     back = cv.msg_to_pose(_wire(cv.pose_to_msg(p)))
     np.testing.assert_array_equal(back.position, p.position)
     np.testing.assert_array_equal(back.quaternion_xyzw, p.quaternion_xyzw)
     with pytest.raises(ValueError, match="non-zero quaternion"):
-        Pose(0, "", [0, 0, 0], [0, 0, 0, 0])
+        Pose(0, "", np.zeros(3), np.zeros(4))
 
 
-def test_points3d_round_trip():
+def test_points3d_round_trip() -> None:
     pos = RNG.normal(size=(17, 3))
     back = cv.msg_to_points3d(_wire(cv.points3d_to_msg(Points3D(STAMP, "camera_optical", pos))))
     np.testing.assert_array_equal(back.positions, pos)
@@ -150,7 +153,7 @@ def test_points3d_round_trip():
         Points3D(0, "", pos, np.zeros((3, 4)))
 
 
-def test_rotation_to_quaternion_matches_matrix():
+def test_rotation_to_quaternion_matches_matrix() -> None:
     rots = _random_rotations(500)
     # include the numerically awkward half-turns about each axis
     rots = np.concatenate([rots, np.diag([1.0, -1, -1])[None], np.diag([-1.0, 1, -1])[None],
@@ -166,7 +169,7 @@ def test_rotation_to_quaternion_matches_matrix():
     assert (q[:, 3] >= 0).all()
 
 
-def test_markers_from_body():
+def test_markers_from_body() -> None:
     joints = RNG.normal(size=(4, 3))
     bones = [(0, 1), (1, 2), (1, 3)]
     rots = _random_rotations(2)
@@ -191,7 +194,7 @@ def test_markers_from_body():
         cv.markers_from_body(0, "f", joints, bones, joints[:3], rots, np.ones((2, 3)))
 
 
-def test_diagnostics_msg():
+def test_diagnostics_msg() -> None:
     msg = _wire(cv.diagnostics_msg(STAMP, "club_tracker", 1, "slow", {"proc_ms_mean": 12.345678,
                                                                       "frames": 10, "mode": "x"}))
     st = msg.status[0]

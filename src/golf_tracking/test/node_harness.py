@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
-from typing import Any, TypeVar
+from typing import Any, Generic, TypeVar
 
 import rclpy
 from rclpy.context import Context
@@ -18,14 +18,15 @@ from rclpy.parameter import Parameter
 
 from golf_tracking.nodes.base import make_executor
 
-H = TypeVar("H", bound="NodeHarness")
+NodeT = TypeVar("NodeT", bound=Node)
+H = TypeVar("H", bound="NodeHarness[Any]")
 
 
-class NodeHarness:
+class NodeHarness(Generic[NodeT]):
     """The node under test and a test I/O node (``self.io``) on one executor (``self.ex``). Subclasses
     create their publishers and subscriptions on ``self.io``, then call :meth:`start`."""
 
-    def __init__(self, ctx: Context, node: Node, io_name: str) -> None:
+    def __init__(self, ctx: Context, node: NodeT, io_name: str) -> None:
         self.ctx = ctx
         self.node = node
         self.io = Node(io_name, context=ctx)
@@ -40,6 +41,19 @@ class NodeHarness:
             self.ex.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline, "discovery timed out"
 
+    def spin_until_true(self, cond: Callable[[], bool], timeout: float = 30.0, period: float = 0.02) -> None:
+        """Spin until ``cond()`` or timeout s pass; fail if it still does not hold."""
+        deadline = time.monotonic() + timeout
+        while not cond() and time.monotonic() < deadline:
+            self.ex.spin_once(timeout_sec=period)
+        assert cond(), "timed out"
+
+    def spin_for(self, seconds: float, period: float = 0.02) -> None:
+        """Spin for ``seconds`` of wall time."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=period)
+
     def spin_for_count(
         self, count: Callable[[], int], n: int, timeout: float, period: float, what: str
     ) -> None:
@@ -50,6 +64,7 @@ class NodeHarness:
         assert count() >= n, f"got {count()} of {n} {what}"
 
     def close(self) -> None:
+        """Stop the executor and destroy both nodes."""
         self.ex.shutdown()
         self.io.destroy_node()
         self.node.destroy_node()

@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from node_harness import run_node
+from node_harness import NodeHarness, run_node
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState, TimeReference
 
@@ -25,7 +24,6 @@ from golf_msgs_py.qos import qos_for
 from golf_tracking.core.paths import data_path
 from golf_tracking.core.segmentation.foreground import ForegroundModel
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
-from golf_tracking.nodes.base import make_executor
 from golf_tracking.nodes.club_tracker import ClubTrackerNode
 
 pytestmark = pytest.mark.dds
@@ -42,10 +40,9 @@ def swing() -> tuple[np.ndarray, list, list[np.ndarray], dict[str, int]]:
     return syn.background, frames, masks, dict(syn.phase_frames)
 
 
-class _Harness:
-    def __init__(self, ctx: Context, node: Node) -> None:
-        self.node = node
-        self.io = Node("club_test_io", context=ctx)
+class _Harness(NodeHarness[ClubTrackerNode]):
+    def __init__(self, ctx: Context, node: ClubTrackerNode) -> None:
+        super().__init__(ctx, node, "club_test_io")
         self.pub_img = self.io.create_publisher(
             Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True)
         )
@@ -77,17 +74,9 @@ class _Harness:
             lambda m: self.phases.append(msg_to_phase(m)),
             qos_for(contract.SWING_PHASE),
         )
-        self.ex = make_executor(ctx)
-        self.ex.add_node(node)
-        self.ex.add_node(self.io)
-        deadline = time.monotonic() + 10
-        while (
-            self.pub_img.get_subscription_count() < 1
-            or self.pub_mask.get_subscription_count() < 1
-            or self.io.count_publishers(contract.CLUB.name) < 1
-        ):
-            self.ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline, "discovery timed out"
+        self.start(lambda: self.pub_img.get_subscription_count() >= 1
+                   and self.pub_mask.get_subscription_count() >= 1
+                   and self.io.count_publishers(contract.CLUB.name) >= 1)
 
     def end_of_stream(self, images: int, last_stamp: int) -> None:
         """bag_player's end-of-stream marker."""
@@ -98,16 +87,6 @@ class _Harness:
             )
         )
 
-    def spin_until(self, cond, timeout: float = 30.0) -> None:  # type: ignore[no-untyped-def]
-        deadline = time.monotonic() + timeout
-        while not cond() and time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.02)
-        assert cond(), "timed out"
-
-    def close(self) -> None:
-        self.ex.shutdown()
-        self.io.destroy_node()
-        self.node.destroy_node()
 
 
 def test_swing_through_the_node(swing: tuple[np.ndarray, list, list[np.ndarray], dict[str, int]]) -> None:
@@ -116,23 +95,23 @@ def test_swing_through_the_node(swing: tuple[np.ndarray, list, list[np.ndarray],
     def body(h: _Harness) -> None:
         node = h.node
         h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
-        h.spin_until(lambda: node.has_plate)
+        h.spin_until_true(lambda: node.has_plate)
         for k, (fr, m) in enumerate(zip(frames, masks, strict=True)):
             h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
             h.pub_mask.publish(array_to_image(m, "mono8", fr.stamp_ns, contract.CAMERA_FRAME))
             if k == 5:  # latency: images 0..5 sent, estimates final for 0..2 only (lookahead 3)
-                h.spin_until(lambda: len(h.club) == 3)
+                h.spin_until_true(lambda: len(h.club) == 3)
                 h.ex.spin_once(timeout_sec=0.1)
                 assert len(h.club) == 3
         # offline, the end of the stream is the player's marker, not silence: nothing is flushed
         # before it (however long the wait), everything right after it
-        h.spin_until(lambda: len(h.club) == len(frames) - 3)
+        h.spin_until_true(lambda: len(h.club) == len(frames) - 3)
         t_end = time.monotonic() + 2.0 * node.flush_timeout
         while time.monotonic() < t_end:
             h.ex.spin_once(timeout_sec=0.05)
         assert len(h.club) == len(frames) - 3  # the look-ahead is still held
         h.end_of_stream(len(frames), frames[-1].stamp_ns)
-        h.spin_until(lambda: len(h.club) == len(frames) == len(h.mu) and len(h.phases) == 4)
+        h.spin_until_true(lambda: len(h.club) == len(frames) == len(h.mu) and len(h.phases) == 4)
         stamps = [fr.stamp_ns for fr in frames]
         assert [c.stamp_ns for c in h.club] == stamps
         assert [m.stamp_ns for m in h.mu] == stamps
@@ -172,9 +151,9 @@ def test_bad_mask_gives_nan_and_the_stream_goes_on(
             if k == 2:
                 m = np.zeros((10, 10), np.uint8)  # wrong size for this image
             h.pub_mask.publish(array_to_image(m, "mono8", fr.stamp_ns, contract.CAMERA_FRAME))
-        h.spin_until(lambda: len(h.club) == 3)
+        h.spin_until_true(lambda: len(h.club) == 3)
         h.end_of_stream(6, frames[5].stamp_ns)
-        h.spin_until(lambda: len(h.club) == 6)
+        h.spin_until_true(lambda: len(h.club) == 6)
         assert [c.stamp_ns for c in h.club] == [fr.stamp_ns for fr in frames[:6]]
         bad = h.club[2]
         assert np.isnan(bad.uv).all() and (bad.confidence == 0).all()
@@ -213,7 +192,7 @@ def test_offline_slow_masks_are_waited_for(
 
         def body(h: _Harness) -> None:
             h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
-            h.spin_until(lambda: h.node.has_plate)
+            h.spin_until_true(lambda: h.node.has_plate)
             for fr in frames[:n]:
                 h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
             t_end = time.monotonic() + delay_s
@@ -223,7 +202,7 @@ def test_offline_slow_masks_are_waited_for(
             for fr, m in zip(frames[:n], masks[:n], strict=True):
                 h.pub_mask.publish(array_to_image(m, "mono8", fr.stamp_ns, contract.CAMERA_FRAME))
             h.end_of_stream(n, frames[n - 1].stamp_ns)
-            h.spin_until(lambda: len(h.club) == n)
+            h.spin_until_true(lambda: len(h.club) == n)
             got.extend(h.club)
 
         run_node(43, ClubTrackerNode, _Harness, {"flush_timeout_s": 0.1}, body)
@@ -248,11 +227,11 @@ def test_missing_masks_and_plate_do_not_stall_an_offline_run(
         h.io.destroy_publisher(h.pub_bg)
         for fr in frames[:12]:
             h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
-        h.spin_until(lambda: len(h.club) == 12 - 3)  # processed without masks after one timeout
+        h.spin_until_true(lambda: len(h.club) == 12 - 3)  # processed without masks after one timeout
         assert time.monotonic() - t0 < 10.0  # one flush timeout, then no more waiting
         assert node.mask_wait == 2
         h.end_of_stream(12, frames[11].stamp_ns)
-        h.spin_until(lambda: len(h.club) == 12 == len(h.mu))
+        h.spin_until_true(lambda: len(h.club) == 12 == len(h.mu))
         assert [c.stamp_ns for c in h.club] == [fr.stamp_ns for fr in frames[:12]]
 
     run_node(42, ClubTrackerNode, _Harness, {}, body)

@@ -5,15 +5,13 @@ mask, parameter validation."""
 from __future__ import annotations
 
 import os
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import rclpy
-from node_harness import run_node
+from node_harness import NodeHarness, run_node
 from rclpy.context import Context
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 
@@ -24,7 +22,6 @@ from golf_msgs_py.qos import qos_for
 from golf_tracking.core.paths import data_path
 from golf_tracking.core.segmentation.foreground import mask_iou
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
-from golf_tracking.nodes.base import make_executor
 from golf_tracking.nodes.foreground_masking import ForegroundMaskingNode
 
 pytestmark = pytest.mark.dds
@@ -43,10 +40,9 @@ def scene() -> tuple[np.ndarray, list]:
     return syn.background, frames
 
 
-class _Harness:
-    def __init__(self, ctx: Context, node: Node) -> None:
-        self.node = node
-        self.io = Node("fg_test_io", context=ctx)
+class _Harness(NodeHarness[ForegroundMaskingNode]):
+    def __init__(self, ctx: Context, node: ForegroundMaskingNode) -> None:
+        super().__init__(ctx, node, "fg_test_io")
         self.pub_img = self.io.create_publisher(
             Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True)
         )
@@ -56,16 +52,8 @@ class _Harness:
         self.io.create_subscription(
             Image, contract.FOREGROUND_MASK.name, self._on_mask, qos_for(contract.FOREGROUND_MASK)
         )
-        self.ex = make_executor(ctx)
-        self.ex.add_node(node)
-        self.ex.add_node(self.io)
-        deadline = time.monotonic() + 10
-        while (
-            self.pub_img.get_subscription_count() < 1
-            or self.io.count_publishers(contract.FOREGROUND_MASK.name) < 1
-        ):
-            self.ex.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline, "discovery timed out"
+        self.start(lambda: self.pub_img.get_subscription_count() >= 1
+                   and self.io.count_publishers(contract.FOREGROUND_MASK.name) >= 1)
 
     def _on_mask(self, msg: Image) -> None:
         assert msg.encoding == "mono8"
@@ -74,20 +62,7 @@ class _Harness:
         self.got[s] = image_to_array(msg)
 
     def spin(self, n: int, timeout: float = 20.0) -> None:
-        deadline = time.monotonic() + timeout
-        while len(self.got) < n and time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.05)
-        assert len(self.got) >= n, f"got {len(self.got)} of {n} masks"
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.02)
-
-    def close(self) -> None:
-        self.ex.shutdown()
-        self.io.destroy_node()
-        self.node.destroy_node()
+        self.spin_for_count(lambda: len(self.got), n, timeout, 0.05, "masks")
 
 
 def test_masks_per_image_after_a_late_plate(scene: tuple[np.ndarray, list]) -> None:

@@ -43,12 +43,12 @@ def _texture() -> np.ndarray:
 
 
 def _frame(k: int) -> np.ndarray:
-    m = np.float32([[1, 0, 0.5 * k], [0, 1, 0.25 * k]])
+    m = np.array([[1, 0, 0.5 * k], [0, 1, 0.25 * k]], dtype=np.float32)
     g = cv2.warpAffine(_texture(), m, (W, H), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REFLECT)
     return cv2.cvtColor(g, cv2.COLOR_GRAY2BGR)
 
 
-class _Harness(NodeHarness):
+class _Harness(NodeHarness[JointTrackerNode]):
     """Publisher of images (+ masks / init messages) and collector of /golf/joints_2d."""
 
     def __init__(self, ctx: Context, node: JointTrackerNode) -> None:

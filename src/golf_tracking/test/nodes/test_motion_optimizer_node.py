@@ -47,7 +47,7 @@ def video() -> tuple[Synthesizer, list]:
     return syn, list(itertools.islice(syn.frames(), 12, 20))
 
 
-class _Harness(NodeHarness):
+class _Harness(NodeHarness[MotionOptimizerNode]):
     def __init__(self, ctx: Context, node: MotionOptimizerNode) -> None:
         super().__init__(ctx, node, "mo_test_io")
         pub = self.io.create_publisher
@@ -66,16 +66,15 @@ class _Harness(NodeHarness):
             ("markers", MarkerArray, contract.MARKERS, lambda m: m),
         )
         for key, msg_type, topic, convert in outputs:
-            self.io.create_subscription(
-                msg_type,
-                topic.name,
-                lambda m, key=key, convert=convert: self.got[key].append(convert(m)),
-                qos_for(topic),
-            )
+            self.io.create_subscription(msg_type, topic.name, self._collector(key, convert), qos_for(topic))
         self.start(
             lambda: self.pub_img.get_subscription_count() >= 1
             and self.io.count_publishers(contract.JOINT_STATES.name) >= 1
         )
+
+    def _collector(self, key: str, convert: Callable[[Any], Any]) -> Callable[[Any], None]:
+        """Subscription callback appending ``convert(msg)`` to ``self.got[key]``."""
+        return lambda m: self.got[key].append(convert(m))
 
     def spin_until(self, n: int, timeout: float = 30.0) -> None:
         self.spin_for_count(lambda: len(self.got["js"]), n, timeout, 0.02, "joint_states")

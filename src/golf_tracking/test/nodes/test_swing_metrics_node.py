@@ -12,7 +12,6 @@ import pytest
 from geometry_msgs.msg import PoseArray
 from node_harness import NodeHarness, run_node
 from rclpy.context import Context
-from rclpy.node import Node
 from sensor_msgs.msg import JointState, TimeReference
 
 from golf_msgs_py import contract
@@ -29,8 +28,8 @@ DOMAIN = 44
 FPS = 30.0
 
 
-class _Harness(NodeHarness):
-    def __init__(self, ctx: Context, node: Node) -> None:
+class _Harness(NodeHarness[SwingMetricsNode]):
+    def __init__(self, ctx: Context, node: SwingMetricsNode) -> None:
         super().__init__(ctx, node, "metrics_test_io")
         self.pub_j = self.io.create_publisher(PoseArray, contract.JOINTS_3D.name, qos_for(contract.JOINTS_3D))
         self.pub_p = self.io.create_publisher(TimeReference, contract.SWING_PHASE.name,

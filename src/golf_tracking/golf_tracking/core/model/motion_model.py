@@ -149,17 +149,19 @@ class MotionModel:
         v1 = mean[i0 + 1] + np.einsum("...m,m...d->...d", a, comps[:, i0 + 1])
         return np.asarray((1.0 - w) * v0 + w * v1)
 
-    def pose(self, alpha: FloatArray, mu: FloatArray) -> FloatArray:
+    def pose(self, alpha: FloatArray, mu: float | FloatArray) -> FloatArray:
         """Local joint rotations (..., J, 3, 3) at normalised time mu (...,) for weights alpha (m,) or
         (..., m) (broadcast against mu). Root (index 0) and leaves are identity."""
         return self.full_pose(alpha, mu)[2]
 
-    def root(self, alpha: FloatArray, mu: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def root(self, alpha: FloatArray, mu: float | FloatArray) -> tuple[FloatArray, FloatArray]:
         """Root position (..., 3) m and orientation (..., 3, 3) in the golfer frame."""
         p, r, _ = self.full_pose(alpha, mu)
         return p, r
 
-    def full_pose(self, alpha: FloatArray, mu: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def full_pose(
+        self, alpha: FloatArray, mu: float | FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(root position (..., 3) m, root rotation (..., 3, 3), joint rotations (..., J, 3, 3)), golfer
         frame, at normalised times mu (...,) for weights alpha (..., m)."""
         a = np.asarray(alpha, dtype=np.float64)
@@ -175,7 +177,7 @@ class MotionModel:
         return pos, rots[..., 0, :, :], joints
 
     def joint_positions(
-        self, alpha: FloatArray, mu: FloatArray, skeleton: Skeleton | None = None
+        self, alpha: FloatArray, mu: float | FloatArray, skeleton: Skeleton | None = None
     ) -> FloatArray:
         """(..., J, 3) joint positions in the golfer frame (model root motion), metres."""
         p, r, j = self.full_pose(alpha, mu)

@@ -54,7 +54,7 @@ def test_fk_hand_computed() -> None:
     pos, frames = forward_kinematics(sk, np.array([1.0, 2.0, 3.0]), rz(90), rots)
     # root yaw 90: a at root + (0, 1, 0); a's frame = 180 deg: b at a + (-0.5, 0, 0); b's frame = 90 deg:
     # c at b + Rz(90) (0, 0.25, 0) = b + (-0.25, 0, 0)
-    np.testing.assert_allclose(pos, [[1, 2, 3], [1, 3, 3], [0.5, 3, 3], [0.25, 3, 3]], atol=1e-12)
+    np.testing.assert_allclose(pos, np.array([[1, 2, 3], [1, 3, 3], [0.5, 3, 3], [0.25, 3, 3]]), atol=1e-12)
     np.testing.assert_allclose(frames[1], rz(180), atol=1e-12)
     np.testing.assert_allclose(frames[3], rz(90), atol=1e-12)
 

@@ -61,7 +61,8 @@ def _urdf_fk(text: str, angles: dict[str, float]) -> dict[str, np.ndarray]:
         if link in cache:
             return cache[link]
         j = by_child[link]
-        parent = j.find("parent").get("link")  # type: ignore[union-attr]
+        parent = j.find("parent").get("link")  # type: ignore[union-attr]  # every URDF joint has a parent
+        assert parent is not None
         o = j.find("origin")
         t = np.eye(4)
         t[:3, 3] = [float(v) for v in o.get("xyz").split()]  # type: ignore[union-attr]

@@ -52,7 +52,7 @@ class Reference:
         return sorted(s for s in stamps if s not in done and (last is None or s > last))
 
     def poll(self, now: int, flush: bool = False) -> list[tuple[int, dict[str, Any], bool]]:
-        out = []
+        out: list[tuple[int, dict[str, Any], bool]] = []
         c = self.config
         while True:
             waiting = self._waiting()

@@ -35,7 +35,7 @@ def swing() -> Swing:
 
 
 def quiet(**kw: object) -> SynthConfig:
-    base = dict(width=320, height=240, noise=0.0, drift=0.0, distractors=False, seed=1)
+    base: dict[str, object] = dict(width=320, height=240, noise=0.0, drift=0.0, distractors=False, seed=1)
     base.update(kw)
     return SynthConfig(**base)  # type: ignore[arg-type]
 
