@@ -8,7 +8,8 @@ Imported by the test modules of this directory as ``from node_harness import ...
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any, Generic, TypeVar
 
 import rclpy
@@ -70,6 +71,17 @@ class NodeHarness(Generic[NodeT]):
         self.node.destroy_node()
 
 
+@contextmanager
+def private_context(domain: int) -> Iterator[Context]:
+    """An initialised rclpy Context of its own on DDS ``domain``, shut down on exit."""
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 def run_node(
     domain: int,
     make_node: Callable[..., Node],
@@ -80,9 +92,7 @@ def run_node(
     """Build ``make_node(context=, parameter_overrides=)`` (offline=True unless params say otherwise) in a
     private Context on ``domain``, wrap it in ``make_harness(ctx, node)``, run ``body`` on the harness, and
     tear everything down even when body fails."""
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    try:
+    with private_context(domain) as ctx:
         node = make_node(
             context=ctx,
             parameter_overrides=[Parameter(k, value=v) for k, v in {"offline": True, **params}.items()],
@@ -92,5 +102,3 @@ def run_node(
             body(h)
         finally:
             h.close()
-    finally:
-        rclpy.try_shutdown(context=ctx)

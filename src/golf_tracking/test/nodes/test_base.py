@@ -11,8 +11,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from node_harness import private_context
 from rcl_interfaces.msg import ParameterType
 from rclpy.context import Context
 from rclpy.node import Node
@@ -34,10 +34,8 @@ pytestmark = pytest.mark.dds
 
 @pytest.fixture
 def ctx() -> Iterator[Context]:
-    c = Context()
-    rclpy.init(context=c, domain_id=16)
-    yield c
-    rclpy.try_shutdown(context=c)
+    with private_context(16) as c:
+        yield c
 
 
 def _node(ctx: Context, **overrides: Any) -> Node:

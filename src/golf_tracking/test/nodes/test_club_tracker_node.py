@@ -10,9 +10,8 @@ import time
 
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from node_harness import NodeHarness, run_node
+from node_harness import NodeHarness, private_context, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState, TimeReference
@@ -163,9 +162,7 @@ def test_bad_mask_gives_nan_and_the_stream_goes_on(
 
 
 def test_parameter_validation() -> None:
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=42)
-    try:
+    with private_context(42) as ctx:
         with pytest.raises(ValueError, match="key_times"):
             ClubTrackerNode(context=ctx, parameter_overrides=[Parameter("key_times", value=[0.0, 0.5, 1.0])])
         with pytest.raises(ValueError, match="key_times"):
@@ -174,8 +171,6 @@ def test_parameter_validation() -> None:
             )
         with pytest.raises(ValueError, match="lookahead"):
             ClubTrackerNode(context=ctx, parameter_overrides=[Parameter("lookahead", value=-2)])
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_offline_slow_masks_are_waited_for(

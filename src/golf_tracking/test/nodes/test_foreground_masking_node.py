@@ -9,8 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
-from node_harness import NodeHarness, run_node
+from node_harness import NodeHarness, private_context, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
@@ -120,9 +119,7 @@ def test_learned_background_needs_no_plate(scene: tuple[np.ndarray, list]) -> No
 
 
 def test_parameter_validation(tmp_path: Path) -> None:
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=41)
-    try:
+    with private_context(41) as ctx:
         with pytest.raises(ValueError, match="background_file"):
             ForegroundMaskingNode(
                 context=ctx,
@@ -134,5 +131,3 @@ def test_parameter_validation(tmp_path: Path) -> None:
             ForegroundMaskingNode(
                 context=ctx, parameter_overrides=[Parameter("threshold_sigmas", value=-1.0)]
             )
-    finally:
-        rclpy.try_shutdown(context=ctx)

@@ -11,8 +11,7 @@ from typing import Any
 import cv2
 import numpy as np
 import pytest
-import rclpy
-from node_harness import NodeHarness, run_node
+from node_harness import NodeHarness, private_context, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image, JointState
@@ -72,6 +71,13 @@ class _Harness(NodeHarness[JointTrackerNode]):
     def image(self, k: int, img: np.ndarray) -> None:
         self.pub_img.publish(array_to_image(img, "bgr8", STAMP0 + k * DT, contract.CAMERA_FRAME))
 
+    def image_and_mask(self, k: int, img: np.ndarray, mask: np.ndarray) -> None:
+        """Publish image ``k`` (bgr8) and its (H, W) bool mask, then wait for the k + 1-th answer."""
+        self.image(k, img)
+        mono = (mask * 255).astype(np.uint8)
+        self.pub_mask.publish(array_to_image(mono, "mono8", STAMP0 + k * DT, contract.CAMERA_FRAME))
+        self.spin_until(k + 1)
+
 
 def _run(domain: int, params: dict[str, Any], body: Any) -> None:
     run_node(domain, JointTrackerNode, _Harness, params, body)
@@ -124,10 +130,7 @@ def test_auto_init_from_mask_at_address() -> None:
 
     def body(h: _Harness) -> None:
         for k, f in enumerate(frames):
-            h.image(k, f.image)
-            mask = (f.mask * 255).astype(np.uint8)
-            h.pub_mask.publish(array_to_image(mask, "mono8", STAMP0 + k * DT, contract.CAMERA_FRAME))
-            h.spin_until(k + 1)
+            h.image_and_mask(k, f.image, f.mask)
         assert [m.stamp_ns for m in h.got] == [STAMP0 + k * DT for k in range(len(frames))]
         for m, f in zip(h.got, frames):
             err = np.linalg.norm(m.uv - f.joints_px[idx], axis=1)
@@ -149,10 +152,7 @@ def test_report_hidden_down_the_line(report: bool) -> None:
 
     def body(h: _Harness) -> None:
         for k, f in enumerate(frames):
-            h.image(k, f.image)
-            mask = (f.mask * 255).astype(np.uint8)
-            h.pub_mask.publish(array_to_image(mask, "mono8", STAMP0 + k * DT, contract.CAMERA_FRAME))
-            h.spin_until(k + 1)
+            h.image_and_mask(k, f.image, f.mask)
         for m in h.got:
             assert np.isfinite(m.uv).all()
             near = [j for j in range(len(NAMES)) if j not in far and j != ankle]
@@ -166,9 +166,7 @@ def test_report_hidden_down_the_line(report: bool) -> None:
 
 
 def test_bad_parameters_are_named(tmp_path: Path) -> None:
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=54)
-    try:
+    with private_context(54) as ctx:
         with pytest.raises(ValueError, match="initial_uv"):
             JointTrackerNode(context=ctx, parameter_overrides=[Parameter("initial_uv", value=[1.0, 2.0])])
         bad = tmp_path / "init.yaml"
@@ -180,8 +178,6 @@ def test_bad_parameters_are_named(tmp_path: Path) -> None:
                 Parameter("init_file", value="/nonexistent.yaml")])
         with pytest.raises(ValueError, match="patch_radius_px"):
             JointTrackerNode(context=ctx, parameter_overrides=[Parameter("patch_radius_px", value=1)])
-    finally:
-        rclpy.try_shutdown(context=ctx)
 
 
 def test_unusable_masks_give_one_empty_message_per_image() -> None:

@@ -9,9 +9,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 from geometry_msgs.msg import PoseArray
-from node_harness import NodeHarness, run_node
+from node_harness import NodeHarness, private_context, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -152,9 +151,7 @@ def test_image_without_camera_info_gives_nan_joint_state(video: tuple[Synthesize
 
 
 def test_bad_parameters_are_named() -> None:
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=63)
-    try:
+    with private_context(63) as ctx:
         with pytest.raises(ValueError, match="wait_for"):
             MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("wait_for", value=["masks"])])
         with pytest.raises(ValueError, match="root_override"):
@@ -170,5 +167,3 @@ def test_bad_parameters_are_named() -> None:
             assert node.poser.model.handedness == "left" and node.poser.club.handedness == "left"
         finally:
             node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)

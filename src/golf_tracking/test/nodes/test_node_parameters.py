@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
-import rclpy
+from node_harness import private_context
 from rclpy.context import Context
 
 from golf_tracking.core.club.config import ClubConfig
@@ -153,10 +153,8 @@ MOTION_OPTIMIZER: list[Row] = [
 
 @pytest.fixture
 def ctx() -> Iterator[Context]:
-    c = Context()
-    rclpy.init(context=c, domain_id=17)
-    yield c
-    rclpy.try_shutdown(context=c)
+    with private_context(17) as c:
+        yield c
 
 
 def parameter_table(node: GolfNode) -> list[Row]:
