@@ -160,7 +160,7 @@ def main() -> None:
         for view in a.views:
             for fps in a.fps:
                 r = run_case(SWINGS[sw], view, fps, w, h, a.seed, dump if a.dump else None)
-                r.update(swing=sw, view=view, fps=fps)  # type: ignore[arg-type]
+                r.update(swing=sw, view=view, fps=fps)
                 rows.append(r)
                 if not a.json:
                     ph = " ".join(f"{r[f'phase_err_frames_{p}']:.0f}" for p in PHASES)

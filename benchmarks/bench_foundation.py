@@ -59,7 +59,7 @@ def main() -> int:
             io.append(bag_io(bag, Path(tmp) / f"io{k}"))
             for label, kw in modes:
                 res = run_graph(bag, Path(tmp) / f"{label.replace(' ', '_')}{k}", nodes=[],
-                                progress=False, **kw)  # type: ignore[arg-type]
+                                progress=False, **kw)
                 assert res.counts["/camera/image_raw"] == a.frames, res.counts  # lossless
                 whole[label].append(res.fps)
                 stream[label].append(res.stream_fps)

@@ -81,7 +81,7 @@ def synth_sequences(size: tuple[int, int], frames: int | None) -> Iterator[Seque
     ]
     idx = [JOINT_INDEX[n] for n in NAMES]
     for name, mocap, kw in cases:
-        syn = Synthesizer(DATA / mocap, SynthConfig(width=w, height=h, **kw))  # type: ignore[arg-type]
+        syn = Synthesizer(DATA / mocap, SynthConfig(width=w, height=h, **kw))  # type: ignore[arg-type]  # per-case fields
         fr = []
         for f in syn.frames():
             fr.append(f)

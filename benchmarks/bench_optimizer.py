@@ -54,10 +54,11 @@ from golf_tracking.core.fit import (  # noqa: E402
     MotionFitter,
     default_table,
 )
+from golf_tracking.core.geometry.camera import PinholeCamera  # noqa: E402
 from golf_tracking.core.metrics import pose3d as m3  # noqa: E402
 from golf_tracking.core.metrics.swing import grip_speeds  # noqa: E402
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX  # noqa: E402
-from golf_tracking.core.mocap.swings import load_swing  # noqa: E402
+from golf_tracking.core.mocap.swings import Swing, load_swing  # noqa: E402
 from golf_tracking.core.model.motion_model import build_model  # noqa: E402
 from golf_tracking.core.paths import data_path  # noqa: E402
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer  # noqa: E402
@@ -79,8 +80,8 @@ class Case:
 
     name: str
     view: str
-    camera_nominal: object
-    camera_true: object
+    camera_nominal: PinholeCamera
+    camera_true: PinholeCamera
     inputs: list[FrameInput]
     truth: np.ndarray  # (F, J, 3) camera frame
     truth_px: np.ndarray  # (F, J, 2)
@@ -116,10 +117,10 @@ def truth_inputs(
     return out
 
 
-_SWING_CACHE: dict[str, object] = {}
+_SWING_CACHE: dict[str, Swing] = {}
 
 
-def _swing(key: str):  # type: ignore[no-untyped-def]
+def _swing(key: str) -> Swing:
     if key not in _SWING_CACHE:
         _SWING_CACHE[key] = load_swing(data_path(*SWINGS[key]))
     return _SWING_CACHE[key]
@@ -134,8 +135,8 @@ def oracle_mpjpe_mm(key: str, loo: bool) -> float:
 
     model = build_model([_swing(k) for k in SWINGS if k != key or not loo], "full_swing")
     sw = _swing(key)
-    psi = swing_psi(sw, model.key_times, model.reference, model.n_samples).reshape(-1)  # type: ignore[arg-type]
-    truth = normalised_clip(sw.clip, sw.keys, model.key_times, model.n_samples).positions()  # type: ignore[attr-defined]
+    psi = swing_psi(sw, model.key_times, model.reference, model.n_samples).reshape(-1)
+    truth = normalised_clip(sw.clip, sw.keys, model.key_times, model.n_samples).positions()
     mu = np.linspace(0.0, 1.0, model.n_samples)
     pred = model.joint_positions(model.project(psi, model.num_components), mu)
     return 1000 * m3.mpjpe(pred, truth)
@@ -154,7 +155,7 @@ def make_case(key: str, view: str, args: argparse.Namespace) -> Case:
         seed=args.seed,
         noise=2.0,
     )
-    syn = Synthesizer(_swing(key), cfg)  # type: ignore[arg-type]
+    syn = Synthesizer(_swing(key), cfg)
     frames = list(syn.frames())
     if args.max_frames:
         frames = frames[: args.max_frames]
@@ -194,12 +195,12 @@ def _peak(v: np.ndarray) -> float:
 
 def run_case(case: Case, config: FitConfig) -> dict[str, Any]:
     poser = case.poser
-    fitter = MotionFitter(poser, case.camera_nominal, default_table(poser), config)  # type: ignore[arg-type]
+    fitter = MotionFitter(poser, case.camera_nominal, default_table(poser), config)
     results, cpu = track_results(fitter, case)
     p = np.array([res.joints for res in results])
     mu = np.array([res.mu for res in results])
     nfev = sum(res.nfev for res in results)
-    px = case.camera_true.project(p)  # type: ignore[attr-defined]
+    px = case.camera_true.project(p)
     stamps = np.array([fin.stamp_ns for fin in case.inputs], dtype=np.int64)
     mu_err = np.abs(mu - case.true_mu)
     out = {
@@ -217,7 +218,7 @@ def run_case(case: Case, config: FitConfig) -> dict[str, Any]:
         "scale": float(np.exp(fitter.log_scale)),
         # fitted focal length over the true one (1 = right; the tracker starts from the nominal one)
         "focal_ratio": float(
-            case.camera_nominal.fx * np.exp(fitter.log_focal) / case.camera_true.fx  # type: ignore[attr-defined]
+            case.camera_nominal.fx * np.exp(fitter.log_focal) / case.camera_true.fx
         ),
         "mu_err_median": float(np.nanmedian(mu_err)) if np.isfinite(mu_err).any() else float("nan"),
         "mu_err_max": _peak(mu_err),

@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(case.inputs)} frames, {args.layers} layers, survival {args.survival}",
         flush=True,
     )
-    det = run(MotionFitter(case.poser, case.camera_nominal, table, cfg), case)  # type: ignore[arg-type]
+    det = run(MotionFitter(case.poser, case.camera_nominal, table, cfg), case)
     rows = [("deterministic (product)", det)]
     print(
         f"deterministic: MPJPE {det['mpjpe']:.1f} mm  PA {det['pa']:.1f} mm  {det['ms']:.1f} ms/frame",
@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         apf = AnnealedParticleFilter(
             particles=n, layers=args.layers, survival=args.survival, spread=args.spread, seed=args.seed
         )
-        fitter = MotionFitter(case.poser, case.camera_nominal, table, cfg, minimiser=apf)  # type: ignore[arg-type]
+        fitter = MotionFitter(case.poser, case.camera_nominal, table, cfg, minimiser=apf)
         r = run(fitter, case)
         rows.append((f"APF {n} particles x {args.layers} layers", r))
         print(

@@ -32,7 +32,7 @@ def make_bag(path: Path, n: int = 20, h: int = 48, w: int = 64, storage: str = "
              background: bool = True) -> Path:
     """A small input bag: camera_info, optional background plate and n bgr8 images at 30 fps."""
     cam = CameraIntrinsics(w, h, 1.2 * w, 1.2 * w, (w - 1) / 2, (h - 1) / 2, contract.CAMERA_FRAME)
-    with BagWriter(path, storage) as bag:  # type: ignore[arg-type]
+    with BagWriter(path, storage) as bag:  # type: ignore[arg-type]  # BagWriter checks the storage
         bag.write(contract.CAMERA_INFO.name, intrinsics_to_msg(cam, T0), T0)
         if background:
             bag.write(contract.BACKGROUND.name,

@@ -100,7 +100,7 @@ def test_writer_refuses_overwrite_and_wrong_type(tmp_path: Path) -> None:
     with pytest.raises(BagError, match="exists already"):
         BagWriter(bag)
     with pytest.raises(BagError, match="storage must be one of"):
-        BagWriter(tmp_path / "c", storage="zip")  # type: ignore[arg-type]
+        BagWriter(tmp_path / "c", storage="zip")  # type: ignore[arg-type]  # the wrong value under test
     from sensor_msgs.msg import JointState
 
     with BagWriter(tmp_path / "d") as w:

@@ -137,13 +137,14 @@ def test_runner_merges_and_checks(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     run, truth = RunData(bag), TruthData(bag)
     assert run.frame_stamps() == truth.frame_stamps() and len(run.frame_stamps()) == 3
     assert run.frame_index(run.frame_stamps()[2]) == 2
-    assert run.intrinsics() is not None and run.intrinsics().width == 64  # type: ignore[union-attr]
+    intrinsics = run.intrinsics()
+    assert intrinsics is not None and intrinsics.width == 64
     with pytest.raises(KeyError, match="no frame stamped 5"):
         run.frame_index(5)
     a = types.ModuleType("golf_tracking.evaluation.fake_a")
-    a.evaluate = lambda r, t: {"frames": float(len(t.frame_stamps())), "nan": float("nan")}  # type: ignore[attr-defined]
+    a.evaluate = lambda r, t: {"frames": float(len(t.frame_stamps())), "nan": float("nan")}  # type: ignore[attr-defined]  # a module made here
     b = types.ModuleType("golf_tracking.evaluation.fake_b")
-    b.evaluate = lambda r, t: {"frames": 1.0}  # type: ignore[attr-defined]
+    b.evaluate = lambda r, t: {"frames": 1.0}  # type: ignore[attr-defined]  # a module made here
     monkeypatch.setitem(sys.modules, a.__name__, a)
     monkeypatch.setitem(sys.modules, b.__name__, b)
     assert evaluate(run, truth, ["fake_a"]) == {"frames": 3.0, "nan": None}

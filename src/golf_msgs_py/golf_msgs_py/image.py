@@ -68,10 +68,10 @@ def bgr_from_image(msg: Image) -> NDArray[np.uint8]:
         raise ValueError(f"cannot convert {msg.encoding!r} image to BGR (need bgr8, rgb8 or mono8)")
     arr = image_to_array(msg)
     if msg.encoding == "bgr8":
-        return arr  # type: ignore[return-value]
+        return arr  # type: ignore[return-value]  # bgr8 pixels are uint8 (image_to_array)
     if msg.encoding == "rgb8":
-        return np.ascontiguousarray(arr[:, :, ::-1])  # type: ignore[return-value]
-    return np.repeat(arr[:, :, None], 3, axis=2)  # type: ignore[return-value]
+        return np.ascontiguousarray(arr[:, :, ::-1])
+    return np.repeat(arr[:, :, None], 3, axis=2)
 
 
 def array_to_image(arr: NDArray[np.generic], encoding: str, stamp_ns: int, frame_id: str) -> Image:

@@ -38,7 +38,7 @@ def _check_stamp(name: str, value: int) -> int:
 
 
 def _names(value: object) -> tuple[str, ...]:
-    return tuple(str(n) for n in value)  # type: ignore[attr-defined]
+    return tuple(str(n) for n in value)  # type: ignore[attr-defined]  # any iterable; else TypeError
 
 
 @dataclass(frozen=True, eq=False)

@@ -77,7 +77,7 @@ def ingest(video: Path, out: Path, *, fps: float | None = None, focal: float | N
         plate = _background(background, (h, w), scale) if background is not None else None
         t0_ns = int(round(t0 * 1e9))
         n = 0
-        with BagWriter(out, storage) as bag:  # type: ignore[arg-type]
+        with BagWriter(out, storage) as bag:  # type: ignore[arg-type]  # BagWriter checks the storage
             bag.write(contract.CAMERA_INFO.name, intrinsics_to_msg(cam, t0_ns), t0_ns)
             if plate is not None:
                 bag.write(contract.BACKGROUND.name,

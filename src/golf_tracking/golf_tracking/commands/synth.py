@@ -130,7 +130,7 @@ def synthesize_to_bag(
     out = Path(out)
     st0 = int(syn.stamps_ns[0])
     # Synthetic frames are large and compress 1.5-3x with zstd.
-    with BagWriter(out, storage=storage, compress=storage == "mcap") as bag:  # type: ignore[arg-type]
+    with BagWriter(out, storage=storage, compress=storage == "mcap") as bag:  # type: ignore[arg-type]  # argparse choices
         bag.write(contract.CAMERA_INFO.name, intrinsics_to_msg(_intrinsics(syn.nominal_camera), st0), st0)
         bag.write(contract.BACKGROUND.name, array_to_image(syn.background, "bgr8", st0, CAM), st0)
         bag.write(GT_CAMERA_INFO, intrinsics_to_msg(_intrinsics(syn.camera), st0), st0)

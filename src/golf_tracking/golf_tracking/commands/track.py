@@ -56,7 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--idle-timeout", type=float, default=20.0,
                    help="frames still missing after this many s without any message are lost")
     g = p.add_argument_group("video input (ingest options)")
-    add_video_options(g)  # type: ignore[arg-type]
+    add_video_options(g)  # type: ignore[arg-type]  # a group takes the same add_argument calls
     # --storage (an ingest option) also selects the result bag's storage.
 
 

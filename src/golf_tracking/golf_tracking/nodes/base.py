@@ -100,7 +100,7 @@ def run_node(cls: Callable[..., N], args: Sequence[str] | None = None, *,
             while not stop and rclpy.ok() and not (done is not None and done.done()):
                 ex.spin_once(timeout_sec=0.1)
             if done is not None and done.done() and done.exception() is not None:
-                raise done.exception()  # type: ignore[misc]
+                raise done.exception()
         finally:
             ex.shutdown()
         code = int(getattr(node, "exit_code", 0) or 0)

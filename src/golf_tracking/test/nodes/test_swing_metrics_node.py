@@ -48,7 +48,7 @@ class _Harness(NodeHarness[SwingMetricsNode]):
 
     def phase(self, name: str, stamp: int) -> None:
         self.pub_p.publish(phase_to_msg(PhaseEvent(stamp, name, stamp)))
-        node: SwingMetricsNode = self.node  # type: ignore[assignment]
+        node: SwingMetricsNode = self.node
         self.spin_for_count(lambda: int(node.phases.get(name) == stamp), 1, 10.0, 0.02, f"{name} event")
 
 

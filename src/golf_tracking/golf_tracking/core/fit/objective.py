@@ -81,7 +81,7 @@ def _poser_sizes(poser: Poser) -> tuple[int, int]:
         )
         cached = (int(probe.centers.shape[-2]), int(probe.joints.shape[-2]))
         try:
-            poser._objective_sizes = cached  # type: ignore[attr-defined]
+            poser._objective_sizes = cached  # type: ignore[attr-defined]  # a cache the Poser does not declare
         except AttributeError:
             pass
     return cached

@@ -123,7 +123,7 @@ class MotionSolver:
         """Coarse-to-fine warp estimate (K, 4) from ``start`` (K, 4) and the fit of each level, finest
         first (reused for the update)."""
         theta = start.copy()
-        fits: list[LevelFit] = [None] * len(levels)  # type: ignore[list-item]
+        fits: list[LevelFit] = [None] * len(levels)  # type: ignore[list-item]  # each filled below
         for lv in reversed(levels):
             theta, fits[lv.level] = self.solve_level(src, lv, states[lv.level], theta, prior)
         return theta, fits

@@ -340,7 +340,7 @@ def measured_club_direction(swings: Sequence[Swing], key_times: FloatArray, n: i
         c = normalised_clip(s.clip, s.keys, key_times, n)
         pos = c.positions()
         lead = JOINT_INDEX["left_hand"]
-        d = c.club[:, 1] - pos[:, lead]  # type: ignore[index]
+        d = c.club[:, 1] - pos[:, lead]  # type: ignore[index]  # only swings with a club get here
         d = d / np.linalg.norm(d, axis=-1, keepdims=True)
         dirs.append(np.einsum("nji,nj->ni", hands_frame(pos), d))
     if not dirs:

@@ -499,7 +499,7 @@ def synthesize(
     (e.g. ``synthesize(path, fps=60, width=320, height=240, body_scale=0.9)``)."""
     cfg = config if config is not None else SynthConfig()
     if overrides:
-        cfg = replace(cfg, **overrides)  # type: ignore[arg-type]
+        cfg = replace(cfg, **overrides)  # type: ignore[arg-type]  # replace checks the field names
     syn = Synthesizer(swing, cfg)
     return SynthResult(
         cfg,

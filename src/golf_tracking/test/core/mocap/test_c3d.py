@@ -69,8 +69,10 @@ def test_gears_capture_becomes_a_swing() -> None:
     assert s.clip.fit_residual_mm is not None and s.clip.fit_residual_mm < 12.0
     k = s.keys
     # club head near the floor at impact, hands high at the top
-    assert abs(float(s.clip.club[k.impact, 1, 2])) < 0.08  # type: ignore[index]
-    grip_head = np.linalg.norm(s.clip.club[:, 1] - s.clip.club[:, 0], axis=-1)  # type: ignore[index]
+    club = s.clip.club
+    assert club is not None, "the GEARS capture has club markers"
+    assert abs(float(club[k.impact, 1, 2])) < 0.08
+    grip_head = np.linalg.norm(club[:, 1] - club[:, 0], axis=-1)
     assert 1.0 < np.nanmedian(grip_head) < 1.2  # a driver
     pos = s.clip.positions()
     assert pos[k.top, -1, 2] > pos[k.address, -1, 2] + 0.4

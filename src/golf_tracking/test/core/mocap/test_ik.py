@@ -52,7 +52,7 @@ def test_calibration_fits_wrong_offset_guesses() -> None:
     # Offsets are only defined up to each segment's rigid gauge (a cluster turned about its joint looks like
     # the joint turned), so calibration is judged by the marker fit, against tracking with the bad guesses.
     traj, _, off = synth(1, n=3)
-    guessed = tuple(MarkerSpec(m.label, m.segment, tuple(np.add(m.offset, 0.02)))  # type: ignore[arg-type]
+    guessed = tuple(MarkerSpec(m.label, m.segment, tuple(np.add(m.offset, 0.02)))
                     for m in MARKERS)
     ref = np.tile(np.eye(3), (NUM_JOINTS, 1, 1))
     cfg = IkConfig(active=ACTIVE, pose_prior=0.0, offset_prior=1e-3, fit_lengths=False, calib_frames=3,

@@ -33,7 +33,7 @@ def test_joint_names_and_structure() -> None:
     assert tuple(rev) == URDF_JOINT_NAMES and len(rev) == 3 * len(ARTICULATED)
     links = {link.get("name") for link in root.findall("link")}
     assert set(JOINT_NAMES) <= links
-    children = [j.find("child").get("link") for j in root.findall("joint")]  # type: ignore[union-attr]
+    children = [j.find("child").get("link") for j in root.findall("joint")]  # type: ignore[union-attr]  # generate_urdf writes every element
     assert len(children) == len(set(children))  # a tree: every link has one parent
     assert "pelvis" not in children
 
@@ -54,7 +54,7 @@ def test_angles_roundtrip() -> None:
 def _urdf_fk(text: str, angles: dict[str, float]) -> dict[str, np.ndarray]:
     """World transforms of every link by walking the URDF (fixed-axis rpy, revolute about axis)."""
     root = ET.fromstring(text)
-    by_child = {j.find("child").get("link"): j for j in root.findall("joint")}  # type: ignore[union-attr]
+    by_child = {j.find("child").get("link"): j for j in root.findall("joint")}  # type: ignore[union-attr]  # generate_urdf writes every element
     cache: dict[str, np.ndarray] = {"pelvis": np.eye(4)}
 
     def tf(link: str) -> np.ndarray:
@@ -65,13 +65,13 @@ def _urdf_fk(text: str, angles: dict[str, float]) -> dict[str, np.ndarray]:
         assert parent is not None
         o = j.find("origin")
         t = np.eye(4)
-        t[:3, 3] = [float(v) for v in o.get("xyz").split()]  # type: ignore[union-attr]
-        rpy = [float(v) for v in o.get("rpy").split()]  # type: ignore[union-attr]
+        t[:3, 3] = [float(v) for v in o.get("xyz").split()]  # type: ignore[union-attr]  # generate_urdf writes every element
+        rpy = [float(v) for v in o.get("rpy").split()]  # type: ignore[union-attr]  # generate_urdf writes every element
         t[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
         if j.get("type") == "revolute":
-            ax = np.array([float(v) for v in j.find("axis").get("xyz").split()])  # type: ignore[union-attr]
+            ax = np.array([float(v) for v in j.find("axis").get("xyz").split()])  # type: ignore[union-attr]  # generate_urdf writes every element
             m = np.eye(4)
-            m[:3, :3] = Rotation.from_rotvec(ax * angles[j.get("name")]).as_matrix()  # type: ignore[index]
+            m[:3, :3] = Rotation.from_rotvec(ax * angles[j.get("name")]).as_matrix()  # type: ignore[index]  # generate_urdf writes every element
             t = t @ m
         cache[link] = tf(parent) @ t
         return cache[link]

@@ -37,7 +37,7 @@ def swing() -> Swing:
 def quiet(**kw: object) -> SynthConfig:
     base: dict[str, object] = dict(width=320, height=240, noise=0.0, drift=0.0, distractors=False, seed=1)
     base.update(kw)
-    return SynthConfig(**base)  # type: ignore[arg-type]
+    return SynthConfig(**base)  # type: ignore[arg-type]  # SynthConfig checks its fields
 
 
 def test_sample_clip_hits_frames_and_slerps(swing: Swing) -> None:
