@@ -9,9 +9,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-import rclpy
 from geometry_msgs.msg import PoseArray
-from node_harness import NodeHarness, run_node
+from node_harness import NodeHarness, private_context, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -47,7 +46,7 @@ def video() -> tuple[Synthesizer, list]:
     return syn, list(itertools.islice(syn.frames(), 12, 20))
 
 
-class _Harness(NodeHarness):
+class _Harness(NodeHarness[MotionOptimizerNode]):
     def __init__(self, ctx: Context, node: MotionOptimizerNode) -> None:
         super().__init__(ctx, node, "mo_test_io")
         pub = self.io.create_publisher
@@ -66,16 +65,15 @@ class _Harness(NodeHarness):
             ("markers", MarkerArray, contract.MARKERS, lambda m: m),
         )
         for key, msg_type, topic, convert in outputs:
-            self.io.create_subscription(
-                msg_type,
-                topic.name,
-                lambda m, key=key, convert=convert: self.got[key].append(convert(m)),
-                qos_for(topic),
-            )
+            self.io.create_subscription(msg_type, topic.name, self._collector(key, convert), qos_for(topic))
         self.start(
             lambda: self.pub_img.get_subscription_count() >= 1
             and self.io.count_publishers(contract.JOINT_STATES.name) >= 1
         )
+
+    def _collector(self, key: str, convert: Callable[[Any], Any]) -> Callable[[Any], None]:
+        """Subscription callback appending ``convert(msg)`` to ``self.got[key]``."""
+        return lambda m: self.got[key].append(convert(m))
 
     def spin_until(self, n: int, timeout: float = 30.0) -> None:
         self.spin_for_count(lambda: len(self.got["js"]), n, timeout, 0.02, "joint_states")
@@ -153,9 +151,7 @@ def test_image_without_camera_info_gives_nan_joint_state(video: tuple[Synthesize
 
 
 def test_bad_parameters_are_named() -> None:
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=63)
-    try:
+    with private_context(63) as ctx:
         with pytest.raises(ValueError, match="wait_for"):
             MotionOptimizerNode(context=ctx, parameter_overrides=[Parameter("wait_for", value=["masks"])])
         with pytest.raises(ValueError, match="root_override"):
@@ -171,5 +167,3 @@ def test_bad_parameters_are_named() -> None:
             assert node.poser.model.handedness == "left" and node.poser.club.handedness == "left"
         finally:
             node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
