@@ -111,7 +111,7 @@ def landmark_clip(video: Path, bag: Path) -> dict[str, float]:
     t0 = time.perf_counter()
     with BagReader(bag) as reader:
         for i, (_, msg) in enumerate(reader.read(contract.IMAGE.name)):
-            frame = image_to_array(msg)
+            frame = np.asarray(image_to_array(msg), dtype=np.uint8)
             pose = tracker.update(frame, seg.segment(frame).mask)
             row: dict[str, object] = {"frame": i, "hands_px": None, "joints_px": {}}
             if pose.tracked and pose.landmarks is not None:

@@ -25,6 +25,7 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -50,7 +51,7 @@ TARGETS = {"tempo_ratio": 0.2, "hand_speed_peak_mps": 0.5, "hand_speed_impact_mp
            "hip_turn_impact_deg": 5.0, "x_factor_top_deg": 5.0}
 
 
-def _render(spec: str, out: Path, **overrides: object) -> Path:
+def _render(spec: str, out: Path, **overrides: Any) -> Path:
     key, view, seed = spec.split(":")
     synthesize_to_bag(MOCAP[key], out, SynthConfig(view=view, width=320, height=240, seed=int(seed)),
                       **overrides)

@@ -45,7 +45,7 @@ def test_bars_are_cropped_and_mapped(tmp_path: Path, capsys: pytest.CaptureFixtu
         images = r.read(contract.IMAGE.name)
         cam = msg_to_intrinsics(r.read(contract.CAMERA_INFO.name)[0][1])
         bg = image_to_array(r.read(contract.BACKGROUND.name)[0][1])
-    got = image_to_array(images[3][1])
+    got = np.asarray(image_to_array(images[3][1]), dtype=np.uint8)
     assert got.shape == (56, 96, 3) and bg.shape == (56, 96, 3)
     assert np.abs(got.astype(int) - frames[3][12:68]).mean() < 4  # MJPG loss
     assert (cam.width, cam.height) == (96, 56) and cam.fx == pytest.approx(focal_guess(96))
