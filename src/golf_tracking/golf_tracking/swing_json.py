@@ -36,6 +36,7 @@ from golf_msgs_py.convert import (
 )
 from golf_msgs_py.types import Keypoints
 from golf_tracking.bagio import BagReader, cdr_header_stamp
+from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 
 SCHEMA_KEYS = ("source", "frames", "fps", "phases", "per_frame", "metrics")
 PER_FRAME_KEYS = ("frame", "stamp_ns", "hands_px", "club_px", "joints_px", "joints_3d")
@@ -57,13 +58,8 @@ def _valid(kp: Keypoints, name: str) -> list[float] | None:
 
 
 def _joint_names(n: int) -> list[str]:
-    try:
-        from golf_tracking.core.mocap.skeleton import JOINT_NAMES
-
-        if len(JOINT_NAMES) == n:
-            return list(JOINT_NAMES)
-    except ImportError:
-        pass
+    if len(JOINT_NAMES) == n:
+        return list(JOINT_NAMES)
     return [f"joint_{i}" for i in range(n)]
 
 

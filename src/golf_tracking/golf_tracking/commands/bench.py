@@ -18,6 +18,16 @@ from pathlib import Path
 import numpy as np
 
 from golf_tracking.commands.errors import fail
+from golf_tracking.core.fit import (
+    FitConfig,
+    FrameInput,
+    MotionFitter,
+    default_poser,
+    default_table,
+)
+from golf_tracking.core.metrics import pose3d as m3
+from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer, parse_size
 
 DEFAULT_MOCAP = Path(__file__).resolve().parents[1] / "data" / "cmu_golf" / "64_08.bvh"
 
@@ -32,17 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from golf_tracking.core.fit import (
-        FitConfig,
-        FrameInput,
-        MotionFitter,
-        default_poser,
-        default_table,
-    )
-    from golf_tracking.core.metrics import pose3d as m3
-    from golf_tracking.core.mocap.skeleton import JOINT_INDEX
-    from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer, parse_size
-
     if not args.mocap.is_file():
         return fail(f"mocap file {args.mocap} not found")
     if args.repeat < 1:

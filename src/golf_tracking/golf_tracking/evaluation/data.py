@@ -33,7 +33,7 @@ from golf_msgs_py.convert import (
 )
 from golf_msgs_py.image import image_to_array
 from golf_msgs_py.types import CameraIntrinsics
-from golf_tracking.bagio import BagError, BagNotFoundError, BagReader
+from golf_tracking.bagio import BagError, BagNotFoundError, BagReader, cdr_header_stamp
 
 KEYPOINT_TOPICS = {contract.CLUB.name, contract.JOINTS_2D_TOPIC.name, contract.JOINTS_2D_INIT.name,
                    contract.GT_JOINTS_2D.name, contract.GT_CLUB.name}
@@ -113,8 +113,6 @@ class BagData:
         return self._stamps
 
     def _image_stamps(self) -> list[int]:
-        from golf_tracking.bagio import cdr_header_stamp
-
         out = []
         for _, _, t, data in self.reader.messages([contract.IMAGE.name]):
             hs = cdr_header_stamp(data)

@@ -1,4 +1,4 @@
-"""ForegroundModel on rendered swings (helper 3's synthesizer) and on controlled scenes: the IoU target,
+"""ForegroundModel on rendered swings (the suite's synthesizer) and on controlled scenes: the IoU target,
 noise-adaptive threshold, illumination drift, blob removal, learned backgrounds, bad input."""
 
 from __future__ import annotations
