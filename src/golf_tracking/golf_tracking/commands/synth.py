@@ -12,7 +12,8 @@ intrinsics: the true focal times 1 + focal_error), /camera/background (clean pla
 synthetic-only ground-truth topics: /ground_truth/camera_info (TRUE intrinsics, once),
 /ground_truth/camera_pose (the golfer -> camera_optical transform: position = translation, orientation
 = rotation, once), /ground_truth/synth (named scalars: body_scale, focal_px, nominal_focal_px, fps,
-azimuth_deg, distance_m, camera_height_m, noise, seed; once) and /ground_truth/model_state (named
+azimuth_deg, distance_m, camera_height_m, noise, seed, exposure_s, and the rendered swing's timing
+tempo, backswing_s, downswing_s, follow_s; once) and /ground_truth/model_state (named
 scalars per frame: 'mu', the true normalised swing time).
 """
 
@@ -51,6 +52,7 @@ from golf_tracking.bagio import BagWriter
 from golf_tracking.core.geometry.camera import PinholeCamera, view_azimuth
 from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.core.mocap.swings import Swing
+from golf_tracking.core.model.timewarp import SwingTiming
 from golf_tracking.core.model.urdf import URDF_JOINT_NAMES, rotations_to_joint_angles
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer, SynthFrame, parse_range, parse_size
 
@@ -70,6 +72,7 @@ class SynthSummary:
     phase_frames: dict[str, int]
     source: str
     size_bytes: int
+    timing: SwingTiming
 
 
 def _intrinsics(cam: PinholeCamera) -> CameraIntrinsics:
@@ -146,6 +149,11 @@ def synthesize_to_bag(
             "camera_height_m": cfg.camera_height,
             "noise": cfg.noise,
             "seed": float(cfg.seed),
+            "exposure_s": min(cfg.exposure, 1.0 / cfg.fps),
+            "tempo": syn.timing.tempo,
+            "backswing_s": syn.timing.backswing,
+            "downswing_s": syn.timing.downswing,
+            "follow_s": syn.timing.follow,
         }
         bag.write(
             GT_SYNTH,
@@ -168,7 +176,7 @@ def synthesize_to_bag(
             if progress and f.index % 10 == 0:
                 print(f"  frame {f.index + 1}/{syn.num_frames}", file=sys.stderr)
     size = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
-    return SynthSummary(out, syn.num_frames, dict(syn.phase_frames), syn.source, size)
+    return SynthSummary(out, syn.num_frames, dict(syn.phase_frames), syn.source, size, syn.timing)
 
 
 # -- CLI -------------------------------------------------------------------------------------------
@@ -245,6 +253,31 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="mocap frames to render (default: address - 0.3 s to finish + 0.3 s)",
     )
     parser.add_argument(
+        "--tempo",
+        type=float,
+        metavar="R",
+        help="re-time the swing: backswing / downswing duration ratio (tour ~3; default: the mocap's)",
+    )
+    parser.add_argument(
+        "--downswing-s",
+        type=float,
+        metavar="S",
+        help="re-time the swing: top -> impact duration, s (tour 0.25-0.3; default: the mocap's)",
+    )
+    parser.add_argument(
+        "--follow-s",
+        type=float,
+        metavar="S",
+        help="re-time the swing: impact -> finish duration, s (default: scaled like the backswing)",
+    )
+    parser.add_argument(
+        "--shutter-s",
+        type=float,
+        default=d.exposure,
+        metavar="S",
+        help="shutter time, s: motion blur (default %(default)s, a phone outdoors; indoors 1/60-1/30)",
+    )
+    parser.add_argument(
         "--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage (default %(default)s)"
     )
 
@@ -268,6 +301,10 @@ def config_from_args(args: argparse.Namespace) -> SynthConfig:
         margin=args.margin,
         handedness=args.handedness,
         frames_range=parse_range(args.frames_range) if args.frames_range else None,
+        exposure=args.shutter_s,
+        tempo=args.tempo,
+        downswing_s=args.downswing_s,
+        follow_s=args.follow_s,
     )
 
 
@@ -286,7 +323,8 @@ def run(args: argparse.Namespace) -> int:
     phases = ", ".join(f"{k} {v}" for k, v in summary.phase_frames.items())
     print(
         f"wrote {summary.path}: {summary.frames} frames ({cfg.width}x{cfg.height} @ {cfg.fps:g} fps), "
-        f"{summary.size_bytes / 1e6:.1f} MB; key frames: {phases}"
+        f"{summary.size_bytes / 1e6:.1f} MB; key frames: {phases}; tempo {summary.timing.tempo:.2f}, "
+        f"downswing {summary.timing.downswing:.3f} s"
     )
     return 0
 

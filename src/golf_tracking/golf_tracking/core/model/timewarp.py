@@ -4,13 +4,21 @@ A swing's frames between address and finish are mapped to normalised time ``mu``
 four key postures land at fixed normalised times ``key_times`` (address 0, finish 1), linearly in between;
 the motion is then resampled at ``N`` equally spaced ``mu`` (rotations by quaternion slerp, positions
 linearly).
+
+Re-timing (:class:`SwingTiming`, :class:`TimeWarp`): the same poses played at another speed. A smooth
+(C1), strictly monotonic map from new time to source time, a monotone cubic through the key postures'
+times (Fritsch-Carlson / PCHIP), so that each key posture is reached exactly at its new time and the poses
+themselves are unchanged.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 from scipy.spatial.transform import Rotation, Slerp
 
 from golf_tracking.core.arrays import FloatArray
@@ -19,6 +27,8 @@ from golf_tracking.core.mocap.skeleton import MotionClip
 from golf_tracking.core.model.errors import ModelError
 
 __all__ = [
+    "SwingTiming",
+    "TimeWarp",
     "check_key_times",
     "frames_at",
     "mean_key_times",
@@ -105,3 +115,111 @@ def normalised_clip(clip: MotionClip, keys: KeyPostures, key_times: FloatArray, 
         club,
         clip.fit_residual_mm,
     )
+
+
+# -- re-timing -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SwingTiming:
+    """Durations of a swing's three phases, s: ``backswing`` (address -> top), ``downswing``
+    (top -> impact) and ``follow`` (impact -> finish)."""
+
+    backswing: float
+    downswing: float
+    follow: float
+
+    def __post_init__(self) -> None:
+        for name in ("backswing", "downswing", "follow"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ModelError(f"{name} duration must be > 0 s, got {v}")
+
+    @property
+    def tempo(self) -> float:
+        """Backswing over downswing duration (the golfer's "tempo", ~3 for tour players)."""
+        return self.backswing / self.downswing
+
+    @classmethod
+    def of_keys(cls, keys: KeyPostures, frame_rate: float) -> SwingTiming:
+        """The timing of a clip's key postures (frames) at ``frame_rate`` Hz."""
+        k = keys.as_array().astype(np.float64) / frame_rate
+        return cls(float(k[1] - k[0]), float(k[2] - k[1]), float(k[3] - k[2]))
+
+    def retimed(
+        self, tempo: float | None = None, downswing: float | None = None, follow: float | None = None
+    ) -> SwingTiming:
+        """The timing with a new ``tempo`` and ``downswing`` (s); each left None keeps this swing's
+        value. The follow-through (None) is scaled by the same factor as the backswing (it stays as
+        long relative to the backswing as in the source swing)."""
+        for name, v in (("tempo", tempo), ("downswing", downswing), ("follow", follow)):
+            if v is not None and not (math.isfinite(v) and 0.0 < v <= 20.0):
+                raise ModelError(f"{name} must be in (0, 20], got {v}")
+        down = self.downswing if downswing is None else float(downswing)
+        back = down * (self.tempo if tempo is None else float(tempo))
+        fol = self.follow * back / self.backswing if follow is None else float(follow)
+        return SwingTiming(back, down, fol)
+
+
+class TimeWarp:
+    """Smooth, strictly increasing map from new time ``t`` (s) to source time (s): the monotone cubic
+    through the knots ``(new_knots[k], source_knots[k])`` (both (K,) strictly increasing, K >= 2), C1,
+    with Fritsch-Carlson slopes at the inner knots (the weighted harmonic mean of the two neighbouring
+    segments' slopes, which keeps it monotonic) and the end segments' own slopes at the ends; continued
+    linearly outside the knots."""
+
+    def __init__(self, new_knots: FloatArray, source_knots: FloatArray) -> None:
+        x = np.asarray(new_knots, dtype=np.float64)
+        y = np.asarray(source_knots, dtype=np.float64)
+        if x.ndim != 1 or x.shape != y.shape or x.size < 2:
+            raise ModelError(f"knots must be two (K>=2,) arrays, got {x.shape} and {y.shape}")
+        if not (np.all(np.diff(x) > 0) and np.all(np.diff(y) > 0)):
+            raise ModelError("time warp knots must be strictly increasing")
+        self.new_knots = x
+        self.source_knots = y
+        h, secant = np.diff(x), np.diff(y) / np.diff(x)
+        slopes = np.empty_like(x)
+        slopes[0], slopes[-1] = secant[0], secant[-1]
+        w1, w2 = 2.0 * h[1:] + h[:-1], h[1:] + 2.0 * h[:-1]
+        slopes[1:-1] = (w1 + w2) / (w1 / secant[:-1] + w2 / secant[1:])
+        self._f = CubicHermiteSpline(x, y, slopes, extrapolate=False)
+        self._df = self._f.derivative()
+        self._end_slopes = (float(slopes[0]), float(slopes[-1]))
+
+    @classmethod
+    def between_keys(
+        cls, source_keys_s: FloatArray, timing: SwingTiming, before_s: float, after_s: float
+    ) -> TimeWarp:
+        """The warp that plays a swing whose key postures are at source times ``source_keys_s`` (4,) s
+        with ``timing`` instead, new time 0 at source time ``address - before_s``; ``before_s`` and
+        ``after_s`` (>= 0) of source time before address and after finish are played at their own
+        speed. New key times: ``before_s + cumsum(0, backswing, downswing, follow)``."""
+        k = np.asarray(source_keys_s, dtype=np.float64)
+        if k.shape != (4,) or not np.all(np.diff(k) > 0):
+            raise ModelError(f"source key times must be (4,) increasing, got {k}")
+        if before_s < 0.0 or after_s < 0.0:
+            raise ModelError(f"before_s and after_s must be >= 0, got {before_s}, {after_s}")
+        durations = [timing.backswing, timing.downswing, timing.follow]
+        new = before_s + np.concatenate([[0.0], np.cumsum(durations)])
+        xs, ys = [new], [k]
+        if before_s > 0.0:
+            xs.insert(0, np.array([0.0]))
+            ys.insert(0, np.array([k[0] - before_s]))
+        if after_s > 0.0:
+            xs.append(np.array([new[3] + after_s]))
+            ys.append(np.array([k[3] + after_s]))
+        return cls(np.concatenate(xs), np.concatenate(ys))
+
+    def __call__(self, t: FloatArray | float) -> FloatArray:
+        """Source times (...,) s of new times ``t`` (...,) s."""
+        tt = np.asarray(t, dtype=np.float64)
+        x0, x1 = self.new_knots[0], self.new_knots[-1]
+        inside = np.asarray(self._f(np.clip(tt, x0, x1)), dtype=np.float64)
+        below = self.source_knots[0] + self._end_slopes[0] * (tt - x0)
+        above = self.source_knots[-1] + self._end_slopes[1] * (tt - x1)
+        return np.asarray(np.where(tt < x0, below, np.where(tt > x1, above, inside)))
+
+    def rate(self, t: FloatArray | float) -> FloatArray:
+        """Slope d(source time)/d(new time) (...,) at new times ``t`` (the speed-up factor, > 0)."""
+        tt = np.clip(np.asarray(t, dtype=np.float64), self.new_knots[0], self.new_knots[-1])
+        return np.asarray(self._df(tt), dtype=np.float64)

@@ -3,7 +3,9 @@
 A mocap swing (:func:`golf_tracking.core.mocap.swings.load_swing`, golfer frame) is cropped around the swing
 (address - ``margin`` to finish + ``margin`` by default), resampled to the video rate (root position
 linearly, rotations by slerp), scaled to the requested body size, dressed in ellipsoids with a club in the
-hands (:mod:`golf_tracking.core.model.body`), and rendered through a pinhole camera
+hands (:mod:`golf_tracking.core.model.body`), optionally re-timed between its key postures (``tempo``,
+``downswing_s``: the same poses at another speed, e.g. tour speed, see
+:class:`~golf_tracking.core.model.timewarp.TimeWarp`), and rendered through a pinhole camera
 (:mod:`golf_tracking.core.geometry.render`) over a seeded outdoor scene
 (:mod:`golf_tracking.core.synth.scene`).
 
@@ -35,7 +37,7 @@ from golf_tracking.core.mocap.skeleton import JOINT_NAMES, MotionClip, forward_k
 from golf_tracking.core.mocap.swings import Swing, load_swing
 from golf_tracking.core.model.body import ClubModel, body_model, club_points, ellipsoids
 from golf_tracking.core.model.motion_model import MotionModel, load_default_model
-from golf_tracking.core.model.timewarp import mean_key_times, mu_of_frames
+from golf_tracking.core.model.timewarp import SwingTiming, TimeWarp, mean_key_times, mu_of_frames
 from golf_tracking.core.synth.errors import SynthError
 from golf_tracking.core.synth.scene import SUN_DIRECTION, Scene, SceneConfig
 
@@ -73,7 +75,13 @@ class SynthConfig:
     margin: s of video before address and after finish (default crop).
     frames_range: (start, stop) mocap frames to render instead of the default crop.
     exposure: shutter time, s (motion blur of the club; clamped to the frame interval). Bright
-        daylight gives short shutters: 1/250 s blurs a driver head at impact over ~0.2 m.
+        daylight gives short shutters: 1/250 s (the default, a phone outdoors at 30 fps) blurs a driver
+        head at impact over ~0.2 m at 50 m/s; indoors 1/60..1/30 s.
+    tempo, downswing_s, follow_s: re-time the swing between its key postures (None: the source's own
+        timing): backswing / downswing duration ratio, top -> impact duration (s), impact -> finish
+        duration (s; None scales it like the backswing). Tour full swings: tempo ~3, downswing
+        0.25..0.3 s. The margins before address and after finish keep the source's speed. Not with
+        ``frames_range``.
     max_subframes: cap on club sub-frame samples per frame.
     drift, distractors: scene non-stationarity (see :class:`~golf_tracking.core.synth.scene.SceneConfig`).
     handedness: 'right' or 'left' (a right-handed capture is mirrored, and vice versa).
@@ -98,6 +106,9 @@ class SynthConfig:
     drift: float = 0.04
     distractors: bool = True
     handedness: str = "right"
+    tempo: float | None = None
+    downswing_s: float | None = None
+    follow_s: float | None = None
 
     def __post_init__(self) -> None:
         view_azimuth(self.view)  # raises for unknown views
@@ -128,6 +139,19 @@ class SynthConfig:
         if not (1 <= self.max_subframes <= 101):
             raise SynthError(f"max_subframes must be in [1, 101], got {self.max_subframes}")
         SceneConfig(seed=self.seed, noise=self.noise, drift=self.drift)  # validates noise / drift
+        if self.retimed and self.frames_range is not None:
+            raise SynthError(
+                "re-timing (tempo, downswing_s, follow_s) needs the default crop, not frames_range"
+            )
+        for name, lo, hi in (("tempo", 0.2, 10.0), ("downswing_s", 0.05, 5.0), ("follow_s", 0.05, 5.0)):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and lo <= v <= hi):
+                raise SynthError(f"{name} must be in [{lo}, {hi}], got {v}")
+
+    @property
+    def retimed(self) -> bool:
+        """True when the swing is played at another speed than the source's."""
+        return self.tempo is not None or self.downswing_s is not None or self.follow_s is not None
 
     @property
     def true_focal(self) -> float:
@@ -324,6 +348,11 @@ class Synthesizer:
     """Streaming generator of a synthetic swing video (frames are rendered on demand).
 
     ``swing``: a :class:`~golf_tracking.core.mocap.swings.Swing` or a mocap file path.
+
+    Video time (s from the first frame) maps to source (mocap) time through :meth:`source_time`: a shift
+    by :attr:`t_start`, or the re-timing :attr:`warp` when the config asks for another tempo or
+    downswing. :attr:`source_timing` and :attr:`timing` are the key postures' phase durations in the
+    source and in the video.
     """
 
     def __init__(self, swing: Swing | str | Path, config: SynthConfig | None = None) -> None:
@@ -340,7 +369,22 @@ class Synthesizer:
         clip = swing.clip
         self.source = clip.source
         keys = swing.keys.as_array()
-        if cfg.frames_range is not None:
+        self.source_timing = SwingTiming.of_keys(swing.keys, clip.frame_rate)
+        self.timing = self.source_timing
+        self.warp: TimeWarp | None = None
+        if cfg.retimed:
+            key_s = keys / clip.frame_rate
+            before = min(cfg.margin, float(key_s[0]))
+            after = max(0.0, min(cfg.margin, (clip.num_frames - 1) / clip.frame_rate - float(key_s[3])))
+            try:
+                self.timing = self.source_timing.retimed(cfg.tempo, cfg.downswing_s, cfg.follow_s)
+            except ValueError as exc:
+                raise SynthError(str(exc)) from None
+            self.warp = TimeWarp.between_keys(key_s, self.timing, before, after)
+            t_start = float(key_s[0]) - before
+            span = float(self.warp.new_knots[-1])
+            key_t = self.warp.new_knots[int(before > 0.0):][:4]
+        elif cfg.frames_range is not None:
             a, b = cfg.frames_range
             if b > clip.num_frames:
                 raise SynthError(f"frames range {a}:{b} is outside the mocap clip ({clip.num_frames} frames)")
@@ -348,15 +392,17 @@ class Synthesizer:
         else:
             t_start = max(0.0, keys[0] / clip.frame_rate - cfg.margin)
             t_stop = min((clip.num_frames - 1) / clip.frame_rate, keys[3] / clip.frame_rate + cfg.margin)
-        n = int(math.floor((t_stop - t_start) * cfg.fps + 1e-9)) + 1
+        if self.warp is None:
+            span = t_stop - t_start
+            key_t = keys / clip.frame_rate - t_start
+        n = int(math.floor(span * cfg.fps + 1e-9)) + 1
         if n < 2:
             raise SynthError(f"the selected mocap span gives fewer than 2 video frames at {cfg.fps} fps")
         self.num_frames = n
         self.t_start = t_start
         self.times = np.arange(n) / cfg.fps  # video time, s from the first frame
         self.stamps_ns = STAMP_BASE_NS + np.round(self.times * 1e9).astype(np.int64)
-        # key postures -> nearest video frame (dropped when outside the rendered span)
-        key_t = keys / clip.frame_rate - t_start
+        # key postures (video time key_t, s) -> nearest video frame (dropped when outside the span)
         self.phase_frames: dict[str, int] = {}
         for name, kt in zip(KEY_POSTURES, key_t, strict=True):
             k = int(round(kt * cfg.fps))
@@ -405,8 +451,14 @@ class Synthesizer:
         """Normalised swing time in [0, 1] at video times: the inverse time warp
         (:func:`golf_tracking.core.model.timewarp.mu_of_frames`) with the shipped model's key times (the
         swing's own mean key times when no model is available); clamped outside address..finish."""
-        frames = (self.t_start + np.asarray(video_time, dtype=np.float64)) * self.swing.clip.frame_rate
+        frames = self.source_time(video_time) * self.swing.clip.frame_rate
         return mu_of_frames(self.swing.keys, self.key_times, frames)
+
+    def source_time(self, video_time: FloatArray | float) -> FloatArray:
+        """Source (mocap) time, s from the clip's first frame, of video times (...,) s."""
+        if self.warp is None:
+            return self.t_start + np.asarray(video_time, dtype=np.float64)
+        return self.warp(video_time)
 
     def _club_at(self, video_times: FloatArray, positions: FloatArray) -> FloatArray:
         """(N, 2, 3) grip and head, golfer frame: the measured club of a C3D capture when the clip has
@@ -415,7 +467,7 @@ class Synthesizer:
         if measured is None:
             return club_points(self.club, positions, self.mu_at(video_times))
         clip = self.swing.clip
-        f = np.clip((self.t_start + video_times) * clip.frame_rate, 0.0, clip.num_frames - 1.0)
+        f = np.clip(self.source_time(video_times) * clip.frame_rate, 0.0, clip.num_frames - 1.0)
         i0 = np.minimum(np.floor(f).astype(np.int64), max(clip.num_frames - 2, 0))
         i1 = np.minimum(i0 + 1, clip.num_frames - 1)
         a = (f - i0)[:, None, None]
@@ -429,7 +481,7 @@ class Synthesizer:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Scaled pose at video times: root pos (N,3), root rot (N,3,3), joint rots (N,J,3,3),
         joint positions (N,J,3), joint frames (N,J,3,3), golfer frame."""
-        pos, rr, jr = self._sampler(self.t_start + video_times)
+        pos, rr, jr = self._sampler(self.source_time(video_times))
         pos = pos * self.config.body_scale
         p, fr = forward_kinematics(self.skeleton, pos, rr, jr)
         return pos, rr, jr, p, fr

@@ -1,4 +1,4 @@
-"""Piecewise time warp and slerp resampling."""
+"""Piecewise time warp, slerp resampling and the smooth re-timing warp."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from golf_tracking.core.mocap.keyposes import KeyPostures
 from golf_tracking.core.mocap.swings import load_swing
 from golf_tracking.core.model.errors import ModelError
 from golf_tracking.core.model.timewarp import (
+    SwingTiming,
+    TimeWarp,
     frames_at,
     mean_key_times,
     mu_of_frames,
@@ -58,3 +60,66 @@ def test_normalised_clip_hits_key_frames() -> None:
         np.testing.assert_allclose(c.root_positions[k], s.clip.root_positions[frame], atol=1e-12)
     with pytest.raises(ModelError, match="n must be"):
         normalised_clip(s.clip, s.keys, kt, 1)
+
+
+SOURCE_KEYS_S = np.array([1.0, 1.85, 2.30, 2.78])  # a practice-speed swing: tempo 1.9, downswing 0.45 s
+
+
+def tour_warp(before: float = 0.3, after: float = 0.3) -> tuple[TimeWarp, SwingTiming]:
+    src = SwingTiming(*np.diff(SOURCE_KEYS_S))
+    timing = src.retimed(tempo=3.0, downswing=0.28)
+    return TimeWarp.between_keys(SOURCE_KEYS_S, timing, before, after), timing
+
+
+def test_retimed_timing_hits_the_requested_tempo_and_downswing() -> None:
+    src = SwingTiming(*np.diff(SOURCE_KEYS_S))
+    t = src.retimed(tempo=3.0, downswing=0.28)
+    assert t.tempo == pytest.approx(3.0) and t.downswing == pytest.approx(0.28)
+    assert t.backswing == pytest.approx(0.84)
+    # the follow-through keeps its length relative to the backswing
+    assert t.follow / t.backswing == pytest.approx(src.follow / src.backswing)
+    assert src.retimed(follow=0.5).follow == 0.5 and src.retimed() == src
+    kp = SwingTiming.of_keys(KeyPostures(120, 222, 276, 334), 120.0)
+    np.testing.assert_allclose([kp.backswing, kp.downswing, kp.follow], [0.85, 0.45, 58 / 120])
+    with pytest.raises(ModelError, match="tempo"):
+        src.retimed(tempo=-1.0)
+    with pytest.raises(ModelError, match="downswing"):
+        SwingTiming(0.8, 0.0, 0.5)
+
+
+def test_retiming_warp_reaches_each_key_posture_at_its_new_time() -> None:
+    warp, timing = tour_warp()
+    new_keys = 0.3 + np.concatenate([[0.0], np.cumsum([timing.backswing, timing.downswing, timing.follow])])
+    np.testing.assert_allclose(warp(new_keys), SOURCE_KEYS_S, atol=1e-12)
+    np.testing.assert_allclose(warp(np.array([0.0, new_keys[3] + 0.3])), [0.7, 3.08], atol=1e-12)
+    # the margins keep the source's speed; the downswing is played faster on average
+    np.testing.assert_allclose(warp.rate(np.array([0.0, new_keys[3] + 0.3])), [1.0, 1.0], atol=1e-12)
+    mean_rate = np.mean(warp.rate(np.linspace(new_keys[1], new_keys[2], 101)))
+    assert mean_rate == pytest.approx(0.45 / 0.28, rel=0.01)
+    # without margins the first and last knots are the key postures
+    bare, _ = tour_warp(0.0, 0.0)
+    assert bare.new_knots.shape == (4,) and bare(0.0) == pytest.approx(1.0)
+
+
+def test_retiming_warp_is_monotonic_and_smooth() -> None:
+    warp, _ = tour_warp()
+    t_end = float(warp.new_knots[-1])
+    for dt in (1e-2, 1e-3, 1e-4):
+        t = np.arange(-0.1, t_end + 0.1, dt)
+        w = warp(t)
+        assert np.all(np.diff(w) > 0.0), dt
+        # C1: second differences shrink like dt^2 (a kink would leave them ~ slope jump * dt). Bound:
+        # a Hermite cubic on a segment of length h with end slopes <= 3 x its secant s has |w''| <= 18 s / h
+        seg = np.diff(warp.new_knots)
+        bound = float(np.max(18.0 * np.diff(warp.source_knots) / seg / seg))
+        assert np.max(np.abs(np.diff(w, 2))) <= bound * dt * dt * (1 + 1e-6), dt
+    assert np.all(warp.rate(np.linspace(0.0, t_end, 2001)) > 0.0)
+
+
+def test_time_warp_rejects_bad_knots() -> None:
+    with pytest.raises(ModelError, match="strictly increasing"):
+        TimeWarp(np.array([0.0, 1.0, 1.0]), np.array([0.0, 1.0, 2.0]))
+    with pytest.raises(ModelError, match="K>=2"):
+        TimeWarp(np.array([0.0]), np.array([0.0]))
+    with pytest.raises(ModelError, match="before_s"):
+        TimeWarp.between_keys(SOURCE_KEYS_S, SwingTiming(0.8, 0.3, 0.5), -0.1, 0.0)
