@@ -12,7 +12,11 @@ Targets: IoU >= 0.90, mask < 5 ms, angle <= 3 deg, hands <= 6 px at 640x480, pha
 30 fps, coverage > 95 %.
 
     python benchmarks/bench_club.py [--size 640x480] [--fps 30 60] [--views face-on down-the-line]
-                                    [--swings 64_08 64_04 ...] [--json] [--dump FILE]
+                                    [--swings 64_08 64_04 ...] [--speed native real] [--seed 0 1 2]
+                                    [--json] [--dump FILE]
+
+``--speed real`` adds rows with every swing re-timed to tour speed (:data:`SPEEDS`: tempo 3, downswing
+0.28 s: 8-9 frames from top to impact at 30 fps), the same poses and the default 1/250 s shutter.
     python benchmarks/bench_club.py --replay FILE   # phases only, on a --dump file's estimates
 """
 
@@ -29,7 +33,7 @@ import numpy as np
 from golf_tracking.core.club.phases import PHASES, PhaseDetector
 from golf_tracking.core.club.tracker import ClubTracker
 from golf_tracking.core.segmentation.foreground import ForegroundModel, mask_iou
-from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
+from golf_tracking.core.synth.synthesis import SWING_SPEEDS, SynthConfig, Synthesizer
 
 DATA = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data/cmu_golf"
 SWINGS = {
@@ -38,12 +42,15 @@ SWINGS = {
     "64_05": DATA / "variant_rig/64_05.bvh",
     "64_07": DATA / "variant_rig/64_07.bvh",
 }
+SPEEDS = SWING_SPEEDS  # native, real (tour tempo 3, downswing 0.28 s)
 
 
 def run_case(
-    mocap: Path, view: str, fps: float, width: int, height: int, seed: int, dump: list[dict] | None = None
+    mocap: Path, view: str, fps: float, width: int, height: int, seed: int, dump: list[dict] | None = None,
+    speed: str = "native",
 ) -> dict[str, float]:
-    syn = Synthesizer(mocap, SynthConfig(view=view, fps=fps, width=width, height=height, seed=seed))
+    cfg = SynthConfig(view=view, fps=fps, width=width, height=height, seed=seed, **SPEEDS[speed])
+    syn = Synthesizer(mocap, cfg)
     bg = syn.background
     fg = ForegroundModel(background=bg)
     tracker = ClubTracker()
@@ -76,7 +83,8 @@ def run_case(
     t_club += time.perf_counter() - t0
     estimates += rest
     n = len(truth_club)
-    ang, hand = [], []
+    ang, hand, swing_hand = [], [], []
+    top, finish = syn.phase_frames.get("top", 0), syn.phase_frames.get("finish", n)
     for e in estimates:
         if not e.valid:
             continue
@@ -84,11 +92,13 @@ def run_case(
         ga = math.atan2(g[1, 1] - g[0, 1], g[1, 0] - g[0, 0])
         ang.append(abs(math.degrees((e.angle - ga + math.pi) % (2 * math.pi) - math.pi)))
         hand.append(float(np.linalg.norm(e.hands - g[0])))
+        if top <= e.index <= finish:  # the fast part: top -> impact -> finish
+            swing_hand.append(hand[-1])
     detected = {ev.phase: ev.index for ev in events}
     if dump is not None:  # the tracker's output, to replay the phase detector alone (--replay)
         dump.append(
             {
-                "case": f"{mocap.stem} {view} {fps:.0f}",
+                "case": f"{mocap.stem} {view} {fps:.0f} {speed} s{seed}",
                 "fps": fps,
                 "height": height,
                 "truth": dict(syn.phase_frames),
@@ -105,6 +115,7 @@ def run_case(
         "club_angle_err_deg_median": float(np.median(ang)) if ang else float("nan"),
         "club_angle_err_deg_p90": float(np.percentile(ang, 90)) if ang else float("nan"),
         "hands_err_px_median": float(np.median(hand)) if hand else float("nan"),
+        "hands_err_px_median_top_finish": float(np.median(swing_hand)) if swing_hand else float("nan"),
         "club_coverage": len(ang) / n,
         "club_ms": 1e3 * t_club / n,
         "club_cpu_ms": 1e3 * c_club / n,
@@ -145,7 +156,9 @@ def main() -> None:
     ap.add_argument("--fps", type=float, nargs="+", default=[30.0, 60.0])
     ap.add_argument("--views", nargs="+", default=["face-on", "down-the-line"])
     ap.add_argument("--swings", nargs="+", default=list(SWINGS), choices=list(SWINGS))
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, nargs="+", default=[0], help="scene seeds (one row each)")
+    ap.add_argument("--speed", nargs="+", default=["native"], choices=list(SPEEDS),
+                    help="swing speeds (rows side by side): native, real (tour tempo 3, downswing 0.28 s)")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     ap.add_argument("--dump", type=Path, help="also write every case's club estimates to this JSON file")
     ap.add_argument("--replay", type=Path, help="only re-run the phase detector on a --dump file")
@@ -156,22 +169,23 @@ def main() -> None:
     w, h = (int(v) for v in a.size.lower().split("x"))
     rows = []
     dump: list[dict] = []
-    for sw in a.swings:
-        for view in a.views:
-            for fps in a.fps:
-                r = run_case(SWINGS[sw], view, fps, w, h, a.seed, dump if a.dump else None)
-                r.update(swing=sw, view=view, fps=fps)  # type: ignore[arg-type]
-                rows.append(r)
-                if not a.json:
-                    ph = " ".join(f"{r[f'phase_err_frames_{p}']:.0f}" for p in PHASES)
-                    print(
-                        f"{sw} {view:13s} {fps:3.0f}fps  IoU {r['mask_iou_median']:.3f} "
-                        f"({r['mask_ms']:.1f} ms)  angle {r['club_angle_err_deg_median']:.2f} deg "
-                        f"(p90 {r['club_angle_err_deg_p90']:.1f})  hands {r['hands_err_px_median']:.1f} px  "
-                        f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms "
-                        f"(CPU {r['club_cpu_ms']:.1f})",
-                        flush=True,
-                    )
+    cases = [(sw, view, fps, sp, sd) for sw in a.swings for view in a.views for fps in a.fps
+             for sp in a.speed for sd in a.seed]
+    for sw, view, fps, speed, seed in cases:
+        r = run_case(SWINGS[sw], view, fps, w, h, seed, dump if a.dump else None, speed)
+        r.update(swing=sw, view=view, fps=fps, speed=speed, seed=seed)  # type: ignore[arg-type]
+        rows.append(r)
+        if not a.json:
+            ph = " ".join(f"{r[f'phase_err_frames_{p}']:.0f}" for p in PHASES)
+            print(
+                f"{sw} {view:13s} {fps:3.0f}fps {speed:6s} s{seed} IoU {r['mask_iou_median']:.3f} "
+                f"({r['mask_ms']:.1f} ms)  angle {r['club_angle_err_deg_median']:.2f} deg "
+                f"(p90 {r['club_angle_err_deg_p90']:.1f})  hands {r['hands_err_px_median']:.1f} px "
+                f"(top-finish {r['hands_err_px_median_top_finish']:.1f})  "
+                f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms "
+                f"(CPU {r['club_cpu_ms']:.1f})",
+                flush=True,
+            )
     if a.dump:
         a.dump.write_text(json.dumps(dump))
     keys = [
@@ -179,20 +193,29 @@ def main() -> None:
         "mask_ms",
         "club_angle_err_deg_median",
         "hands_err_px_median",
+        "hands_err_px_median_top_finish",
         "club_coverage",
         "club_ms",
         "club_cpu_ms",
     ] + [f"phase_err_frames_{p}" for p in PHASES]
-    summary = {k: float(np.nanmedian([r[k] for r in rows])) for k in keys}
-    for p in PHASES:
-        errs = [r[f"phase_err_frames_{p}"] for r in rows if r["fps"] == 30.0]
-        summary[f"phase_within_1_frame_30fps_{p}"] = (
-            float(np.mean([e <= 1 for e in errs])) if errs else float("nan")
-        )
+    by_speed = {}
+    for speed in a.speed:
+        sel = [r for r in rows if r["speed"] == speed]
+        summary = {k: float(np.nanmedian([r[k] for r in sel])) for k in keys}
+        for fps in (30.0, 60.0):
+            for p in PHASES:
+                errs = [r[f"phase_err_frames_{p}"] for r in sel if r["fps"] == fps]
+                summary[f"phase_within_1_frame_{fps:.0f}fps_{p}"] = (
+                    float(np.mean([e <= 1 for e in errs])) if errs else float("nan")
+                )
+        summary["hands_err_px_median_worst"] = float(np.nanmax([r["hands_err_px_median"] for r in sel]))
+        by_speed[speed] = summary
     if a.json:
-        print(json.dumps({"cases": rows, "median": summary}, indent=1))
+        print(json.dumps({"cases": rows, "median": by_speed[a.speed[0]], "by_speed": by_speed}, indent=1))
     else:
-        print("median over cases: " + ", ".join(f"{k} {v:.3g}" for k, v in summary.items()))
+        for speed, summary in by_speed.items():
+            print(f"median over {speed}-speed cases: "
+                  + ", ".join(f"{k} {v:.3g}" for k, v in summary.items()))
 
 
 if __name__ == "__main__":

@@ -27,8 +27,13 @@ and "hidden" (joint-frames reported with a position but confidence ~0: joint_occ
 wall and CPU (process) ms per frame for the five joints (tracking only; OpenCV limited to one thread;
 on a shared machine the CPU time is the steadier figure).
 
+``--speed native real`` and ``--fps 30 60`` render every synthetic case at each swing speed (``real``:
+re-timed to tour speed, tempo 3 and downswing 0.28 s, ``SWING_SPEEDS`` of the synthesizer) and frame
+rate, rows side by side.
+
 Usage: python benchmarks/bench_joints.py [--size 640x480] [--frames N] [--bags BAG ...]
        [--trackers wsl wsl-auto ncc mil]  (a subset: every tracker runs on its own, same rows)
+       [--speed native real] [--fps 30 60]
 """
 
 from __future__ import annotations
@@ -66,9 +71,12 @@ class Sequence:
     stamps: list[int]
 
 
-def synth_sequences(size: tuple[int, int], frames: int | None) -> Iterator[Sequence]:
+def synth_sequences(
+    size: tuple[int, int], frames: int | None, speeds: tuple[str, ...] = ("native",),
+    rates: tuple[float, ...] = (30.0,),
+) -> Iterator[Sequence]:
     from golf_tracking.core.mocap.skeleton import JOINT_INDEX
-    from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
+    from golf_tracking.core.synth.synthesis import SWING_SPEEDS, SynthConfig, Synthesizer
 
     w, h = size
     cases = [
@@ -80,7 +88,10 @@ def synth_sequences(size: tuple[int, int], frames: int | None) -> Iterator[Seque
          dict(view="down-the-line", seed=4, drift=0.2)),
     ]
     idx = [JOINT_INDEX[n] for n in NAMES]
-    for name, mocap, kw in cases:
+    tagged = len(speeds) > 1 or len(rates) > 1 or speeds != ("native",) or rates != (30.0,)
+    for (case, mocap, kw0), speed, fps in [(c, sp, f) for c in cases for sp in speeds for f in rates]:
+        kw = {**kw0, **SWING_SPEEDS[speed], "fps": fps}
+        name = f"{case}, {speed} {fps:.0f} fps" if tagged else case
         syn = Synthesizer(DATA / mocap, SynthConfig(width=w, height=h, **kw))  # type: ignore[arg-type]
         fr = []
         for f in syn.frames():
@@ -262,11 +273,14 @@ def main() -> None:
     ap.add_argument("--bags", nargs="*", type=Path, default=[], help="ground-truth bags instead")
     ap.add_argument("--trackers", nargs="+", choices=list(TRACKERS), default=list(TRACKERS),
                     help="trackers to run (default all)")
+    ap.add_argument("--speed", nargs="+", default=["native"], choices=["native", "real"],
+                    help="swing speeds of the synthetic cases: native, real (tour tempo 3, downswing 0.28 s)")
+    ap.add_argument("--fps", type=float, nargs="+", default=[30.0], help="frame rates of the synthetic cases")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     w, h = (int(v) for v in args.size.lower().split("x"))
     seqs: Iterator[Sequence] = iter([bag_sequence(b) for b in args.bags]) if args.bags else \
-        synth_sequences((w, h), args.frames or None)
+        synth_sequences((w, h), args.frames or None, tuple(args.speed), tuple(args.fps))
     mil = "cv2.TrackerMIL.create" if hasattr(cv2, "TrackerMIL") else "missing"
     print(f"cv2 {cv2.__version__}, TrackerMIL: {mil}, cv2 threads: {cv2.getNumThreads()}")
     head = (f"{'case':34s} {'tracker':9s} {'median':>7s} {'p90':>7s} {'occl p90':>9s} {'losses':>7s} "

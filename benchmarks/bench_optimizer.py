@@ -27,8 +27,13 @@ the bag's ground truth (the bag's camera_info is the camera the tracker is told)
 ``--refine-focal both`` runs the fit with the focal length fixed at the CameraInfo guess and refined
 (``FitConfig.refine_focal``) side by side; the fitted focal over the true one is printed.
 
+``--speed native real`` renders each swing at its own speed and re-timed to tour speed (tempo 3,
+downswing 0.28 s; ``SWING_SPEEDS`` of the synthesizer), rows side by side; ``--fps 30 60`` likewise
+per frame rate.
+
 Usage: python benchmarks/bench_optimizer.py [--views face-on down-the-line] [--swings 64_04 ...]
-       [--ablation] [--fps 30] [--max-frames N] [--verbose] [--replay RUN_DIR TRUTH_BAG ...]
+       [--ablation] [--fps 30 60] [--speed native real] [--max-frames N] [--verbose]
+       [--replay RUN_DIR TRUTH_BAG ...]
        [--focal-error E] [--refine-focal default|off|on|both]
 """
 
@@ -59,6 +64,7 @@ from golf_tracking.core.mocap.skeleton import JOINT_INDEX  # noqa: E402
 from golf_tracking.core.mocap.swings import load_swing  # noqa: E402
 from golf_tracking.core.model.motion_model import build_model  # noqa: E402
 from golf_tracking.core.paths import data_path  # noqa: E402
+from golf_tracking.core.synth.synthesis import SWING_SPEEDS as SPEEDS  # noqa: E402
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer  # noqa: E402
 
 SWINGS = {
@@ -140,18 +146,21 @@ def oracle_mpjpe_mm(key: str, loo: bool) -> float:
     return 1000 * m3.mpjpe(pred, truth)
 
 
-def make_case(key: str, view: str, args: argparse.Namespace) -> Case:
+def make_case(
+    key: str, view: str, args: argparse.Namespace, speed: str = "native", fps: float = 30.0
+) -> Case:
     train = [_swing(k) for k in SWINGS if k != key] if args.loo else [_swing(k) for k in SWINGS]
     model = build_model(train, "full_swing")
     poser = ModelPoser(model)
     table = default_table(poser)
     cfg = SynthConfig(
         view=view,
-        fps=args.fps,
+        fps=fps,
         body_scale=args.body_scale,
         focal_error=args.focal_error,
         seed=args.seed,
         noise=2.0,
+        **SPEEDS[speed],
     )
     syn = Synthesizer(_swing(key), cfg)  # type: ignore[arg-type]
     frames = list(syn.frames())
@@ -338,7 +347,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--swings", nargs="+", default=list(SWINGS), choices=list(SWINGS))
     ap.add_argument("--views", nargs="+", default=["face-on", "down-the-line"])
     ap.add_argument("--no-loo", dest="loo", action="store_false", help="test swings inside the model")
-    ap.add_argument("--fps", type=float, default=30.0)
+    ap.add_argument("--fps", type=float, nargs="+", default=[30.0])
+    ap.add_argument("--speed", nargs="+", default=["native"], choices=list(SPEEDS),
+                    help="swing speeds (rows side by side): native, real (tour tempo 3, downswing 0.28 s)")
     ap.add_argument("--body-scale", type=float, default=1.06)
     ap.add_argument("--focal-error", type=float, default=0.05)
     ap.add_argument("--noise-px", type=float, default=2.0)
@@ -382,7 +393,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"# motion optimizer accuracy: swings {args.swings}, views {args.views}, "
             f"{'leave-one-out' if args.loo else 'in-model'}, body scale {args.body_scale}, focal error "
-            f"{args.focal_error:+.0%}, ground-truth inputs + {args.noise_px:g} px noise, {args.fps:g} fps",
+            f"{args.focal_error:+.0%}, ground-truth inputs + {args.noise_px:g} px noise, "
+            f"{'/'.join(f'{f:g}' for f in args.fps)} fps, speed {'/'.join(args.speed)}",
             flush=True,
         )
     if args.replay:
@@ -401,13 +413,15 @@ def main(argv: list[str] | None = None) -> int:
             f"{oracle_mpjpe_mm(key, args.loo):.1f} mm",
             flush=True,
         )
-        for view in args.views:
-            case = make_case(key, view, args)
+        for view, speed, fps in [(v, sp, f) for v in args.views for sp in args.speed for f in args.fps]:
+            case = make_case(key, view, args, speed, fps)
             for name, cfg in cfgs.items():
                 r = run_case(case, cfg)
                 rows[name].append(r)
-                print(f"{key:12s} {view:14s} {name:20s} {_summary(r)}", flush=True)
+                print(f"{key:12s} {view:14s} {speed:6s} {fps:2.0f} fps {name:20s} {_summary(r)}", flush=True)
                 r["group"] = "GEARS (other golfer)" if key.startswith("gears") else "CMU subject 64"
+                if len(args.speed) > 1 or len(args.fps) > 1:
+                    r["group"] += f", {speed} speed {fps:g} fps"
                 if args.verbose:
                     _print_frames(r)
     print(

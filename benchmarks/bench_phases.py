@@ -8,7 +8,11 @@ event within 1 frame at 30 fps and within 2 frames at 60 fps of the truth keypos
 the per-case errors on the noise-free club. This says whether issue 4's phase target is reachable at a
 given hands error; white noise is kinder than the tracker's errors, which come in runs.
 
+``--speed native real`` adds the same swings re-timed to tour speed (tempo 3, downswing 0.28 s:
+``SWING_SPEEDS``), one block of rows per speed.
+
     python benchmarks/bench_phases.py [--noise 0 1 2 4 6] [--seeds 20] [--size 640x480]
+                                      [--speed native real]
 """
 
 from __future__ import annotations
@@ -21,16 +25,17 @@ from bench_club import SWINGS  # the same four swings (this directory is on sys.
 from numpy.typing import NDArray
 
 from golf_tracking.core.club.phases import PHASES, PhaseDetector
-from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
+from golf_tracking.core.synth.synthesis import SWING_SPEEDS, SynthConfig, Synthesizer
 
 VIEWS = ("face-on", "down-the-line")
 
 
 def true_club(
-    mocap: Path, view: str, fps: float, width: int, height: int
+    mocap: Path, view: str, fps: float, width: int, height: int, speed: str = "native"
 ) -> tuple[NDArray[np.float64], NDArray[np.int64], dict[str, int]]:
     """(N, 2, 2) px true club (grip, head) per frame, (N,) stamps, truth key frames."""
-    syn = Synthesizer(mocap, SynthConfig(view=view, fps=fps, width=width, height=height, seed=0))
+    cfg = SynthConfig(view=view, fps=fps, width=width, height=height, seed=0, **SWING_SPEEDS[speed])
+    syn = Synthesizer(mocap, cfg)
     club = np.array([syn.camera.project(syn.geometry(float(t)).club_cam) for t in syn.times])
     return club, syn.stamps_ns, dict(syn.phase_frames)
 
@@ -63,10 +68,19 @@ def main() -> None:
     ap.add_argument("--noise", type=float, nargs="+", default=[0.0, 1.0, 2.0, 4.0, 6.0])
     ap.add_argument("--seeds", type=int, default=20, help="noise draws per case and level")
     ap.add_argument("--size", default="640x480")
+    ap.add_argument("--speed", nargs="+", default=["native"], choices=list(SWING_SPEEDS),
+                    help="swing speeds (blocks of rows): native, real (tour tempo 3, downswing 0.28 s)")
     a = ap.parse_args()
     w, h = (int(v) for v in a.size.lower().split("x"))
+    for speed in a.speed:
+        print(f"\n## {speed} speed")
+        report(speed, a, w, h)
+
+
+def report(speed: str, a: argparse.Namespace, w: int, h: int) -> None:
+    """The per-case and per-noise-level rows of one swing speed."""
     cases = [
-        (sw, view, fps, *true_club(path, view, fps, w, h))
+        (sw, view, fps, *true_club(path, view, fps, w, h, speed))
         for sw, path in SWINGS.items()
         for view in VIEWS
         for fps in (30.0, 60.0)

@@ -9,6 +9,7 @@ from golf_tracking.core.synth.errors import SynthError
 from golf_tracking.core.synth.scene import SUN_DIRECTION, Scene, SceneConfig
 from golf_tracking.core.synth.synthesis import (
     STAMP_BASE_NS,
+    SWING_SPEEDS,
     ClipSampler,
     FrameGeometry,
     SynthConfig,
@@ -25,6 +26,7 @@ from golf_tracking.core.synth.synthesis import (
 __all__ = [
     "STAMP_BASE_NS",
     "SUN_DIRECTION",
+    "SWING_SPEEDS",
     "ClipSampler",
     "FrameGeometry",
     "Scene",

@@ -43,6 +43,7 @@ from golf_tracking.core.synth.scene import SUN_DIRECTION, Scene, SceneConfig
 
 __all__ = [
     "STAMP_BASE_NS",
+    "SWING_SPEEDS",
     "ClipSampler",
     "FrameGeometry",
     "SynthConfig",
@@ -58,6 +59,11 @@ __all__ = [
 
 #: Stamp of the first video frame, ns (a fixed date so that rebuilt bags hold identical messages).
 STAMP_BASE_NS = 1_700_000_000_000_000_000
+
+#: Named swing speeds as :class:`SynthConfig` re-timing fields: ``native`` (the mocap's own timing; CMU
+#: subject 64 swings at practice speed, tempo 1.5-1.9, downswing 0.45-0.53 s) and ``real`` (tour speed:
+#: tempo 3, downswing 0.28 s, 8-9 frames from top to impact at 30 fps).
+SWING_SPEEDS: dict[str, dict[str, float]] = {"native": {}, "real": {"tempo": 3.0, "downswing_s": 0.28}}
 
 
 @dataclass(frozen=True)
