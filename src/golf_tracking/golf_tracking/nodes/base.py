@@ -189,6 +189,7 @@ class Diagnostics:
         self.values: dict[str, float | str] = {}
         self.level = 0
         self.message = "ok"
+        self.invalid_frames = 0
         self._stamp_ns = 0
         self._t0 = time.monotonic()
         self._last_pub = self._t0
@@ -200,6 +201,18 @@ class Diagnostics:
     def status(self, level: int, message: str) -> None:
         """Set the status level (0 ok, 1 warn, 2 error) and message."""
         self.level, self.message = level, message
+
+    def invalid(self, stamp_ns: int, reason: str, level: int = 2) -> None:
+        """Report that the frame stamped ``stamp_ns`` (ns) could not be processed and was published
+        marked invalid (NaN / confidence 0 / empty mask): counted in ``invalid_frames``, the reason in
+        the status message and ``last_invalid``, published at once so the reason travels with the frame.
+        """
+        self.invalid_frames += 1
+        self.values["invalid_frames"] = self.invalid_frames
+        self.values["last_invalid"] = reason
+        self._stamp_ns = stamp_ns
+        self.status(level, f"frame {stamp_ns} invalid: {reason}")
+        self.publish()
 
     def record(self, seconds: float, stamp_ns: int) -> None:
         """Count one frame processed in ``seconds`` (wall) with header stamp ``stamp_ns`` (ns)."""

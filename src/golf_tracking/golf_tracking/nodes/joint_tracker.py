@@ -17,8 +17,10 @@ The fitted posture also says which joints are behind others at address
 with ``report_hidden`` those are reported with confidence 0 while their patch still coincides with
 the nearer joint's. Explicit positions carry no depth, so no joint is declared hidden then.
 While waiting for a mask the node buffers up to ``max_pending`` images, each at most ``mask_wait_s``
-(the node's clock); images before the initialisation frame get an all-NaN message, so the
-one-message-per-image rule holds.
+(the node's clock); offline (``offline:=true``, lossless) an image waits for its own mask instead, so
+the result never depends on timing. Images before the initialisation frame get an all-NaN message, so
+the one-message-per-image rule holds; so does an image that cannot be used (unsupported encoding, size
+different from the first image), reported on /diagnostics as an invalid frame.
 
 The tracking itself is :class:`golf_tracking.core.joints.multi_joint.MultiJointTracker`; this node converts
 messages, holds the initialisation logic and publishes diagnostics.
@@ -152,9 +154,12 @@ class JointTrackerNode(GolfNode):
         self._templates: list[joint_init.AddressTemplate] | None = None
         self._focal: float | None = None
         # Image + mask by stamp until the automatic initialisation: a frame whose mask came releases
-        # the older ones (overtake); each waits for at most max_pending newer images / mask_wait_s.
-        self._join = FrameJoiner(JoinConfig("image", ("mask",), max_behind=c.max_pending,
-                                            wait_ns=int(c.mask_wait_s * 1e9),
+        # the older ones (overtake). Live, each waits for at most max_pending newer images / mask_wait_s;
+        # offline (lossless: the foreground node answers every image) it waits for its mask, so the
+        # result does not depend on machine load or on how the nodes share processes.
+        self._join = FrameJoiner(JoinConfig("image", ("mask",),
+                                            max_behind=None if c.offline else c.max_pending,
+                                            wait_ns=None if c.offline else int(c.mask_wait_s * 1e9),
                                             max_orphans=2 * c.max_pending, overtake=True))
         self._shape: tuple[int, int] | None = None
         self._bg_pending: np.ndarray | None = None
@@ -240,14 +245,17 @@ class JointTrackerNode(GolfNode):
         except ValueError as exc:
             self.get_logger().error(f"image {stamp}: {exc}")
             self._publish_empty(stamp, frame_id)
+            self.diag.invalid(stamp, str(exc))
             return
         if self._shape is None:
             self._shape = image.shape[:2]
             self.tracker = MultiJointTracker(self.cfg.joints, self._wsl_for(self._shape[0]))
             self._apply_background()
         elif image.shape[:2] != self._shape:
-            self.get_logger().error(f"image {stamp}: size {image.shape[:2]} differs from {self._shape}")
+            reason = f"size {image.shape[1]}x{image.shape[0]} differs from {self._shape[1]}x{self._shape[0]}"
+            self.get_logger().error(f"image {stamp}: {reason}")
             self._publish_empty(stamp, frame_id)
+            self.diag.invalid(stamp, reason)
             return
         if self._explicit is not None:
             self._initialize(image, self._explicit, stamp, frame_id, self._init_source, 1.0)

@@ -210,12 +210,14 @@ class MotionOptimizerNode(GolfNode):
         self.table = default_table(self.poser)
         self.fitter: MotionFitter | None = None
         self.camera: PinholeCamera | None = None
+        self.camera_error = ""  # why the last camera_info was rejected ("" = none was)
         wait_for = tuple(p["wait_for"])
-        # Offline (bag) runs are lossless: every input comes, however loaded the machine, so wait long.
-        wait_s = max(p["sync_wait_s"], p["offline_wait_s"]) if self.offline else p["sync_wait_s"]
-        self.joiner = FrameJoiner(
-            JoinConfig("image", wait_for, wait_ns=int(wait_s * 1e9), max_behind=p["max_pending"])
-        )
+        # Offline (bag) runs are lossless: every input comes, however loaded the machine, so a frame waits
+        # for its inputs without a time bound (only max_pending newer frames, or the end of the stream,
+        # release it); the result never depends on timing. Live, at most sync_wait_s.
+        wait_ns = None if self.offline else int(p["sync_wait_s"] * 1e9)
+        self.joiner = FrameJoiner(JoinConfig("image", wait_for, wait_ns=wait_ns, max_behind=p["max_pending"]))
+        self._seen_inputs: set[str] = set()  # inputs whose publisher was seen (offline: expected from then on)
         self._mu_cache: dict[int, float] = {}
         self._wall_first: float | None = None
         self.frames_out = 0
@@ -251,9 +253,11 @@ class MotionOptimizerNode(GolfNode):
             k = msg_to_intrinsics(msg)
             cam = PinholeCamera(k.fx, k.fy, k.cx, k.cy, k.width, k.height)
         except ValueError as exc:
-            self.diag.status(2, f"bad camera_info: {exc}")
-            self.get_logger().error(f"bad camera_info: {exc}")
+            self.camera_error = f"{contract.CAMERA_INFO.name} rejected: {exc}"
+            self.diag.status(2, self.camera_error)
+            self.get_logger().error(self.camera_error)
             return
+        self.camera_error = ""
         if self.camera is None or cam != self.camera:
             self.camera = cam
             self.fitter = MotionFitter(self.poser, cam, self.table, self.fit_config)
@@ -268,9 +272,11 @@ class MotionOptimizerNode(GolfNode):
             if key == "image":
                 # Wait only for inputs someone publishes: a graph without, say, the club tracker must
                 # not cost the bounded wait on every frame.
-                self.joiner.set_expected(
-                    [k for k in self.joiner.config.inputs if self.count_publishers(_TOPIC_OF[k].name) > 0]
-                )
+                seen = {k for k in self.joiner.config.inputs if self.count_publishers(_TOPIC_OF[k].name) > 0}
+                if self.offline:  # a publisher once seen is waited for: discovery jitter changes nothing
+                    seen |= self._seen_inputs
+                    self._seen_inputs = seen
+                self.joiner.set_expected([k for k in self.joiner.config.inputs if k in seen])
             now = self.now_ns()
             self.joiner.add(key, stamp, msg, now)
             for frame in self.joiner.poll(now):
@@ -336,14 +342,14 @@ class MotionOptimizerNode(GolfNode):
         result: FrameResult | None = None
         try:
             if self.camera is None or self.fitter is None:
-                raise ValueError("no /camera/camera_info received yet")
+                raise ValueError(self.camera_error or f"no {contract.CAMERA_INFO.name} received yet")
             result = self.fitter.process(self._frame_input(frame, self.camera))
             if not np.isfinite(result.joints).all():
                 raise ValueError("fit diverged (non-finite joints)")
             self.diag.status(0, "ok" if frame.complete else "fitted with missing inputs")
         except (ValueError, np.linalg.LinAlgError) as exc:
             self.failures += 1
-            self.diag.status(1, f"frame {stamp}: {exc}")
+            self.diag.invalid(stamp, f"not fitted: {exc}", level=1)
             self.get_logger().warning(f"frame {stamp} not fitted: {exc}")
             if self.fitter is not None:
                 self.fitter.reset()

@@ -10,7 +10,10 @@ the whole swing's tempo, hand speeds and turns (swing.json's ``metrics``). The a
 A new address event after a finish starts a new swing: the history and phases before it are dropped,
 so a live camera watching several swings reports each on its own. ``max_frames`` bounds the history.
 A joints_3d message that is malformed or older than the last one is reported and answered with the
-current metrics, so the stream never stalls.
+current metrics, so the stream never stalls. The motion optimizer publishes no joints_3d for a frame it
+could not fit (its ``/golf/joint_states`` message is then all NaN): such a frame is answered with the
+current metrics as soon as that joint_states message arrives, and counted as invalid on /diagnostics,
+so the graph never waits for a message that will not come.
 """
 
 from __future__ import annotations
@@ -49,7 +52,8 @@ class SwingMetricsNode(GolfNode):
         self._metrics = dict.fromkeys(METRIC_NAMES, float("nan"))
         out = contract.METRICS
         self._pub = self.create_publisher(msg_class(out.msgtype), out.name, qos_for(out))
-        for topic, cb in ((contract.JOINTS_3D, self._on_joints), (contract.SWING_PHASE, self._on_phase)):
+        for topic, cb in ((contract.JOINTS_3D, self._on_joints), (contract.SWING_PHASE, self._on_phase),
+                          (contract.JOINT_STATES, self._on_joint_states)):
             self.create_subscription(msg_class(topic.msgtype), topic.name, cb, qos_for(topic))
 
     @property
@@ -70,6 +74,15 @@ class SwingMetricsNode(GolfNode):
                 self._joints.popleft()
         self._phases[ev.phase] = ev.event_stamp_ns
 
+    def _on_joint_states(self, msg: Any) -> None:
+        """An all-NaN joint_states message: the frame was not fitted and has no joints_3d."""
+        position = np.asarray(msg.position, dtype=float)
+        if position.size and np.isfinite(position).any():
+            return  # fitted: its joints_3d message follows
+        stamp = stamp_to_ns(msg.header.stamp)
+        self._publish(stamp)
+        self.diag.invalid(stamp, "frame not fitted by the motion optimizer", level=1)
+
     def _on_joints(self, msg: Any) -> None:
         t0 = time.perf_counter()
         stamp = stamp_to_ns(msg.header.stamp)
@@ -81,17 +94,21 @@ class SwingMetricsNode(GolfNode):
                 raise ValueError(f"stamp {stamp} ns is not after the previous {self._stamps[-1]} ns")
         except ValueError as exc:
             self.get_logger().error(f"joints_3d at {stamp} ns ignored: {exc}")
-            self.diag.status(1, str(exc))
+            self.diag.invalid(stamp, str(exc), level=1)
         else:
             self._stamps.append(stamp)
             self._joints.append(pts)
             self._metrics = compute_metrics(np.fromiter(self._stamps, np.int64, len(self._stamps)),
                                             np.stack(self._joints), self._phases)
+        self._publish(stamp)
+        self.diag.record(time.perf_counter() - t0, stamp)
+
+    def _publish(self, stamp: int) -> None:
+        """The current metrics, stamped ``stamp`` (ns)."""
         names = tuple(self._metrics)
         self._pub.publish(scalars_to_msg(NamedScalars(
             stamp, contract.METRICS.frame_id, names, np.array([self._metrics[n] for n in names]))))
         self.diag.set("frames", float(len(self._stamps)))
-        self.diag.record(time.perf_counter() - t0, stamp)
 
 def main(args: Sequence[str] | None = None) -> int:
     return run_node(SwingMetricsNode, args)
