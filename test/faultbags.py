@@ -3,7 +3,6 @@ injected (bad encoding, wrong size, bad intrinsics, no plate, out-of-order or du
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -12,7 +11,6 @@ import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 
 from golf_msgs_py import contract
-from golf_msgs_py.convert import ns_to_stamp, stamp_to_ns
 from golf_msgs_py.typestore import msg_class
 from golf_tracking.bagio import BagReader, BagWriter
 
@@ -25,7 +23,7 @@ Edit = Callable[[str, Any, int], Any]
 
 def derive(dst: Path, edit: Edit | None = None, src: Path = SMALL, frames: int = 12) -> Path:
     """Copy the inputs (no ground truth) of the first ``frames`` images of ``src`` to ``dst``,
-    passing every message through ``edit``; the bag time of a message is its header stamp."""
+    passing every message through ``edit``; bag times are kept (a changed header stamp is not)."""
     seen: dict[str, int] = {}
     with BagReader(src) as r, BagWriter(dst) as w:
         topics = [t.name for t in contract.INPUT_TOPICS if t.name in r.topics()]
@@ -40,8 +38,7 @@ def derive(dst: Path, edit: Edit | None = None, src: Path = SMALL, frames: int =
                 msg = edit(topic, msg, k)
             if msg is None:
                 continue
-            t = stamp_to_ns(msg.header.stamp) if hasattr(msg, "header") else stamp
-            w.write_raw(topic, msgtype, serialize_message(msg), t)
+            w.write_raw(topic, msgtype, serialize_message(msg), stamp)
     return dst
 
 
@@ -87,30 +84,17 @@ def no_topic(name: str) -> Edit:
     return lambda topic, msg, k: None if topic == name else msg
 
 
-def swap_stamps(i: int, j: int) -> Edit:
+def swap_stamps(i: int, j: int, src: Path = SMALL) -> Edit:
     """Images ``i`` and ``j`` exchange their header stamps (out-of-order stamps)."""
-    stamps: dict[int, Any] = {}
+    cls = msg_class(contract.IMAGE.msgtype)
+    with BagReader(src) as r:
+        orig = [deserialize_message(d, cls).header.stamp for _, _, _, d in r.messages([contract.IMAGE.name])]
 
     def edit(topic: str, msg: Any, k: int) -> Any:
-        if topic == contract.IMAGE.name:
-            stamps.setdefault(k, msg.header.stamp)
-        return msg
-
-    def second(topic: str, msg: Any, k: int) -> Any:
         if topic == contract.IMAGE.name and k in (i, j):
-            other = j if k == i else i
-            msg.header.stamp = ns_to_stamp(_stamp_of(other))
+            msg.header.stamp = orig[j if k == i else i]
         return msg
-
-    def _stamp_of(k: int) -> int:
-        return _ORIG[k]
-
-    _ORIG: dict[int, int] = {}
-    with BagReader(SMALL) as r:
-        for n, (_, _, _, data) in enumerate(r.messages([contract.IMAGE.name])):
-            _ORIG[n] = stamp_to_ns(deserialize_message(data, msg_class(contract.IMAGE.msgtype)).header.stamp)
-    del edit, stamps
-    return second
+    return edit
 
 
 def duplicate_stamp(i: int) -> Edit:
@@ -125,6 +109,3 @@ def duplicate_stamp(i: int) -> Edit:
         return msg
     return edit
 
-
-def nan() -> float:
-    return math.nan

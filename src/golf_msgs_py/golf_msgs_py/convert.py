@@ -121,10 +121,13 @@ def intrinsics_to_msg(c: CameraIntrinsics, stamp_ns: int = 0) -> CameraInfo:
 
 
 def msg_to_intrinsics(msg: CameraInfo) -> CameraIntrinsics:
-    """Intrinsics from K (falls back to P when K is all zeros, as some drivers leave it)."""
+    """Intrinsics from K (falls back to P when K is all zeros, as some drivers leave it); ValueError
+    when they are not finite or the focal lengths or image size are not positive."""
     k = np.asarray(msg.k, float).reshape(3, 3)
     if not k.any():
         k = np.asarray(msg.p, float).reshape(3, 4)[:, :3]
+    if not np.isfinite(k).all():
+        raise ValueError(f"camera intrinsics must be finite, got K = {k.ravel().tolist()}")
     return CameraIntrinsics(int(msg.width), int(msg.height), float(k[0, 0]), float(k[1, 1]),
                             float(k[0, 2]), float(k[1, 2]), msg.header.frame_id)
 

@@ -95,8 +95,10 @@ class BagWriter:
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"bag path {self.path} exists already; refusing to overwrite it")
-        if not self.path.parent.exists():
-            self.path.parent.mkdir(parents=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BagError(f"cannot create {self.path.parent} for bag {self.path}: {exc.strerror}") from None
         self.storage = storage
         plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
         self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=plugin)
@@ -110,7 +112,10 @@ class BagWriter:
 
     def open(self) -> BagWriter:
         if not self._open:
-            self._writer.open()
+            try:
+                self._writer.open()
+            except OSError as exc:  # a read-only or full directory: BagError, no traceback
+                raise BagError(f"cannot write bag {self.path}: {exc.strerror or exc}") from None
             self._open = True
         return self
 

@@ -9,18 +9,32 @@ Offline runs are lossless: the player publishes images with reliable, transient-
 itself on every graph node's per-frame topic (never more than ``max_lead`` images ahead), and the
 recorder reports done only once each per-frame topic has one message per input image. Bag timestamps
 in the result are header stamps, so the same input gives the same result.
+
+Faults (docs/RELIABILITY.md): the input is checked first (:mod:`golf_tracking.inputcheck`: rejected,
+frames to skip, or repaired into a sorted copy). The result is recorded into a staging directory inside
+``out_dir`` and moved to ``out_dir/result`` only when the run succeeded; a failed or interrupted run
+(SIGINT / SIGTERM, a node that exits, lost frames) keeps what it recorded -- as ``out_dir/result`` when
+there was none, else as ``out_dir/result.partial`` beside the good result -- and raises
+:class:`PipelineError` naming the cause. A staging directory left by a killed run is removed, with a
+warning, by the next run into the same directory. With ``processes=True`` every node process dies with
+its parent (PR_SET_PDEATHSIG) and any node exit ends the run.
 """
 
 from __future__ import annotations
 
+import ctypes
 import importlib
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,22 +55,31 @@ from golf_tracking.graph import (
     node_parameters,
     pace_topics,
 )
+from golf_tracking.inputcheck import InputReport, check_input, write_repaired
 from golf_tracking.nodes.bag_player import BagPlayerNode
 from golf_tracking.nodes.bag_recorder import BagRecorderNode
 from golf_tracking.nodes.base import EXECUTORS, make_executor
 
 RESULT_DIR = "result"
+PARTIAL_DIR = "result.partial"
+STAGING_PREFIX = ".golf-swing-run-"
+#: Seconds of silence on every per-frame topic, with a frame due, after which the player gives up.
+PACE_ABORT_S = 30.0
 # Inputs that the result bag does not copy (the input bag has them); camera_info is small and kept.
 NOT_RECORDED = {contract.IMAGE.name, contract.BACKGROUND.name, contract.CLOCK.name}
 
 
 class PipelineError(RuntimeError):
-    """The graph did not deliver every frame (names the topics and counts). ``result_bag`` is the
-    partial result, kept, when one was written."""
+    """The run failed or was interrupted; the message names the cause. ``result_bag`` is the partial
+    result, kept, when one was written; ``interrupted``: stopped by SIGINT / SIGTERM; ``input_report``:
+    what the input check found."""
 
-    def __init__(self, message: str, result_bag: Path | None = None) -> None:
+    def __init__(self, message: str, result_bag: Path | None = None, *, interrupted: bool = False,
+                 input_report: InputReport | None = None) -> None:
         super().__init__(message)
         self.result_bag = result_bag
+        self.interrupted = interrupted
+        self.input_report = input_report
 
 
 @dataclass
@@ -69,6 +92,7 @@ class RunResult:
     mode: str
     pace_timeouts: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
+    input_report: InputReport | None = None
 
     @property
     def fps(self) -> float:
@@ -91,16 +115,89 @@ def _recorded_topics(nodes: list[GraphNode], record_images: bool) -> list[str]:
     return topics
 
 
+def _ours(bag: Path) -> bool:
+    """True if ``bag`` is a result bag this tool wrote (finished, or left unfinished by a kill)."""
+    return bag.is_dir() and all(p.suffix in (".mcap", ".db3", ".yaml") for p in bag.iterdir())
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def _prepare_out(out_dir: Path) -> Path:
-    out_dir.mkdir(parents=True, exist_ok=True)
-    result = out_dir / RESULT_DIR
-    if result.exists():
+    """Check that ``out_dir`` can take a result, clear what killed runs left there, and return a new
+    staging directory inside it."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise PipelineError(f"--out {out_dir} is a file, not a directory")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PipelineError(f"cannot create the output directory {out_dir}: {exc.strerror}") from None
+    if not os.access(out_dir, os.W_OK | os.X_OK):
+        raise PipelineError(f"the output directory {out_dir} is not writable")
+    for p in (out_dir / RESULT_DIR, out_dir / PARTIAL_DIR):
         # Replace only a bag this tool wrote; anything else is the user's and is kept.
-        if not (result / "metadata.yaml").is_file() or any(
-                p.suffix not in (".mcap", ".db3", ".yaml") for p in result.iterdir()):
-            raise PipelineError(f"{result} exists and is not a result bag; move it away first")
-        shutil.rmtree(result)
-    return result
+        if p.exists() and not _ours(p):
+            raise PipelineError(f"{p} exists and is not a result bag; move it away first")
+    result = out_dir / RESULT_DIR
+    if result.exists() and not (result / "metadata.yaml").is_file():
+        print(f"golf-swing: warning: {result} is an unfinished result of a killed run (no metadata.yaml, "
+              "unreadable); it is replaced by this run's", file=sys.stderr)
+    for old in out_dir.glob(STAGING_PREFIX + "*"):
+        pid = old.name[len(STAGING_PREFIX):]
+        if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+            print(f"golf-swing: warning: removing {old}, left unfinished by a run that was killed",
+                  file=sys.stderr)
+            shutil.rmtree(old, ignore_errors=True)
+    staging = out_dir / f"{STAGING_PREFIX}{os.getpid()}"
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir()
+    return staging
+
+
+def _install(staging: Path, out_dir: Path, success: bool) -> Path | None:
+    """Move the staged result into place: on success it replaces ``out_dir/result``; a failed run's
+    becomes ``out_dir/result`` if there is none, else ``out_dir/result.partial``. Returns the
+    installed bag (None if nothing was recorded)."""
+    staged = staging / RESULT_DIR
+    target = out_dir / RESULT_DIR
+    if not (staged / "metadata.yaml").is_file():
+        shutil.rmtree(staging, ignore_errors=True)
+        return None
+    if not success and target.exists() and (target / "metadata.yaml").is_file():
+        target = out_dir / PARTIAL_DIR
+    if target.exists():
+        old = staging / "replaced"
+        target.rename(old)
+    staged.rename(target)
+    shutil.rmtree(staging, ignore_errors=True)
+    if success:
+        shutil.rmtree(out_dir / PARTIAL_DIR, ignore_errors=True)
+    return target
+
+
+@contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """SIGINT / SIGTERM ignored while a failed run's result is put in place (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    saved = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, h in saved.items():
+            signal.signal(sig, h)
+
+
+def _needs(nodes: list[GraphNode], cls: str) -> bool:
+    return any(row.cls == cls for row in nodes)
 
 
 def _player_params(bag: Path, pace: list[str], lead: int, wait_subscribers: int,
@@ -113,7 +210,7 @@ def _player_params(bag: Path, pace: list[str], lead: int, wait_subscribers: int,
     return {"bag": str(bag), "topics": played, "rate": 0.0, "offline": True, "pace_topics": pace,
             "max_lead": lead, "ack_every": 0 if pace else lead,  # pacing bounds in-flight
             "wait_subscribers": wait_subscribers, "wait_timeout": 120.0,
-            "start_offset": start_offset}
+            "start_offset": start_offset, "pace_abort": PACE_ABORT_S if pace else 0.0}
 
 
 def _recorder_params(result: Path, topics: list[str], expect: list[str], frames: int,
@@ -147,37 +244,87 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
               domain_id: int | None = None) -> RunResult:
     """Replay ``input_bag`` through the graph and record ``out_dir/result``.
 
-    Raises BagError for a bad input bag and PipelineError if frames were lost (nothing arrived for
-    ``idle_timeout_s`` while frames were missing) or the run timed out; the partial result bag is kept
-    and named in the message.
+    Raises BagError for a bad input bag (:class:`~golf_tracking.inputcheck.InputError` for one the graph
+    cannot run on) and PipelineError if the run failed: frames lost (nothing arrived for
+    ``idle_timeout_s`` while frames were missing), a node process exited, the player gave up on a
+    silent graph, the run timed out or was interrupted; the partial result bag is kept and named.
     """
     input_bag, out_dir = Path(input_bag), Path(out_dir)
     nodes = list(GRAPH_NODES if nodes is None else nodes)
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
-    frames = count_frames(input_bag, start_offset)
-    result = _prepare_out(out_dir)
+    report = check_input(input_bag, start_offset=start_offset,
+                         need_plate=_needs(nodes, "ForegroundMaskingNode"),
+                         need_camera_info=_needs(nodes, "MotionOptimizerNode"))
+    for line in report.warnings():
+        print(f"golf-swing: warning: {line}", file=sys.stderr)
+    staging = _prepare_out(out_dir)
+    try:
+        if report.needs_repair:
+            input_bag = write_repaired(input_bag, staging / "input", report, start_offset)
+            start_offset = 0.0
+        return _run_staged(input_bag, out_dir, staging, processes, nodes, executor, storage, progress,
+                           record_images, start_offset, timeout_s, idle_timeout_s, domain_id, report)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, nodes: list[GraphNode],
+                executor: str, storage: str, progress: bool, record_images: bool, start_offset: float,
+                timeout_s: float, idle_timeout_s: float, domain_id: int | None,
+                report: InputReport) -> RunResult:
+    frames = report.frames
+    staged = staging / RESULT_DIR
     topics = _recorded_topics(nodes, record_images)
     expect = pace_topics(nodes) or [contract.IMAGE.name]
     idle = idle_timeout_s  # s without any message: give up, keep what was recorded
     player = _player_params(input_bag, pace_topics(nodes), max_lead(nodes), 1, start_offset)
-    recorder = _recorder_params(result, topics, expect, frames, storage, progress, idle)
+    recorder = _recorder_params(staged, topics, expect, frames, storage, progress, idle)
     t0 = time.perf_counter()
-    if processes:
-        counts, extra = _run_processes(nodes, player, recorder, timeout_s, domain_id)
-        mode = "processes"
-    else:
-        # One participant: endpoints match at creation, and the executor delivers in order.
-        player["settle"], recorder["drain"] = 0.0, 0.1
-        counts, extra = _run_in_process(nodes, player, recorder, executor, timeout_s)
-        mode = f"in-process/{executor}"
+    failure, interrupted = "", False
+    counts: dict[str, int] = {}
+    extra: dict[str, Any] = {}
+    try:
+        if processes:
+            counts, extra = _run_processes(nodes, player, recorder, timeout_s, domain_id)
+            mode = "processes"
+        else:
+            # One participant: endpoints match at creation, and the executor delivers in order.
+            player["settle"], recorder["drain"] = 0.0, 0.1
+            counts, extra = _run_in_process(nodes, player, recorder, executor, timeout_s)
+            mode = f"in-process/{executor}"
+    except KeyboardInterrupt:
+        failure, interrupted = "interrupted", True
+    except PipelineError as exc:
+        failure = str(exc)
     seconds = time.perf_counter() - t0
-    short = {t: counts.get(t, 0) for t in expect if counts.get(t, 0) < frames}
-    if short:
-        raise PipelineError(f"lost frames: expected {frames} on {expect}, got {short} "
-                            f"(partial result kept in {result})", result)
-    return RunResult(out_dir, result, frames, counts, seconds, mode,
-                     int(extra.get("pace_timeouts", 0)), extra)
+    with _signals_deferred():
+        if failure:
+            counts = _bag_counts(staged)
+        given_up = str(extra.get("player", {}).get("failure", ""))
+        short = {t: counts.get(t, 0) for t in expect if counts.get(t, 0) < frames}
+        if not failure and (short or given_up):
+            failure = (f"lost frames: expected {frames} on {expect}, got {short}" if short else "") + \
+                (f"{'; ' if short else ''}{given_up}" if given_up else "")
+        installed = _install(staging, out_dir, success=not failure)
+    if failure:
+        done = min((counts.get(t, 0) for t in expect), default=0)
+        where = f" (partial result kept in {installed})" if installed is not None else " (nothing recorded)"
+        if interrupted:
+            failure = f"interrupted after {done} of {frames} frames"
+        raise PipelineError(failure + where, installed, interrupted=interrupted, input_report=report)
+    assert installed is not None
+    return RunResult(out_dir, installed, frames, counts, seconds, mode,
+                     int(extra.get("pace_timeouts", 0)), extra, report)
+
+
+def _bag_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic of a (partial) result bag; {} if it cannot be read."""
+    try:
+        with BagReader(bag) as r:
+            return {t: c for t, (_, c) in r.topics().items()}
+    except BagError:
+        return {}
 
 
 def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict[str, Any],
@@ -210,7 +357,7 @@ def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dic
         deadline = time.monotonic() + timeout_s
         while not rec.done.done() and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
-            if player.done.done() and rec.idle_timeout == 0:
+            if player.done.done() and (rec.idle_timeout == 0 or player.exit_code):
                 break
         stats = player.done.result() if player.done.done() else player.stats()
         return dict(rec.counts), {"pace_timeouts": stats["pace_timeouts"], "player": stats,
@@ -244,6 +391,18 @@ def _node_cmd(module: str, params: dict[str, Any]) -> list[str]:
     return [sys.executable, "-c", code, *_ros_args(params)]
 
 
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """In a node process before exec: SIGTERM when the parent dies (Linux), so no node outlives a
+    killed ``golf-swing``."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass  # not Linux: the parent's finally still terminates the nodes
+
+
 def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict[str, Any],
                    timeout_s: float, domain_id: int | None) -> tuple[dict[str, int], dict[str, Any]]:
     env = dict(os.environ)
@@ -258,7 +417,7 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
     rec_p = dict(rec_p, stats_file=str(stats_dir / "recorder.json"))
 
     def start(name: str, module: str, params: dict[str, Any]) -> subprocess.Popen[bytes]:
-        procs[name] = subprocess.Popen(_node_cmd(module, params), env=env)
+        procs[name] = subprocess.Popen(_node_cmd(module, params), env=env, preexec_fn=_die_with_parent)
         return procs[name]
 
     try:
@@ -269,13 +428,17 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
         deadline = time.monotonic() + timeout_s
         while rec.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
-            dead = {n: p.returncode for n, p in procs.items() if p.poll() not in (None, 0)}
+            # Any exit but the player's clean end is a failure, a clean one included: the node's
+            # frames will not come.
+            dead = {n: p.returncode for n, p in procs.items() if n != RECORDER and p.poll() is not None
+                    and not (n == PLAYER and p.returncode == 0)}
             if dead:
-                raise PipelineError(f"node process failed (exit codes {dead}); partial result in "
-                                    f"{rec_p['output']}")
+                names = ", ".join(f"{n} (exit code {c})" for n, c in dead.items())
+                raise PipelineError(f"node process exited before the run was complete: {names}")
         if rec.poll() is None:
-            raise PipelineError(f"recorder did not finish within {timeout_s:.0f} s "
-                                f"(partial result in {rec_p['output']})")
+            raise PipelineError(f"recorder did not finish within {timeout_s:.0f} s")
+        if rec.returncode != 0:
+            raise PipelineError(f"node process {RECORDER} failed (exit code {rec.returncode})")
         player.wait(timeout=10)
     finally:
         for p in procs.values():

@@ -14,6 +14,12 @@ Schema (docs/ARCHITECTURE.md, "swing.json"); every key is always present::
                     "joints_3d": {name: [x, y, z]} | null}],  # /golf/joints_3d, camera_optical, m
      "metrics": {name: float | null}}    # last /golf/swing_metrics message
 
+Two more keys appear only when they apply (a clean, complete run has neither)::
+
+     "partial": str,                     # the run failed or was interrupted: why; frames missing
+     "faults": {"repaired": [str],       # input repairs (stamps sorted, duplicates dropped)
+                "skipped_frames": [{"frame": int, "stamp_ns": int, "reason": str}]}
+
 Pixel values are rounded to 1e-3 px and metres to 1e-5 m, so identical runs give identical files.
 """
 
@@ -37,6 +43,7 @@ from golf_msgs_py.types import Keypoints
 from golf_tracking.bagio import BagReader, cdr_header_stamp
 
 SCHEMA_KEYS = ("source", "frames", "fps", "phases", "per_frame", "metrics")
+OPTIONAL_KEYS = ("partial", "faults")
 PER_FRAME_KEYS = ("frame", "stamp_ns", "hands_px", "club_px", "joints_px", "joints_3d")
 FRAME_TOPICS = (contract.IMAGE.name, contract.FOREGROUND_MASK.name, contract.CLUB.name,
                 contract.JOINTS_2D_TOPIC.name, contract.JOINT_STATES.name, contract.JOINTS_3D.name)
@@ -145,10 +152,20 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
 
 
 def write(result_bag: str | Path, out_path: str | Path, source: str,
-          stamps: list[int] | None = None) -> dict[str, Any]:
-    """Build and write swing.json (UTF-8, 1-space indent, keys in schema order); returns the dict."""
+          stamps: list[int] | None = None, *, partial: str = "",
+          faults: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Build and write swing.json (UTF-8, 1-space indent, keys in schema order); returns the dict.
+    ``partial``: why the run is incomplete ("" = it is complete); ``faults``: input faults handled.
+    The file is replaced in one step (written beside it, then renamed)."""
     data = build(result_bag, source, stamps)
-    Path(out_path).write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    if partial:
+        data["partial"] = partial
+    if faults:
+        data["faults"] = faults
+    out = Path(out_path)
+    tmp = out.with_name(f".{out.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    tmp.replace(out)
     return data
 
 

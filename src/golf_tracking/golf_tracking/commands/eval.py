@@ -29,6 +29,9 @@ def run(args: argparse.Namespace) -> int:
         metrics = evaluate(run_data, truth)
     except (BagError, EvaluationError) as exc:
         return fail(str(exc))
+    if not metrics:
+        return fail(f"nothing to compare: {args.truth} holds no ground truth that the evaluators use "
+                    "(/ground_truth/* topics of golf-swing synth)")
     if args.json:
         print(json.dumps(metrics, sort_keys=True))
     else:

@@ -59,8 +59,12 @@ def ingest(video: Path, out: Path, *, fps: float | None = None, focal: float | N
         raise IngestError(f"--scale must be in (0, 1], got {scale}")
     if fps is not None and not (fps > 0 and math.isfinite(fps)):
         raise IngestError(f"--fps must be > 0, got {fps}")
-    if focal is not None and not focal > 0:
+    if focal is not None and not (focal > 0 and math.isfinite(focal)):
         raise IngestError(f"--focal must be > 0 px, got {focal}")
+    if max_frames < 0:
+        raise IngestError(f"--max-frames must be >= 0 (0 = all frames), got {max_frames}")
+    if not (t0 >= 0 and math.isfinite(t0)):
+        raise IngestError(f"--t0 must be a stamp >= 0 s, got {t0}")
     cap = cv2.VideoCapture(str(video))
     try:
         ok, first = cap.read() if cap.isOpened() else (False, None)

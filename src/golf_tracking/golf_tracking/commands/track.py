@@ -1,17 +1,26 @@
 """Track a swing: run the node graph on a bag or video and write DIR/result/ and DIR/swing.json.
 
 INPUT is a rosbag2 bag (directory, .mcap or .db3) or a video file (ingested to a temporary bag
-first, with the ingest options). The graph is bag_player -> the nodes in golf_tracking.graph ->
-bag_recorder over real ROS topics: in one process on one executor by default, or one process per
-node with --processes. Offline runs are lossless and deterministic.
+first, with the ingest options, which a bag input refuses). The graph is bag_player -> the nodes in
+golf_tracking.graph -> bag_recorder over real ROS topics: in one process on one executor by default,
+or one process per node with --processes. Offline runs are lossless and deterministic.
+
+Faults (docs/RELIABILITY.md): an input the graph cannot run on is refused at start (exit 1); bad frames
+are skipped and repaired stamps sorted, with warnings, both listed in swing.json's "faults". DIR/result
+and DIR/swing.json are replaced only by a run that succeeded. A failed run (exit 1) or an interrupted
+one (SIGINT / SIGTERM, exit 130) keeps what it computed, with a swing.json marked "partial" -- in
+DIR/result and DIR/swing.json when DIR held no result, else in DIR/result.partial and
+DIR/swing.partial.json beside the good one.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from golf_tracking import swing_json
 from golf_tracking.bagio import BagError
@@ -19,7 +28,7 @@ from golf_tracking.commands.errors import fail
 from golf_tracking.commands.ingest import IngestError, add_video_options, ingest
 from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.nodes.base import EXECUTORS
-from golf_tracking.pipeline import PipelineError, run_graph
+from golf_tracking.pipeline import RESULT_DIR, PipelineError, run_graph
 
 # (key, label, format) of the swing metrics shown on the console; swing.json has them all.
 _SHOWN = (
@@ -36,6 +45,7 @@ _SHOWN = (
 def _metrics_line(metrics: dict[str, float | None]) -> str:
     shown = [f"{label} {fmt.format(metrics[k])}" for k, label, fmt in _SHOWN if metrics.get(k) is not None]
     return ", ".join(shown) or "none (no 3-D fit or no phases)"
+
 
 def is_bag(path: Path) -> bool:
     return (path.is_dir() and (path / "metadata.yaml").is_file()) or path.suffix in (".mcap", ".db3")
@@ -60,10 +70,54 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     # --storage (an ingest option) also selects the result bag's storage.
 
 
+#: (option, attribute, default) of the ingest options: they apply to a video input only.
+_VIDEO_ONLY = (("--fps", "fps", None), ("--focal", "focal", None), ("--background", "background", None),
+               ("--scale", "scale", 1.0), ("--max-frames", "max_frames", 0), ("--t0", "t0", 1.0))
+
+
+def check_options(args: argparse.Namespace, bag_input: bool) -> str:
+    """Why the options cannot be used as given ("" = they can)."""
+    if bag_input:
+        given = [opt for opt, attr, default in _VIDEO_ONLY if getattr(args, attr, default) != default]
+        if given:
+            return (f"{', '.join(given)} appl{'ies' if len(given) == 1 else 'y'} to a video input only; "
+                    f"{args.input} is a bag")
+    for opt, value in (("--timeout", args.timeout), ("--idle-timeout", args.idle_timeout)):
+        if not (math.isfinite(value) and value > 0):
+            return f"{opt} must be a positive number of seconds, got {value}"
+    if args.out.exists() and not args.out.is_dir():
+        return f"--out {args.out} is a file; it must name a directory"
+    return ""
+
+
+def _summarise(exc: PipelineError, args: argparse.Namespace, src: Path, bag: Path) -> None:
+    """Write the partial result's swing.json (swing.partial.json beside a good result)."""
+    if exc.result_bag is None or not (exc.result_bag / "metadata.yaml").is_file():
+        return
+    name = "swing.json" if exc.result_bag.name == RESULT_DIR else "swing.partial.json"
+    faults = exc.input_report.faults() if exc.input_report is not None else None
+    try:
+        swing_json.write(exc.result_bag, args.out / name, str(src), _stamps(bag, exc),
+                         partial=str(exc), faults=faults)
+    except (BagError, OSError) as err:
+        print(f"golf-swing: no partial summary: {err}", file=sys.stderr)
+        return
+    print(f"partial summary: {args.out / name}", file=sys.stderr)
+
+
+def _stamps(bag: Path, exc: Any = None) -> list[int]:
+    report = getattr(exc, "input_report", None)
+    stamps = swing_json.input_stamps(bag)
+    return sorted(set(stamps)) if report is not None and report.needs_repair else stamps
+
+
 def run(args: argparse.Namespace) -> int:
     src: Path = args.input
     if not src.exists():
         return fail(f"input {src} does not exist")
+    problem = check_options(args, is_bag(src))
+    if problem:
+        return fail(problem, 2)
     with tempfile.TemporaryDirectory(prefix="golf-swing-") as tmp:
         bag = src
         if not is_bag(src):
@@ -82,14 +136,15 @@ def run(args: argparse.Namespace) -> int:
                             storage=args.storage, progress=not args.no_progress,
                             record_images=args.record_images, timeout_s=args.timeout,
                             idle_timeout_s=args.idle_timeout)
-            stamps = swing_json.input_stamps(bag)
-            data = swing_json.write(res.result_bag, args.out / "swing.json", str(src), stamps)
+            faults = res.input_report.faults() if res.input_report is not None else None
+            data = swing_json.write(res.result_bag, args.out / "swing.json", str(src),
+                                    _stamps(bag, res), faults=faults)
         except PipelineError as exc:
-            if exc.result_bag is not None and (exc.result_bag / "metadata.yaml").is_file():
-                # Keep what was computed: summarise the partial result, then report the failure.
-                swing_json.write(exc.result_bag, args.out / "swing.json", str(src),
-                                 swing_json.input_stamps(bag))
-                print(f"partial summary: {args.out / 'swing.json'}", file=sys.stderr)
+            # Keep what was computed: summarise the partial result, then report the failure.
+            _summarise(exc, args, src, bag)
+            if exc.interrupted:
+                print(f"golf-swing: {exc}", file=sys.stderr)
+                return 130
             return fail(str(exc))
         except BagError as exc:
             return fail(str(exc))

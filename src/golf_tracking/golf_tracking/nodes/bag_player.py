@@ -11,7 +11,9 @@ Pacing (lossless offline runs): with ``pace_topics`` set, image k (k-th message 
 published only once every pace topic has delivered a message stamped at or after the header stamp of
 image k - ``max_lead``; each graph node publishes exactly one message per image on its per-frame topic,
 so the player never runs more than ``max_lead`` images ahead of the slowest node. A pace wait longer
-than ``pace_timeout`` seconds is logged and skipped (counted in ``pace_timeouts``).
+than ``pace_timeout`` seconds is logged and skipped (counted in ``pace_timeouts``); with ``pace_abort``
+set, a graph silent that long while an image is due makes the player give up (exit code 1, the stalled
+topics named in the statistics' ``failure``).
 
 Parameters: bag (path, read-only), rate (x real time; 0 = as fast as pacing allows), topics (filter,
 empty = all), loop, start_offset (s), publish_clock, pace_topics, pace_on, max_lead, pace_timeout,
@@ -96,6 +98,10 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
                        int_range=(0, 10000, 1), read_only=True),
         "stats_file": d(node, "stats_file", "", "Write the playback statistics (JSON) here "
                         "when done (empty = no file)", read_only=True),
+        "pace_abort": d(node, "pace_abort", 0.0, "Give up (exit code 1, stats 'failure') after this "
+                        "many seconds in which no pace topic delivered anything while an image was "
+                        "due: a graph that stopped answering (0 = never)",
+                        float_range=(0.0, 3600.0, 0.0), read_only=True),
         "burst": d(node, "burst", 1, "Messages published per executor turn (1 = fair to nodes "
                    "sharing the executor)", int_range=(1, 100000, 1)),
     }
@@ -119,6 +125,10 @@ class BagPlayerNode(GolfNode):
         self.pace_on: str = p["pace_on"]
         self.max_lead: int = p["max_lead"]
         self.pace_timeout: float = p["pace_timeout"]
+        self.pace_abort: float = p["pace_abort"]
+        self.failure = ""
+        self._last_pace_msg = time.monotonic()
+        self._silent_checks = 0
         self.wait_subscribers: int = p["wait_subscribers"]
         self.wait_timeout: float = p["wait_timeout"]
         self.settle: float = p["settle"]
@@ -203,6 +213,8 @@ class BagPlayerNode(GolfNode):
             if stamp is not None and stamp > self.pace_latest[topic]:
                 self.pace_latest[topic] = stamp
             self.pace_counts[topic] += 1
+            self._last_pace_msg = time.monotonic()
+            self._silent_checks = 0
             if self._wait_since is not None:
                 self._kick.reset()
         return cb
@@ -261,6 +273,12 @@ class BagPlayerNode(GolfNode):
             if topic == self.pace_on and not self._pace_ok():
                 if self._wait_since is None:
                     self._wait_since = now
+                silent = now - max(self._wait_since, self._last_pace_msg)
+                if self.pace_abort > 0 and silent >= self.pace_abort:
+                    # Two checks in a row: a message already queued behind this timer gets its turn.
+                    self._silent_checks += 1
+                    if self._silent_checks >= 2:
+                        return self._give_up()
                 if now - self._wait_since < self.pace_timeout:
                     return self._wait()
                 self.pace_timeouts += 1
@@ -297,6 +315,17 @@ class BagPlayerNode(GolfNode):
                 self.get_logger().warning(f"{topic}: images not acknowledged within "
                                           f"{ACK_TIMEOUT_S:.0f} s")
 
+    def _give_up(self) -> None:
+        """The graph stopped answering: name the per-frame topics that are behind and finish."""
+        need = self.image_stamps[len(self.image_stamps) - self.max_lead]
+        behind = [t for t, v in self.pace_latest.items() if v < need]
+        self.failure = (f"the graph stopped answering: nothing on {', '.join(behind)} for "
+                        f"{self.pace_abort:.0f} s at image {len(self.image_stamps)} (the node publishing "
+                        "it stalled or died; see its log)")
+        self.get_logger().error(self.failure)
+        self.exit_code = 1
+        self._finish()
+
     def _finish(self) -> None:
         self._timer.cancel()
         self._kick.cancel()
@@ -325,6 +354,7 @@ class BagPlayerNode(GolfNode):
         """Counts, timeouts, seconds since construction and ``first_publish`` (time.monotonic())."""
         return {"published": dict(self.published), "images": len(self.image_stamps),
                 "pace_timeouts": self.pace_timeouts, "ack_timeouts": self.ack_timeouts,
+                "failure": self.failure,
                 "seconds": time.monotonic() - self._started_at, "first_publish": self._first_pub}
 
     def destroy_node(self) -> None:

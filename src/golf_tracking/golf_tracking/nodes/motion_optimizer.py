@@ -217,7 +217,7 @@ class MotionOptimizerNode(GolfNode):
         # release it); the result never depends on timing. Live, at most sync_wait_s.
         wait_ns = None if self.offline else int(p["sync_wait_s"] * 1e9)
         self.joiner = FrameJoiner(JoinConfig("image", wait_for, wait_ns=wait_ns, max_behind=p["max_pending"]))
-        self._seen_inputs: set[str] = set()  # inputs whose publisher was seen (offline: expected from then on)
+        self._seen_inputs: set[str] = set()  # inputs whose publisher was seen (offline: then expected)
         self._mu_cache: dict[int, float] = {}
         self._wall_first: float | None = None
         self.frames_out = 0
