@@ -13,6 +13,7 @@ import numpy as np
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 from sensor_msgs.msg import Image, JointState
 
 from golf_msgs_py import contract
@@ -42,6 +43,9 @@ class FakeMaskNode(Node):
                                      float_range=(0.0, 10.0, 0.0))
         self.drop_every = declare_param(self, "drop_every", self.DROP_EVERY,
                                         "publish nothing for every n-th image (0 = never)")
+        self.exit_after = declare_param(self, "exit_after", 0, "stop cleanly (exit code 0) after n "
+                                        "images (a node that quits; 0 = never)")
+        self.done: Future = Future()  # run_node spins until it completes
         self.mask_pub = self.create_publisher(Image, contract.FOREGROUND_MASK.name,
                                               qos_for(contract.FOREGROUND_MASK))
         self.club_pub = self.create_publisher(JointState, contract.CLUB.name, qos_for(contract.CLUB))
@@ -65,6 +69,8 @@ class FakeMaskNode(Node):
                                                          contract.CLUB_KEYPOINTS, uv, [1.0, 0.5])))
         self.published += 1
         self.diag.record(time.perf_counter() - t, stamp)
+        if self.exit_after and len(self.received) >= self.exit_after and not self.done.done():
+            self.done.set_result(None)
 
 
 class FakeLossyNode(FakeMaskNode):
