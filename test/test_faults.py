@@ -176,10 +176,11 @@ def test_rejected_input_ends_at_once_with_the_cause(tmp_path: Path) -> None:
 def test_interrupted_run_keeps_a_partial_swing_json(tmp_path: Path, sig: int) -> None:
     src = make_bag(tmp_path / "in", n=400)
     out = tmp_path / "out"
-    code = ("import sys; sys.path.insert(0, %r); from golf_tracking import pipeline; "
+    slow = "[GraphNode('fake_nodes', 'FakeSlowNode', '/golf/foreground_mask')]"
+    code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); from golf_tracking import pipeline; "
             "from golf_tracking.graph import GraphNode; from golf_tracking.cli import main; "
-            "pipeline.GRAPH_NODES = [GraphNode('fake_nodes', 'FakeSlowNode', '/golf/foreground_mask')]; "
-            "sys.exit(main(['track', %r, '--out', %r, '--no-progress']))" % (str(HERE), str(src), str(out)))
+            f"pipeline.GRAPH_NODES = {slow}; "
+            f"sys.exit(main(['track', {str(src)!r}, '--out', {str(out)!r}, '--no-progress']))")
     p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
     try:
         end = time.monotonic() + 120
@@ -227,3 +228,17 @@ def test_unknown_node_parameter_is_reported(tmp_path: Path) -> None:
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_reliability_table_names_existing_tests() -> None:
+    import re
+
+    root = HERE.parent
+    text = (root / "docs" / "RELIABILITY.md").read_text()
+    refs = re.findall(r"`((?:src/[\w/]+/)?test_\w+\.py)(?:::(test_\w+))?`", text)
+    assert len(refs) > 20
+    for path, name in refs:
+        f = root / path if path.startswith("src/") else HERE / path
+        assert f.is_file(), path
+        if name:
+            assert f"def {name}(" in f.read_text(), f"{path}::{name}"

@@ -213,9 +213,10 @@ class MotionOptimizerNode(GolfNode):
         self.camera_error = ""  # why the last camera_info was rejected ("" = none was)
         wait_for = tuple(p["wait_for"])
         # Offline (bag) runs are lossless: every input comes, however loaded the machine, so a frame waits
-        # for its inputs without a time bound (only max_pending newer frames, or the end of the stream,
-        # release it); the result never depends on timing. Live, at most sync_wait_s.
-        wait_ns = None if self.offline else int(p["sync_wait_s"] * 1e9)
+        # for all its inputs (max_pending newer frames release it); offline_wait_s is only a backstop for
+        # an input that was lost (the run fails then anyway). Live, at most sync_wait_s.
+        wait_s = max(p["sync_wait_s"], p["offline_wait_s"]) if self.offline else p["sync_wait_s"]
+        wait_ns = int(wait_s * 1e9)
         self.joiner = FrameJoiner(JoinConfig("image", wait_for, wait_ns=wait_ns, max_behind=p["max_pending"]))
         self._seen_inputs: set[str] = set()  # inputs whose publisher was seen (offline: then expected)
         self._mu_cache: dict[int, float] = {}
