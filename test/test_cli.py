@@ -111,8 +111,9 @@ def test_track_video_and_eval(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert [f["frame"] for f in data["per_frame"]] == list(range(8))
     assert "tracked 8 frames" in capsys.readouterr().out
     truth = make_bag(tmp_path / "truth", n=8)
-    assert main(["eval", str(tmp_path / "o"), "--truth", str(truth), "--json"]) == 0
-    assert json.loads(capsys.readouterr().out) == {}
+    # a bag without ground truth is not a truth bag: an error, not an empty result
+    assert main(["eval", str(tmp_path / "o"), "--truth", str(truth), "--json"]) == 1
+    assert "nothing to compare" in capsys.readouterr().err
 
 
 def test_track_and_eval_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
