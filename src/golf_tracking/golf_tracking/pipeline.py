@@ -65,6 +65,9 @@ PARTIAL_DIR = "result.partial"
 STAGING_PREFIX = ".golf-swing-run-"
 #: Seconds of silence on every per-frame topic, with a frame due, after which the player gives up.
 PACE_ABORT_S = 30.0
+#: Seconds the graph's endpoints must stay unchanged before the player starts (--processes): the
+#: nodes' volatile result topics match among themselves meanwhile, so no early output is lost.
+PROCESS_SETTLE_S = 1.5
 # Inputs that the result bag does not copy (the input bag has them); camera_info is small and kept.
 NOT_RECORDED = {contract.IMAGE.name, contract.BACKGROUND.name, contract.CLOCK.name}
 
@@ -278,7 +281,11 @@ def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, 
     topics = _recorded_topics(nodes, record_images)
     expect = pace_topics(nodes) or [contract.IMAGE.name]
     idle = idle_timeout_s  # s without any message: give up, keep what was recorded
-    player = _player_params(input_bag, pace_topics(nodes), max_lead(nodes), 1, start_offset)
+    # Every node that takes ``offline`` subscribes to the images (lossless QoS), as does a recorder
+    # that copies them: the player starts once all of them are there.
+    image_subscribers = max(1, sum(row.offline for row in nodes) + int(record_images or not nodes))
+    player = _player_params(input_bag, pace_topics(nodes), max_lead(nodes), image_subscribers,
+                            start_offset)
     recorder = _recorder_params(staged, topics, expect, frames, storage, progress, idle)
     t0 = time.perf_counter()
     failure, interrupted = "", False
@@ -286,6 +293,7 @@ def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, 
     extra: dict[str, Any] = {}
     try:
         if processes:
+            player["settle"] = PROCESS_SETTLE_S
             counts, extra = _run_processes(nodes, player, recorder, timeout_s, domain_id)
             mode = "processes"
         else:

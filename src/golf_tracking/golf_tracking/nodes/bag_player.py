@@ -18,7 +18,8 @@ topics named in the statistics' ``failure``).
 Parameters: bag (path, read-only), rate (x real time; 0 = as fast as pacing allows), topics (filter,
 empty = all), loop, start_offset (s), publish_clock, pace_topics, pace_on, max_lead, pace_timeout,
 offline (reliable image QoS), wait_subscribers / wait_timeout (start once the paced topic has that
-many subscribers and every pace topic a publisher), ack_every (after every n images, wait until every
+many subscribers and every pace topic a publisher, and the endpoints on the contract topics have not
+changed for ``settle`` s), ack_every (after every n images, wait until every
 subscriber acknowledged them: flow control when nothing paces the player). Before reporting done the
 player waits until every reliable message has been acknowledged, so a recorder in another process
 receives all of them.
@@ -179,6 +180,7 @@ class BagPlayerNode(GolfNode):
         self._started_at = time.monotonic()
         self._ready = self.wait_subscribers == 0
         self._seen_ready: float | None = None
+        self._seen_graph: tuple[int, ...] = ()
         # Two one-shot timers instead of a guard condition (EventsExecutor has none): ``_kick`` runs
         # the next step on the executor's next turn, ``_timer`` polls while waiting on time or pace.
         self._kick = self.create_timer(0.0, self._on_kick, autostart=False)
@@ -231,8 +233,11 @@ class BagPlayerNode(GolfNode):
         waited = [t for t in self.topics if t == self.pace_on]  # latched topics need no wait
         if all(self.count_subscribers(t) >= self.wait_subscribers for t in waited) and all(
                 self.count_publishers(t) >= 1 for t in self.pace_topics):
-            if self._seen_ready is None:
-                self._seen_ready = now
+            # Settled = the endpoints seen on the contract topics did not change for ``settle`` s: the
+            # nodes' own endpoints (volatile results between them) have had that long to match too.
+            graph = self._endpoints()
+            if self._seen_ready is None or graph != self._seen_graph:
+                self._seen_ready, self._seen_graph = now, graph
             return now - self._seen_ready >= self.settle
         if now - self._started_at > self.wait_timeout:
             missing = [t for t in waited if self.count_subscribers(t) < self.wait_subscribers]
@@ -240,6 +245,13 @@ class BagPlayerNode(GolfNode):
                                       f"{missing} after {self.wait_timeout:.1f} s")
             return True
         return False
+
+    def _endpoints(self) -> tuple[int, ...]:
+        """Publishers and subscribers seen on every contract topic (a graph signature)."""
+        if self.settle <= 0:
+            return ()
+        return tuple(n for t in contract.ALL_TOPICS
+                     for n in (self.count_publishers(t.name), self.count_subscribers(t.name)))
 
     # --- main loop ---------------------------------------------------------------------------------
 
