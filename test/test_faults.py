@@ -242,3 +242,62 @@ def test_reliability_table_names_existing_tests() -> None:
         assert f.is_file(), path
         if name:
             assert f"def {name}(" in f.read_text(), f"{path}::{name}"
+
+
+def test_silent_graph_makes_the_player_give_up(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr("golf_tracking.pipeline.PACE_ABORT_S", 1.0)
+    src = make_bag(tmp_path / "in", n=20)
+    mute = [GraphNode("fake_nodes", "FakeMaskNode", contract.FOREGROUND_MASK.name,
+                      params=(("drop_every", 1),))]  # publishes nothing
+    t0 = time.monotonic()
+    with pytest.raises(PipelineError, match="stopped answering: nothing on /golf/foreground_mask"):
+        run_graph(src, tmp_path / "out", nodes=mute, progress=False, idle_timeout_s=120.0)
+    assert time.monotonic() - t0 < 60  # not the recorder's idle timeout
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_node_processes_die_with_a_killed_parent(tmp_path: Path) -> None:
+    src = make_bag(tmp_path / "in", n=400)
+    slow = "[GraphNode('fake_nodes', 'FakeSlowNode', '/golf/foreground_mask')]"
+    code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); from golf_tracking import pipeline; "
+            "from golf_tracking.graph import GraphNode; from golf_tracking.cli import main; "
+            f"pipeline.GRAPH_NODES = {slow}; "
+            f"sys.exit(main(['track', {str(src)!r}, '--out', {str(tmp_path / 'out')!r}, '--processes', "
+            "'--no-progress']))")
+    env = dict(os.environ, PYTHONPATH=str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.DEVNULL)
+    try:
+        end = time.monotonic() + 120
+        while len(_children(p.pid)) < 3 and time.monotonic() < end:
+            time.sleep(0.2)
+        nodes = _children(p.pid)
+        assert len(nodes) == 3  # recorder, the fake node, player
+        p.kill()
+        p.wait(timeout=10)
+        end = time.monotonic() + 30
+        while any(_alive(n) for n in nodes) and time.monotonic() < end:
+            time.sleep(0.2)
+        assert not any(_alive(n) for n in nodes)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
