@@ -301,3 +301,20 @@ def test_node_processes_die_with_a_killed_parent(tmp_path: Path) -> None:
         if p.poll() is None:
             p.kill()
             p.wait()
+
+
+def test_failed_rerun_keeps_the_good_swing_json(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    src = make_bag(tmp_path / "in", n=8)
+    out = tmp_path / "out"
+    monkeypatch.setattr("golf_tracking.pipeline.GRAPH_NODES", FAKE)
+    assert main(["track", str(src), "--out", str(out), "--no-progress"]) == 0
+    good = (out / "swing.json").read_bytes()
+    lossy = [GraphNode("fake_nodes", "FakeLossyNode", contract.FOREGROUND_MASK.name)]
+    monkeypatch.setattr("golf_tracking.pipeline.GRAPH_NODES", lossy)
+    assert main(["track", str(src), "--out", str(out), "--no-progress", "--idle-timeout", "1"]) == 1
+    assert (out / "swing.json").read_bytes() == good
+    partial = json.loads((out / "swing.partial.json").read_text())
+    assert partial["partial"].startswith("lost frames") and "result.partial" in partial["partial"]
+    monkeypatch.setattr("golf_tracking.pipeline.GRAPH_NODES", FAKE)
+    assert main(["track", str(src), "--out", str(out), "--no-progress"]) == 0
+    assert not (out / "swing.partial.json").exists() and not (out / "result.partial").exists()

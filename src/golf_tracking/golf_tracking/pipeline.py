@@ -303,7 +303,7 @@ def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, 
             mode = f"in-process/{executor}"
     except KeyboardInterrupt:
         failure, interrupted = "interrupted", True
-    except PipelineError as exc:
+    except (PipelineError, BagError) as exc:  # BagError: the input went bad while playing
         failure = str(exc)
     seconds = time.perf_counter() - t0
     with _signals_deferred():
@@ -458,8 +458,7 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-    with BagReader(rec_p["output"]) as r:
-        counts = {t: c for t, (_, c) in r.topics().items()}
+    counts = _bag_counts(Path(rec_p["output"]))
     extra: dict[str, Any] = {"returncodes": {n: p.returncode for n, p in procs.items()},
                              "domain_id": domain_id}
     try:

@@ -139,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
             faults = res.input_report.faults() if res.input_report is not None else None
             data = swing_json.write(res.result_bag, args.out / "swing.json", str(src),
                                     _stamps(bag, res), faults=faults)
+            (args.out / "swing.partial.json").unlink(missing_ok=True)  # its result.partial is gone too
         except PipelineError as exc:
             # Keep what was computed: summarise the partial result, then report the failure.
             _summarise(exc, args, src, bag)
