@@ -409,7 +409,7 @@ class ClubTrackerNode(GolfNode):
         if p.error is not None:
             self.errors += 1
             self.get_logger().error(f"club tracker: {p.error}; frame published as NaN")
-            self.diag.status(2, p.error)
+            self.diag.invalid(stamp, p.error)
         frame = None if p.error is not None else p.frame
         if frame is not None:
             self._height = int(frame.shape[0])

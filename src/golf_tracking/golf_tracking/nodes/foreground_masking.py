@@ -116,7 +116,7 @@ class ForegroundMaskingNode(GolfNode):
         except (ValueError, RuntimeError) as exc:
             self.errors += 1
             self.get_logger().error(f"image {stamp} skipped: {exc}")
-            self.diag.status(2, f"image skipped: {exc}")
+            self.diag.invalid(stamp, f"image skipped: {exc}")
             self._publish_empty(msg)
             return
         self._pub.publish(array_to_image(mask, "mono8", stamp, msg.header.frame_id or contract.CAMERA_FRAME))

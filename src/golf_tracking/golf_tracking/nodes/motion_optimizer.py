@@ -7,9 +7,11 @@ Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /golf/fore
 silhouette terms, missing joints the joint term).
 
 Publishes per input image, stamped with its stamp: /golf/joint_states (exactly one per image, NaN when the
-frame could not be fitted), /golf/root_pose, /golf/joints_3d (camera_optical, skeleton joint order),
-/golf/markers (skeleton, ellipsoids, club; camera_optical), /golf/model_state (alpha_i, mu, scale,
-focal_px), /golf/residuals (weighted residual norm per term), and /diagnostics.
+frame could not be fitted -- no usable camera_info, whose rejection is then the named cause, an unusable
+image, a stamp older than a frame already fitted -- and reported on /diagnostics), /golf/root_pose,
+/golf/joints_3d (camera_optical, skeleton joint order), /golf/markers (skeleton, ellipsoids, club;
+camera_optical), /golf/model_state (alpha_i, mu, scale, focal_px), /golf/residuals (weighted residual
+norm per term), and /diagnostics.
 
 The fit itself is :class:`golf_tracking.core.fit.fitter.MotionFitter`; this node only converts.
 """
@@ -279,7 +281,11 @@ class MotionOptimizerNode(GolfNode):
                     self._seen_inputs = seen
                 self.joiner.set_expected([k for k in self.joiner.config.inputs if k in seen])
             now = self.now_ns()
-            self.joiner.add(key, stamp, msg, now)
+            if not self.joiner.add(key, stamp, msg, now) and key == "image":
+                # Not after a frame already fitted (out-of-order stamp): answered, never dropped.
+                self.failures += 1
+                self.diag.invalid(stamp, "stamp not after the last frame fitted (out of order)")
+                self._publish(stamp, None)
             for frame in self.joiner.poll(now):
                 self._process(frame)
 

@@ -1,6 +1,6 @@
-"""Nodes answer the frames they cannot process (in-process DDS, private contexts, domains 45-46): an
+"""Nodes answer the frames they cannot process (in-process DDS, private contexts, domains 45-47): an
 unfitted frame still gets its swing metrics, and a rejected camera_info is the named cause of every
-unfitted frame."""
+unfitted frame; an out-of-order image is answered too."""
 
 from __future__ import annotations
 
@@ -88,3 +88,16 @@ def test_rejected_camera_info_is_the_named_cause(fx: float) -> None:
         assert not any("received yet" in m for m in h.diag)
 
     run_node(46, MotionOptimizerNode, _Io, {"wait_for": ["club"]}, body)
+
+
+def test_out_of_order_image_is_answered() -> None:
+    def body(h: _Io) -> None:
+        for stamp in (T0 + 10, T0):  # the second is older than a frame already settled
+            img = np.zeros((48, 64, 3), np.uint8)
+            h.pub_img.publish(array_to_image(img, "bgr8", stamp, contract.CAMERA_FRAME))
+            h.spin_for_count(lambda: len(h.got_js), 1 if stamp > T0 else 2, 10.0, 0.02, "joint_states")
+        assert [j.stamp_ns for j in h.got_js] == [T0 + 10, T0]
+        h.spin_for_count(lambda: sum("out of order" in m for m in h.diag), 1, 10.0, 0.02,
+                         "reports of the out-of-order stamp")
+
+    run_node(47, MotionOptimizerNode, _Io, {"wait_for": ["club"]}, body)
