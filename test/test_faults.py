@@ -9,9 +9,11 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -172,23 +174,32 @@ def test_rejected_input_ends_at_once_with_the_cause(tmp_path: Path) -> None:
     assert not (tmp_path / "out" / "swing.json").exists()
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_interrupted_run_keeps_a_partial_swing_json(tmp_path: Path, sig: int) -> None:
+@pytest.mark.parametrize("sig, mode", [(signal.SIGINT, ""), (signal.SIGTERM, ""),
+                                       (signal.SIGTERM, "--processes")])
+def test_interrupted_run_keeps_a_partial_swing_json(tmp_path: Path, sig: int, mode: str) -> None:
     src = make_bag(tmp_path / "in", n=400)
     out = tmp_path / "out"
+    extra = f", {mode!r}" if mode else ""
     slow = "[GraphNode('fake_nodes', 'FakeSlowNode', '/golf/foreground_mask')]"
     code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); from golf_tracking import pipeline; "
             "from golf_tracking.graph import GraphNode; from golf_tracking.cli import main; "
             f"pipeline.GRAPH_NODES = {slow}; "
-            f"sys.exit(main(['track', {str(src)!r}, '--out', {str(out)!r}, '--no-progress']))")
-    p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+            f"sys.exit(main(['track', {str(src)!r}, '--out', {str(out)!r}{extra}]))")
+    env = dict(os.environ, PYTHONPATH=str(HERE) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    p = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.PIPE, text=True)
+    assert p.stderr is not None
+    seen: list[str] = []
+    reader = threading.Thread(target=lambda: seen.extend(iter(lambda: p.stderr.read(1), "")), daemon=True)
+    reader.start()
     try:
         end = time.monotonic() + 120
-        while not list(out.glob(".golf-swing-run-*/result/*.mcap")) and time.monotonic() < end:
+        # the recorder's progress line: signal once a few frames are in
+        while not re.search(r"\[bag_recorder\] ([5-9]|\d\d+)/400", "".join(seen)) and time.monotonic() < end:
             time.sleep(0.1)
-        time.sleep(2.0)  # some frames recorded
         p.send_signal(sig)
-        _, err = p.communicate(timeout=60)
+        p.wait(timeout=60)
+        reader.join(timeout=10)
+        err = "".join(seen)
     finally:
         if p.poll() is None:
             p.kill()
