@@ -108,6 +108,22 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
     }
 
 
+def _endpoints(node: Node) -> tuple[int, ...]:
+    """Publishers and subscribers ``node`` sees on every contract topic (a graph signature)."""
+    return tuple(n for t in contract.ALL_TOPICS
+                 for n in (node.count_publishers(t.name), node.count_subscribers(t.name)))
+
+
+def _publish_end_of_stream(pub: Any, image_stamps: list[int], logger: Any) -> None:
+    """End-of-stream marker on /diagnostics (see contract.END_OF_STREAM): lets nodes flush what they
+    hold back without guessing from wall-clock silence. ``image_stamps``: the images played, ns."""
+    last = image_stamps[-1] if image_stamps else 0
+    pub.publish(diagnostics_msg(last, contract.END_OF_STREAM, 0, "end of stream", {
+        "images": len(image_stamps), "last_image_stamp_ns": str(last)}))
+    if not pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+        logger.warning("end-of-stream marker not acknowledged")
+
+
 class BagPlayerNode(GolfNode):
     """Publishes a bag's messages; see the module docstring for the parameters."""
 
@@ -235,7 +251,7 @@ class BagPlayerNode(GolfNode):
                 self.count_publishers(t) >= 1 for t in self.pace_topics):
             # Settled = the endpoints seen on the contract topics did not change for ``settle`` s: the
             # nodes' own endpoints (volatile results between them) have had that long to match too.
-            graph = self._endpoints()
+            graph = _endpoints(self) if self.settle > 0 else ()
             if self._seen_ready is None or graph != self._seen_graph:
                 self._seen_ready, self._seen_graph = now, graph
             return now - self._seen_ready >= self.settle
@@ -245,13 +261,6 @@ class BagPlayerNode(GolfNode):
                                       f"{missing} after {self.wait_timeout:.1f} s")
             return True
         return False
-
-    def _endpoints(self) -> tuple[int, ...]:
-        """Publishers and subscribers seen on every contract topic (a graph signature)."""
-        if self.settle <= 0:
-            return ()
-        return tuple(n for t in contract.ALL_TOPICS
-                     for n in (self.count_publishers(t.name), self.count_subscribers(t.name)))
 
     # --- main loop ---------------------------------------------------------------------------------
 
@@ -347,20 +356,11 @@ class BagPlayerNode(GolfNode):
                     pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
                 self.get_logger().warning(f"{name}: not every message acknowledged after "
                                           f"{ACK_TIMEOUT_S:.0f} s")
-        self._publish_end_of_stream()
+        _publish_end_of_stream(self._diag_pub, self.image_stamps, self.get_logger())
         stats = self.stats()
         if self.stats_file:
             Path(self.stats_file).write_text(json.dumps(stats, indent=1) + "\n")
         self.done.set_result(stats)
-
-    def _publish_end_of_stream(self) -> None:
-        """End-of-stream marker on /diagnostics (see contract.END_OF_STREAM): lets nodes flush what
-        they hold back without guessing from wall-clock silence."""
-        last = self.image_stamps[-1] if self.image_stamps else 0
-        self._diag_pub.publish(diagnostics_msg(last, contract.END_OF_STREAM, 0, "end of stream", {
-            "images": len(self.image_stamps), "last_image_stamp_ns": str(last)}))
-        if not self._diag_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
-            self.get_logger().warning("end-of-stream marker not acknowledged")
 
     def stats(self) -> dict[str, Any]:
         """Counts, timeouts, seconds since construction and ``first_publish`` (time.monotonic())."""
