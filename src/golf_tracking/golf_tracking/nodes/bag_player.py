@@ -11,12 +11,15 @@ Pacing (lossless offline runs): with ``pace_topics`` set, image k (k-th message 
 published only once every pace topic has delivered a message stamped at or after the header stamp of
 image k - ``max_lead``; each graph node publishes exactly one message per image on its per-frame topic,
 so the player never runs more than ``max_lead`` images ahead of the slowest node. A pace wait longer
-than ``pace_timeout`` seconds is logged and skipped (counted in ``pace_timeouts``).
+than ``pace_timeout`` seconds is logged and skipped (counted in ``pace_timeouts``); with ``pace_abort``
+set, a graph silent that long while an image is due makes the player give up (exit code 1, the stalled
+topics named in the statistics' ``failure``).
 
 Parameters: bag (path, read-only), rate (x real time; 0 = as fast as pacing allows), topics (filter,
 empty = all), loop, start_offset (s), publish_clock, pace_topics, pace_on, max_lead, pace_timeout,
 offline (reliable image QoS), wait_subscribers / wait_timeout (start once the paced topic has that
-many subscribers and every pace topic a publisher), ack_every (after every n images, wait until every
+many subscribers and every pace topic a publisher, and the endpoints on the contract topics have not
+changed for ``settle`` s), ack_every (after every n images, wait until every
 subscriber acknowledged them: flow control when nothing paces the player). Before reporting done the
 player waits until every reliable message has been acknowledged, so a recorder in another process
 receives all of them.
@@ -96,9 +99,29 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
                        int_range=(0, 10000, 1), read_only=True),
         "stats_file": d(node, "stats_file", "", "Write the playback statistics (JSON) here "
                         "when done (empty = no file)", read_only=True),
+        "pace_abort": d(node, "pace_abort", 0.0, "Give up (exit code 1, stats 'failure') after this "
+                        "many seconds in which no pace topic delivered anything while an image was "
+                        "due: a graph that stopped answering (0 = never)",
+                        float_range=(0.0, 3600.0, 0.0), read_only=True),
         "burst": d(node, "burst", 1, "Messages published per executor turn (1 = fair to nodes "
                    "sharing the executor)", int_range=(1, 100000, 1)),
     }
+
+
+def _endpoints(node: Node) -> tuple[int, ...]:
+    """Publishers and subscribers ``node`` sees on every contract topic (a graph signature)."""
+    return tuple(n for t in contract.ALL_TOPICS
+                 for n in (node.count_publishers(t.name), node.count_subscribers(t.name)))
+
+
+def _publish_end_of_stream(pub: Any, image_stamps: list[int], logger: Any) -> None:
+    """End-of-stream marker on /diagnostics (see contract.END_OF_STREAM): lets nodes flush what they
+    hold back without guessing from wall-clock silence. ``image_stamps``: the images played, ns."""
+    last = image_stamps[-1] if image_stamps else 0
+    pub.publish(diagnostics_msg(last, contract.END_OF_STREAM, 0, "end of stream", {
+        "images": len(image_stamps), "last_image_stamp_ns": str(last)}))
+    if not pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+        logger.warning("end-of-stream marker not acknowledged")
 
 
 class BagPlayerNode(GolfNode):
@@ -119,6 +142,10 @@ class BagPlayerNode(GolfNode):
         self.pace_on: str = p["pace_on"]
         self.max_lead: int = p["max_lead"]
         self.pace_timeout: float = p["pace_timeout"]
+        self.pace_abort: float = p["pace_abort"]
+        self.failure = ""
+        self._last_pace_msg = time.monotonic()
+        self._silent_checks = 0
         self.wait_subscribers: int = p["wait_subscribers"]
         self.wait_timeout: float = p["wait_timeout"]
         self.settle: float = p["settle"]
@@ -169,6 +196,7 @@ class BagPlayerNode(GolfNode):
         self._started_at = time.monotonic()
         self._ready = self.wait_subscribers == 0
         self._seen_ready: float | None = None
+        self._seen_graph: tuple[int, ...] = ()
         # Two one-shot timers instead of a guard condition (EventsExecutor has none): ``_kick`` runs
         # the next step on the executor's next turn, ``_timer`` polls while waiting on time or pace.
         self._kick = self.create_timer(0.0, self._on_kick, autostart=False)
@@ -203,6 +231,8 @@ class BagPlayerNode(GolfNode):
             if stamp is not None and stamp > self.pace_latest[topic]:
                 self.pace_latest[topic] = stamp
             self.pace_counts[topic] += 1
+            self._last_pace_msg = time.monotonic()
+            self._silent_checks = 0
             if self._wait_since is not None:
                 self._kick.reset()
         return cb
@@ -219,8 +249,11 @@ class BagPlayerNode(GolfNode):
         waited = [t for t in self.topics if t == self.pace_on]  # latched topics need no wait
         if all(self.count_subscribers(t) >= self.wait_subscribers for t in waited) and all(
                 self.count_publishers(t) >= 1 for t in self.pace_topics):
-            if self._seen_ready is None:
-                self._seen_ready = now
+            # Settled = the endpoints seen on the contract topics did not change for ``settle`` s: the
+            # nodes' own endpoints (volatile results between them) have had that long to match too.
+            graph = _endpoints(self) if self.settle > 0 else ()
+            if self._seen_ready is None or graph != self._seen_graph:
+                self._seen_ready, self._seen_graph = now, graph
             return now - self._seen_ready >= self.settle
         if now - self._started_at > self.wait_timeout:
             missing = [t for t in waited if self.count_subscribers(t) < self.wait_subscribers]
@@ -261,6 +294,12 @@ class BagPlayerNode(GolfNode):
             if topic == self.pace_on and not self._pace_ok():
                 if self._wait_since is None:
                     self._wait_since = now
+                silent = now - max(self._wait_since, self._last_pace_msg)
+                if self.pace_abort > 0 and silent >= self.pace_abort:
+                    # Two checks in a row: a message already queued behind this timer gets its turn.
+                    self._silent_checks += 1
+                    if self._silent_checks >= 2:
+                        return self._give_up()
                 if now - self._wait_since < self.pace_timeout:
                     return self._wait()
                 self.pace_timeouts += 1
@@ -297,6 +336,17 @@ class BagPlayerNode(GolfNode):
                 self.get_logger().warning(f"{topic}: images not acknowledged within "
                                           f"{ACK_TIMEOUT_S:.0f} s")
 
+    def _give_up(self) -> None:
+        """The graph stopped answering: name the per-frame topics that are behind and finish."""
+        need = self.image_stamps[len(self.image_stamps) - self.max_lead]
+        behind = [t for t, v in self.pace_latest.items() if v < need]
+        self.failure = (f"the graph stopped answering: nothing on {', '.join(behind)} for "
+                        f"{self.pace_abort:.0f} s at image {len(self.image_stamps)} (the node publishing "
+                        "it stalled or died; see its log)")
+        self.get_logger().error(self.failure)
+        self.exit_code = 1
+        self._finish()
+
     def _finish(self) -> None:
         self._timer.cancel()
         self._kick.cancel()
@@ -306,25 +356,17 @@ class BagPlayerNode(GolfNode):
                     pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
                 self.get_logger().warning(f"{name}: not every message acknowledged after "
                                           f"{ACK_TIMEOUT_S:.0f} s")
-        self._publish_end_of_stream()
+        _publish_end_of_stream(self._diag_pub, self.image_stamps, self.get_logger())
         stats = self.stats()
         if self.stats_file:
             Path(self.stats_file).write_text(json.dumps(stats, indent=1) + "\n")
         self.done.set_result(stats)
 
-    def _publish_end_of_stream(self) -> None:
-        """End-of-stream marker on /diagnostics (see contract.END_OF_STREAM): lets nodes flush what
-        they hold back without guessing from wall-clock silence."""
-        last = self.image_stamps[-1] if self.image_stamps else 0
-        self._diag_pub.publish(diagnostics_msg(last, contract.END_OF_STREAM, 0, "end of stream", {
-            "images": len(self.image_stamps), "last_image_stamp_ns": str(last)}))
-        if not self._diag_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
-            self.get_logger().warning("end-of-stream marker not acknowledged")
-
     def stats(self) -> dict[str, Any]:
         """Counts, timeouts, seconds since construction and ``first_publish`` (time.monotonic())."""
         return {"published": dict(self.published), "images": len(self.image_stamps),
                 "pace_timeouts": self.pace_timeouts, "ack_timeouts": self.ack_timeouts,
+                "failure": self.failure,
                 "seconds": time.monotonic() - self._started_at, "first_publish": self._first_pub}
 
     def destroy_node(self) -> None:

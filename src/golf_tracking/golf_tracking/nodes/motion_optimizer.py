@@ -7,9 +7,11 @@ Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /golf/fore
 silhouette terms, missing joints the joint term).
 
 Publishes per input image, stamped with its stamp: /golf/joint_states (exactly one per image, NaN when the
-frame could not be fitted), /golf/root_pose, /golf/joints_3d (camera_optical, skeleton joint order),
-/golf/markers (skeleton, ellipsoids, club; camera_optical), /golf/model_state (alpha_i, mu, scale,
-focal_px), /golf/residuals (weighted residual norm per term), and /diagnostics.
+frame could not be fitted -- no usable camera_info, whose rejection is then the named cause, an unusable
+image, a stamp older than a frame already fitted -- and reported on /diagnostics), /golf/root_pose,
+/golf/joints_3d (camera_optical, skeleton joint order), /golf/markers (skeleton, ellipsoids, club;
+camera_optical), /golf/model_state (alpha_i, mu, scale, focal_px), /golf/residuals (weighted residual
+norm per term), and /diagnostics.
 
 The fit itself is :class:`golf_tracking.core.fit.fitter.MotionFitter`; this node only converts.
 """
@@ -142,12 +144,15 @@ class MotionOptimizerNode(GolfNode):
         self.table = default_table(self.poser)
         self.fitter: MotionFitter | None = None
         self.camera: PinholeCamera | None = None
+        self.camera_error = ""  # why the last camera_info was rejected ("" = none was)
         wait_for = tuple(p["wait_for"])
-        # Offline (bag) runs are lossless: every input comes, however loaded the machine, so wait long.
+        # Offline (bag) runs are lossless: every input comes, however loaded the machine, so a frame waits
+        # for all its inputs (max_pending newer frames release it); offline_wait_s is only a backstop for
+        # an input that was lost (the run fails then anyway). Live, at most sync_wait_s.
         wait_s = max(p["sync_wait_s"], p["offline_wait_s"]) if self.offline else p["sync_wait_s"]
-        self.joiner = FrameJoiner(
-            JoinConfig("image", wait_for, wait_ns=int(wait_s * 1e9), max_behind=p["max_pending"])
-        )
+        wait_ns = int(wait_s * 1e9)
+        self.joiner = FrameJoiner(JoinConfig("image", wait_for, wait_ns=wait_ns, max_behind=p["max_pending"]))
+        self._seen_inputs: set[str] = set()  # inputs whose publisher was seen (offline: then expected)
         self._mu_cache: dict[int, float] = {}
         self._wall_first: float | None = None
         self.frames_out = 0
@@ -183,9 +188,11 @@ class MotionOptimizerNode(GolfNode):
             k = msg_to_intrinsics(msg)
             cam = PinholeCamera(k.fx, k.fy, k.cx, k.cy, k.width, k.height)
         except ValueError as exc:
-            self.diag.status(2, f"bad camera_info: {exc}")
-            self.get_logger().error(f"bad camera_info: {exc}")
+            self.camera_error = f"{contract.CAMERA_INFO.name} rejected: {exc}"
+            self.diag.status(2, self.camera_error)
+            self.get_logger().error(self.camera_error)
             return
+        self.camera_error = ""
         if self.camera is None or cam != self.camera:
             self.camera = cam
             self.fitter = MotionFitter(self.poser, cam, self.table, self.fit_config)
@@ -200,11 +207,17 @@ class MotionOptimizerNode(GolfNode):
             if key == "image":
                 # Wait only for inputs someone publishes: a graph without, say, the club tracker must
                 # not cost the bounded wait on every frame.
-                self.joiner.set_expected(
-                    [k for k in self.joiner.config.inputs if self.count_publishers(_TOPIC_OF[k].name) > 0]
-                )
+                seen = {k for k in self.joiner.config.inputs if self.count_publishers(_TOPIC_OF[k].name) > 0}
+                if self.offline:  # a publisher once seen is waited for: discovery jitter changes nothing
+                    seen |= self._seen_inputs
+                    self._seen_inputs = seen
+                self.joiner.set_expected([k for k in self.joiner.config.inputs if k in seen])
             now = self.now_ns()
-            self.joiner.add(key, stamp, msg, now)
+            if not self.joiner.add(key, stamp, msg, now) and key == "image":
+                # Not after a frame already fitted (out-of-order stamp): answered, never dropped.
+                self.failures += 1
+                self.diag.invalid(stamp, "stamp not after the last frame fitted (out of order)")
+                self._publish(stamp, None)
             for frame in self.joiner.poll(now):
                 self._process(frame)
 
@@ -268,14 +281,14 @@ class MotionOptimizerNode(GolfNode):
         result: FrameResult | None = None
         try:
             if self.camera is None or self.fitter is None:
-                raise ValueError("no /camera/camera_info received yet")
+                raise ValueError(self.camera_error or f"no {contract.CAMERA_INFO.name} received yet")
             result = self.fitter.process(self._frame_input(frame, self.camera))
             if not np.isfinite(result.joints).all():
                 raise ValueError("fit diverged (non-finite joints)")
             self.diag.status(0, "ok" if frame.complete else "fitted with missing inputs")
         except (ValueError, np.linalg.LinAlgError) as exc:
             self.failures += 1
-            self.diag.status(1, f"frame {stamp}: {exc}")
+            self.diag.invalid(stamp, f"not fitted: {exc}", level=1)
             self.get_logger().warning(f"frame {stamp} not fitted: {exc}")
             if self.fitter is not None:
                 self.fitter.reset()
