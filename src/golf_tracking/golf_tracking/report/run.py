@@ -180,12 +180,18 @@ def image_bag(view: RunView, input_bag: str | Path | None = None) -> Path | None
 
 
 def iter_images(view: RunView, bag: Path) -> Iterator[tuple[int, UInt8Array]]:
-    """(frame index, (H, W, 3) uint8 BGR) for every image of ``bag`` whose stamp is a run frame."""
+    """(frame index, (H, W, 3) uint8 BGR) for every image of ``bag`` whose stamp is a run frame. An image
+    that cannot be decoded (the graph skipped it too; swing.json lists it under "faults") is left out."""
     index = {int(s): i for i, s in enumerate(view.stamps_ns)}
     cls = msg_class(contract.IMAGE.msgtype)
     with BagReader(bag) as r:
         for _, _, t, data in r.messages([contract.IMAGE.name]):  # streamed: a long video need not fit
             stamp = cdr_header_stamp(data)
             i = index.get(stamp if stamp is not None else t)
-            if i is not None:
-                yield i, bgr_from_image(deserialize_message(data, cls))
+            if i is None:
+                continue
+            try:
+                img = bgr_from_image(deserialize_message(data, cls))
+            except ValueError:
+                continue
+            yield i, img
