@@ -136,6 +136,7 @@ class JointTrackerNode(GolfNode):
                                             max_orphans=2 * c.max_pending, overtake=True))
         self._shape: tuple[int, int] | None = None
         self._bg_pending: np.ndarray | None = None
+        self._bg_applied: np.ndarray | None = None
         self.frames_published = 0
 
         self._pub = self.create_publisher(JointState, contract.JOINTS_2D_TOPIC.name,
@@ -180,6 +181,7 @@ class JointTrackerNode(GolfNode):
                                       "not used")
         else:
             self.tracker.tracker.set_background(bg)
+            self._bg_applied = bg
         self._bg_pending = None
 
     def _on_init(self, msg: JointState) -> None:
@@ -292,6 +294,11 @@ class JointTrackerNode(GolfNode):
             self.tracker.initialize(image, uv, hidden)
         except ValueError as exc:
             self.get_logger().error(f"initialisation ({source}) rejected: {exc}")
+            # a rejected start may have written part of the patch state: start the next one afresh
+            self.tracker = MultiJointTracker(self.cfg.joints, self.tracker.config)
+            if self._bg_applied is not None:
+                self._bg_pending = self._bg_applied
+                self._apply_background()
             self._publish_empty(stamp, frame_id)
             return
         given = np.all(np.isfinite(uv), axis=1)
@@ -303,8 +310,18 @@ class JointTrackerNode(GolfNode):
         self.get_logger().info(f"joints initialised from {source} at stamp {stamp}")
 
     def _track(self, image: np.ndarray, stamp: int, frame_id: str) -> None:
-        assert self.tracker is not None
-        obs = self.tracker.step(image)
+        """Track one image; a tracker that cannot (not initialised, a bad frame) gives an invalid
+        (all-NaN, confidence 0) message for this image instead of stopping the node."""
+        if self.tracker is None or not self.tracking:
+            self._publish_empty(stamp, frame_id)
+            return
+        try:
+            obs = self.tracker.step(image)
+        except (ValueError, RuntimeError) as exc:
+            self.get_logger().error(f"image {stamp} not tracked: {exc}")
+            self.diag.status(2, f"image not tracked: {exc}")
+            self._publish_empty(stamp, frame_id)
+            return
         self._publish(stamp, frame_id, obs.uv, obs.confidence)
         self.diag.set("lost_joints", float(obs.lost.sum()))
         self.diag.set("occluded_joints", float(obs.occluded.sum()))

@@ -191,3 +191,42 @@ def test_unusable_masks_give_one_empty_message_per_image() -> None:
         assert all(np.isnan(m.uv).all() and (m.confidence == 0).all() for m in h.got)
 
     _run(56, {}, body)
+
+
+def _texture_of(h: int, w: int) -> np.ndarray:
+    rng = np.random.default_rng(1)
+    tex = cv2.GaussianBlur(rng.random((h, w)).astype(np.float32), (0, 0), 2.0)
+    g = (128 + 40 * (tex - tex.mean()) / tex.std()).clip(0, 255).astype(np.uint8)
+    return cv2.cvtColor(g, cv2.COLOR_GRAY2BGR)
+
+
+def test_a_360_line_video_initialises_and_tracks() -> None:
+    # 360 lines scale the patch so that its region (42 px) is smaller than the next fast FFT size of
+    # the band grid (48): the grid must stay within the region instead of rejecting the start.
+    img = _texture_of(360, 640)
+    start = np.array([[320.0, 60.0], [300.0, 200.0], [340.0, 200.0], [300.0, 300.0], [340.0, 300.0]])
+
+    def body(h: _Harness) -> None:
+        for k in range(4):
+            h.image(k, img)
+            h.spin_until(k + 1)
+        assert h.node.tracking
+        assert all(np.isfinite(m.uv).all() for m in h.got)
+        np.testing.assert_allclose(h.got[-1].uv, start, atol=0.5)
+
+    _run(51, {"initial_uv": start.ravel().tolist(), "auto_init": False}, body)
+
+
+def test_a_rejected_initialisation_gives_invalid_messages_not_a_crash() -> None:
+    outside = START.copy()
+    outside[0] = [W + 50.0, 10.0]  # the head off the image: the start is rejected
+
+    def body(h: _Harness) -> None:
+        for k in range(4):
+            h.image(k, _frame(k))
+            h.spin_until(k + 1)
+        assert not h.node.tracking
+        assert [m.stamp_ns for m in h.got] == [STAMP0 + k * DT for k in range(4)]
+        assert all(np.isnan(m.uv).all() and not m.confidence.any() for m in h.got)
+
+    _run(51, {"initial_uv": outside.ravel().tolist(), "auto_init": False}, body)

@@ -168,7 +168,8 @@ def band_side(side: int, spacing_px: float) -> int:
     need = int(np.ceil(side / spacing_px - 1e-9))
     if need >= side:
         return side
-    return min(2**a * 3**b for a in range(12) for b in range(8) if 2**a * 3**b >= need)
+    # the next 2^a 3^b may overshoot the side (42 px at 1.125 px needs 38, the next is 48): the full grid
+    return min(side, min(2**a * 3**b for a in range(12) for b in range(8) if 2**a * 3**b >= need))
 
 
 @dataclass(frozen=True)

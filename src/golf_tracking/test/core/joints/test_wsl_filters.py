@@ -169,6 +169,8 @@ def test_band_side_and_bad_band() -> None:
     # Smallest 2^a 3^b giving at most the spacing; the full grid when the spacing is below 1 px.
     assert [band_side(n, 1.5) for n in (50, 54, 40, 64)] == [36, 36, 27, 48]
     assert band_side(50, 2.0) == 27 and band_side(30, 0.75) == 30
+    # never past the region: 42 px at 1.125 px needs 38 samples, the next 2^a 3^b (48) would not fit
+    assert band_side(42, 1.125) == 42
     with pytest.raises(ValueError, match="band grid"):
         filter_regions_demodulated(np.zeros((1, 20, 20)), FilterBankConfig(), (24, 24))
     with pytest.raises(ValueError, match="regions"):
