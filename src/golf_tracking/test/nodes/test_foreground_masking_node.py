@@ -79,8 +79,62 @@ def test_masks_per_image_after_a_late_plate(scene: tuple[np.ndarray, list]) -> N
         assert h.order == [fr.stamp_ns for fr in frames]  # source stamps, in order, once each
         ious = [mask_iou(h.got[fr.stamp_ns], fr.mask) for fr in frames]
         assert np.median(ious) >= 0.85
+        assert h.node.mode == "plate"
+
+    run_node(41, ForegroundMaskingNode, _Harness, {"mode": "plate"}, body)
+
+
+def test_auto_takes_a_plate_that_comes_within_the_wait(scene: tuple[np.ndarray, list]) -> None:
+    plate, frames = scene
+
+    def body(h: _Harness) -> None:
+        for fr in frames[:2]:  # auto_wait_frames = 2: still waiting for a plate
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin_for(0.5)
+        assert h.got == {} and h.node.mode is None
+        h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
+        h.spin_until_true(lambda: h.node.mode is not None)
+        for fr in frames[2:]:
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin(len(frames))
+        assert h.node.mode == "plate"
+        assert h.order == [fr.stamp_ns for fr in frames]
+
+    run_node(41, ForegroundMaskingNode, _Harness, {"auto_wait_frames": 2}, body)
+
+
+def test_auto_without_a_plate_segments_the_person(scene: tuple[np.ndarray, list]) -> None:
+    _, frames = scene
+
+    def body(h: _Harness) -> None:
+        for fr in frames:
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin(len(frames))
+        assert h.node.mode == "learned"
+        assert h.order == [fr.stamp_ns for fr in frames]  # the held ones too, in order
+        ious = [mask_iou(h.got[fr.stamp_ns], fr.mask) for fr in frames]
+        assert np.median(ious) >= 0.8
+        snap = h.node.diag.snapshot()
+        assert snap["mask_source"] == "learned" and snap["person_found"] == 1.0
+        assert float(snap["person_confidence"]) > 0.6
 
     run_node(41, ForegroundMaskingNode, _Harness, {}, body)
+
+
+def test_fused_keeps_the_plate_mask_near_the_person(scene: tuple[np.ndarray, list]) -> None:
+    plate, frames = scene
+
+    def body(h: _Harness) -> None:
+        h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
+        h.spin_for(0.3)
+        for fr in frames:
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin(len(frames))
+        assert h.node.mode == "fused"
+        ious = [mask_iou(h.got[fr.stamp_ns], fr.mask) for fr in frames]
+        assert np.median(ious) >= 0.85
+
+    run_node(41, ForegroundMaskingNode, _Harness, {"mode": "fused"}, body)
 
 
 def test_bad_images_get_empty_masks(scene: tuple[np.ndarray, list]) -> None:
@@ -127,6 +181,8 @@ def test_parameter_validation(tmp_path: Path) -> None:
             )
         with pytest.raises(ValueError, match="learn"):
             ForegroundMaskingNode(context=ctx, parameter_overrides=[Parameter("learn", value="magic")])
+        with pytest.raises(ValueError, match="mode"):
+            ForegroundMaskingNode(context=ctx, parameter_overrides=[Parameter("mode", value="magic")])
         with pytest.raises(ValueError, match="threshold_sigmas"):
             ForegroundMaskingNode(
                 context=ctx, parameter_overrides=[Parameter("threshold_sigmas", value=-1.0)]
