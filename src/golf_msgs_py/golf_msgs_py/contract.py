@@ -91,6 +91,13 @@ JOINTS_2D_TOPIC = Topic(
     "Keypoints table for head, knees, ankles from the appearance tracker; confidence from the stable "
     "component's ownership; a lost joint has NaN u/v and confidence 0.",
 )
+BODY_LANDMARKS = Topic(
+    "/golf/body_landmarks", "sensor_msgs/msg/JointState", QosProfile.RESULT, CAMERA_FRAME,
+    "Keypoints table of the learned body landmarks (BlazePose): skeleton joint names (head, neck, "
+    "shoulders, elbows, wrists, hands, hips, knees, ankles) and 'hands' (the grip), px, confidence = "
+    "the least confident landmark's; a joint not confidently seen has NaN u/v and confidence 0. One "
+    "message per image; real-video path only.",
+)
 JOINTS_2D_INIT = Topic(
     "/golf/joints_2d_init", "sensor_msgs/msg/JointState", QosProfile.RESULT, CAMERA_FRAME,
     "Keypoints table: initial image positions of the 2-D tracked joints (the 'mouse clicks'), px; "
@@ -191,7 +198,8 @@ GT_MODEL_STATE = Topic(
 
 ALL_TOPICS: tuple[Topic, ...] = (
     IMAGE, CAMERA_INFO, BACKGROUND, FOREGROUND_MASK, CLUB, SWING_PHASE, MU_INIT, JOINTS_2D_TOPIC,
-    JOINTS_2D_INIT, JOINT_STATES, ROOT_POSE, JOINTS_3D, MARKERS, MODEL_STATE, RESIDUALS, METRICS,
+    BODY_LANDMARKS, JOINTS_2D_INIT, JOINT_STATES, ROOT_POSE, JOINTS_3D, MARKERS, MODEL_STATE, RESIDUALS,
+    METRICS,
     DIAGNOSTICS, CLOCK,
     GT_JOINTS_3D, GT_JOINT_STATES, GT_ROOT_POSE, GT_JOINTS_2D, GT_CLUB, GT_MASK, GT_PHASES,
     GT_CAMERA_INFO, GT_CAMERA_POSE, GT_SYNTH, GT_MODEL_STATE,

@@ -16,8 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["CLI_SCRIPT", "EXECUTABLES", "GRAPH_NODES", "PLAYER", "RECORDER", "GraphNode",
-           "console_scripts", "max_lead", "node_parameters", "pace_topics"]
+__all__ = ["CLI_SCRIPT", "EXECUTABLES", "GRAPH_NODES", "LANDMARKS_NODE", "PLAYER", "RECORDER", "GraphNode",
+           "console_scripts", "max_lead", "node_parameters", "pace_topics", "video_graph"]
 
 #: The nodes that feed the graph a bag and record its outputs (executables as well).
 PLAYER, RECORDER = "bag_player", "bag_recorder"
@@ -57,8 +57,27 @@ GRAPH_NODES: list[GraphNode] = [
     GraphNode("golf_tracking.nodes.swing_metrics", "SwingMetricsNode", "/golf/swing_metrics", offline=False),
 ]
 
-#: Every node executable of the package: player, recorder and the graph.
-EXECUTABLES: tuple[str, ...] = (PLAYER, RECORDER, *(row.executable for row in GRAPH_NODES))
+#: The learned body landmarks (BlazePose): run on the real-video path only (an input without a
+#: background plate, :func:`video_graph`), so that runs with a plate are those of GRAPH_NODES exactly.
+LANDMARKS_NODE = GraphNode("golf_tracking.nodes.body_landmarks", "BodyLandmarksNode", "/golf/body_landmarks")
+
+#: Every node executable of the package: player, recorder and the graph's.
+EXECUTABLES: tuple[str, ...] = (PLAYER, RECORDER, *(row.executable for row in GRAPH_NODES),
+                                LANDMARKS_NODE.executable)
+
+
+def video_graph(nodes: list[GraphNode] | None = None, params: dict[str, tuple[tuple[str, Any], ...]] | None
+                = None) -> list[GraphNode]:
+    """The graph for real video without a plate: ``nodes`` (default GRAPH_NODES) with LANDMARKS_NODE
+    after the foreground node (whose mask places its crops), and ``params`` ({executable: extra
+    (name, value) overrides}) added to the rows they name."""
+    rows = list(GRAPH_NODES if nodes is None else nodes)
+    at = next((i + 1 for i, r in enumerate(rows) if r.executable == "foreground_masking"), 0)
+    rows.insert(at, LANDMARKS_NODE)
+    extra = params or {}
+    return [GraphNode(r.module, r.cls, r.per_frame_topic, r.delay_frames,
+                      r.params + extra.get(r.executable, ()), r.offline) if r.executable in extra else r
+            for r in rows]
 
 
 def console_scripts() -> list[str]:
