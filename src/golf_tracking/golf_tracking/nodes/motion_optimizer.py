@@ -1,10 +1,16 @@
 """motion_optimizer: sliding-window least-squares fit of the PCA motion model to each frame.
 
 Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /golf/foreground_mask,
-/golf/joints_2d, /golf/club, /golf/mu_init. Inputs of one frame are joined by exact header stamp
-(:mod:`golf_tracking.core.streams.joiner`); a frame waits at most ``sync_wait_s`` for those inputs named in
-``wait_for`` that have a publisher, and is then fitted with what arrived (a missing mask drops the
-silhouette terms, missing joints the joint term).
+/golf/joints_2d, /golf/club, /golf/mu_init, /golf/body_landmarks. Inputs of one frame are joined by
+exact header stamp (:mod:`golf_tracking.core.streams.joiner`); a frame waits at most ``sync_wait_s``
+for those inputs named in ``wait_for`` that have a publisher, and is then fitted with what arrived (a
+missing mask drops the silhouette terms, missing joints the joint term).
+
+With ``use_landmarks`` (the default) and a publisher of /golf/body_landmarks when the first frame is
+fitted (the real-video graph, :func:`golf_tracking.graph.video_graph`), the landmarks are joint-projection
+rows of the fit next to the appearance tracker's and the club tracker's, weighted by their confidence
+(rows and sigmas: :mod:`golf_tracking.core.fit.landmark_terms`); without one the observation table is
+the default one, so runs without the landmarks node are unchanged.
 
 Publishes per input image, stamped with its stamp: /golf/joint_states (exactly one per image, NaN when the
 frame could not be fitted), /golf/root_pose, /golf/joints_3d (camera_optical, skeleton joint order),
@@ -50,19 +56,21 @@ from golf_tracking.core.fit import (
     default_table,
 )
 from golf_tracking.core.fit.correspondences import MatchConfig
+from golf_tracking.core.fit.landmark_terms import LANDMARK_PREFIX, with_landmarks
 from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
-INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init")
+INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init", "landmarks")
 _TOPIC_OF = {
     "image": contract.IMAGE,
     "mask": contract.FOREGROUND_MASK,
     "joints_2d": contract.JOINTS_2D_TOPIC,
     "club": contract.CLUB,
     "mu_init": contract.MU_INIT,
+    "landmarks": contract.BODY_LANDMARKS,
 }
 
 
@@ -83,8 +91,9 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     wait_for = d(
         node,
         "wait_for",
-        ["mask", "joints_2d", "club", "mu_init"],
-        "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)",
+        ["mask", "joints_2d", "club", "mu_init", "landmarks"],
+        "Inputs a frame waits for (subset of mask, joints_2d, club, mu_init, landmarks; only those "
+        "with a publisher are waited for)",
         param_type=STRING_ARRAY,
     )
     sync_wait = d(
@@ -98,6 +107,8 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
         float_range=(0.0, 600.0, 0.0),
     )
     max_pending = d(node, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
+    landmarks = d(node, "use_landmarks", True, "Fit the learned body landmarks (/golf/body_landmarks, "
+                  "when published) as joint-projection terms", read_only=True)
     bad = [k for k in wait_for if k not in INPUT_KEYS]
     if bad:
         raise ValueError(f"parameter 'wait_for': unknown inputs {bad}; allowed {INPUT_KEYS}")
@@ -124,6 +135,7 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
         "sync_wait_s": sync_wait,
         "offline_wait_s": offline_wait,
         "max_pending": max_pending,
+        "use_landmarks": landmarks,
     }
 
 
@@ -140,6 +152,7 @@ class MotionOptimizerNode(GolfNode):
         self.offline: bool = p["offline"]
         self.poser = default_poser(p["handedness"])
         self.table = default_table(self.poser)
+        self.use_landmarks: bool = p["use_landmarks"]
         self.fitter: MotionFitter | None = None
         self.camera: PinholeCamera | None = None
         wait_for = tuple(p["wait_for"])
@@ -188,7 +201,14 @@ class MotionOptimizerNode(GolfNode):
             return
         if self.camera is None or cam != self.camera:
             self.camera = cam
-            self.fitter = MotionFitter(self.poser, cam, self.table, self.fit_config)
+            self.fitter = None  # made for the next frame, with the inputs published then
+
+    def _make_fitter(self, camera: PinholeCamera) -> MotionFitter:
+        """The fitter, with the landmark rows when they are used and published (module docstring)."""
+        if self.use_landmarks and "landmarks" in self.joiner.expected:
+            self.table = with_landmarks(default_table(self.poser))
+            self.get_logger().info("body landmarks are fitted as joint-projection terms")
+        return MotionFitter(self.poser, camera, self.table, self.fit_config)
 
     def _input_cb(self, key: str) -> Any:
         def cb(msg: Any) -> None:
@@ -250,13 +270,14 @@ class MotionOptimizerNode(GolfNode):
         uv = np.full((q, 2), np.nan)
         conf = np.zeros(q)
         club_px = None
-        for key in ("joints_2d", "club"):
+        for key in ("joints_2d", "club", "landmarks"):
             if frame.get(key) is None:
                 continue
             kp = msg_to_keypoints(frame.get(key))
+            prefix = LANDMARK_PREFIX if key == "landmarks" else ""
             for i, name in enumerate(kp.names):
-                if name in self.table.names:
-                    j = self.table.names.index(name)
+                if prefix + name in self.table.names:
+                    j = self.table.names.index(prefix + name)
                     uv[j], conf[j] = kp.uv[i], kp.confidence[i]
             if key == "club" and "hands" in kp.names and "club_head" in kp.names:
                 club_px = np.stack([kp.get("hands")[0], kp.get("club_head")[0]])
@@ -267,8 +288,10 @@ class MotionOptimizerNode(GolfNode):
         stamp = frame.stamp_ns
         result: FrameResult | None = None
         try:
-            if self.camera is None or self.fitter is None:
+            if self.camera is None:
                 raise ValueError("no /camera/camera_info received yet")
+            if self.fitter is None:
+                self.fitter = self._make_fitter(self.camera)
             result = self.fitter.process(self._frame_input(frame, self.camera))
             if not np.isfinite(result.joints).all():
                 raise ValueError("fit diverged (non-finite joints)")

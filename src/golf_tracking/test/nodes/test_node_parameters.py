@@ -136,8 +136,11 @@ MOTION_OPTIMIZER: list[Row] = [
      'Foreground samples per frame for the silhouette term'),
     ('sync_wait_s', 3, 2.0, (0.0, 60.0, 0.0), None, False, '',
      "Longest wait for a frame's inputs, s"),
-    ('wait_for', 9, ['mask', 'joints_2d', 'club', 'mu_init'], None, None, False, '',
-     'Inputs a frame waits for (subset of mask, joints_2d, club, mu_init)'),
+    ('use_landmarks', 1, True, None, None, True, '',
+     'Fit the learned body landmarks (/golf/body_landmarks, when published) as joint-projection terms'),
+    ('wait_for', 9, ['mask', 'joints_2d', 'club', 'mu_init', 'landmarks'], None, None, False, '',
+     'Inputs a frame waits for (subset of mask, joints_2d, club, mu_init, landmarks; only those with a '
+     'publisher are waited for)'),
     ('weight_correspondences', 3, 1.0, (0.0, 1000.0, 0.0), None, False, '',
      'Weight of the correspondences term (0 = off)'),
     ('weight_joints', 3, 1.0, (0.0, 1000.0, 0.0), None, False, '',
