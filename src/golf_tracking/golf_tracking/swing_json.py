@@ -15,6 +15,9 @@ Schema (docs/ARCHITECTURE.md, "swing.json"); every key is always present::
      "metrics": {name: float | null}}    # last /golf/swing_metrics message: the names of
                                          # core.metrics.swing.METRIC_NAMES, defined in docs/METRICS.md
 
+On the real-video path (body landmarks recorded) the rows also hold ``flags`` and the summary
+``phase_source``; head, hands and phases may come from the landmarks (golf_tracking.swing_landmarks).
+
 Pixel values are rounded to 1e-3 px and metres to 1e-5 m, so identical runs give identical files.
 """
 
@@ -36,6 +39,7 @@ from golf_msgs_py.convert import (
 )
 from golf_msgs_py.types import Keypoints
 from golf_tracking.bagio import BagReader, cdr_header_stamp
+from golf_tracking.swing_landmarks import apply_landmarks
 
 SCHEMA_KEYS = ("source", "frames", "fps", "phases", "per_frame", "metrics")
 PER_FRAME_KEYS = ("frame", "stamp_ns", "hands_px", "club_px", "joints_px", "joints_3d")
@@ -106,6 +110,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         j2d = {kp.stamp_ns: kp for kp in map(msg_to_keypoints,
                                              per_topic(contract.JOINTS_2D_TOPIC.name))}
         j3d = {p.stamp_ns: p for p in map(msg_to_points3d, per_topic(contract.JOINTS_3D.name))}
+        landmarks = {kp.stamp_ns: kp for kp in map(msg_to_keypoints, per_topic(contract.BODY_LANDMARKS.name))}
         phases_raw = [msg_to_phase(m) for m in per_topic(contract.SWING_PHASE.name)]
         metrics_msgs = per_topic(contract.METRICS.name)
 
@@ -141,8 +146,11 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
     fps = 0.0
     if len(stamps) >= 2 and stamps[-1] > stamps[0]:
         fps = round((len(stamps) - 1) * 1e9 / (stamps[-1] - stamps[0]), 3)
-    return {"source": source, "frames": len(stamps), "fps": fps, "phases": phases,
+    data = {"source": source, "frames": len(stamps), "fps": fps, "phases": phases,
             "per_frame": per_frame, "metrics": metrics}
+    if landmarks:  # the real-video path (golf_tracking.swing_landmarks)
+        apply_landmarks(data, stamps, landmarks, club, j2d)
+    return data
 
 
 def write(result_bag: str | Path, out_path: str | Path, source: str,

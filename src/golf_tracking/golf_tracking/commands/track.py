@@ -17,6 +17,7 @@ from golf_tracking import swing_json
 from golf_tracking.bagio import BagError
 from golf_tracking.commands.errors import fail
 from golf_tracking.commands.ingest import IngestError, add_video_options, ingest
+from golf_tracking.commands.real_video import add_track_options, check_height, copy_frame_map, graph_for
 from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.nodes.base import EXECUTORS
 from golf_tracking.pipeline import PipelineError, run_graph
@@ -70,6 +71,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="frames still missing after this many s without any message are lost")
     g = p.add_argument_group("video input (ingest options)")
     add_video_options(g)  # type: ignore[arg-type]  # a group takes the same add_argument calls
+    add_track_options(g)  # type: ignore[arg-type]  # the same
     # --storage (an ingest option) also selects the result bag's storage.
 
 
@@ -77,6 +79,9 @@ def run(args: argparse.Namespace) -> int:
     src: Path = args.input
     if not src.exists():
         return fail(f"input {src} does not exist")
+    bad_height = check_height(args.height)
+    if bad_height:
+        return fail(bad_height)
     with tempfile.TemporaryDirectory(prefix="golf-swing-") as tmp:
         bag = src
         if not is_bag(src):
@@ -85,13 +90,17 @@ def run(args: argparse.Namespace) -> int:
             bag = Path(tmp) / "input"
             try:
                 info = ingest(src, bag, fps=args.fps, focal=args.focal, background=args.background,
-                              scale=args.scale, max_frames=args.max_frames, t0=args.t0)
+                              scale=args.scale, max_frames=args.max_frames, t0=args.t0,
+                              letterbox=args.letterbox, golfer_height=args.height)
             except (IngestError, BagError) as exc:
                 return fail(str(exc))
             print(f"ingested {src}: {info['frames']} frames at {info['fps']:.3f} fps",
                   file=sys.stderr)
         try:
-            res = run_graph(bag, args.out, args.processes, executor=args.executor,
+            graph, path = graph_for(bag, args.height)
+            print(f"graph: {path}", file=sys.stderr)
+            copy_frame_map(bag, args.out)
+            res = run_graph(bag, args.out, args.processes, nodes=graph, executor=args.executor,
                             storage=args.storage, progress=not args.no_progress,
                             record_images=args.record_images, timeout_s=args.timeout,
                             idle_timeout_s=args.idle_timeout)
@@ -107,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
             return fail(str(exc))
         except BagError as exc:
             return fail(str(exc))
-    nodes = ", ".join(n.cls for n in GRAPH_NODES) or "none (replay only)"
+    nodes = ", ".join(n.cls for n in (GRAPH_NODES if graph is None else graph)) or "none (replay only)"
     recorded = {t: c for t, c in sorted(res.counts.items()) if c}
     stream = f", {res.stream_fps:.1f} frames/s after start-up" if res.stream_fps else ""
     print(f"tracked {data['frames']} frames ({data['fps']:.2f} fps video) in {res.seconds:.2f} s "

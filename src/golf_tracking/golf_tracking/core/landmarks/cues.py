@@ -8,6 +8,17 @@ face-on at 30 and 60 fps, one down the line at 30 fps; ``benchmarks/bench_real_c
 this put the top 1, 3 and 2 frames from the annotated one, with every landmark kept whatever its
 confidence: the grip is often partly hidden, which lowers BlazePose's visibility of a wrist without
 moving the point much.
+
+:func:`phases_from_hands` adds the other key postures from the same path, with thresholds relative to
+the swing itself (its height in px, its peak grip speed in px per frame, its downswing in frames),
+never in seconds: a slow-motion clip's frame rate says nothing of real time.
+
+* impact: the lowest grip that ends the downswing -- the maximum of y after the fastest downward
+  motion, up to where the grip has risen again by ``drop`` x the swing height (top to impact);
+* address: the last frame before the takeaway at which the grip is at rest (speed below ``rest`` x
+  the peak speed), searched back from the fastest upward motion before the top;
+* finish: the first frame after impact from which the grip stays within ``drop`` x the swing height
+  for as many frames as the downswing took; none when the clip ends first.
 """
 
 from __future__ import annotations
@@ -16,7 +27,7 @@ import numpy as np
 
 from golf_tracking.core.arrays import FloatArray
 
-__all__ = ["fastest_downswing", "top_from_hands"]
+__all__ = ["fastest_downswing", "phases_from_hands", "top_from_hands"]
 
 
 def _y(hands_px: FloatArray) -> FloatArray:
@@ -45,3 +56,45 @@ def top_from_hands(hands_px: FloatArray) -> int:
     y = _y(hands_px)
     k = int(np.argmax(np.gradient(y)))
     return int(np.argmin(y[:k + 1]))
+
+
+def _filled(hands_px: FloatArray) -> FloatArray:
+    """(N, 2) px with gaps filled by linear interpolation over the frame index (ends held)."""
+    p = np.asarray(hands_px, dtype=np.float64).copy()
+    idx = np.arange(p.shape[0])
+    for c in range(2):
+        bad = ~np.isfinite(p[:, c])
+        if bad.any() and not bad.all():
+            p[bad, c] = np.interp(idx[bad], idx[~bad], p[~bad, c])
+    return p
+
+
+def phases_from_hands(hands_px: FloatArray, drop: float = 0.15, rest: float = 0.1) -> dict[str, int]:
+    """Key postures (``address``, ``top``, ``impact``, ``finish``: frame index) from the grip's path
+    ``hands_px`` (N, 2) px per frame, NaN where unknown (see the module docstring); a posture the path
+    does not show is left out. Raises ValueError on fewer than 3 frames or no finite point."""
+    y = _y(hands_px)
+    p = _filled(hands_px)
+    n = y.size
+    k = fastest_downswing(hands_px)
+    top = int(np.argmin(y[:k + 1]))
+    out = {"top": top}
+    # impact: the lowest grip after the fastest downswing, before it has risen again
+    rising = np.flatnonzero(np.maximum.accumulate(y[k:]) - y[k:] > drop * max(np.ptp(y[: k + 1]), 1.0))
+    end = k + (int(rising[0]) if rising.size else n - k)
+    impact = k + int(np.argmax(y[k:end]))
+    out["impact"] = impact
+    height = max(y[impact] - y[top], 1.0)
+    speed = np.linalg.norm(np.gradient(p, axis=0), axis=1)
+    still = speed < rest * float(speed.max())
+    up = int(np.argmin(np.gradient(y)[: top + 1])) if top > 0 else 0
+    before = np.flatnonzero(still[: up + 1])
+    if before.size:
+        out["address"] = int(before[-1])
+    span = max(impact - top, 1)
+    radius = drop * height
+    for f in range(impact + 1, n - span):
+        if np.all(np.linalg.norm(p[f:f + span + 1] - p[f], axis=1) <= radius):
+            out["finish"] = f
+            break
+    return {k2: out[k2] for k2 in ("address", "top", "impact", "finish") if k2 in out}
