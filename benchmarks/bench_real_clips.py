@@ -2,8 +2,10 @@
 
 For every ``CLIP.mp4`` in DIR (default /work/shared/real_clips) with a ``CLIP.phases.json`` (and
 optionally ``CLIP.points.json``): ``golf-swing ingest`` (black bars cropped, longer side scaled to at most
---max-side px), the ``golf-swing track`` graph on that bag (the foreground node told to learn its
-background, ``learn:=<--learn>``, as real clips come without a plate), ``swing.json``, then
+--max-side px), the ``golf-swing track`` graph on that bag (real clips come without a plate: by default
+the real-video graph, :func:`golf_tracking.graph.video_graph`, learned segmentation and body landmarks;
+with ``--learn median|mog2`` the plain graph with the foreground node learning its background,
+``learn:=<--learn>``), ``swing.json``, then
 ``golf-swing eval --annotations`` (pixels mapped back to the original frame through the frame map).
 
 With --landmarks, each clip is also run through the new learned parts alone, frame by frame on the
@@ -17,7 +19,7 @@ not detected), the fraction of events within their tolerance, mean head / hands 
 annotated frames where the run has an estimate (px of the original frame; n = estimated / annotated),
 the fraction of points within tolerance (a missing estimate is a miss).
 
-    python benchmarks/bench_real_clips.py [DIR] [--max-side 640] [--learn median] [--in-process]
+    python benchmarks/bench_real_clips.py [DIR] [--max-side 640] [--learn none] [--in-process]
                                           [--landmarks] [--keep OUT] [--json]
 """
 
@@ -52,7 +54,7 @@ from golf_tracking.evaluation.annotations import (
     load_phases,
     load_points,
 )
-from golf_tracking.graph import GRAPH_NODES, GraphNode
+from golf_tracking.graph import GRAPH_NODES, GraphNode, video_graph
 from golf_tracking.pipeline import PipelineError, run_graph
 
 DEFAULT_DIR = Path("/work/shared/real_clips")
@@ -60,7 +62,10 @@ FOREGROUND_MODULE = "golf_tracking.nodes.foreground_masking"
 
 
 def graph(learn: str) -> list[GraphNode]:
-    """The track graph with the foreground node learning its background (``learn`` parameter)."""
+    """The real-video graph (``learn`` none), or the plain graph with the foreground node learning its
+    background (``learn`` parameter)."""
+    if learn == "none":
+        return video_graph()
     return [dataclasses.replace(n, params=n.params + (("learn", learn),)) if n.module == FOREGROUND_MODULE
             else n for n in GRAPH_NODES]
 
@@ -162,7 +167,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dir", type=Path, nargs="?", default=DEFAULT_DIR, help="folder of clips + annotations")
     ap.add_argument("--max-side", type=int, default=640, help="scale the longer side to at most this, px")
-    ap.add_argument("--learn", default="median", help="foreground learn mode (median | mog2)")
+    ap.add_argument("--learn", default="none", help="none (the real-video graph: learned segmentation "
+                    "and landmarks) | median | mog2 (the plain graph learning the background)")
     ap.add_argument("--in-process", action="store_true",
                     help="one process for the whole graph (default: one per node, so a node that fails "
                     "leaves a partial result instead of stopping the run)")

@@ -12,7 +12,8 @@ person is found every keypoint is NaN with confidence 0. Image px, pixel-centre 
 
 An image waits for the mask of its stamp (the foreground node publishes one per image, so offline runs
 wait for it: ``offline_wait_s``, and stay deterministic) at most ``max_pending`` newer images or
-``mask_wait_s``, and is processed without one when no node publishes masks. The tracking is :class:`golf_tracking.core.landmarks.tracker.LandmarkTracker`.
+``mask_wait_s``, and is processed without one when no node publishes masks. The tracking is
+:class:`golf_tracking.core.landmarks.tracker.LandmarkTracker`.
 """
 
 from __future__ import annotations

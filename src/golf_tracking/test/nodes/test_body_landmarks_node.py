@@ -18,7 +18,7 @@ from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX
 from golf_tracking.core.paths import data_path
-from golf_tracking.core.synth.synthesis import SynthConfig, SynthFrame, Synthesizer
+from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer, SynthFrame
 from golf_tracking.nodes.body_landmarks import LANDMARK_KEYPOINTS, BodyLandmarksNode
 
 pytestmark = pytest.mark.dds
@@ -40,7 +40,8 @@ def frames() -> list[SynthFrame]:
 class _Harness(NodeHarness[BodyLandmarksNode]):
     def __init__(self, ctx: Context, node: BodyLandmarksNode) -> None:
         super().__init__(ctx, node, "landmarks_test_io")
-        self.pub_img = self.io.create_publisher(Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True))
+        self.pub_img = self.io.create_publisher(Image, contract.IMAGE.name,
+                                                qos_for(contract.IMAGE, offline=True))
         self.pub_mask = self.io.create_publisher(Image, contract.FOREGROUND_MASK.name,
                                                  qos_for(contract.FOREGROUND_MASK))
         self.got: list[Keypoints] = []
