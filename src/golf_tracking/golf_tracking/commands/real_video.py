@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import shutil
 from pathlib import Path
+from typing import Any
 
 from golf_msgs_py import contract
 from golf_tracking.bagio import BagReader
@@ -22,7 +23,8 @@ from golf_tracking.commands.ingest import LETTERBOX_MODES
 from golf_tracking.core.video import FRAME_MAP_FILE
 from golf_tracking.graph import GRAPH_NODES, GraphNode, video_graph
 
-__all__ = ["MODEL_HEIGHT_M", "add_track_options", "check_height", "copy_frame_map", "graph_for", "has_plate"]
+__all__ = ["MODEL_HEIGHT_M", "add_track_options", "check_height", "copy_frame_map", "graph_for", "has_plate",
+           "no_golfer_frames"]
 
 #: Standing height of the model skeleton, m (FitConfig.scale_guess = 1 at this height).
 MODEL_HEIGHT_M = 1.70
@@ -62,6 +64,11 @@ def graph_for(bag: Path, height: float | None) -> tuple[list[GraphNode] | None, 
                           r.params + params.get(r.executable, ()), r.offline) for r in GRAPH_NODES]
         return rows, "background plate: plate segmentation"
     return video_graph(params=params), "no background plate: learned segmentation + body landmarks"
+
+
+def no_golfer_frames(summary: dict[str, Any]) -> int:
+    """Frames of a swing.json dictionary flagged ``no_golfer`` (0 off the real-video path)."""
+    return sum("no_golfer" in row.get("flags", ()) for row in summary["per_frame"])
 
 
 def copy_frame_map(bag: Path, out: Path) -> Path | None:

@@ -17,7 +17,13 @@ from golf_tracking import swing_json
 from golf_tracking.bagio import BagError
 from golf_tracking.commands.errors import fail
 from golf_tracking.commands.ingest import IngestError, add_video_options, ingest
-from golf_tracking.commands.real_video import add_track_options, check_height, copy_frame_map, graph_for
+from golf_tracking.commands.real_video import (
+    add_track_options,
+    check_height,
+    copy_frame_map,
+    graph_for,
+    no_golfer_frames,
+)
 from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.nodes.base import EXECUTORS
 from golf_tracking.pipeline import PipelineError, run_graph
@@ -124,6 +130,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"graph nodes: {nodes}")
     phases = {p: v["frame"] for p, v in data["phases"].items()}
     print(f"phases (frame): {phases or 'none detected'}")
+    unseen = no_golfer_frames(data)
+    if unseen:
+        print(f"golf-swing: warning: no golfer found in {unseen} of {data['frames']} frames "
+              "(flagged no_golfer in swing.json)", file=sys.stderr)
     print(f"metrics: {_metrics_line(data['metrics'])}")
     print("result bag " + str(res.result_bag) + ": " +
           ", ".join(f"{t} x{c}" for t, c in recorded.items()))

@@ -97,6 +97,12 @@ class ForegroundMaskingNode(GolfNode):
         if not bg_file:
             self.create_subscription(msg_class(bg_t.msgtype), bg_t.name, self._on_background,
                                      qos_for(bg_t))
+        self._images = 0
+        self._eos_images: int | None = None
+        if self.offline:  # bag_player's end-of-stream marker settles what is still held
+            diag_t = contract.DIAGNOSTICS
+            self.create_subscription(msg_class(diag_t.msgtype), diag_t.name, self._on_diagnostics,
+                                     qos_for(diag_t))
 
     # -- callbacks ----------------------------------------------------------------------------------
     def _on_background(self, msg: Any) -> None:
@@ -114,8 +120,28 @@ class ForegroundMaskingNode(GolfNode):
             self._use("plate", f"plate arrived after {len(self._held)} image(s)")
         self._drain()
 
+    def _on_diagnostics(self, msg: Any) -> None:
+        for st in msg.status:
+            if st.name == contract.END_OF_STREAM:
+                values = {kv.key: kv.value for kv in st.values}
+                self._eos_images = int(values.get("images", "0")) if values.get("images", "").isdigit() else 0
+                self._check_end_of_stream()
+
+    def _check_end_of_stream(self) -> None:
+        """Offline, once the player's last image is in: nothing more will come, so what is held is
+        settled now (the end of a clip shorter than the waits)."""
+        if self._eos_images is not None and self._images >= self._eos_images and self._held:
+            self._eos_images = None
+            self.flush()
+
     def _on_image(self, msg: Any) -> None:
+        self._images += 1
         self._held.append(msg)
+        self._settle()
+        self._check_end_of_stream()
+
+    def _settle(self) -> None:
+        """Choose the mode if it is due, then process what it can."""
         if self.mode is None:
             chosen = choose_mode(self.requested, self._plate, self.config.learn != "none", len(self._held),
                                  self.auto_wait)
@@ -201,12 +227,14 @@ class ForegroundMaskingNode(GolfNode):
         self.diag.record(0.0, stamp)
 
     def flush(self) -> None:
-        """Nothing computed is dropped: held images get masks (the mode still undecided: the learned
-        one in auto) before the node goes."""
+        """Nothing computed is dropped: held images get masks before the node goes (the mode still
+        undecided: the learned one in auto; fused without a plate: learned)."""
         if self.mode is None and self._held:
             self._use(choose_mode(self.requested, self._plate, self.config.learn != "none",
                                   self.auto_wait + 1, self.auto_wait) or "learned", "end of stream")
-            self._drain()
+        if self.mode == "fused" and not self.model.has_background and self._held:
+            self._use("learned", "end of stream without a background plate for fused")
+        self._drain()
         while self._held:
             self._publish_empty(self._held.popleft())
 

@@ -12,10 +12,11 @@ import pytest
 from node_harness import NodeHarness, private_context, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Image
 
 from golf_msgs_py import contract
-from golf_msgs_py.convert import stamp_to_ns
+from golf_msgs_py.convert import diagnostics_msg, stamp_to_ns
 from golf_msgs_py.image import array_to_image, image_to_array
 from golf_msgs_py.qos import qos_for
 from golf_tracking.core.paths import data_path
@@ -46,6 +47,8 @@ class _Harness(NodeHarness[ForegroundMaskingNode]):
             Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True)
         )
         self.pub_bg = self.io.create_publisher(Image, contract.BACKGROUND.name, qos_for(contract.BACKGROUND))
+        self.pub_diag = self.io.create_publisher(DiagnosticArray, contract.DIAGNOSTICS.name,
+                                                 qos_for(contract.DIAGNOSTICS))
         self.got: dict[int, np.ndarray] = {}
         self.order: list[int] = []
         self.io.create_subscription(
@@ -119,6 +122,22 @@ def test_auto_without_a_plate_segments_the_person(scene: tuple[np.ndarray, list]
         assert float(snap["person_confidence"]) > 0.6
 
     run_node(41, ForegroundMaskingNode, _Harness, {}, body)
+
+
+def test_a_clip_shorter_than_the_wait_ends_with_its_masks(scene: tuple[np.ndarray, list]) -> None:
+    _, frames = scene
+
+    def body(h: _Harness) -> None:
+        for fr in frames[:2]:  # fewer images than auto_wait_frames: still waiting for a plate
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin_for(0.5)
+        assert h.got == {}
+        h.pub_diag.publish(diagnostics_msg(frames[1].stamp_ns, contract.END_OF_STREAM, 0, "end of stream",
+                                           {"images": 2, "last_image_stamp_ns": str(frames[1].stamp_ns)}))
+        h.spin(2)
+        assert h.node.mode == "learned" and h.order == [fr.stamp_ns for fr in frames[:2]]
+
+    run_node(41, ForegroundMaskingNode, _Harness, {"offline": True}, body)
 
 
 def test_fused_keeps_the_plate_mask_near_the_person(scene: tuple[np.ndarray, list]) -> None:
