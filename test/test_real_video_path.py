@@ -70,3 +70,7 @@ def test_landmarks_give_head_grip_phases_and_flags() -> None:
     assert 15 <= data["phases"]["top"]["frame"] <= 17 and abs(data["phases"]["impact"]["frame"] - 22) <= 1
     assert data["phase_source"]["top"] == "hands"
     assert list(data["phases"]) == [p for p in ("address", "top", "impact", "finish") if p in data["phases"]]
+
+
+def test_no_foreground_node_no_landmarks_node() -> None:
+    assert video_graph([]) == []

@@ -69,11 +69,12 @@ EXECUTABLES: tuple[str, ...] = (PLAYER, RECORDER, *(row.executable for row in GR
 def video_graph(nodes: list[GraphNode] | None = None, params: dict[str, tuple[tuple[str, Any], ...]] | None
                 = None) -> list[GraphNode]:
     """The graph for real video without a plate: ``nodes`` (default GRAPH_NODES) with LANDMARKS_NODE
-    after the foreground node (whose mask places its crops), and ``params`` ({executable: extra
-    (name, value) overrides}) added to the rows they name."""
+    after the foreground node (whose mask places its crops; none without a foreground node), and
+    ``params`` ({executable: extra (name, value) overrides}) added to the rows they name."""
     rows = list(GRAPH_NODES if nodes is None else nodes)
-    at = next((i + 1 for i, r in enumerate(rows) if r.executable == "foreground_masking"), 0)
-    rows.insert(at, LANDMARKS_NODE)
+    at = next((i + 1 for i, r in enumerate(rows) if r.executable == "foreground_masking"), None)
+    if at is not None:
+        rows.insert(at, LANDMARKS_NODE)
     extra = params or {}
     return [GraphNode(r.module, r.cls, r.per_frame_topic, r.delay_frames,
                       r.params + extra.get(r.executable, ()), r.offline) if r.executable in extra else r

@@ -51,9 +51,11 @@ def has_plate(bag: Path) -> bool:
         return contract.BACKGROUND.name in r.topics()
 
 
-def graph_for(bag: Path, height: float | None) -> tuple[list[GraphNode] | None, str]:
+def graph_for(bag: Path, height: float | None, base: list[GraphNode] | None = None
+              ) -> tuple[list[GraphNode] | None, str]:
     """The graph rows for ``bag`` (None: the pipeline's default graph) and a one-line description of
-    the path taken."""
+    the path taken; ``base``: the plain graph (default GRAPH_NODES)."""
+    plain = GRAPH_NODES if base is None else base
     params: dict[str, tuple[tuple[str, object], ...]] = {}
     if height is not None:
         params["motion_optimizer"] = (("scale_guess", height / MODEL_HEIGHT_M),)
@@ -61,9 +63,9 @@ def graph_for(bag: Path, height: float | None) -> tuple[list[GraphNode] | None, 
         if not params:
             return None, "background plate: plate segmentation"
         rows = [GraphNode(r.module, r.cls, r.per_frame_topic, r.delay_frames,
-                          r.params + params.get(r.executable, ()), r.offline) for r in GRAPH_NODES]
+                          r.params + params.get(r.executable, ()), r.offline) for r in plain]
         return rows, "background plate: plate segmentation"
-    return video_graph(params=params), "no background plate: learned segmentation + body landmarks"
+    return video_graph(plain, params), "no background plate: learned segmentation + body landmarks"
 
 
 def no_golfer_frames(summary: dict[str, Any]) -> int:

@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"ingested {src}: {info['frames']} frames at {info['fps']:.3f} fps",
                   file=sys.stderr)
         try:
-            graph, path = graph_for(bag, args.height)
+            graph, path = graph_for(bag, args.height, GRAPH_NODES)
             print(f"graph: {path}", file=sys.stderr)
             copy_frame_map(bag, args.out)
             res = run_graph(bag, args.out, args.processes, nodes=graph, executor=args.executor,
