@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from node_harness import NodeHarness, private_context, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
-from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Image
 
 from golf_msgs_py import contract
