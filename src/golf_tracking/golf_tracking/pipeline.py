@@ -203,6 +203,13 @@ def _needs(nodes: list[GraphNode], cls: str) -> bool:
     return any(row.cls == cls for row in nodes)
 
 
+def _needs_plate(nodes: list[GraphNode]) -> bool:
+    """Whether the foreground node must have a plate: only when told to use it (``mode`` plate or fused);
+    its default (auto) falls back to the learned person segmentation without one."""
+    return any(row.cls == "ForegroundMaskingNode" and dict(row.params).get("mode") in ("plate", "fused")
+               for row in nodes)
+
+
 def _player_params(bag: Path, pace: list[str], lead: int, wait_subscribers: int,
                    start_offset: float) -> dict[str, Any]:
     with BagReader(bag) as r:
@@ -257,7 +264,7 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
     report = check_input(input_bag, start_offset=start_offset,
-                         need_plate=_needs(nodes, "ForegroundMaskingNode"),
+                         need_plate=_needs_plate(nodes),
                          need_camera_info=_needs(nodes, "MotionOptimizerNode"))
     for line in report.warnings():
         print(f"golf-swing: warning: {line}", file=sys.stderr)

@@ -26,6 +26,13 @@ from golf_tracking import swing_json
 from golf_tracking.bagio import BagError
 from golf_tracking.commands.errors import fail
 from golf_tracking.commands.ingest import IngestError, add_video_options, ingest
+from golf_tracking.commands.real_video import (
+    add_track_options,
+    check_height,
+    copy_frame_map,
+    graph_for,
+    no_golfer_frames,
+)
 from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.nodes.base import EXECUTORS
 from golf_tracking.pipeline import RESULT_DIR, PipelineError, run_graph
@@ -80,12 +87,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="frames still missing after this many s without any message are lost")
     g = p.add_argument_group("video input (ingest options)")
     add_video_options(g)  # type: ignore[arg-type]  # a group takes the same add_argument calls
+    add_track_options(g)  # type: ignore[arg-type]  # the same
     # --storage (an ingest option) also selects the result bag's storage.
 
 
 #: (option, attribute, default) of the ingest options: they apply to a video input only.
 _VIDEO_ONLY = (("--fps", "fps", None), ("--focal", "focal", None), ("--background", "background", None),
-               ("--scale", "scale", 1.0), ("--max-frames", "max_frames", 0), ("--t0", "t0", 1.0))
+               ("--scale", "scale", 1.0), ("--max-frames", "max_frames", 0), ("--t0", "t0", 1.0),
+               ("--letterbox", "letterbox", "auto"))
 
 
 def check_options(args: argparse.Namespace, bag_input: bool) -> str:
@@ -131,6 +140,9 @@ def run(args: argparse.Namespace) -> int:
     problem = check_options(args, is_bag(src))
     if problem:
         return fail(problem, 2)
+    bad_height = check_height(args.height)
+    if bad_height:
+        return fail(bad_height, 2)
     with tempfile.TemporaryDirectory(prefix="golf-swing-") as tmp:
         bag = src
         if not is_bag(src):
@@ -139,13 +151,17 @@ def run(args: argparse.Namespace) -> int:
             bag = Path(tmp) / "input"
             try:
                 info = ingest(src, bag, fps=args.fps, focal=args.focal, background=args.background,
-                              scale=args.scale, max_frames=args.max_frames, t0=args.t0)
+                              scale=args.scale, max_frames=args.max_frames, t0=args.t0,
+                              letterbox=args.letterbox, golfer_height=args.height)
             except (IngestError, BagError) as exc:
                 return fail(str(exc))
             print(f"ingested {src}: {info['frames']} frames at {info['fps']:.3f} fps",
                   file=sys.stderr)
         try:
-            res = run_graph(bag, args.out, args.processes, executor=args.executor,
+            graph, path = graph_for(bag, args.height, GRAPH_NODES)
+            print(f"graph: {path}", file=sys.stderr)
+            copy_frame_map(bag, args.out)
+            res = run_graph(bag, args.out, args.processes, nodes=graph, executor=args.executor,
                             storage=args.storage, progress=not args.no_progress,
                             record_images=args.record_images, timeout_s=args.timeout,
                             idle_timeout_s=args.idle_timeout)
@@ -163,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
             return fail(str(exc))
         except BagError as exc:
             return fail(str(exc))
-    nodes = ", ".join(n.cls for n in GRAPH_NODES) or "none (replay only)"
+    nodes = ", ".join(n.cls for n in (GRAPH_NODES if graph is None else graph)) or "none (replay only)"
     recorded = {t: c for t, c in sorted(res.counts.items()) if c}
     stream = f", {res.stream_fps:.1f} frames/s after start-up" if res.stream_fps else ""
     print(f"tracked {data['frames']} frames ({data['fps']:.2f} fps video) in {res.seconds:.2f} s "
@@ -171,6 +187,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"graph nodes: {nodes}")
     phases = {p: v["frame"] for p, v in data["phases"].items()}
     print(f"phases (frame): {phases or 'none detected'}")
+    unseen = no_golfer_frames(data)
+    if unseen:
+        print(f"golf-swing: warning: no golfer found in {unseen} of {data['frames']} frames "
+              "(flagged no_golfer in swing.json)", file=sys.stderr)
     print(f"metrics: {_metrics_line(data['metrics'])}")
     print("result bag " + str(res.result_bag) + ": " +
           ", ".join(f"{t} x{c}" for t, c in recorded.items()))

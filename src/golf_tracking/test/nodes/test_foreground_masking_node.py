@@ -9,13 +9,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from node_harness import NodeHarness, private_context, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Image
 
 from golf_msgs_py import contract
-from golf_msgs_py.convert import stamp_to_ns
+from golf_msgs_py.convert import diagnostics_msg, stamp_to_ns
 from golf_msgs_py.image import array_to_image, image_to_array
 from golf_msgs_py.qos import qos_for
 from golf_tracking.core.paths import data_path
@@ -46,6 +47,8 @@ class _Harness(NodeHarness[ForegroundMaskingNode]):
             Image, contract.IMAGE.name, qos_for(contract.IMAGE, offline=True)
         )
         self.pub_bg = self.io.create_publisher(Image, contract.BACKGROUND.name, qos_for(contract.BACKGROUND))
+        self.pub_diag = self.io.create_publisher(DiagnosticArray, contract.DIAGNOSTICS.name,
+                                                 qos_for(contract.DIAGNOSTICS))
         self.got: dict[int, np.ndarray] = {}
         self.order: list[int] = []
         self.io.create_subscription(
@@ -79,8 +82,78 @@ def test_masks_per_image_after_a_late_plate(scene: tuple[np.ndarray, list]) -> N
         assert h.order == [fr.stamp_ns for fr in frames]  # source stamps, in order, once each
         ious = [mask_iou(h.got[fr.stamp_ns], fr.mask) for fr in frames]
         assert np.median(ious) >= 0.85
+        assert h.node.mode == "plate"
+
+    run_node(41, ForegroundMaskingNode, _Harness, {"mode": "plate"}, body)
+
+
+def test_auto_takes_a_plate_that_comes_within_the_wait(scene: tuple[np.ndarray, list]) -> None:
+    plate, frames = scene
+
+    def body(h: _Harness) -> None:
+        for fr in frames[:2]:  # auto_wait_frames = 2: still waiting for a plate
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin_for(0.5)
+        assert h.got == {} and h.node.mode is None
+        h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
+        h.spin_until_true(lambda: h.node.mode is not None)
+        for fr in frames[2:]:
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin(len(frames))
+        assert h.node.mode == "plate"
+        assert h.order == [fr.stamp_ns for fr in frames]
+
+    run_node(41, ForegroundMaskingNode, _Harness, {"auto_wait_frames": 2}, body)
+
+
+def test_auto_without_a_plate_segments_the_person(scene: tuple[np.ndarray, list]) -> None:
+    _, frames = scene
+
+    def body(h: _Harness) -> None:
+        for fr in frames:
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin(len(frames))
+        assert h.node.mode == "learned"
+        assert h.order == [fr.stamp_ns for fr in frames]  # the held ones too, in order
+        ious = [mask_iou(h.got[fr.stamp_ns], fr.mask) for fr in frames]
+        assert np.median(ious) >= 0.8
+        snap = h.node.diag.snapshot()
+        assert snap["mask_source"] == "learned" and snap["person_found"] == 1.0
+        assert float(snap["person_confidence"]) > 0.6
 
     run_node(41, ForegroundMaskingNode, _Harness, {}, body)
+
+
+def test_a_clip_shorter_than_the_wait_ends_with_its_masks(scene: tuple[np.ndarray, list]) -> None:
+    _, frames = scene
+
+    def body(h: _Harness) -> None:
+        for fr in frames[:2]:  # fewer images than auto_wait_frames: still waiting for a plate
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin_for(0.5)
+        assert h.got == {}
+        h.pub_diag.publish(diagnostics_msg(frames[1].stamp_ns, contract.END_OF_STREAM, 0, "end of stream",
+                                           {"images": 2, "last_image_stamp_ns": str(frames[1].stamp_ns)}))
+        h.spin(2)
+        assert h.node.mode == "learned" and h.order == [fr.stamp_ns for fr in frames[:2]]
+
+    run_node(41, ForegroundMaskingNode, _Harness, {"offline": True}, body)
+
+
+def test_fused_keeps_the_plate_mask_near_the_person(scene: tuple[np.ndarray, list]) -> None:
+    plate, frames = scene
+
+    def body(h: _Harness) -> None:
+        h.pub_bg.publish(array_to_image(plate, "bgr8", 0, contract.CAMERA_FRAME))
+        h.spin_for(0.3)
+        for fr in frames:
+            h.pub_img.publish(array_to_image(fr.image, "bgr8", fr.stamp_ns, contract.CAMERA_FRAME))
+        h.spin(len(frames))
+        assert h.node.mode == "fused"
+        ious = [mask_iou(h.got[fr.stamp_ns], fr.mask) for fr in frames]
+        assert np.median(ious) >= 0.85
+
+    run_node(41, ForegroundMaskingNode, _Harness, {"mode": "fused"}, body)
 
 
 def test_bad_images_get_empty_masks(scene: tuple[np.ndarray, list]) -> None:
@@ -127,6 +200,8 @@ def test_parameter_validation(tmp_path: Path) -> None:
             )
         with pytest.raises(ValueError, match="learn"):
             ForegroundMaskingNode(context=ctx, parameter_overrides=[Parameter("learn", value="magic")])
+        with pytest.raises(ValueError, match="mode"):
+            ForegroundMaskingNode(context=ctx, parameter_overrides=[Parameter("mode", value="magic")])
         with pytest.raises(ValueError, match="threshold_sigmas"):
             ForegroundMaskingNode(
                 context=ctx, parameter_overrides=[Parameter("threshold_sigmas", value=-1.0)]
