@@ -1,7 +1,8 @@
 """Compare a run (golf-swing track output) with a ground-truth bag; print flat metrics.
 
 Every evaluator in golf_tracking.evaluation.EVALUATORS contributes its keys; --json prints one JSON
-object on stdout, otherwise one "key: value" line per metric.
+object on stdout, otherwise one "key: value" line per metric. The exit code is 1 when a ``*_coverage``
+metric (frames, joints or events of the truth the run has an estimate for) is below --min-coverage.
 """
 
 from __future__ import annotations
@@ -13,13 +14,15 @@ from pathlib import Path
 from golf_tracking.bagio import BagError
 from golf_tracking.commands.errors import fail
 from golf_tracking.evaluation.data import RunData, TruthData
-from golf_tracking.evaluation.runner import EvaluationError, evaluate
+from golf_tracking.evaluation.runner import MIN_COVERAGE, EvaluationError, evaluate, low_coverage
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run", type=Path, help="output directory of golf-swing track (or a result bag)")
     p.add_argument("--truth", type=Path, required=True, help="ground-truth bag")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--min-coverage", type=float, default=MIN_COVERAGE, metavar="F",
+                   help=f"fail when a *_coverage metric is below F (default {MIN_COVERAGE})")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,4 +37,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         for k in sorted(metrics):
             print(f"{k}: {metrics[k]}")
+    low = low_coverage(metrics, args.min_coverage)
+    if low:
+        return fail(f"coverage below {args.min_coverage}: " + ", ".join(f"{k} = {v}" for k, v in low.items()))
     return 0

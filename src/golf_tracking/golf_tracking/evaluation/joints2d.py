@@ -8,7 +8,9 @@ in front of the camera):
 * ``joint_losses``: joint-frames without an estimate (NaN, or no message for that image) after the
   joint's first estimate -- the frames before a tracker initialised itself are not losses;
 * ``joint_lost_events``: transitions from tracked to not tracked;
-* ``joint_coverage``: fraction of truth joint-frames that have an estimate;
+* ``joint_coverage``: fraction of truth joint-frames that have an estimate, and
+  ``joint_missing_frames`` the truth joint-frames without one (before the first estimate too): the
+  errors above are over the estimates only, so they are read with these two;
 * ``joint_err_px_median_visible``, ``joint_err_px_p90_visible``: the same error over the *confident*
   estimates only (confidence >= :data:`VISIBLE_CONFIDENCE`), the ones a consumer should believe;
 * ``joint_occluded_frames``: joint-frames with a position but a confidence below that, i.e. reported
@@ -82,6 +84,7 @@ def joint_metrics(estimates: Mapping[int, Keypoints], truth: Mapping[int, Keypoi
     out["joint_losses"] = float(losses)
     out["joint_lost_events"] = float(events)
     out["joint_coverage"] = float(tracked.sum() / has_truth.sum())
+    out["joint_missing_frames"] = float(np.sum(has_truth & ~tracked))
     visible = tracked & (conf >= VISIBLE_CONFIDENCE)
     vis_err = err[visible]
     occ_err = err[tracked & ~visible]
@@ -93,7 +96,8 @@ def joint_metrics(estimates: Mapping[int, Keypoints], truth: Mapping[int, Keypoi
 
 
 def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:
-    """Joint metrics of a run; {} when the run or the truth lacks the 2-D joint topics."""
-    if not truth.has(contract.GT_JOINTS_2D.name) or not run.has(contract.JOINTS_2D_TOPIC.name):
+    """Joint metrics of a run; {} when the truth has no 2-D joints (a run without any: coverage 0)."""
+    if not truth.has(contract.GT_JOINTS_2D.name):
         return {}
-    return joint_metrics(run.topic(contract.JOINTS_2D_TOPIC.name), truth.topic(contract.GT_JOINTS_2D.name))
+    est = run.topic(contract.JOINTS_2D_TOPIC.name) if run.has(contract.JOINTS_2D_TOPIC.name) else {}
+    return joint_metrics(est, truth.topic(contract.GT_JOINTS_2D.name))

@@ -3,16 +3,20 @@
 Metrics:
 
 * ``mask_iou_median``: median over truth frames of IoU(/golf/foreground_mask, /ground_truth/mask);
-  a frame without a mask counts as IoU 0.
+  a frame without a mask counts as IoU 0; ``mask_coverage`` (truth frames with a mask of the right
+  size / truth frames) and ``mask_missing_frames`` count them.
 * ``club_angle_err_deg_median``: median over truth frames with an estimate of the absolute difference
   between the estimated and true shaft *direction* (hands -> club head) angles, degrees in [0, 180]
   (a shaft with its ends swapped is a 180 degree error, not 0).
 * ``hands_err_px_median``: median distance between estimated and true ``hands``, px.
-* ``club_coverage``: fraction of truth frames with a club estimate (finite, confidence > 0).
+* ``club_coverage``: fraction of truth frames with a club estimate (finite, confidence > 0), and
+  ``club_missing_frames`` the truth frames without one; the two error medians are over the estimates.
 * ``phase_err_frames_<phase>`` for address, top, impact, finish: |detected - true| in frames (frame
-  indices by image stamp order); NaN when the phase was not detected (or has no truth).
+  indices by image stamp order); NaN when the phase was not detected (or has no truth), counted in
+  ``phase_coverage`` (phases detected / phases with truth) and ``phase_missing``.
 * ``mu_init_err_median`` / ``mu_init_err_max``: |/golf/mu_init 'mu' - /ground_truth/model_state 'mu'|
-  over the truth frames (normalised swing time); a frame without a finite mu_init counts as error 1.
+  over the truth frames (normalised swing time); a frame without a finite mu_init counts as error 1,
+  and in ``mu_init_coverage`` / ``mu_init_missing_frames``.
 """
 
 from __future__ import annotations
@@ -36,16 +40,19 @@ def mask_metrics(
     if not truth:
         return {}
     ious = []
+    missing = 0
     for s, gt in truth.items():
         m = masks.get(s)
         g = np.asarray(gt) > 0
         if m is None or np.shape(m) != g.shape:
             ious.append(0.0)
+            missing += 1
             continue
         a = np.asarray(m) > 0
         union = np.count_nonzero(a | g)
         ious.append(1.0 if union == 0 else np.count_nonzero(a & g) / union)
-    return {"mask_iou_median": float(np.median(ious))}
+    return {"mask_iou_median": float(np.median(ious)), "mask_coverage": 1.0 - missing / len(truth),
+            "mask_missing_frames": float(missing)}
 
 
 def _club_point(kp: Keypoints, name: str) -> NDArray[np.float64] | None:
@@ -86,6 +93,7 @@ def club_metrics(estimates: Mapping[int, Keypoints], truth: Mapping[int, Keypoin
         "club_angle_err_deg_median": float(np.median(ang_err)) if ang_err else nan,
         "hands_err_px_median": float(np.median(hand_err)) if hand_err else nan,
         "club_coverage": len(ang_err) / n,
+        "club_missing_frames": float(n - len(ang_err)),
     }
 
 
@@ -110,6 +118,11 @@ def phase_metrics(
             out[f"phase_err_frames_{ph}"] = float(abs(index(detected[ph]) - index(truth[ph])))
         else:
             out[f"phase_err_frames_{ph}"] = float("nan")
+    with_truth = [ph for ph in contract.PHASES if ph in truth]
+    missing = sum(1 for ph in with_truth if not math.isfinite(out[f"phase_err_frames_{ph}"]))
+    if with_truth:
+        out["phase_coverage"] = 1.0 - missing / len(with_truth)
+        out["phase_missing"] = float(missing)
     return out
 
 
@@ -119,6 +132,7 @@ def mu_init_metrics(
     """``mu_init_err_median`` / ``_max`` of {stamp: NamedScalars with 'mu'} against the true 'mu' per
     stamp; {} when no truth frame has a 'mu'."""
     err: list[float] = []
+    missing = 0
     for s, gt in truth.items():
         true = gt.as_dict().get("mu")
         if true is None or not math.isfinite(true):
@@ -126,9 +140,11 @@ def mu_init_metrics(
         est = mu_init.get(s)
         mu = est.as_dict().get("mu", float("nan")) if est is not None else float("nan")
         err.append(abs(mu - true) if math.isfinite(mu) else 1.0)
+        missing += not math.isfinite(mu)
     if not err:
         return {}
-    return {"mu_init_err_median": float(np.median(err)), "mu_init_err_max": float(np.max(err))}
+    return {"mu_init_err_median": float(np.median(err)), "mu_init_err_max": float(np.max(err)),
+            "mu_init_coverage": 1.0 - missing / len(err), "mu_init_missing_frames": float(missing)}
 
 
 def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:

@@ -1,6 +1,13 @@
 """3-D pose accuracy of the motion optimizer: /golf/joints_3d against /ground_truth/joints_3d.
 
-Metrics (over the frames that have both a fitted and a true pose, all skeleton joints):
+Every frame with a true pose is a frame to score; one without a finite fitted pose (no message, NaN, or
+another joint count) is a missing frame, counted, never dropped silently:
+
+* ``pose3d_coverage``: frames scored / frames with a true pose (1.0 = every frame fitted);
+* ``pose3d_missing_frames``: frames with a true pose but no finite fitted one.
+
+The error metrics below average over the scored frames only, so read them with the coverage
+(``golf-swing eval --min-coverage`` fails a run whose coverage is lower); all skeleton joints:
 
 * ``mpjpe_mm``: mean per-joint position error after root (pelvis) alignment, camera frame, mm;
 * ``pa_mpjpe_mm``: the same after a per-frame similarity (Procrustes) alignment;
@@ -20,6 +27,7 @@ import numpy as np
 from golf_msgs_py import contract
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.metrics import pose3d as m3
+from golf_tracking.core.metrics.errors import MetricsError
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
 from golf_tracking.evaluation.data import RunData, TruthData
 
@@ -54,19 +62,28 @@ def _camera(run: RunData, truth: TruthData) -> PinholeCamera | None:
 
 
 def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:
-    """Pose metrics of a run; {} when the run or the truth lacks 3-D joints."""
-    if not truth.has(contract.GT_JOINTS_3D.name) or not run.has(contract.JOINTS_3D.name):
+    """Pose metrics of a run; {} when the truth has no 3-D joints (a run without any is coverage 0)."""
+    if not truth.has(contract.GT_JOINTS_3D.name):
         return {}
-    est = run.topic(contract.JOINTS_3D.name)
+    est = run.topic(contract.JOINTS_3D.name) if run.has(contract.JOINTS_3D.name) else {}
     gt = truth.topic(contract.GT_JOINTS_3D.name)
-    stamps = [s for s in sorted(gt) if s in est and est[s].positions.shape == gt[s].positions.shape]
-    if not stamps:
-        return {}
-    pred = np.array([est[s].positions for s in stamps])
-    true = np.array([gt[s].positions for s in stamps])
+    shapes = {gt[s].positions.shape for s in gt}
+    if len(shapes) != 1:
+        raise MetricsError(f"true 3-D poses of different shapes {sorted(shapes)}")
+    all_true = np.array([gt[s].positions for s in sorted(gt)])
+    all_pred = np.full_like(all_true, np.nan)
+    for i, s in enumerate(sorted(gt)):
+        if s in est and est[s].positions.shape == all_true.shape[1:]:
+            all_pred[i] = est[s].positions
+    scored = m3.scored_frames(all_pred, all_true)
+    n_scored, n_truth = m3.frame_coverage(all_pred, all_true)
+    stamps = [s for s, ok in zip(sorted(gt), scored, strict=True) if ok]
+    pred, true = all_pred[scored], all_true[scored]
     out = {
-        "mpjpe_mm": 1000.0 * m3.mpjpe(pred, true),
-        "pa_mpjpe_mm": 1000.0 * m3.pa_mpjpe(pred, true),
+        "pose3d_coverage": n_scored / n_truth if n_truth else 0.0,
+        "pose3d_missing_frames": float(n_truth - n_scored),
+        "mpjpe_mm": 1000.0 * m3.mpjpe(pred, true) if stamps else float("nan"),
+        "pa_mpjpe_mm": 1000.0 * m3.pa_mpjpe(pred, true) if stamps else float("nan"),
     }
     cam = _camera(run, truth)
     if cam is not None and truth.has(contract.GT_JOINTS_2D.name):
@@ -92,7 +109,7 @@ def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:
             e = np.concatenate(errs)
             out["reproj_err_px_median"] = float(np.nanmedian(e)) if np.isfinite(e).any() else float("nan")
     top = truth.phases().get("top")
-    if top is not None and top in est and top in gt:
+    if top is not None and top in stamps:
         out["wrist_depth_err_mm_top"] = 1000.0 * m3.wrist_depth_error(
             est[top].positions[None], gt[top].positions[None], WRISTS
         )

@@ -1,4 +1,6 @@
-"""Call every evaluator in golf_tracking.evaluation.EVALUATORS and merge their flat metric dicts."""
+"""Call every evaluator in golf_tracking.evaluation.EVALUATORS and merge their flat metric dicts; check
+their coverages (every ``<group>_coverage`` key: the fraction of truth frames, joints or events the run
+has an estimate for) against a floor."""
 
 from __future__ import annotations
 
@@ -8,6 +10,12 @@ from collections.abc import Sequence
 
 from golf_tracking.evaluation import EVALUATORS
 from golf_tracking.evaluation.data import RunData, TruthData
+
+
+#: Default floor of ``golf-swing eval --min-coverage``. Every bundled bag scores 1.0 on every coverage
+#: (an estimate in every truth frame, all four phases, every swing metric); the issue's club target is
+#: "an estimate in > 95 % of the frames", and a fit or tracker that loses a tenth of the frames fails.
+MIN_COVERAGE = 0.95
 
 
 class EvaluationError(RuntimeError):
@@ -38,3 +46,9 @@ def evaluate(run: RunData, truth: TruthData,
             merged[k] = f if math.isfinite(f) else None
             owner[k] = name
     return merged
+
+
+def low_coverage(metrics: dict[str, float | None], min_coverage: float) -> dict[str, float | None]:
+    """The ``*_coverage`` metrics below ``min_coverage`` (a coverage that is None, i.e. NaN, is low)."""
+    return {k: v for k, v in sorted(metrics.items())
+            if k.endswith("_coverage") and (v is None or v < min_coverage)}

@@ -4,7 +4,8 @@ The truth side is :func:`golf_tracking.core.metrics.swing.compute_metrics` on th
 /ground_truth/joints_3d and /ground_truth/phases; the run side is the last /golf/swing_metrics message
 (what swing.json reports). Keys: ``<metric>_err`` = |run - truth| for every swing-level metric
 (``tempo_ratio_err``, ``backswing_s_err``, ``hand_speed_peak_mps_err``, ``x_factor_top_deg_err``, ...);
-NaN where either side lacks it.
+NaN where either side lacks it; ``swing_metrics_coverage`` (metrics the run gives among those the truth
+gives) and ``swing_metrics_missing`` count the metrics the run lacks.
 """
 
 from __future__ import annotations
@@ -29,12 +30,16 @@ def truth_metrics(truth: TruthData) -> dict[str, float]:
 
 
 def evaluate(run: RunData, truth: TruthData) -> dict[str, float]:
-    """``<metric>_err`` keys; {} when the run has no metrics or the truth no 3-D joints."""
-    if not run.has(contract.METRICS.name):
-        return {}
+    """``<metric>_err`` keys; {} when the truth has no 3-D joints (a run without metrics: coverage 0)."""
     true = truth_metrics(truth)
     if not true:
         return {}
-    msgs = run.topic(contract.METRICS.name)
-    last = msgs[max(msgs)].as_dict()
-    return {f"{n}_err": abs(float(last.get(n, np.nan)) - true[n]) for n in SWING_LEVEL}
+    msgs = run.topic(contract.METRICS.name) if run.has(contract.METRICS.name) else {}
+    last = msgs[max(msgs)].as_dict() if msgs else {}
+    out = {f"{n}_err": abs(float(last.get(n, np.nan)) - true[n]) for n in SWING_LEVEL}
+    with_truth = [n for n in SWING_LEVEL if np.isfinite(true[n])]
+    missing = sum(1 for n in with_truth if not np.isfinite(out[f"{n}_err"]))
+    if with_truth:
+        out["swing_metrics_coverage"] = 1.0 - missing / len(with_truth)
+        out["swing_metrics_missing"] = float(missing)
+    return out

@@ -2,18 +2,22 @@
 
 Inputs are joint positions ``(N, J, 3) float64`` in metres in one common frame (the camera optical frame
 for the tracker's result) and pixel positions ``(N, J, 2) float64``. Results are in metres or pixels; the
-evaluator converts to millimetres. NaN joints (not observed / not fitted) are ignored, never counted as 0.
+evaluator converts to millimetres. NaN joints (not observed / not fitted) are ignored, never counted as 0:
+the averages are over the scored values only, so a fit that returned NaN in most frames would average
+its few good frames. Every caller therefore reports :func:`frame_coverage` (frames scored / frames with
+truth) next to an average, and treats a frame without a finite estimate as a failure of its own.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from golf_tracking.core.arrays import FloatArray
+from golf_tracking.core.arrays import BoolArray, FloatArray
 from golf_tracking.core.metrics.errors import MetricsError
 
 __all__ = [
     "depth_errors",
+    "frame_coverage",
     "joint_errors",
     "median_reprojection_error",
     "mpjpe",
@@ -21,6 +25,7 @@ __all__ = [
     "procrustes_align",
     "reprojection_errors",
     "root_align",
+    "scored_frames",
     "wrist_depth_error",
 ]
 
@@ -37,6 +42,31 @@ def _check_pair(pred: FloatArray, gt: FloatArray, dim: int) -> tuple[FloatArray,
             f"pred and gt must both be (N, J, {dim}) (or (J, {dim})); got {np.shape(pred)} and {np.shape(gt)}"
         )
     return p, g
+
+
+def scored_frames(pred: FloatArray, gt: FloatArray) -> BoolArray:
+    """``(N,) bool``: frames with truth (some finite true joint) whose estimate is finite at every joint
+    the truth has. ``pred`` and ``gt`` are ``(N, J, D)`` (or ``(J, D)``), any D (3-D metres, 2-D px)."""
+    p = np.asarray(pred, dtype=np.float64)
+    g = np.asarray(gt, dtype=np.float64)
+    if p.ndim == 2:
+        p = p[None]
+    if g.ndim == 2:
+        g = g[None]
+    if p.shape != g.shape or p.ndim != 3:
+        raise MetricsError(f"pred and gt must both be (N, J, D); got {np.shape(pred)} and {np.shape(gt)}")
+    truth = np.isfinite(g).all(axis=-1)
+    ok = np.isfinite(p).all(axis=-1) | ~truth
+    return np.asarray(truth.any(axis=1) & ok.all(axis=1))
+
+
+def frame_coverage(pred: FloatArray, gt: FloatArray) -> tuple[int, int]:
+    """(frames scored, frames with truth) of ``(N, J, D)`` arrays (see :func:`scored_frames`); a frame
+    with truth but no finite estimate is a missing frame, counted here, never averaged away."""
+    g = np.asarray(gt, dtype=np.float64)
+    g = g[None] if g.ndim == 2 else g
+    with_truth = int(np.isfinite(g).all(axis=-1).any(axis=1).sum())
+    return int(scored_frames(pred, gt).sum()), with_truth
 
 
 def root_align(points: FloatArray, root_index: int = 0) -> FloatArray:

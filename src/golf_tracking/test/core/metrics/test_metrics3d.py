@@ -68,3 +68,26 @@ def test_reprojection_median_and_wrist_depth() -> None:
 def test_shape_mismatch_is_a_clear_error() -> None:
     with pytest.raises(MetricsError, match=r"\(N, J, 3\)"):
         m3.mpjpe(np.zeros((2, 3, 3)), np.zeros((2, 4, 3)))
+
+
+def test_frames_without_an_estimate_are_counted_not_averaged_away() -> None:
+    # The case that hides a failure: a fit that returned NaN in 9 frames of 10 averages its one good
+    # frame; the coverage says 1 of 10.
+    gt = _poses(n=10)
+    pred = gt.copy()
+    pred[:, 3] += np.array([0.0, 0.03, 0.04])  # 50 mm on one joint of 12
+    pred[1:] = np.nan
+    assert m3.mpjpe(pred, gt) == pytest.approx(0.05 / 12)  # the average alone looks fine
+    assert m3.frame_coverage(pred, gt) == (1, 10)
+    assert m3.scored_frames(pred, gt).tolist() == [True] + [False] * 9
+    # a joint the truth lacks does not unscore a frame; one the fit lacks does
+    pred = gt.copy()
+    gt_hidden = gt.copy()
+    gt_hidden[2, 4] = np.nan
+    pred[2, 4] = np.nan
+    pred[3, 4] = np.nan
+    assert m3.scored_frames(pred, gt_hidden).tolist() == [True] * 3 + [False] + [True] * 6
+    gt_hidden[5] = np.nan  # no truth at all: not a frame to score
+    assert m3.frame_coverage(pred, gt_hidden) == (8, 9)
+    with pytest.raises(MetricsError):
+        m3.scored_frames(pred[:, :3], gt)
