@@ -74,8 +74,9 @@ def test_a_fit_with_nan_in_half_the_frames_fails_the_evaluation(tmp_path: Path,
     assert main(["eval", str(run), "--truth", str(truth), "--min-coverage", "0.5"]) == 0
 
 
-def test_a_complete_run_passes_and_a_missing_topic_is_coverage_zero(tmp_path: Path,
-                                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_complete_run_passes_and_a_missing_topic_is_coverage_zero(
+        tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
     run, truth = _bags(tmp_path, nan_frames=set())
     assert main(["eval", str(run), "--truth", str(truth), "--json"]) == 0
     m = json.loads(capsys.readouterr().out)

@@ -11,7 +11,6 @@ from collections.abc import Sequence
 from golf_tracking.evaluation import EVALUATORS
 from golf_tracking.evaluation.data import RunData, TruthData
 
-
 #: Default floor of ``golf-swing eval --min-coverage``. Every bundled bag scores 1.0 on every coverage
 #: (an estimate in every truth frame, all four phases, every swing metric); the issue's club target is
 #: "an estimate in > 95 % of the frames", and a fit or tracker that loses a tenth of the frames fails.
