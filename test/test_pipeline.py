@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from bagfixtures import frame, image_stamp, make_bag
+from bagfixtures import frame, image_stamp, make_bag, node_command
 
 from golf_msgs_py import contract
 from golf_msgs_py.convert import msg_to_keypoints, stamp_to_ns
@@ -23,6 +24,8 @@ pytestmark = pytest.mark.dds
 HERE = Path(__file__).parent
 sys.path.insert(0, str(HERE))
 FAKE = [GraphNode("fake_nodes", "FakeMaskNode", contract.FOREGROUND_MASK.name)]
+#: Seconds after which a wait is a hang (waits end as soon as their condition holds).
+HANG_S = 300.0
 
 
 def _check_fake_outputs(result: Path, n: int) -> None:
@@ -151,22 +154,44 @@ def test_swing_json_from_all_topics(tmp_path: Path) -> None:
     assert data["metrics"] == {"tempo": 3.0, "bad": None}
 
 
+class StallFreeClock:
+    """``time`` for the recorder: real time, except that no step between two readings is longer than
+    one of its 0.05 s ticks. Its idle timeout then counts the time it spent waiting, not the time a
+    loaded machine kept the whole process off the CPU, so a stall cannot end a run early."""
+
+    TICK_S = 0.05
+
+    def __init__(self) -> None:
+        self._real = time.monotonic()
+        self._now = self._real
+
+    def monotonic(self) -> float:
+        real = time.monotonic()
+        self._now += min(real - self._real, self.TICK_S)
+        self._real = real
+        return self._now
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(time, name)
+
+
 def test_lost_frames_are_reported_and_partial_result_kept(tmp_path: Path,
                                                           monkeypatch: pytest.MonkeyPatch,
                                                           capsys: pytest.CaptureFixture[str]) -> None:
     from golf_tracking.cli import main
 
+    # The recorder tells a lost frame from a late one by its idle timeout (1 s, ~15x the whole run
+    # of 8 frames); its clock cannot jump over a stall of the process (StallFreeClock).
+    monkeypatch.setattr("golf_tracking.nodes.bag_recorder.time", StallFreeClock())
     src = make_bag(tmp_path / "in", n=8)
-    lossy = [GraphNode("fake_nodes", "FakeLossyNode", contract.FOREGROUND_MASK.name)]
-    with pytest.raises(PipelineError, match=r"expected 8 .* got \{'/golf/foreground_mask': 6\}") as e:
-        run_graph(src, tmp_path / "o1", nodes=lossy, progress=False, idle_timeout_s=1.0)
-    assert e.value.result_bag is not None
     via_params = [GraphNode("fake_nodes", "FakeMaskNode", contract.FOREGROUND_MASK.name,
                             params=(("drop_every", 4),))]  # the row's params reach the node
-    with pytest.raises(PipelineError, match=r"got \{'/golf/foreground_mask': 6\}"):
-        run_graph(src, tmp_path / "o3", nodes=via_params, progress=False, idle_timeout_s=1.0)
+    with pytest.raises(PipelineError, match=r"expected 8 .* got \{'/golf/foreground_mask': 6\}") as e:
+        run_graph(src, tmp_path / "o1", nodes=via_params, progress=False, idle_timeout_s=1.0)
+    assert e.value.result_bag is not None
     with BagReader(e.value.result_bag) as r:  # the 6 frames computed are kept
         assert r.topics()[contract.FOREGROUND_MASK.name][1] == 6
+    lossy = [GraphNode("fake_nodes", "FakeLossyNode", contract.FOREGROUND_MASK.name)]
     monkeypatch.setattr("golf_tracking.pipeline.GRAPH_NODES", lossy)
     assert main(["track", str(src), "--out", str(tmp_path / "o2"), "--no-progress",
                  "--idle-timeout", "1"]) == 1
@@ -179,13 +204,10 @@ def test_lost_frames_are_reported_and_partial_result_kept(tmp_path: Path,
 def test_in_process_run_is_isolated_from_other_processes(tmp_path: Path) -> None:
     """Another player on the same domain (looping a different bag) must not leak into the run."""
     import subprocess
-    import time
-
-    from golf_tracking.pipeline import _node_cmd
 
     other = make_bag(tmp_path / "other", n=5, h=16, w=16)
     env = dict(os.environ, ROS_DOMAIN_ID="18", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    intruder = subprocess.Popen(_node_cmd("golf_tracking.nodes.bag_player", {
+    intruder = subprocess.Popen(node_command("golf_tracking.nodes.bag_player", {
         "bag": str(other), "offline": True, "loop": True, "rate": 50.0}), env=env,
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     old = os.environ.get("ROS_DOMAIN_ID")
@@ -198,7 +220,7 @@ def test_in_process_run_is_isolated_from_other_processes(tmp_path: Path) -> None
         ctx = Context()  # a localhost observer: the intruder must be up and visible
         rclpy.init(context=ctx, domain_id=18)
         probe = Node("probe", context=ctx)
-        end = time.monotonic() + 60
+        end = time.monotonic() + HANG_S
         while probe.count_publishers(contract.IMAGE.name) < 1 and time.monotonic() < end:
             time.sleep(0.1)
         assert probe.count_publishers(contract.IMAGE.name) == 1, "intruder never came up"
@@ -208,7 +230,7 @@ def test_in_process_run_is_isolated_from_other_processes(tmp_path: Path) -> None
         src = make_bag(tmp_path / "in", n=40)  # ~2 s of run: ample time to match an intruder
         slow = [GraphNode("fake_nodes", "FakeSlowNode", contract.FOREGROUND_MASK.name)]
         res = run_graph(src, tmp_path / "out", nodes=slow, progress=False, record_images=True,
-                        timeout_s=30)
+                        timeout_s=HANG_S)
     finally:
         intruder.terminate()
         intruder.wait(timeout=20)

@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -13,7 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 import rclpy
-from bagfixtures import frame, image_stamp, make_bag
+from bagfixtures import frame, image_stamp, make_bag, node_command
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
@@ -48,8 +49,13 @@ def _check_copy(src: Path, dst: Path, n: int) -> None:
         assert [d for *_, d in r.messages([contract.IMAGE.name])] == raw_in  # byte-identical CDR
 
 
+#: Seconds a wait may take before the test calls it a hang; waits return as soon as their condition
+#: holds, so only a hang reaches it (the runs below take 0.1-2 s on an idle machine).
+HANG_S = 120.0
+
+
 def _spin_pair(ctx: Context, player: BagPlayerNode, rec: BagRecorderNode, kind: str = "single",
-               timeout: float = 30.0) -> None:
+               timeout: float = HANG_S) -> None:
     ex = make_executor(ctx, kind)
     ex.add_node(rec)
     ex.add_node(player)
@@ -102,10 +108,10 @@ def test_rate_topics_offset_clock(tmp_path: Path) -> None:
             bag=str(src), rate=1.0, offline=True, wait_subscribers=1,
             topics=[contract.IMAGE.name], start_offset=0.1, publish_clock=True))
         t = time.monotonic()
-        _spin_pair(ctx, player, rec, timeout=10.0)
+        _spin_pair(ctx, player, rec)
         ex = make_executor(ctx)
         ex.add_node(rec)
-        end = time.monotonic() + 2.0
+        end = time.monotonic() + HANG_S
         while rec.counts[contract.IMAGE.name] < 9 and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
         ex.shutdown()
@@ -138,7 +144,7 @@ def test_loop_replays_until_stopped(tmp_path: Path) -> None:
         player._publish = spy  # type: ignore[method-assign]
         ex = make_executor(ctx)
         ex.add_node(player)
-        end = time.monotonic() + 10
+        end = time.monotonic() + HANG_S
         while len(seen) < 10 and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
         ex.shutdown()
@@ -175,8 +181,8 @@ def test_pacing_bounds_the_lead(tmp_path: Path) -> None:
         ex = make_executor(ctx)
         ex.add_node(slow)
         ex.add_node(player)
-        ex.spin_until_future_complete(player.done, timeout_sec=30)
-        end = time.monotonic() + 5
+        ex.spin_until_future_complete(player.done, timeout_sec=HANG_S)
+        end = time.monotonic() + HANG_S
         while len(slow.received) < 15 and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
         ex.shutdown()
@@ -189,11 +195,34 @@ def test_pacing_bounds_the_lead(tmp_path: Path) -> None:
         rclpy.try_shutdown(context=ctx)
 
 
-def _node_proc(module: str, params: dict[str, Any], domain: int) -> subprocess.Popen[bytes]:
-    from golf_tracking.pipeline import _node_cmd
+class _Output:
+    """A process's merged stdout / stderr, read by a thread; ``wait_for`` polls it for a text."""
 
+    def __init__(self, proc: subprocess.Popen[bytes]) -> None:
+        self._chunks: list[bytes] = []
+        self._thread = threading.Thread(target=self._read, args=(proc,), daemon=True)
+        self._thread.start()
+
+    def _read(self, proc: subprocess.Popen[bytes]) -> None:
+        assert proc.stdout is not None
+        for chunk in iter(lambda: proc.stdout.read1(4096), b""):  # type: ignore[union-attr]
+            self._chunks.append(chunk)
+
+    def text(self) -> str:
+        return b"".join(self._chunks).decode(errors="replace")
+
+    def wait_for(self, text: str, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while text not in self.text():
+            if time.monotonic() > end:
+                return False
+            time.sleep(0.05)
+        return True
+
+
+def _node_proc(module: str, params: dict[str, Any], domain: int) -> subprocess.Popen[bytes]:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    return subprocess.Popen(_node_cmd(module, params), env=env, stdout=subprocess.PIPE,
+    return subprocess.Popen(node_command(module, params), env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT)
 
 
@@ -206,8 +235,8 @@ def test_two_processes(tmp_path: Path) -> None:
     player = _node_proc("golf_tracking.nodes.bag_player", {
         "bag": str(src), "rate": 0.0, "offline": True, "wait_subscribers": 1}, 12)
     try:
-        assert player.wait(timeout=60) == 0, player.stdout.read().decode()  # type: ignore[union-attr]
-        assert rec.wait(timeout=30) == 0, rec.stdout.read().decode()  # type: ignore[union-attr]
+        assert player.wait(timeout=HANG_S) == 0, player.stdout.read().decode()  # type: ignore[union-attr]
+        assert rec.wait(timeout=HANG_S) == 0, rec.stdout.read().decode()  # type: ignore[union-attr]
     finally:
         for p in (player, rec):
             if p.poll() is None:
@@ -220,15 +249,20 @@ def test_two_processes(tmp_path: Path) -> None:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_recorder_flushes_on_signal(tmp_path: Path, sig: signal.Signals) -> None:
     src = make_bag(tmp_path / "in", n=10)
+    # progress on: the recorder prints its image count, so the signal is sent once all 10 are in
+    # (the player's exit only says the recorder's DDS reader has them, not that they were written)
     rec = _node_proc("golf_tracking.nodes.bag_recorder", {
-        "output": str(tmp_path / "out"), "offline": True}, 13)
+        "output": str(tmp_path / "out"), "offline": True, "progress": True,
+        "topics": [contract.IMAGE.name, contract.CAMERA_INFO.name],
+        "expect_topics": [contract.IMAGE.name]}, 13)
+    lines = _Output(rec)
     player = _node_proc("golf_tracking.nodes.bag_player", {
         "bag": str(src), "rate": 0.0, "offline": True, "wait_subscribers": 1}, 13)
     try:
-        assert player.wait(timeout=60) == 0
-        time.sleep(0.5)
+        assert player.wait(timeout=HANG_S) == 0
+        assert lines.wait_for("] 10 frames", HANG_S), lines.text()
         rec.send_signal(sig)
-        assert rec.wait(timeout=20) == 0
+        assert rec.wait(timeout=HANG_S) == 0, lines.text()
     finally:
         for p in (player, rec):
             if p.poll() is None:
@@ -238,16 +272,16 @@ def test_recorder_flushes_on_signal(tmp_path: Path, sig: signal.Signals) -> None
 
 def test_bad_parameters_exit_nonzero(tmp_path: Path) -> None:
     p = _node_proc("golf_tracking.nodes.bag_player", {"bag": str(tmp_path / "missing")}, 14)
-    out = p.communicate(timeout=30)[0].decode()
+    out = p.communicate(timeout=HANG_S)[0].decode()
     assert p.returncode == 1 and "missing does not exist" in out
     src = make_bag(tmp_path / "in", n=1)
     p = _node_proc("golf_tracking.nodes.bag_player", {"bag": str(src), "topics": ["/nope"]}, 14)
-    out = p.communicate(timeout=30)[0].decode()
+    out = p.communicate(timeout=HANG_S)[0].decode()
     assert p.returncode == 1 and "no topic /nope" in out
     p = _node_proc("golf_tracking.nodes.bag_player", {"bag": str(src), "rate": -1.0}, 14)
-    out = p.communicate(timeout=30)[0].decode()
+    out = p.communicate(timeout=HANG_S)[0].decode()
     assert p.returncode == 1 and "parameter 'rate'" in out and "allowed: [0.0, 1000.0]" in out
     p = _node_proc("golf_tracking.nodes.bag_recorder", {"output": str(tmp_path / "o"),
                                                         "storage": "zip"}, 14)
-    out = p.communicate(timeout=30)[0].decode()
+    out = p.communicate(timeout=HANG_S)[0].decode()
     assert p.returncode == 1 and "'zip' is not one of ('mcap', 'sqlite3')" in out

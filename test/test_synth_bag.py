@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -85,7 +86,7 @@ def test_bag_contents_match_the_generator(synth_bag: Path) -> None:
 
 @pytest.mark.dds
 def test_replays_through_bag_player(synth_bag: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    rclpy = pytest.importorskip("rclpy")
+    import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import Image, JointState
@@ -130,14 +131,15 @@ def test_replays_through_bag_player(synth_bag: Path, monkeypatch: pytest.MonkeyP
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(sink)
         ex.add_node(player)
-        ex.spin_until_future_complete(player.done, timeout_sec=60.0)
+        ex.spin_until_future_complete(player.done, timeout_sec=300.0)
         assert player.done.done()
-        for _ in range(50):  # drain what is in flight
-            ex.spin_once(timeout_sec=0.02)
         stats = player.done.result()
         assert stats["images"] == 15
         with BagReader(synth_bag) as bag:
             want = [s for s, _ in bag.read(contract.IMAGE.name)]
+        end = time.monotonic() + 300.0  # drain what is in flight; only a hang reaches the bound
+        while min(len(v) for v in got.values()) < len(want) and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
         assert got["img"] == want
         assert got["mask"] == want and got["club"] == want
         ex.shutdown()
