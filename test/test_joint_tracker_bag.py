@@ -1,32 +1,27 @@
-"""joint_tracker on a synthetic bag over DDS: bag_player -> joint_tracker (auto-initialised from the
-silhouette) -> collector; one message per image with the image stamps, and the error bounds against
-/ground_truth/joints_2d. Plus unit tests of the joints2d evaluator's metrics."""
+"""joint_tracker on a synthetic bag over DDS, on the foreground node's masks (not the true mask):
+bag_player -> foreground_masking -> joint_tracker (auto-initialised from the silhouette) -> bag_recorder;
+one message per image with the image stamps, and the error bounds against /ground_truth/joints_2d
+outside the initialisation frame. Plus unit tests of the joints2d evaluator's metrics."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from bagfixtures import face_on_bag
-from rclpy.context import Context
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
 
 from golf_msgs_py import contract
-from golf_msgs_py.convert import msg_to_keypoints
-from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints
-from golf_tracking.evaluation.data import TruthData
+from golf_tracking.evaluation.data import RunData, TruthData
 from golf_tracking.evaluation.joints2d import joint_metrics
-from golf_tracking.nodes.bag_player import BagPlayerNode
-from golf_tracking.nodes.base import make_executor
-from golf_tracking.nodes.joint_tracker import JointTrackerNode
+from golf_tracking.graph import GRAPH_NODES
+from golf_tracking.pipeline import run_graph
 
 NAMES = contract.JOINTS_2D
+MINE = ("golf_tracking.nodes.foreground_masking", "golf_tracking.nodes.joint_tracker")
+#: Frames the tracker initialises on (the auto-initialisation reads the first frame's silhouette).
+INIT_FRAMES = 1
 
 
 @pytest.fixture(scope="module")
@@ -35,48 +30,26 @@ def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.mark.dds
-def test_bag_replay_through_node_meets_error_bounds(bag: Path) -> None:
+def test_masking_and_joint_nodes_meet_the_error_bounds_on_their_own_masks(bag: Path, tmp_path: Path) -> None:
+    """The 2-D joints end to end on the suite's own masks: bag_player -> foreground_masking ->
+    joint_tracker (initialised automatically from the first mask) -> bag_recorder, as golf-swing track
+    runs them; scored against /ground_truth/joints_2d without the initialisation frame."""
+    nodes = [row for row in GRAPH_NODES if row.module in MINE]
+    assert [r.module for r in nodes] == list(MINE)
+    result = run_graph(bag, tmp_path / "run", nodes=nodes, progress=False, timeout_s=600)
     truth = TruthData(bag)
     gt = truth.topic(contract.GT_JOINTS_2D.name)
     stamps = sorted(gt)
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=55)
-    got: dict[int, Keypoints] = {}
-    order: list[int] = []
-    try:
-        tracker = JointTrackerNode(context=ctx, parameter_overrides=[
-            Parameter("offline", value=True), Parameter("mask_topic", value=contract.GT_MASK.name)])
-        sink = Node("joints_sink", context=ctx)
-
-        def on_msg(m: JointState) -> None:
-            kp = msg_to_keypoints(m)
-            got[kp.stamp_ns] = kp
-            order.append(kp.stamp_ns)
-
-        sink.create_subscription(JointState, contract.JOINTS_2D_TOPIC.name, on_msg,
-                                 qos_for(contract.JOINTS_2D_TOPIC))
-        player = BagPlayerNode(context=ctx, parameter_overrides=[
-            Parameter("bag", value=str(bag)), Parameter("rate", value=0.0), Parameter("offline", value=True),
-            Parameter("pace_topics", value=[contract.JOINTS_2D_TOPIC.name]), Parameter("max_lead", value=3),
-            Parameter("wait_subscribers", value=1),
-            Parameter("topics", value=[contract.IMAGE.name, contract.BACKGROUND.name,
-                                       contract.CAMERA_INFO.name, contract.GT_MASK.name])])
-        ex = make_executor(ctx)
-        for n in (tracker, sink, player):
-            ex.add_node(n)
-        deadline = time.monotonic() + 120
-        while (not player.done.done() or len(got) < len(stamps)) and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.05)
-        ex.shutdown()
-        for n in (player, sink, tracker):
-            n.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
-    assert order == stamps  # exactly one message per image, in order, with the image stamps
-    m = joint_metrics(got, gt)
-    scale = 480.0 / truth.intrinsics().height  # bounds are stated at 640x480
-    assert m["joint_losses"] == 0 and m["joint_coverage"] == 1.0
+    assert result.frames == len(stamps) and result.counts[contract.JOINTS_2D_TOPIC.name] == len(stamps)
+    got = RunData(tmp_path / "run").topic(contract.JOINTS_2D_TOPIC.name)
+    assert sorted(got) == stamps  # exactly one message per image, with the image stamps
+    scored = {s: gt[s] for s in stamps[INIT_FRAMES:]}  # frame 0 is where the tracker initialises
+    m = joint_metrics(got, scored)
+    scale = 480.0 / truth.intrinsics().height  # the targets are stated at 640x480
+    assert m["joint_losses"] == 0 and m["joint_coverage"] == 1.0, m
+    # target median <= 4 px (640x480); measured 0.6 px x 2 (320x240 -> 640 scale): 2.5x margin
     assert m["joint_err_px_median"] * scale <= 4.0, m
+    # target p90 <= 10 px; measured 2.6 px x 2 = 5.3 px: the target itself, 1.9x above today's figure
     assert m["joint_err_px_p90"] * scale <= 10.0, m
 
 
