@@ -47,9 +47,9 @@ def test_masking_and_joint_nodes_meet_the_error_bounds_on_their_own_masks(bag: P
     m = joint_metrics(got, scored)
     scale = 480.0 / truth.intrinsics().height  # the targets are stated at 640x480
     assert m["joint_losses"] == 0 and m["joint_coverage"] == 1.0, m
-    # target median <= 4 px (640x480); measured 0.6 px x 2 (320x240 -> 640 scale): 2.5x margin
+    # target median <= 4 px (640x480); measured 1.05 px x 2 (320x240 -> 640 scale) = 2.1 px: 1.9x margin
     assert m["joint_err_px_median"] * scale <= 4.0, m
-    # target p90 <= 10 px; measured 2.6 px x 2 = 5.3 px: the target itself, 1.9x above today's figure
+    # target p90 <= 10 px; measured 2.63 px x 2 = 5.3 px: the target itself, 1.9x margin
     assert m["joint_err_px_p90"] * scale <= 10.0, m
 
 
