@@ -5,7 +5,6 @@ phase events, and the accuracy bounds."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,8 @@ from golf_tracking.pipeline import run_graph
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = ROOT / "bags" / "face_on_driver"
 MINE = ("golf_tracking.nodes.foreground_masking", "golf_tracking.nodes.club_tracker")
+#: docs/BENCHMARKS.md's phase target: each of the four events within 1 frame at 30 fps.
+PHASE_TARGET_FRAMES = 1.0
 
 
 @pytest.fixture(scope="module")
@@ -54,21 +55,26 @@ def test_bag_through_masking_and_club_nodes(bag: Path, tmp_path: Path) -> None:
     assert all(0.0 <= m <= 1.0 for m in mu) and mu[0] == 0.0 and mu[-1] > 0.95
     assert set(run.phases()) == set(contract.PHASES)
     m = evaluate(run, truth)
-    # Bounds for the 320x240 example bag (the issue's 640x480 targets are asserted on rendered frames
-    # in src/golf_tracking/test/test_club*.py and measured by benchmarks/bench_club.py).
-    assert m["mask_iou_median"] >= 0.88, m
-    assert m["club_coverage"] >= 0.95, m
+    scale = 480.0 / truth.intrinsics().height  # px targets are stated at 640x480
+    # Targets (docs/BENCHMARKS.md), each with today's figure on this 320x240 bag and the margin:
+    # mask IoU median >= 0.90: 0.948 (+0.048); club coverage > 0.95: 1.0, and no frame missing;
+    # shaft angle median <= 3 deg: 2.06 (1.5x); hands median <= 6 px at 640x480: 2.75 x 2 = 5.5 px (1.1x).
+    assert m["mask_iou_median"] >= 0.90 and m["mask_coverage"] == 1.0, m
+    assert m["club_coverage"] > 0.95 and m["club_missing_frames"] == 0, m
     assert m["club_angle_err_deg_median"] <= 3.0, m
-    assert m["hands_err_px_median"] <= 4.0, m  # 2.75 measured (2.85 before the finish rule)
-    # At the top of this 320x240 face-on swing LSD finds no shaft behind the head (frames 27-50); the
-    # hands go to the silhouette's crown there, and the long bridge no longer jumps onto a limb edge
-    # at the waist (it did at frames 34-51, hands 50-97 px off, top and impact 6 / 6 frames off).
-    # Measured 0 / 4 / 2 / 1 (0 / 2 / 2 / 1 before the robust quadratic at the top, which gains 6 of
-    # 32 cases on the 640x480 benchmark; here the hands are bridged through frames 27-41 and sit 4-7
-    # px low over 34-41, which pulls the fitted vertex early).
-    errs = [m[f"phase_err_frames_{ph}"] for ph in contract.PHASES]
-    assert not any(math.isnan(e) for e in errs) and max(errs) <= 4 and sum(errs) <= 8, m
-    # mu_init against the true normalised time: 0.041 median, 0.30 max measured
+    assert m["hands_err_px_median"] * scale <= 6.0, m
+    # Phases: target each event within 1 frame at 30 fps; measured 0 / 4 / 2 / 1 (a / t / i / f).
+    # Every event must meet the target except the known misses below, bounded at what they are:
+    # at the top of this 320x240 face-on swing LSD finds no shaft behind the head (frames 27-50); the
+    # hands are bridged through frames 27-41 and sit 4-7 px low over 34-41, which pulls the fitted top
+    # 4 frames early and the impact, timed from it, 2 frames (docs/BENCHMARKS.md, "Masks and club").
+    assert m["phase_coverage"] == 1.0, m
+    known_misses = {"top": 4.0, "impact": 2.0}
+    for ph in contract.PHASES:
+        assert m[f"phase_err_frames_{ph}"] <= known_misses.get(ph, PHASE_TARGET_FRAMES), (ph, m)
+    # mu_init against the true normalised time (no target: it seeds the 3-D fit's time hypotheses):
+    # 0.041 median, 0.30 max measured; bounds 2x the median, and a max below a third of the swing
+    assert m["mu_init_coverage"] == 1.0, m
     assert m["mu_init_err_median"] <= 0.08 and m["mu_init_err_max"] <= 0.35, m
 
 

@@ -56,7 +56,12 @@ def test_bag_through_four_nodes_meets_the_mpjpe_bound(tmp_path: Path) -> None:
     assert res.counts["/golf/joint_states"] == res.frames
     assert res.counts["/golf/joints_3d"] == res.frames
     metrics = pose3d.evaluate(RunData(tmp_path / "run"), TruthData(bag))
+    assert metrics["pose3d_coverage"] == 1.0 and metrics["pose3d_missing_frames"] == 0, metrics
+    # In-sample (64_05 is in the model): target 60 mm, measured 26.6 mm (2.3x); the held-out bound is
+    # src/golf_tracking/test/core/fit/test_held_out_swing.py's.
     assert metrics["mpjpe_mm"] <= MPJPE_BOUND_MM, metrics
     assert metrics["pa_mpjpe_mm"] <= metrics["mpjpe_mm"] + 1e-6
-    assert metrics["reproj_err_px_median"] < 10.0, metrics  # 320x240: half the 640x480 pixel scale
+    # target median 5 px at 640x480 = 2.5 px here (projected with the camera the fit used, its focal as
+    # fitted); measured 0.71 px (3.5x)
+    assert metrics["reproj_err_px_median"] <= 2.5, metrics
     assert metrics["fps"] > 0
