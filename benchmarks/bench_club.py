@@ -9,7 +9,9 @@ PhaseDetector), and prints per-case and overall figures:
     coverage, phase errors (frames) and ms/frame (club)
 
 Targets: IoU >= 0.90, mask < 5 ms, angle <= 3 deg, hands <= 6 px at 640x480, phases within 1 frame at
-30 fps, coverage > 95 %.
+30 fps, coverage > 95 %. The errors are over the frames with an estimate, so each case prints its
+coverage and missing frames too; in the median over cases a case without a figure (no estimate at all,
+a phase not detected) counts as the worst case (+inf), and ``<metric>_failed_cases`` counts them.
 
     python benchmarks/bench_club.py [--size 640x480] [--fps 30 60] [--views face-on down-the-line]
                                     [--swings 64_08 64_04 ...] [--json] [--dump FILE]
@@ -106,6 +108,7 @@ def run_case(
         "club_angle_err_deg_p90": float(np.percentile(ang, 90)) if ang else float("nan"),
         "hands_err_px_median": float(np.median(hand)) if hand else float("nan"),
         "club_coverage": len(ang) / n,
+        "club_missing_frames": n - len(ang),
         "club_ms": 1e3 * t_club / n,
         "club_cpu_ms": 1e3 * c_club / n,
     }
@@ -168,7 +171,9 @@ def main() -> None:
                         f"{sw} {view:13s} {fps:3.0f}fps  IoU {r['mask_iou_median']:.3f} "
                         f"({r['mask_ms']:.1f} ms)  angle {r['club_angle_err_deg_median']:.2f} deg "
                         f"(p90 {r['club_angle_err_deg_p90']:.1f})  hands {r['hands_err_px_median']:.1f} px  "
-                        f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms "
+                        f"cov {r['club_coverage']:.2f} (missing {r['club_missing_frames']})  "
+                        f"phases a/t/i/f {ph}  "
+                        f"club {r['club_ms']:.1f} ms "
                         f"(CPU {r['club_cpu_ms']:.1f})",
                         flush=True,
                     )
@@ -183,7 +188,13 @@ def main() -> None:
         "club_ms",
         "club_cpu_ms",
     ] + [f"phase_err_frames_{p}" for p in PHASES]
-    summary = {k: float(np.nanmedian([r[k] for r in rows])) for k in keys}
+    summary: dict[str, float] = {}
+    for k in keys:
+        v = np.array([r[k] for r in rows], dtype=np.float64)
+        worst = -np.inf if k in ("mask_iou_median", "club_coverage") else np.inf  # for higher-is-better
+        summary[k] = float(np.median(np.where(np.isnan(v), worst, v)))
+        if np.isnan(v).any():
+            summary[f"{k}_failed_cases"] = float(np.isnan(v).sum())
     for p in PHASES:
         errs = [r[f"phase_err_frames_{p}"] for r in rows if r["fps"] == 30.0]
         summary[f"phase_within_1_frame_30fps_{p}"] = (

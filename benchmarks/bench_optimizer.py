@@ -11,12 +11,15 @@ the suite's own trackers is measured end to end by ``golf-swing track`` + ``golf
 bundled bags, see docs/BENCHMARKS.md.) Per swing, the model's floor is printed too: the best PCA
 reconstruction of the swing posed on the model's skeleton, at the true normalised times.
 
-Printed per configuration (mean over swings and views): MPJPE after root alignment, PA-MPJPE (Procrustes),
-median 2-D reprojection error of all joints, the wrists' root-relative depth error at the top of the
-backswing, the median (and largest) |fitted mu - true mu| -- a fit that stalls or runs ahead shows here
---, the peak raw speed of the hands' midpoint of the fit and of the truth (swing_metrics' grip speed
-before its running median; a stall that snaps back shows as a spike), CPU ms and residual
-evaluations per frame (fit only). ``--verbose`` prints per frame: MPJPE, fitted mu, true mu, mu_init.
+Printed per configuration (mean over swings and views; a case without a finite value is counted in its
+cell, "(k of n cases failed)", not dropped silently; "frames fitted" = frames with a finite fit / frames
+with truth, summed over the videos, since the errors average the fitted frames): MPJPE after root
+alignment, PA-MPJPE (Procrustes), median 2-D reprojection error of all joints, the wrists' root-relative
+depth error at the top of the backswing, the median (and largest) |fitted mu - true mu| -- a fit that
+stalls or runs ahead shows here --, the peak raw speed of the hands' midpoint of the fit and of the truth
+(swing_metrics' grip speed before its running median; a stall that snaps back shows as a spike), CPU ms
+and residual evaluations per frame (fit only). ``--verbose`` prints per frame: MPJPE, fitted mu, true mu,
+mu_init.
 Ablation (the paper's Fig. 6):
 joints only / + correspondences / + silhouette (= the default, all terms).
 
@@ -200,8 +203,14 @@ def run_case(case: Case, config: FitConfig) -> dict[str, float]:
     nfev = sum(res.nfev for res in results)
     px = case.camera_true.project(p)  # type: ignore[attr-defined]
     stamps = np.array([fin.stamp_ns for fin in case.inputs], dtype=np.int64)
-    mu_err = np.abs(mu - case.true_mu)
+    # a frame whose fit has no finite mu is the worst error, not a frame left out; frames without a
+    # true mu (recorded runs) are not scored
+    mu_err = np.where(np.isfinite(case.true_mu), np.abs(mu - case.true_mu), np.nan)
+    mu_err[np.isfinite(case.true_mu) & ~np.isfinite(mu)] = np.inf
+    scored, with_truth = m3.frame_coverage(p, case.truth)
     out = {
+        "frames_scored": float(scored),
+        "frames_with_truth": float(with_truth),
         "mpjpe_mm": 1000 * m3.mpjpe(p, case.truth),
         "pa_mpjpe_mm": 1000 * m3.pa_mpjpe(p, case.truth),
         "reproj_px": m3.median_reprojection_error(px, case.truth_px),
@@ -218,8 +227,8 @@ def run_case(case: Case, config: FitConfig) -> dict[str, float]:
         "focal_ratio": float(
             case.camera_nominal.fx * np.exp(fitter.log_focal) / case.camera_true.fx  # type: ignore[attr-defined]
         ),
-        "mu_err_median": float(np.nanmedian(mu_err)) if np.isfinite(mu_err).any() else float("nan"),
-        "mu_err_max": _peak(mu_err),
+        "mu_err_median": float(np.nanmedian(mu_err)) if (~np.isnan(mu_err)).any() else float("nan"),
+        "mu_err_max": float(np.nanmax(mu_err)) if (~np.isnan(mu_err)).any() else float("nan"),
         # peak raw speed of the hands' midpoint (swing_metrics' grip_speeds before its running median,
         # so that a fit that stalls and snaps back shows as a spike), fit vs truth
         "grip_peak_fit": _peak(grip_speeds(stamps, p)),
@@ -227,16 +236,28 @@ def run_case(case: Case, config: FitConfig) -> dict[str, float]:
         "per_frame_mu": np.round(mu, 3).tolist(),
         "per_frame_mu_init": [round(float(fin.mu_init), 3) for fin in case.inputs],
         "per_frame_true_mu": np.round(case.true_mu, 3).tolist(),
-        "per_frame_mm": np.round(1000 * np.nanmean(m3.joint_errors(p, case.truth), axis=1))
-        .astype(int)
-        .tolist(),
+        # -1: a frame without a finite fit
+        "per_frame_mm": [
+            int(round(1000 * float(np.mean(e)))) if np.isfinite(e).all() else -1
+            for e in m3.joint_errors(p, case.truth)
+        ],
     }
     return out
 
 
 def _mean(values: list[float]) -> float:
+    """Mean over the finite values (the NaN cases are counted by :func:`_cell`)."""
     v = np.asarray(values, dtype=np.float64)
     return float(v[np.isfinite(v)].mean()) if np.isfinite(v).any() else float("nan")
+
+
+def _cell(values: list[float], fmt: str) -> str:
+    """A table cell: the mean over the cases, and how many cases had no finite value (failures,
+    shown rather than dropped from the mean)."""
+    v = np.asarray(values, dtype=np.float64)
+    bad = int((~np.isfinite(v)).sum())
+    text = format(_mean(values), fmt)
+    return text if bad == 0 else f"{text} ({bad} of {v.size} cases failed)"
 
 
 def replay_case(run_dir: str, truth_bag: str) -> Case:
@@ -309,7 +330,8 @@ def _summary(r: dict) -> str:
         f"max {r['mu_err_max']:.3f}  grip peak {r['grip_peak_fit']:5.1f} "
         f"(true {r['grip_peak_true']:4.1f}) m/s  "
         f"scale {r['scale']:.3f}  focal/true {r['focal_ratio']:.3f}  {r['ms_per_frame']:5.1f} ms/frame  "
-        f"{r['nfev_per_frame']:.2f} evals/frame"
+        f"{r['nfev_per_frame']:.2f} evals/frame  frames fitted {r['frames_scored']:.0f}/"
+        f"{r['frames_with_truth']:.0f}"
     )
 
 
@@ -413,31 +435,25 @@ def main(argv: list[str] | None = None) -> int:
     print(
         "\n| swings | configuration | MPJPE (mm) | PA-MPJPE (mm) | reproj. median (px) "
         "| wrist depth @top (mm) | median \\|mu err\\| | grip peak fit / true (m/s) | focal / true "
-        "| CPU ms/frame |"
+        "| CPU ms/frame | frames fitted |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, all_rows in rows.items():
         for group in sorted({r["group"] for r in all_rows}):
             sel = [r for r in all_rows if r["group"] == group]
-            m = {
-                k: _mean([r[k] for r in sel])
-                for k in (
-                    "mpjpe_mm",
-                    "pa_mpjpe_mm",
-                    "reproj_px",
-                    "wrist_depth_top_mm",
-                    "mu_err_median",
-                    "grip_peak_fit",
-                    "grip_peak_true",
-                    "focal_ratio",
-                    "ms_per_frame",
-                )
-            }
+
+            def c(key: str, fmt: str, sel: list[dict] = sel) -> str:
+                return _cell([r[key] for r in sel], fmt)
+
+            # coverage: frames with a finite fit over frames with truth, summed over the videos;
+            # the error columns average the fitted frames, so they are read with it
+            fitted = sum(r["frames_scored"] for r in sel)
+            with_truth = sum(r["frames_with_truth"] for r in sel)
             print(
-                f"| {group} ({len(sel)} videos) | {name} | {m['mpjpe_mm']:.1f} | {m['pa_mpjpe_mm']:.1f} | "
-                f"{m['reproj_px']:.2f} | {m['wrist_depth_top_mm']:.1f} | {m['mu_err_median']:.3f} | "
-                f"{m['grip_peak_fit']:.1f} / {m['grip_peak_true']:.1f} | {m['focal_ratio']:.3f} | "
-                f"{m['ms_per_frame']:.1f} |"
+                f"| {group} ({len(sel)} videos) | {name} | {c('mpjpe_mm', '.1f')} | "
+                f"{c('pa_mpjpe_mm', '.1f')} | {c('reproj_px', '.2f')} | {c('wrist_depth_top_mm', '.1f')} | "
+                f"{c('mu_err_median', '.3f')} | {c('grip_peak_fit', '.1f')} / {c('grip_peak_true', '.1f')} | "
+                f"{c('focal_ratio', '.3f')} | {c('ms_per_frame', '.1f')} | {fitted:.0f} / {with_truth:.0f} |"
             )
     return 0
 
