@@ -20,10 +20,14 @@ Trackers (all initialised at the true joint projections of the first frame, the 
 * ``mil``: cv2.TrackerMIL (opencv-python-headless 5.1 has it as cv2.TrackerMIL.create) on a 25x25
   box per joint; a failed update counts as a loss.
 
-Columns: median / p90 error px over all joints and frames, p90 of the knees in the frames where the
+Every score leaves out the initialisation frame (frame 0, where wsl, ncc and mil are given the truth
+and wsl-auto fits the address posture): ``INIT_FRAMES``. Columns: median / p90 error px over all joints
+and the frames after it, p90 of the knees in the frames where the
 club shaft or the hands pass within 20 px of the knee ("occl"), losses (joint-frames without an
 estimate), "vis p90" (p90 over the confident estimates, confidence >= 0.05: joint_err_px_p90_visible)
-and "hidden" (joint-frames reported with a position but confidence ~0: joint_occluded_frames), median
+and "hidden" (joint-frames reported with a position but confidence ~0: joint_occluded_frames), "cover"
+(joint-frames with an estimate / joint-frames with truth: joint_coverage; the errors are over the
+estimates, so a tracker that loses joints shows here and in "losses"), median
 wall and CPU (process) ms per frame for the five joints (tracking only; OpenCV limited to one thread;
 on a shared machine the CPU time is the steadier figure).
 
@@ -53,6 +57,8 @@ from golf_tracking.evaluation.joints2d import joint_metrics
 NAMES = contract.JOINTS_2D
 DATA = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data"
 HALF = 12  # NCC / MIL box half size, px at 480 lines (the WSL patch radius)
+#: Frames the trackers are initialised on, left out of every score.
+INIT_FRAMES = 1
 
 
 @dataclass
@@ -241,16 +247,20 @@ def run(seq: Sequence, templates: list, trackers: list[str]) -> list[dict[str, f
         cpu_ms = 1e3 * float(np.median(cpu))
         e = np.stack(est)
         ones = np.ones(len(NAMES))
+        # scored from frame INIT_FRAMES on: frame 0 is the initialisation (the truth for wsl, ncc, mil)
+        scored = slice(INIT_FRAMES, None)
         m = joint_metrics({s: Keypoints(s, "c", NAMES, u, c) for s, u, c in zip(seq.stamps, e, confs)},
-                          {s: Keypoints(s, "c", NAMES, g, ones) for s, g in zip(seq.stamps, seq.truth)})
-        err = np.linalg.norm(e - seq.truth, axis=2)
-        oe = err[occl]
+                          {s: Keypoints(s, "c", NAMES, g, ones)
+                           for s, g in zip(seq.stamps[scored], seq.truth[scored])})
+        err = np.linalg.norm(e - seq.truth, axis=2)[scored]
+        oe = err[occl[scored]]
         oe = oe[np.isfinite(oe)]
         rows.append({"case": seq.name, "tracker": name, "median": m["joint_err_px_median"],
                      "p90": m["joint_err_px_p90"],
                      "occl_p90": float(np.percentile(oe, 90)) if oe.size else float("nan"),
                      "occl_n": float(occl.sum()), "losses": m["joint_losses"], "ms": ms, "cpu_ms": cpu_ms,
                      "vis_p90": m["joint_err_px_p90_visible"], "hidden": m["joint_occluded_frames"],
+                     "coverage": m["joint_coverage"],
                      **{f"p90_{n}": m[f"joint_err_px_p90_{n}"] for n in NAMES}})
     return rows
 
@@ -270,7 +280,7 @@ def main() -> None:
     mil = "cv2.TrackerMIL.create" if hasattr(cv2, "TrackerMIL") else "missing"
     print(f"cv2 {cv2.__version__}, TrackerMIL: {mil}, cv2 threads: {cv2.getNumThreads()}")
     head = (f"{'case':34s} {'tracker':9s} {'median':>7s} {'p90':>7s} {'occl p90':>9s} {'losses':>7s} "
-            f"{'vis p90':>8s} {'hidden':>7s} {'ms/frame':>9s} {'cpu ms':>7s}   p90 per joint ("
+            f"{'vis p90':>8s} {'hidden':>7s} {'cover':>6s} {'ms/frame':>9s} {'cpu ms':>7s}   p90 per joint ("
             + ", ".join(NAMES) + ")")
     print(head)
     print("-" * len(head))
@@ -283,7 +293,7 @@ def main() -> None:
             per = " ".join(f"{r[f'p90_{n}']:5.1f}" for n in NAMES)
             print(f"{r['case']:34s} {r['tracker']:9s} {r['median']:7.2f} {r['p90']:7.2f} "
                   f"{r['occl_p90']:9.2f} {int(r['losses']):7d} {r['vis_p90']:8.2f} {int(r['hidden']):7d} "
-                  f"{r['ms']:9.2f} {r['cpu_ms']:7.2f}   {per}")
+                  f"{r['coverage']:6.3f} {r['ms']:9.2f} {r['cpu_ms']:7.2f}   {per}")
         print(f"{'':34s} ({len(seq.images)} frames, {int(occluded_knees(seq, 20.0 * hw[0] / 480).sum())} "
               "occluded knee-frames)")
 
