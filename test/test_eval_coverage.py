@@ -17,7 +17,7 @@ from golf_tracking.bagio import BagWriter
 from golf_tracking.cli import main
 from golf_tracking.evaluation import joints2d, masks_club, pose3d, swing_metrics
 from golf_tracking.evaluation.data import RunData, TruthData
-from golf_tracking.evaluation.runner import MIN_COVERAGE, low_coverage
+from golf_tracking.evaluation.runner import MIN_COVERAGE, bound_failures, low_coverage, parse_bound
 
 N = 10
 JOINTS = 27
@@ -109,3 +109,21 @@ def test_every_group_reports_its_coverage() -> None:
     m = masks_club.phase_metrics({"top": 5}, {"address": 1, "top": 5}, [1, 5])
     assert m["phase_coverage"] == 0.5 and m["phase_missing"] == 1 and m["phase_err_frames_top"] == 0
     assert swing_metrics.SWING_LEVEL  # the swing metrics' coverage is over these names
+
+
+def test_bounds_name_the_metrics_a_run_misses(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert parse_bound("mpjpe_mm<=60") == ("mpjpe_mm", "<=", 60.0)
+    assert parse_bound(" mask_iou_median >= 0.9") == ("mask_iou_median", ">=", 0.9)
+    with pytest.raises(ValueError, match="KEY<=VALUE"):
+        parse_bound("mpjpe_mm=60")
+    metrics: dict[str, float | None] = {"a": 1.0, "b": None}
+    assert bound_failures(metrics, [("a", "<=", 1.0), ("a", ">=", 1.0)]) == []
+    assert bound_failures(metrics, [("a", "<=", 0.5), ("b", "<=", 1.0), ("c", ">=", 0.0)]) == [
+        "a = 1.0 (bound <= 0.5)", "b = None (bound <= 1)", "c = None (bound >= 0)"]
+    run, truth = _bags(tmp_path, nan_frames=set())
+    assert main(["eval", str(run), "--truth", str(truth), "--bound", "mpjpe_mm<=20"]) == 0
+    capsys.readouterr()
+    assert main(["eval", str(run), "--truth", str(truth), "--bound", "mpjpe_mm<=15",
+                 "--bound", "joint_err_px_median<=2"]) == 1
+    err = capsys.readouterr().err
+    assert "bounds missed: mpjpe_mm = 19.25" in err and "joint_err_px_median" not in err

@@ -51,3 +51,24 @@ def low_coverage(metrics: dict[str, float | None], min_coverage: float) -> dict[
     """The ``*_coverage`` metrics below ``min_coverage`` (a coverage that is None, i.e. NaN, is low)."""
     return {k: v for k, v in sorted(metrics.items())
             if k.endswith("_coverage") and (v is None or v < min_coverage)}
+
+
+def parse_bound(text: str) -> tuple[str, str, float]:
+    """``"KEY<=VALUE"`` or ``"KEY>=VALUE"`` -> (key, operator, value); ValueError otherwise."""
+    for op in ("<=", ">="):
+        key, sep, value = text.partition(op)
+        if sep and key.strip():
+            return key.strip(), op, float(value)
+    raise ValueError(f"a bound is KEY<=VALUE or KEY>=VALUE, got {text!r}")
+
+
+def bound_failures(metrics: dict[str, float | None],
+                   bounds: list[tuple[str, str, float]]) -> list[str]:
+    """The bounds a run misses, as "key = value (bound op limit)"; a metric that is absent or None
+    (NaN) misses its bound."""
+    out = []
+    for key, op, limit in bounds:
+        v = metrics.get(key)
+        if v is None or not (v <= limit if op == "<=" else v >= limit):
+            out.append(f"{key} = {v} (bound {op} {limit:g})")
+    return out
