@@ -55,9 +55,9 @@ def scored_frames(pred: FloatArray, gt: FloatArray) -> BoolArray:
         g = g[None]
     if p.shape != g.shape or p.ndim != 3:
         raise MetricsError(f"pred and gt must both be (N, J, D); got {np.shape(pred)} and {np.shape(gt)}")
-    truth = np.isfinite(g).all(axis=-1)
-    ok = np.isfinite(p).all(axis=-1) | ~truth
-    return np.asarray(truth.any(axis=1) & ok.all(axis=1))
+    truth: BoolArray = np.all(np.isfinite(g), axis=-1)
+    ok: BoolArray = np.all(np.isfinite(p), axis=-1) | ~truth
+    return np.asarray(np.any(truth, axis=1) & np.all(ok, axis=1))
 
 
 def frame_coverage(pred: FloatArray, gt: FloatArray) -> tuple[int, int]:
@@ -65,7 +65,7 @@ def frame_coverage(pred: FloatArray, gt: FloatArray) -> tuple[int, int]:
     with truth but no finite estimate is a missing frame, counted here, never averaged away."""
     g = np.asarray(gt, dtype=np.float64)
     g = g[None] if g.ndim == 2 else g
-    with_truth = int(np.isfinite(g).all(axis=-1).any(axis=1).sum())
+    with_truth = int(np.sum(np.any(np.all(np.isfinite(g), axis=-1), axis=1)))
     return int(scored_frames(pred, gt).sum()), with_truth
 
 
