@@ -23,8 +23,8 @@ from golf_tracking.pipeline import run_graph
 
 ROOT = Path(__file__).resolve().parents[1]
 BAGS = [ROOT / "bags" / n for n in ("face_on_driver", "down_the_line", "small_golfer")]
-CONTEXT = ("mpjpe_mm", "phase_err_frames_address", "phase_err_frames_top", "phase_err_frames_impact",
-           "phase_err_frames_finish")
+CONTEXT = ("pose3d_coverage", "mpjpe_mm", "phase_coverage", "phase_err_frames_address",
+           "phase_err_frames_top", "phase_err_frames_impact", "phase_err_frames_finish")
 
 
 def _fmt(v: float) -> str:

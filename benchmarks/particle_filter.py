@@ -31,6 +31,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -131,9 +132,11 @@ def _beta_for_survival(e: Array, target: float) -> float:
     return 0.5 * (lo + hi)
 
 
-def run(fitter: MotionFitter, case: bo.Case) -> dict[str, float]:
+def run(fitter: MotionFitter, case: bo.Case) -> dict[str, Any]:
     p, cpu = bo.track(fitter, case)
+    fitted, with_truth = m3.frame_coverage(p, case.truth)  # the errors average the fitted frames
     return {
+        "fitted": f"{fitted}/{with_truth}",
         "mpjpe": 1000 * m3.mpjpe(p, case.truth),
         "pa": 1000 * m3.pa_mpjpe(p, case.truth),
         "ms": 1000 * cpu / len(case.inputs),
@@ -186,10 +189,12 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"APF N={n}: MPJPE {r['mpjpe']:.1f} mm  PA {r['pa']:.1f} mm  {r['ms']:.1f} ms/frame", flush=True
         )
-    print("\n| minimiser | MPJPE (mm) | PA-MPJPE (mm) | CPU ms/frame | CPU vs deterministic |")
-    print("| --- | --- | --- | --- | --- |")
+    print("\n| minimiser | MPJPE (mm) | PA-MPJPE (mm) | CPU ms/frame | CPU vs deterministic "
+          "| frames fitted |")
+    print("| --- | --- | --- | --- | --- | --- |")
     for name, r in rows:
-        print(f"| {name} | {r['mpjpe']:.1f} | {r['pa']:.1f} | {r['ms']:.1f} | {r['ms'] / det['ms']:.1f}x |")
+        print(f"| {name} | {r['mpjpe']:.1f} | {r['pa']:.1f} | {r['ms']:.1f} | {r['ms'] / det['ms']:.1f}x | "
+              f"{r['fitted']} |")
     return 0
 
 
