@@ -69,6 +69,7 @@ def test_bboxes_are_tight() -> None:
     ell = random_ellipsoids(4, k=6)
     boxes, ok = ellipsoid_bboxes(CAM, ell)
     _, part = brute_force(CAM, Ellipsoids(ell.centers, ell.rotations, ell.radii))
+    checked = 0
     for k in range(len(ell)):
         # render each alone to get its full (unoccluded) footprint
         d1, _ = brute_force(
@@ -81,6 +82,8 @@ def test_bboxes_are_tight() -> None:
         u0, v0, u1, v1 = boxes[k]
         assert u0 <= us.min() and us.max() < u1 and v0 <= vs.min() and vs.max() < v1
         assert us.min() - u0 <= 1 and u1 - 1 - us.max() <= 1 and vs.min() - v0 <= 1 and v1 - 1 - vs.max() <= 1
+        checked += 1
+    assert checked == len(ell), checked  # every ellipsoid is in view: the check cannot vanish
 
 
 def test_sphere_depth_and_shading() -> None:
