@@ -55,7 +55,9 @@ def test_bag_through_masking_and_club_nodes(bag: Path, tmp_path: Path) -> None:
     assert all(0.0 <= m <= 1.0 for m in mu) and mu[0] == 0.0 and mu[-1] > 0.95
     assert set(run.phases()) == set(contract.PHASES)
     m = evaluate(run, truth)
-    scale = 480.0 / truth.intrinsics().height  # px targets are stated at 640x480
+    intrinsics = truth.intrinsics()
+    assert intrinsics is not None, "the bag has no camera_info"
+    scale = 480.0 / intrinsics.height  # px targets are stated at 640x480
     # Targets (docs/BENCHMARKS.md), each with today's figure on this 320x240 bag and the margin:
     # mask IoU median >= 0.90: 0.948 (+0.048); club coverage > 0.95: 1.0, and no frame missing;
     # shaft angle median <= 3 deg: 2.06 (1.5x); hands median <= 6 px at 640x480: 2.75 x 2 = 5.5 px (1.1x).

@@ -45,7 +45,9 @@ def test_masking_and_joint_nodes_meet_the_error_bounds_on_their_own_masks(bag: P
     assert sorted(got) == stamps  # exactly one message per image, with the image stamps
     scored = {s: gt[s] for s in stamps[INIT_FRAMES:]}  # frame 0 is where the tracker initialises
     m = joint_metrics(got, scored)
-    scale = 480.0 / truth.intrinsics().height  # the targets are stated at 640x480
+    intrinsics = truth.intrinsics()
+    assert intrinsics is not None, "the bag has no camera_info"
+    scale = 480.0 / intrinsics.height  # the targets are stated at 640x480
     assert m["joint_losses"] == 0 and m["joint_coverage"] == 1.0, m
     # target median <= 4 px (640x480); measured 1.05 px x 2 (320x240 -> 640 scale) = 2.1 px: 1.9x margin
     assert m["joint_err_px_median"] * scale <= 4.0, m

@@ -205,7 +205,8 @@ class _Output:
 
     def _read(self, proc: subprocess.Popen[bytes]) -> None:
         assert proc.stdout is not None
-        for chunk in iter(lambda: proc.stdout.read1(4096), b""):  # type: ignore[union-attr]
+        fd = proc.stdout.fileno()
+        for chunk in iter(lambda: os.read(fd, 4096), b""):
             self._chunks.append(chunk)
 
     def text(self) -> str:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+from sensor_msgs.msg import Image, JointState
 
 from golf_msgs_py import contract
 from golf_msgs_py.convert import (
@@ -84,12 +86,16 @@ def test_bag_contents_match_the_generator(synth_bag: Path) -> None:
                 assert ev.event_stamp_ns == syn.phase_stamps_ns[ev.phase]
 
 
+def _stamps_into(out: list[int]) -> Callable[[Image | JointState], None]:
+    """A subscription callback appending each message's header stamp (ns) to ``out``."""
+    return lambda m: out.append(stamp_to_ns(m.header.stamp))
+
+
 @pytest.mark.dds
 def test_replays_through_bag_player(synth_bag: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from sensor_msgs.msg import Image, JointState
 
     from golf_msgs_py.qos import qos_for
     from golf_tracking.nodes.bag_player import BagPlayerNode
@@ -104,19 +110,19 @@ def test_replays_through_bag_player(synth_bag: Path, monkeypatch: pytest.MonkeyP
         sink.create_subscription(
             Image,
             contract.IMAGE.name,
-            lambda m: got["img"].append(stamp_to_ns(m.header.stamp)),
+            _stamps_into(got["img"]),
             qos_for(contract.IMAGE, offline=True),
         )
         sink.create_subscription(
             Image,
             contract.GT_MASK.name,
-            lambda m: got["mask"].append(stamp_to_ns(m.header.stamp)),
+            _stamps_into(got["mask"]),
             qos_for(contract.GT_MASK),
         )
         sink.create_subscription(
             JointState,
             contract.GT_CLUB.name,
-            lambda m: got["club"].append(stamp_to_ns(m.header.stamp)),
+            _stamps_into(got["club"]),
             qos_for(contract.GT_CLUB),
         )
         player = BagPlayerNode(
