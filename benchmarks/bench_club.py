@@ -9,7 +9,9 @@ PhaseDetector), and prints per-case and overall figures:
     coverage, phase errors (frames) and ms/frame (club)
 
 Targets: IoU >= 0.90, mask < 5 ms, angle <= 3 deg, hands <= 6 px at 640x480, phases within 1 frame at
-30 fps, coverage > 95 %.
+30 fps, coverage > 95 %. The errors are over the frames with an estimate, so each case prints its
+coverage and missing frames too; in the median over cases a case without a figure (no estimate at all,
+a phase not detected) counts as the worst case (+inf), and ``<metric>_failed_cases`` counts them.
 
     python benchmarks/bench_club.py [--size 640x480] [--fps 30 60] [--views face-on down-the-line]
                                     [--swings 64_08 64_04 ...] [--speed native real] [--seed 0 1 2]
@@ -117,6 +119,7 @@ def run_case(
         "hands_err_px_median": float(np.median(hand)) if hand else float("nan"),
         "hands_err_px_median_top_finish": float(np.median(swing_hand)) if swing_hand else float("nan"),
         "club_coverage": len(ang) / n,
+        "club_missing_frames": n - len(ang),
         "club_ms": 1e3 * t_club / n,
         "club_cpu_ms": 1e3 * c_club / n,
     }
@@ -182,7 +185,8 @@ def main() -> None:
                 f"({r['mask_ms']:.1f} ms)  angle {r['club_angle_err_deg_median']:.2f} deg "
                 f"(p90 {r['club_angle_err_deg_p90']:.1f})  hands {r['hands_err_px_median']:.1f} px "
                 f"(top-finish {r['hands_err_px_median_top_finish']:.1f})  "
-                f"cov {r['club_coverage']:.2f}  phases a/t/i/f {ph}  club {r['club_ms']:.1f} ms "
+                f"cov {r['club_coverage']:.2f} (missing {r['club_missing_frames']})  phases a/t/i/f {ph}  "
+                f"club {r['club_ms']:.1f} ms "
                 f"(CPU {r['club_cpu_ms']:.1f})",
                 flush=True,
             )
@@ -201,14 +205,21 @@ def main() -> None:
     by_speed = {}
     for speed in a.speed:
         sel = [r for r in rows if r["speed"] == speed]
-        summary = {k: float(np.nanmedian([r[k] for r in sel])) for k in keys}
+        summary: dict[str, float] = {}
+        for k in keys:
+            v = np.array([r[k] for r in sel], dtype=np.float64)
+            worst = -np.inf if k in ("mask_iou_median", "club_coverage") else np.inf  # for higher-is-better
+            summary[k] = float(np.median(np.where(np.isnan(v), worst, v)))  # a failed case is a worst case
+            if np.isnan(v).any():
+                summary[f"{k}_failed_cases"] = float(np.isnan(v).sum())
         for fps in (30.0, 60.0):
             for p in PHASES:
                 errs = [r[f"phase_err_frames_{p}"] for r in sel if r["fps"] == fps]
                 summary[f"phase_within_1_frame_{fps:.0f}fps_{p}"] = (
                     float(np.mean([e <= 1 for e in errs])) if errs else float("nan")
                 )
-        summary["hands_err_px_median_worst"] = float(np.nanmax([r["hands_err_px_median"] for r in sel]))
+        hands = np.array([r["hands_err_px_median"] for r in sel], dtype=np.float64)
+        summary["hands_err_px_median_worst"] = float(np.max(np.where(np.isnan(hands), np.inf, hands)))
         by_speed[speed] = summary
     if a.json:
         print(json.dumps({"cases": rows, "median": by_speed[a.speed[0]], "by_speed": by_speed}, indent=1))

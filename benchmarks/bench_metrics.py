@@ -37,8 +37,8 @@ RECIPES = {
     "down_the_line": ("variant_rig/64_05.bvh", "down-the-line", 1.0, 2),
     "small_golfer": ("variant_rig/64_07.bvh", "face-on", 0.9, 3),
 }
-CONTEXT = ("mpjpe_mm", "phase_err_frames_address", "phase_err_frames_top", "phase_err_frames_impact",
-           "phase_err_frames_finish")
+CONTEXT = ("pose3d_coverage", "mpjpe_mm", "phase_coverage", "phase_err_frames_address",
+           "phase_err_frames_top", "phase_err_frames_impact", "phase_err_frames_finish")
 
 
 def _fmt(v: float) -> str:

@@ -3,6 +3,9 @@
 Every evaluator in golf_tracking.evaluation.EVALUATORS contributes its keys; --json prints one JSON
 object on stdout, otherwise one "key: value" line per metric. On a real clip, --annotations (and
 --points) compare DIR/swing.json with hand annotations instead (golf_tracking.evaluation.annotations).
+The exit code is 1 when a ``*_coverage`` metric (frames, joints or events of the truth the run has an
+estimate for) is below --min-coverage, or a metric misses a --bound (e.g.
+``--bound club_angle_err_deg_median<=3``).
 """
 
 from __future__ import annotations
@@ -16,7 +19,14 @@ from golf_tracking.bagio import BagError
 from golf_tracking.commands.errors import fail
 from golf_tracking.evaluation.annotations import AnnotationError, evaluate_run
 from golf_tracking.evaluation.data import RunData, TruthData
-from golf_tracking.evaluation.runner import EvaluationError, evaluate
+from golf_tracking.evaluation.runner import (
+    MIN_COVERAGE,
+    EvaluationError,
+    bound_failures,
+    evaluate,
+    low_coverage,
+    parse_bound,
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -29,6 +39,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frame-map", type=Path, help="with --annotations: the ingested bag (or its "
                    "frame_map.json) when DIR has no frame_map.json")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--min-coverage", type=float, default=MIN_COVERAGE, metavar="F",
+                   help=f"fail when a *_coverage metric is below F (default {MIN_COVERAGE})")
+    p.add_argument("--bound", action="append", default=[], type=parse_bound, metavar="KEY<=V",
+                   help="fail when metric KEY is above V (KEY>=V: below V); repeatable")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -51,4 +65,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         for k in sorted(metrics):
             print(f"{k}: {metrics[k]}")
-    return 0
+    low = low_coverage(metrics, args.min_coverage)
+    if low:
+        return fail(f"coverage below {args.min_coverage}: " + ", ".join(f"{k} = {v}" for k, v in low.items()))
+    missed = bound_failures(metrics, args.bound)
+    return fail("bounds missed: " + ", ".join(missed)) if missed else 0
