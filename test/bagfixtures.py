@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -60,17 +58,3 @@ def face_on_bag(tmp_dir: Path) -> Path:
     return out
 
 
-def node_command(module: str, params: dict[str, Any]) -> list[str]:
-    """The command line running one node module's ``main`` with ROS parameters ``params``."""
-    args = ["--ros-args"]
-    for k, v in params.items():
-        if isinstance(v, list) and not v:
-            continue  # an empty list has no type on the command line: keep the default
-        if isinstance(v, bool):
-            val = "true" if v else "false"
-        elif isinstance(v, list):
-            val = "[" + ",".join(f"'{x}'" for x in v) + "]"
-        else:
-            val = str(v)
-        args += ["-p", f"{k}:={val}"]
-    return [sys.executable, "-c", f"import sys; from {module} import main; sys.exit(main())", *args]

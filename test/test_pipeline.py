@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bagfixtures import frame, image_stamp, make_bag, node_command
+from bagfixtures import frame, image_stamp, make_bag
 
 from golf_msgs_py import contract
 from golf_msgs_py.convert import msg_to_keypoints, stamp_to_ns
@@ -18,7 +18,7 @@ from golf_msgs_py.image import image_to_array
 from golf_tracking import swing_json
 from golf_tracking.bagio import BagError, BagReader
 from golf_tracking.graph import GraphNode
-from golf_tracking.pipeline import PipelineError, run_graph
+from golf_tracking.pipeline import PipelineError, node_command, run_graph
 
 pytestmark = pytest.mark.dds
 HERE = Path(__file__).parent

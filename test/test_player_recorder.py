@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pytest
 import rclpy
-from bagfixtures import frame, image_stamp, make_bag, node_command
+from bagfixtures import frame, image_stamp, make_bag
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
@@ -25,6 +25,7 @@ from golf_tracking.bagio import BagReader
 from golf_tracking.nodes.bag_player import BagPlayerNode
 from golf_tracking.nodes.bag_recorder import BagRecorderNode
 from golf_tracking.nodes.base import make_executor
+from golf_tracking.pipeline import node_command
 
 pytestmark = pytest.mark.dds
 HERE = Path(__file__).parent

@@ -18,6 +18,7 @@ Stamps are header stamps, ns.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -82,28 +83,35 @@ def _first(reader: BagReader, topic: str) -> Any | None:
     return None
 
 
-def _intrinsics_size(reader: BagReader) -> tuple[int, int]:
-    info = _first(reader, contract.CAMERA_INFO.name)
-    if info is None:
-        raise InputError(f"bag {reader.path} has no {contract.CAMERA_INFO.name}: the 3-D fit needs the "
-                         "camera intrinsics (golf-swing ingest --focal writes them)")
+def _first_size(reader: BagReader, topic: str, size: Callable[[Any], tuple[int, int]], missing: str,
+                what: str) -> tuple[int, int]:
+    """(width, height) of the first message on ``topic``; InputError saying ``missing`` when there is
+    none, and naming ``what`` when it cannot be decoded."""
+    msg = _first(reader, topic)
+    if msg is None:
+        raise InputError(f"bag {reader.path} has no {topic}{missing}")
     try:
-        k = msg_to_intrinsics(info)
+        return size(msg)
     except ValueError as exc:
-        raise InputError(f"bag {reader.path}: {contract.CAMERA_INFO.name} is unusable: {exc}") from None
-    return k.width, k.height
+        raise InputError(f"bag {reader.path}: {what} is unusable: {exc}") from None
+
+
+def _intrinsics_size(reader: BagReader) -> tuple[int, int]:
+    def size(msg: Any) -> tuple[int, int]:
+        k = msg_to_intrinsics(msg)
+        return k.width, k.height
+
+    return _first_size(reader, contract.CAMERA_INFO.name, size, ": the 3-D fit needs the camera intrinsics "
+                       "(golf-swing ingest --focal writes them)", contract.CAMERA_INFO.name)
 
 
 def _plate_size(reader: BagReader) -> tuple[int, int]:
-    plate = _first(reader, contract.BACKGROUND.name)
-    if plate is None:
-        raise InputError(f"bag {reader.path} has no {contract.BACKGROUND.name} plate: the foreground "
-                         "masks need one (golf-swing ingest --background writes it)")
-    try:
-        arr = bgr_from_image(plate)
-    except ValueError as exc:
-        raise InputError(f"bag {reader.path}: the background plate is unusable: {exc}") from None
-    return int(arr.shape[1]), int(arr.shape[0])
+    def size(msg: Any) -> tuple[int, int]:
+        arr = bgr_from_image(msg)
+        return int(arr.shape[1]), int(arr.shape[0])
+
+    return _first_size(reader, contract.BACKGROUND.name, size, " plate: the foreground masks need one "
+                       "(golf-swing ingest --background writes it)", "the background plate")
 
 
 def _image_problem(msg: Any, sizes: dict[str, tuple[int, int]]) -> str | None:

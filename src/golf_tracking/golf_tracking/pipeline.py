@@ -390,7 +390,7 @@ def _ros_args(params: dict[str, Any]) -> list[str]:
     out = ["--ros-args"]
     for k, v in params.items():
         if isinstance(v, list) and not v:
-            continue
+            continue  # an empty list has no type on the command line: keep the default
         if isinstance(v, bool):
             val = "true" if v else "false"
         elif isinstance(v, list):
@@ -401,7 +401,9 @@ def _ros_args(params: dict[str, Any]) -> list[str]:
     return out
 
 
-def _node_cmd(module: str, params: dict[str, Any]) -> list[str]:
+def node_command(module: str, params: dict[str, Any]) -> list[str]:
+    """The command line running one node module's ``main`` with ROS parameters ``params`` (what
+    ``--processes`` starts for each node)."""
     code = f"import sys; from {module} import main; sys.exit(main())"
     return [sys.executable, "-c", code, *_ros_args(params)]
 
@@ -432,7 +434,7 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
     rec_p = dict(rec_p, stats_file=str(stats_dir / "recorder.json"))
 
     def start(name: str, module: str, params: dict[str, Any]) -> subprocess.Popen[bytes]:
-        procs[name] = subprocess.Popen(_node_cmd(module, params), env=env, preexec_fn=_die_with_parent)
+        procs[name] = subprocess.Popen(node_command(module, params), env=env, preexec_fn=_die_with_parent)
         return procs[name]
 
     try:
