@@ -25,7 +25,7 @@ def evaluate(run: RunData, truth: TruthData,
              evaluators: Sequence[str] | None = None) -> dict[str, float | None]:
     """Merged metrics of all evaluators; NaN / inf become None (JSON null). Keys must not collide."""
     merged: dict[str, float | None] = {}
-    owner: dict[str, str] = {}
+    reported_by: dict[str, str] = {}
     for name in (EVALUATORS if evaluators is None else evaluators):
         mod = importlib.import_module(f"golf_tracking.evaluation.{name}")
         try:
@@ -35,15 +35,15 @@ def evaluate(run: RunData, truth: TruthData,
         if not isinstance(out, dict):
             raise EvaluationError(f"evaluator {name} returned {type(out).__name__}, not a dict")
         for k, v in out.items():
-            if k in owner:
-                raise EvaluationError(f"metric {k!r} reported by both {owner[k]} and {name}")
+            if k in reported_by:
+                raise EvaluationError(f"metric {k!r} reported by both {reported_by[k]} and {name}")
             try:
                 f = float(v)
             except (TypeError, ValueError):
                 raise EvaluationError(f"evaluator {name}: metric {k!r} = {v!r} is not a "
                                       "number") from None
             merged[k] = f if math.isfinite(f) else None
-            owner[k] = name
+            reported_by[k] = name
     return merged
 
 

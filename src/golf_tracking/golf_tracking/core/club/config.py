@@ -30,14 +30,14 @@ def _require(ok: bool, message: str) -> None:
         raise ClubError(message)
 
 
-def _positive(owner: object, names: tuple[str, ...]) -> None:
+def _positive(config: object, names: tuple[str, ...]) -> None:
     for name in names:
-        _require(getattr(owner, name) > 0, f"ClubConfig.{name} must be > 0, got {getattr(owner, name)}")
+        _require(getattr(config, name) > 0, f"ClubConfig.{name} must be > 0, got {getattr(config, name)}")
 
 
-def _non_negative(owner: object, names: tuple[str, ...]) -> None:
+def _non_negative(config: object, names: tuple[str, ...]) -> None:
     for name in names:
-        _require(getattr(owner, name) >= 0, f"ClubConfig.{name} must be >= 0, got {getattr(owner, name)}")
+        _require(getattr(config, name) >= 0, f"ClubConfig.{name} must be >= 0, got {getattr(config, name)}")
 
 
 @dataclass(frozen=True)
