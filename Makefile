@@ -54,9 +54,11 @@ demo: setup
 	$(BIN)/golf-swing track "$$bag" --out out/demo && \
 	$(BIN)/python -c 'import json; d = json.load(open("out/demo/swing.json")); \
 	  pf = d["per_frame"]; \
-	  print("swing.json: %d frames at %.1f fps; phases %s; hands in %d frames, 2-D joints in %d, 3-D in %d; metrics %s" % ( \
+	  m = d["metrics"]; \
+	  print("swing.json: %d frames at %.1f fps; phases %s; hands in %d frames, 2-D joints in %d, 3-D in %d; %d metrics, e.g. tempo %s" % ( \
 	    d["frames"], d["fps"], list(d["phases"]) or "none", sum(f["hands_px"] is not None for f in pf), \
-	    sum(bool(f["joints_px"]) for f in pf), sum(f["joints_3d"] is not None for f in pf), d["metrics"] or "none"))'
+	    sum(bool(f["joints_px"]) for f in pf), sum(f["joints_3d"] is not None for f in pf), \
+	    sum(v is not None for v in m.values()), m.get("tempo_ratio")))'
 
 test: setup
 	$(BIN)/python -m pytest -q
