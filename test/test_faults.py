@@ -180,7 +180,7 @@ def test_interrupted_run_keeps_a_partial_swing_json(tmp_path: Path, sig: int, mo
     src = make_bag(tmp_path / "in", n=400)
     out = tmp_path / "out"
     extra = f", {mode!r}" if mode else ""
-    slow = "[GraphNode('fake_nodes', 'FakeSlowNode', '/golf/foreground_mask')]"
+    slow = "[GraphNode('fake_slow_nodes', 'FakeSlowNode', '/golf/foreground_mask')]"
     code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); from golf_tracking import pipeline; "
             "from golf_tracking.graph import GraphNode; from golf_tracking.cli import main; "
             f"pipeline.GRAPH_NODES = {slow}; "
@@ -289,7 +289,7 @@ def _alive(pid: int) -> bool:
 
 def test_node_processes_die_with_a_killed_parent(tmp_path: Path) -> None:
     src = make_bag(tmp_path / "in", n=400)
-    slow = "[GraphNode('fake_nodes', 'FakeSlowNode', '/golf/foreground_mask')]"
+    slow = "[GraphNode('fake_slow_nodes', 'FakeSlowNode', '/golf/foreground_mask')]"
     code = (f"import sys; sys.path.insert(0, {str(HERE)!r}); from golf_tracking import pipeline; "
             "from golf_tracking.graph import GraphNode; from golf_tracking.cli import main; "
             f"pipeline.GRAPH_NODES = {slow}; "

@@ -229,7 +229,7 @@ def test_in_process_run_is_isolated_from_other_processes(tmp_path: Path) -> None
         rclpy.try_shutdown(context=ctx)
         time.sleep(0.5)
         src = make_bag(tmp_path / "in", n=40)  # ~2 s of run: ample time to match an intruder
-        slow = [GraphNode("fake_nodes", "FakeSlowNode", contract.FOREGROUND_MASK.name)]
+        slow = [GraphNode("fake_slow_nodes", "FakeSlowNode", contract.FOREGROUND_MASK.name)]
         res = run_graph(src, tmp_path / "out", nodes=slow, progress=False, record_images=True,
                         timeout_s=HANG_S)
     finally:
