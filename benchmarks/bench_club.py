@@ -1,4 +1,4 @@
-"""Foreground masks, club tracking and swing phases on synthetic swings (issue 4's targets).
+"""Foreground masks, club tracking and swing phases on synthetic swings.
 
 Renders every full swing shipped in the package (CMU subject 64) face-on and down-the-line at 30 and
 60 fps (default 640x480) with the package's synthesizer, in memory, then runs the same core code the

@@ -1,4 +1,4 @@
-"""Learned person segmentation and BlazePose landmarks on synthetic swings (issue 12's render targets).
+"""Learned person segmentation and BlazePose landmarks on synthetic swings.
 
 Renders the three example-bag swings in memory (same swing, view, body scale and seed as bags/, at
 --size) and runs, frame by frame and causally, PersonSegmenter (no plate) -> LandmarkTracker (crop from

@@ -1,4 +1,4 @@
-"""The real-video path on the example bags' renders with the plate withheld (issue 12's render targets).
+"""The real-video path on the example bags' renders with the plate withheld.
 
 For every bag in DIR (default bags/): a copy without ``/camera/background``, then the ``golf-swing track``
 graph in four variants, each evaluated against the bag's ground truth (``golf-swing eval --truth``):

@@ -1,8 +1,8 @@
-"""The suite on real golf clips with hand annotations (issue 12): ingest, track, evaluate, one table.
+"""The suite on real golf clips with hand annotations: ingest, track, evaluate, one table.
 
-For every ``CLIP.mp4`` in DIR (default /work/shared/real_clips) with a ``CLIP.phases.json`` (and
-optionally ``CLIP.points.json``): ``golf-swing ingest`` (black bars cropped, longer side scaled to at most
---max-side px), the ``golf-swing track`` graph on that bag (real clips come without a plate: by default
+For every ``CLIP.mp4`` in DIR (default ../shared/real_clips beside the checkout) with a
+``CLIP.phases.json`` (and optionally ``CLIP.points.json``): ``golf-swing ingest`` (black bars cropped,
+longer side scaled to at most --max-side px), the ``golf-swing track`` graph on that bag (real clips come without a plate: by default
 the real-video graph, :func:`golf_tracking.graph.video_graph`, learned segmentation and body landmarks;
 with ``--learn median|mog2`` the plain graph with the foreground node learning its background,
 ``learn:=<--learn>``), ``swing.json``, then
@@ -57,7 +57,7 @@ from golf_tracking.evaluation.annotations import (
 from golf_tracking.graph import GRAPH_NODES, GraphNode, video_graph
 from golf_tracking.pipeline import PipelineError, run_graph
 
-DEFAULT_DIR = Path("/work/shared/real_clips")
+DEFAULT_DIR = Path(__file__).resolve().parents[2] / "shared" / "real_clips"  # ../shared beside the checkout
 FOREGROUND_MODULE = "golf_tracking.nodes.foreground_masking"
 
 
