@@ -3,7 +3,8 @@
 For every ``CLIP.mp4`` in DIR (default ../shared/real_clips beside the checkout) with a
 ``CLIP.phases.json`` (and optionally ``CLIP.points.json``): ``golf-swing ingest`` (black bars cropped,
 longer side scaled to at most --max-side px), the ``golf-swing track`` graph on that bag (real clips
-come without a plate: by default the real-video graph, :func:`golf_tracking.graph.video_graph`, learned segmentation and body landmarks;
+come without a plate: by default the real-video graph, :func:`golf_tracking.graph.video_graph`, learned
+segmentation and body landmarks;
 with ``--learn median|mog2`` the plain graph with the foreground node learning its background,
 ``learn:=<--learn>``), ``swing.json``, then
 ``golf-swing eval --annotations`` (pixels mapped back to the original frame through the frame map).
