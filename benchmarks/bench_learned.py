@@ -27,11 +27,12 @@ import numpy as np
 from golf_tracking.core.landmarks.mapping import MAPPED_JOINTS, hands_point, joints_2d, joints_world
 from golf_tracking.core.landmarks.tracker import LandmarkTracker
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.segmentation.foreground import ForegroundModel, mask_iou
 from golf_tracking.core.segmentation.learned import PersonSegmenter, fuse
 from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer, parse_size
 
-DATA = Path(__file__).resolve().parents[1] / "src/golf_tracking/golf_tracking/data/cmu_golf"
+DATA = data_path("cmu_golf")
 #: name -> (mocap file, view, body scale, seed): the example bags of bags/make_bags.sh.
 CASES: dict[str, tuple[Path, str, float, int]] = {
     "face_on_driver": (DATA / "64_08.bvh", "face-on", 1.0, 1),

@@ -33,13 +33,14 @@ from golf_msgs_py import contract
 from golf_tracking.cli import main as cli
 from golf_tracking.commands.synth import synthesize_to_bag
 from golf_tracking.core.metrics.swing import METRIC_INFO, compute_metrics
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.synth.synthesis import SynthConfig
 from golf_tracking.evaluation.data import RunData, TruthData
 from golf_tracking.evaluation.swing_metrics import SWING_LEVEL, truth_metrics
 from golf_tracking.report.swing_report import write_report
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT / "src/golf_tracking/golf_tracking/data/cmu_golf"
+DATA = data_path("cmu_golf")
 BAGS = [ROOT / "bags" / n for n in ("face_on_driver", "down_the_line", "small_golfer")]
 MOCAP = {"64_08": DATA / "64_08.bvh", "64_11": DATA / "64_11.bvh", "64_13": DATA / "64_13.bvh",
          "64_04": DATA / "variant_rig/64_04.bvh", "64_05": DATA / "variant_rig/64_05.bvh",

@@ -122,9 +122,6 @@ class MotionFitter:
         minimiser: Minimiser = solve,
         init_minimiser: Minimiser = solve,
     ) -> None:
-        intrinsics = np.array([camera.fx, camera.fy, camera.cx, camera.cy], dtype=np.float64)
-        if not (np.isfinite(intrinsics).all() and camera.fx > 0 and camera.fy > 0):
-            raise FitError(f"MotionFitter: camera intrinsics must be finite, focal > 0, got {camera}")
         self.poser = poser
         self.camera = camera
         self.table = table

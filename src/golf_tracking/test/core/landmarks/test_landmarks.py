@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -21,11 +19,12 @@ from golf_tracking.core.landmarks import (
     top_from_hands,
 )
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX, JOINT_NAMES
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.segmentation.foreground import mask_iou
 from golf_tracking.core.segmentation.learned import SquareCrop, mask_box
 from golf_tracking.core.synth.synthesis import SynthConfig, SynthResult, synthesize
 
-SWING_FILE = Path(__file__).resolve().parents[3] / "golf_tracking" / "data" / "cmu_golf" / "64_08.bvh"
+SWING_FILE = data_path("cmu_golf", "64_08.bvh")
 
 
 @pytest.fixture(scope="module")

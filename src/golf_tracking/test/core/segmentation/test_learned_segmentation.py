@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+from golf_tracking.core.paths import data_path
 from golf_tracking.core.segmentation.foreground import mask_iou
 from golf_tracking.core.segmentation.learned import (
     DEFAULT_THRESHOLD,
@@ -17,7 +16,7 @@ from golf_tracking.core.segmentation.learned import (
 )
 from golf_tracking.core.synth.synthesis import SynthConfig, SynthResult, synthesize
 
-SWING_FILE = Path(__file__).resolve().parents[3] / "golf_tracking" / "data" / "cmu_golf" / "64_08.bvh"
+SWING_FILE = data_path("cmu_golf", "64_08.bvh")
 
 
 @pytest.fixture(scope="module")
