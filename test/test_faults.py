@@ -164,6 +164,13 @@ def test_bad_frames_are_skipped_and_counted_in_swing_json(tmp_path: Path) -> Non
     data = json.loads((tmp_path / "out" / "swing.json").read_text())
     assert [f["frame"] for f in data["faults"]["skipped_frames"]] == [3, 4, 5]
     assert "partial" not in data and data["frames"] == 6
+    invalid = data["faults"]["invalid_frames"]  # every node answered the skipped frames invalid
+    assert {"/foreground_masking", "/club_tracker", "/joint_tracker"} <= set(invalid)
+    for row in invalid.values():
+        assert set(row["frames"]) <= {3, 4, 5} and row["count"] == len(row["frames"])
+        assert sum(row["reasons"].values()) == row["count"]
+    assert list(invalid["/club_tracker"]["reasons"]) == [  # one reason, not one per stamp
+        "cannot convert 'yuv422' image to BGR (need bgr8, rgb8 or mono8)"]
     assert seconds < 120  # no pacing wait per bad frame
 
 
@@ -330,3 +337,22 @@ def test_failed_rerun_keeps_the_good_swing_json(tmp_path: Path, monkeypatch: pyt
     monkeypatch.setattr("golf_tracking.pipeline.GRAPH_NODES", FAKE)
     assert main(["track", str(src), "--out", str(out), "--no-progress"]) == 0
     assert not (out / "swing.partial.json").exists() and not (out / "result.partial").exists()
+
+
+def test_dropped_frame_ends_the_run_without_waiting_for_silence(tmp_path: Path) -> None:
+    # The 4th of 7 frames is never answered; the node answers the last one, so once the stream has
+    # ended every topic is past the last image and the recorder finishes at once: with a 10-minute
+    # idle timeout the run could only end this way (or by the end-of-stream silence, named otherwise).
+    src = make_bag(tmp_path / "in", n=7)
+    lossy = [GraphNode("fake_nodes", "FakeLossyNode", contract.FOREGROUND_MASK.name)]
+    with pytest.raises(PipelineError, match=r"got \{'/golf/foreground_mask': 6\} \(every node answered "
+                                            r"past the last image: the missing frames were dropped\)"):
+        run_graph(src, tmp_path / "out", nodes=lossy, progress=False, idle_timeout_s=600.0)
+
+
+def test_dropped_last_frame_ends_the_run_once_the_stream_ended(tmp_path: Path) -> None:
+    src = make_bag(tmp_path / "in", n=8)  # frames 4 and 8 (the last) never answered
+    lossy = [GraphNode("fake_nodes", "FakeLossyNode", contract.FOREGROUND_MASK.name)]
+    with pytest.raises(PipelineError, match=r"got \{'/golf/foreground_mask': 6\} \(the stream ended and "
+                                            r"the graph fell silent\)"):
+        run_graph(src, tmp_path / "out", nodes=lossy, progress=False, idle_timeout_s=600.0)

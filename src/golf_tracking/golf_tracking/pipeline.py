@@ -70,6 +70,10 @@ PACE_ABORT_S = 30.0
 PROCESS_SETTLE_S = 1.5
 # Inputs that the result bag does not copy (the input bag has them); camera_info is small and kept.
 NOT_RECORDED = {contract.IMAGE.name, contract.BACKGROUND.name, contract.CLOCK.name}
+#: How a recording that came up short ended (bag_recorder statistics' "finish"), for the message.
+RECORDING_ENDED = {"complete": " (every node answered past the last image: the missing frames were dropped)",
+                   "end_idle": " (the stream ended and the graph fell silent)",
+                   "idle_timeout": " (the graph fell silent before the stream ended)"}
 
 
 class PipelineError(RuntimeError):
@@ -319,7 +323,8 @@ def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, 
         given_up = str(extra.get("player", {}).get("failure", ""))
         short = {t: counts.get(t, 0) for t in expect if counts.get(t, 0) < frames}
         if not failure and (short or given_up):
-            failure = (f"lost frames: expected {frames} on {expect}, got {short}" if short else "") + \
+            ended = RECORDING_ENDED.get(str(extra.get("recorder", {}).get("finish", "")), "")
+            failure = (f"lost frames: expected {frames} on {expect}, got {short}{ended}" if short else "") + \
                 (f"{'; ' if short else ''}{given_up}" if given_up else "")
         installed = _install(staging, out_dir, success=not failure)
     if failure:
@@ -377,7 +382,7 @@ def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dic
         stats = player.done.result() if player.done.done() else player.stats()
         return dict(rec.counts), {"pace_timeouts": stats["pace_timeouts"], "player": stats,
                                   "first_publish": stats["first_publish"],
-                                  "last_message": rec.stats()["last_message"]}
+                                  "last_message": rec.stats()["last_message"], "recorder": rec.stats()}
     finally:
         if ex is not None:
             ex.shutdown()
@@ -474,7 +479,8 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
         pstats = json.loads((stats_dir / "player.json").read_text())
         rstats = json.loads((stats_dir / "recorder.json").read_text())
         extra.update(pace_timeouts=pstats["pace_timeouts"], player=pstats,
-                     first_publish=pstats["first_publish"], last_message=rstats["last_message"])
+                     first_publish=pstats["first_publish"], last_message=rstats["last_message"],
+                     recorder=rstats)
     except (OSError, ValueError, KeyError):
         pass  # a node that died leaves no statistics; the counts above still tell what arrived
     finally:

@@ -19,7 +19,11 @@ Two more keys appear only when they apply (a clean, complete run has neither)::
 
      "partial": str,                     # the run failed or was interrupted: why; frames missing
      "faults": {"repaired": [str],       # input repairs (stamps sorted, duplicates dropped)
-                "skipped_frames": [{"frame": int, "stamp_ns": int, "reason": str}]}
+                "skipped_frames": [{"frame": int, "stamp_ns": int, "reason": str}],
+                "invalid_frames": {node: {"count": int, "frames": [int],    # frames a node answered
+                                          "reasons": {reason: int}}}}       # marked invalid
+    (each of the three only when it is not empty; ``invalid_frames`` comes from the nodes' reports
+    on /diagnostics, Diagnostics.invalid)
 
 On the real-video path (body landmarks recorded) the rows also hold ``flags`` and the summary
 ``phase_source``; head, hands and phases may come from the landmarks (golf_tracking.swing_landmarks).
@@ -31,6 +35,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from bisect import bisect_left
 from pathlib import Path
 from typing import Any
@@ -116,6 +121,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         landmarks = {kp.stamp_ns: kp for kp in map(msg_to_keypoints, per_topic(contract.BODY_LANDMARKS.name))}
         phases_raw = [msg_to_phase(m) for m in per_topic(contract.SWING_PHASE.name)]
         metrics_msgs = per_topic(contract.METRICS.name)
+        invalid = invalid_frames(per_topic(contract.DIAGNOSTICS.name), stamps)
 
     per_frame = []
     for i, s in enumerate(stamps):
@@ -151,9 +157,42 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         fps = round((len(stamps) - 1) * 1e9 / (stamps[-1] - stamps[0]), 3)
     data = {"source": source, "frames": len(stamps), "fps": fps, "phases": phases,
             "per_frame": per_frame, "metrics": metrics}
+    if invalid:
+        data["faults"] = {"invalid_frames": invalid}
     if landmarks:  # the real-video path (golf_tracking.swing_landmarks)
         apply_landmarks(data, stamps, landmarks, club, j2d)
     return data
+
+
+_STAMP_PREFIX = re.compile(r"^image \d+: ")
+
+
+def invalid_frames(diagnostics: list[Any], stamps: list[int]) -> dict[str, dict[str, Any]]:
+    """The frames each node answered marked invalid, from its /diagnostics messages: every report of
+    Diagnostics.invalid carries the frame's stamp (header, ns), the node's running ``invalid_frames``
+    count and the reason (``last_invalid``); periodic reports repeating a count are not new frames.
+    ``stamps``: the input image stamps, sorted (frame index = position). Returns {node name: {"count",
+    "frames" (sorted indices), "reasons" ({reason: frames})}}, nodes in name order; {} when none."""
+    seen: dict[str, set[int]] = {}
+    out: dict[str, dict[str, Any]] = {}
+    for msg in diagnostics:
+        stamp = stamp_to_ns(msg.header.stamp)
+        for st in msg.status:
+            values = {kv.key: kv.value for kv in st.values}
+            count, reason = values.get("invalid_frames"), values.get("last_invalid")
+            if count is None or reason is None or not stamps:
+                continue
+            if count in seen.setdefault(st.name, set()):
+                continue
+            seen[st.name].add(count)
+            row = out.setdefault(st.name, {"count": 0, "frames": [], "reasons": {}})
+            row["count"] += 1
+            row["frames"].append(nearest_frame(stamps, stamp))
+            reason = _STAMP_PREFIX.sub("", reason)  # one reason for many frames, not one per stamp
+            row["reasons"][reason] = row["reasons"].get(reason, 0) + 1
+    for row in out.values():
+        row["frames"].sort()
+    return {name: out[name] for name in sorted(out)}
 
 
 def write(result_bag: str | Path, out_path: str | Path, source: str,
@@ -166,7 +205,7 @@ def write(result_bag: str | Path, out_path: str | Path, source: str,
     if partial:
         data["partial"] = partial
     if faults:
-        data["faults"] = faults
+        data["faults"] = {**faults, **data.get("faults", {})}
     out = Path(out_path)
     tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n", encoding="utf-8")

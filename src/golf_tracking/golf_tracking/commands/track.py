@@ -191,6 +191,10 @@ def run(args: argparse.Namespace) -> int:
     if unseen:
         print(f"golf-swing: warning: no golfer found in {unseen} of {data['frames']} frames "
               "(flagged no_golfer in swing.json)", file=sys.stderr)
+    invalid = data.get("faults", {}).get("invalid_frames", {})
+    if invalid:
+        print("golf-swing: warning: frames answered invalid (swing.json faults.invalid_frames): " +
+              ", ".join(f"{n} {row['count']}" for n, row in invalid.items()), file=sys.stderr)
     print(f"metrics: {_metrics_line(data['metrics'])}")
     print("result bag " + str(res.result_bag) + ": " +
           ", ".join(f"{t} x{c}" for t, c in recorded.items()))

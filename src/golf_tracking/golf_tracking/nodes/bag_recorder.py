@@ -9,7 +9,11 @@ SIGINT / SIGTERM too.
 Parameters: output (bag path, read-only), storage (mcap | sqlite3), topics (empty = every contract
 topic except /clock), offline (reliable image QoS), queue_depth, stamp_source (header | receive),
 expect_topics + expect_count (``done`` completes once each of those topics has that many messages
-and then nothing arrived for ``drain`` s, so a pipeline knows when every frame is in), idle_timeout
+and then nothing arrived for ``drain`` s, so a pipeline knows when every frame is in; once bag_player's
+end-of-stream marker is recorded on /diagnostics, a topic whose newest message is stamped at or after
+the last image is complete too, since nodes publish in stamp order: a frame a node dropped ends the
+run at once, one short, instead of after ``idle_timeout``; a last frame that never comes ends it after
+``end_idle`` s without a message past the marker), idle_timeout
 (``done`` also completes after that many seconds without a message once something arrived; 0 =
 never), progress (a progress line on stderr), stats_file (statistics as JSON when done).
 """
@@ -22,9 +26,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 
 from golf_msgs_py import contract
@@ -36,6 +42,20 @@ from golf_tracking.nodes.bag_player import _has_header
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
 DEFAULT_TOPICS: tuple[str, ...] = tuple(t.name for t in contract.ALL_TOPICS if t is not contract.CLOCK)
+
+
+def end_of_stream_stamp(data: bytes) -> int | None:
+    """The last image stamp (ns) announced by a /diagnostics message (CDR ``data``) carrying
+    bag_player's end-of-stream marker (status ``contract.END_OF_STREAM``); None for any other."""
+    msg = deserialize_message(data, DiagnosticArray)
+    for st in msg.status:
+        if st.name == contract.END_OF_STREAM:
+            values = {kv.key: kv.value for kv in st.values}
+            try:
+                return int(values.get("last_image_stamp_ns", ""))
+            except ValueError:
+                return None
+    return None
 
 
 class BagRecorderNode(GolfNode):
@@ -93,7 +113,13 @@ class BagRecorderNode(GolfNode):
         self.drain_s: float = d(self, "drain", 0.3, "Once expect_count is reached, keep recording "
                                 "until no message arrived for this many seconds",
                                 float_range=(0.0, 60.0, 0.0), read_only=True)
+        self.end_idle_s: float = d(self, "end_idle", 5.0, "After the player's end-of-stream marker, "
+                                   "finish once no message arrived for this many seconds (frames "
+                                   "still missing then are lost; 0 = wait for idle_timeout)",
+                                   float_range=(0.0, 1e6, 0.0), read_only=True)
+        self.finish_reason = ""
         self._met_at: float | None = None
+        self._end_ns: int | None = None  # last image stamp of the player's end-of-stream marker, ns
         if self.idle_timeout > 0 or self.progress or self.expect_count:
             self.create_timer(0.05, self._tick)
         for name in self.topics:
@@ -121,10 +147,19 @@ class BagRecorderNode(GolfNode):
             self._last_msg_t = time.monotonic()
             if self._first_msg_t is None:
                 self._first_msg_t = self._last_msg_t
+            if topic == contract.DIAGNOSTICS.name and self.expect_count and self._end_ns is None:
+                self._end_ns = end_of_stream_stamp(data)
             if self.expect_count and self._met_at is None and all(
-                    self.counts[t] >= self.expect_count for t in self.expect_topics):
+                    self._complete(t) for t in self.expect_topics):
                 self._met_at = self._last_msg_t  # now drain what is still in flight
         return cb
+
+    def _complete(self, topic: str) -> bool:
+        """Every message of ``topic`` is in: expect_count of them, or (after the end-of-stream marker)
+        one stamped at or after the last image."""
+        if self.counts[topic] >= self.expect_count:
+            return True
+        return self._end_ns is not None and self.last_ns.get(topic, -1) >= self._end_ns
 
     def frames_done(self) -> int:
         """Smallest message count over expect_topics (frames fully recorded)."""
@@ -134,7 +169,13 @@ class BagRecorderNode(GolfNode):
         now = time.monotonic()
         if self._met_at is not None and not self.done.done() and \
                 now - self._last_msg_t >= self.drain_s:
-            self._finish()
+            self._finish("complete")
+            return
+        if (self._end_ns is not None and self.end_idle_s > 0 and not self.done.done()
+                and now - self._last_msg_t > self.end_idle_s):
+            self.get_logger().warning(f"stream ended and no message for {self.end_idle_s:.1f} s; "
+                                      f"finishing with {self.frames_done()}/{self.expect_count} frames")
+            self._finish("end_idle")
             return
         if self.progress and now - self._last_progress >= 0.5 and self.frames_done() != self._shown:
             self._last_progress = now
@@ -143,7 +184,7 @@ class BagRecorderNode(GolfNode):
                 and now - self._last_msg_t > self.idle_timeout):
             self.get_logger().warning(f"no message for {self.idle_timeout:.1f} s; finishing with "
                                       f"{self.frames_done()}/{self.expect_count} frames")
-            self._finish()
+            self._finish("idle_timeout")
 
     def _print_progress(self, now: float, end: str = "") -> None:
         n = self._shown = self.frames_done()
@@ -152,7 +193,8 @@ class BagRecorderNode(GolfNode):
         sys.stderr.write(f"\r[bag_recorder] {n}{of} frames  {rate:6.1f} frames/s{end}")
         sys.stderr.flush()
 
-    def _finish(self) -> None:
+    def _finish(self, reason: str) -> None:
+        self.finish_reason = reason
         if self.progress:
             self._print_progress(time.monotonic(), end="\n")
         stats = self.stats()
@@ -161,10 +203,11 @@ class BagRecorderNode(GolfNode):
         self.done.set_result(stats)
 
     def stats(self) -> dict[str, Any]:
-        """Counts and the first / last receive times (time.monotonic(), comparable across processes
-        on one machine)."""
+        """Counts, the first / last receive times (time.monotonic(), comparable across processes
+        on one machine) and why the recording finished: "complete" (every expected message, or every
+        topic past the last image), "end_idle", "idle_timeout" ("" while it runs)."""
         return {"counts": dict(self.counts), "first_message": self._first_msg_t,
-                "last_message": self._last_msg_t or None}
+                "last_message": self._last_msg_t or None, "finish": self.finish_reason}
 
     @property
     def total(self) -> int:
