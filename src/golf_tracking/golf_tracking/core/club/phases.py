@@ -11,8 +11,10 @@ hands' image height ``y = -v`` and speed ``s`` (px/s), both smoothed over ~50 ms
   its address angle (the crossing interpolated), which on the true club is within 1 frame of impact;
 * top: highest hands in the 1.5 s before impact (the shaft's rotation reverses there), taken as the
   middle of the plateau of frames within 3 % of the image height of the highest, then moved to the
-  vertex of a robust quadratic fitted to the hands' height within 0.35 s of it (the tracker's errors
-  at the top come in runs of a few frames, which shift the plateau but not the fit);
+  peak of a robust two-sided quadratic (each side its own curvature: the hands rise to the top slowly
+  and fall from it fast, three times as fast at tour tempo) fitted to the hands' height within 0.35 s
+  of it and within half of its drop to impact, the two curvatures tied by a ridge (the tracker's
+  errors at the top come in runs of a few frames, which shift the plateau but not the fit);
 * address: takeaway onset, the last frame before the backswing's fastest hands where ``s`` is below
   a fraction of the peak speed (the club is still behind the ball): 6.5 % face-on, 5 % down the
   line, told apart by the hands' backswing being wide or narrow in the image (the truth's 0.25 m/s
@@ -57,6 +59,7 @@ __all__ = [
     "PhaseDetection",
     "PhaseDetector",
     "mu_from_keys",
+    "robust_peak",
     "robust_vertex",
     "still_fraction",
 ]
@@ -85,6 +88,9 @@ class PhaseConfig:
     top_plateau: float = 0.03  # image heights below the highest hands that still count as the top
     top_fit_s: float = 0.35  # top: vertex of a robust quadratic over this much either side (0 = off)
     top_fit_rounds: int = 3  # ... recentred this many times on the vertex
+    top_two_sided: bool = True  # ... the quadratic's two sides curved apart (slow rise, fast fall),
+    top_band: float = 0.5  # ... over the frames around the top within this share of its drop to impact
+    top_tie: float = 1.0  # ... the two curvatures tied with this weight (robust_peak's ``tie``)
     still_fraction: float = 0.05  # address: speed below this fraction of the peak (down the line)
     still_fraction_lateral: float = 0.065  # ... face-on (the hands' backswing seen sideways)
     lateral_ratio: tuple[float, float] = (0.3, 0.45)  # backswing width / height: down the line, face-on
@@ -128,6 +134,9 @@ class PhaseConfig:
             raise ClubError("top_fit_rounds and angle_median_frames must be >= 1")
         if not 0.0 <= self.top_fit_s <= 1.0:
             raise ClubError(f"top_fit_s must be in [0, 1] s, got {self.top_fit_s}")
+        if not 0.0 < self.top_band <= 1.0 or not self.top_tie >= 0.0:
+            raise ClubError(f"top_band must be in (0, 1] and top_tie >= 0, got {self.top_band}, "
+                            f"{self.top_tie}")
         if not 0.0 <= self.top_plateau < 1.0:
             raise ClubError(f"top_plateau must be in [0, 1), got {self.top_plateau}")
         if not 0.0 <= self.finish_tolerance < 1.0:
@@ -316,17 +325,18 @@ class PhaseDetector:
         top = lo_t + int(np.argmax(height[lo_t:impact]))
         # the hands dwell at the top: the middle of the plateau within ``top_plateau`` of the highest
         # point is less at the mercy of a few px of tracking noise than the highest frame itself
-        thr = height[top] - cfg.top_plateau * self.height
-        lo, hi = top, top
-        while lo > lo_t and height[lo - 1] >= thr:
-            lo -= 1
-        while hi < impact - 1 and height[hi + 1] >= thr:
-            hi += 1
+        lo, hi = _band(height, top, lo_t, impact - 1, height[top] - cfg.top_plateau * self.height)
         top = int(round(0.5 * (lo + hi)))
         if cfg.top_fit_s > 0:
             w = self._sec(cfg.top_fit_s)
             for _ in range(cfg.top_fit_rounds):  # recentred: a window off to one side fits the fast rise
-                top = robust_vertex(height, max(lo_t, top - w), min(impact - 1, top + w), top)
+                lo, hi = max(lo_t, top - w), min(impact - 1, top + w)
+                if cfg.top_two_sided:
+                    floor = height[top] - cfg.top_band * (height[top] - height[impact])
+                    lo, hi = _band(height, top, lo, hi, floor)
+                    top = robust_peak(height, lo, hi, top, tie=cfg.top_tie)
+                else:
+                    top = robust_vertex(height, lo, hi, top)
         return top, impact
 
     def _impact_on_angle(self, address: int, top: int, impact: int) -> int:
@@ -386,6 +396,18 @@ class PhaseDetector:
         return len(self._idx) - 1 - self._idx[::-1].index(int(index))
 
 
+def _band(height: FloatArray, top: int, lo: int, hi: int, floor: float) -> tuple[int, int]:
+    """The run of frames around ``top`` within ``[lo, hi]`` whose ``height`` (px) is >= ``floor``:
+    the part of the reversal a two-sided quadratic describes (further down, the downswing's
+    acceleration bends the fall more than a quadratic would)."""
+    a, b = top, top
+    while a > lo and height[a - 1] >= floor:
+        a -= 1
+    while b < hi and height[b + 1] >= floor:
+        b += 1
+    return a, b
+
+
 def still_fraction(backswing: FloatArray, config: PhaseConfig) -> float:
     """Address threshold as a fraction of the peak speed, from how much of the backswing the image
     sees sideways: the hands' horizontal over vertical spread ((N, 2) px hands, over the
@@ -429,6 +451,55 @@ def robust_vertex(
     if coef[0] >= 0:
         return fallback
     return int(round(min(hi, max(lo, fallback - coef[1] / (2.0 * coef[0])))))
+
+
+def robust_peak(
+    y: FloatArray, lo: int, hi: int, fallback: int, floor: float = 0.5, iterations: int = 8,
+    step: float = 0.1, tie: float = 1.0,
+) -> int:
+    """Frame of the maximum of a two-sided quadratic fitted to ``y[lo:hi + 1]`` (px): ``c - a1 (x -
+    x0)^2`` before the peak ``x0`` and ``c - a2 (x - x0)^2`` after it (a1, a2 > 0), fitted by iteratively
+    reweighted least squares (Tukey's biweight as :func:`robust_vertex`) with ``x0`` searched on a
+    ``step``-frame grid keeping two frames either side; ``fallback`` with fewer than 6 frames or when
+    no grid point gives a maximum. ``tie`` >= 0 penalises ``a1 != a2`` (a ridge with that weight
+    relative to the data, in units of the window's mean squared offset from ``x0``), so that a side
+    with few or noisy frames borrows the other's curvature; 0 leaves the sides free. A swing rises to
+    the top slowly and falls from it fast (three times as fast at tour tempo): one parabola over both
+    sides puts its vertex on the slow side, early."""
+    if hi - lo + 1 < 6:
+        return fallback
+    x = np.arange(lo, hi + 1, dtype=np.float64) - fallback
+    yy = np.asarray(y[lo : hi + 1], dtype=np.float64)
+    grid = np.arange(x[1], x[-2] + 1e-9, step)
+    d = x[None, :] - grid[:, None]  # (G, n)
+    a = np.stack([np.ones_like(d), -np.minimum(d, 0.0) ** 2, -np.maximum(d, 0.0) ** 2], axis=2)
+    w = np.ones_like(yy)
+    best = -1
+    for _ in range(iterations):
+        ata = np.einsum("gni,n,gnj->gij", a, w, a)
+        if tie > 0:  # tie * (weight) * (mean d^2)^2 * (a1 - a2)^2: a ridge toward one parabola
+            d2 = np.einsum("gn,n->g", d * d, w) / max(float(w.sum()), 1e-9)
+            pen = tie * float(w.sum()) * d2 * d2
+            ata[:, 1, 1] += pen
+            ata[:, 2, 2] += pen
+            ata[:, 1, 2] -= pen
+            ata[:, 2, 1] -= pen
+        atb = np.einsum("gni,n,n->gi", a, w, yy)
+        ok = np.abs(np.linalg.det(ata)) > 1e-9
+        coef = np.zeros((len(grid), 3))
+        coef[ok] = np.linalg.solve(ata[ok], atb[ok][..., None])[..., 0]
+        r = yy[None, :] - np.einsum("gni,gi->gn", a, coef)
+        sse = np.where(ok & (coef[:, 1] > 0) & (coef[:, 2] > 0), (w * r * r).sum(axis=1), np.inf)
+        best = int(np.argmin(sse))
+        if not np.isfinite(sse[best]):
+            return fallback
+        rb = r[best]
+        s = max(floor, 1.4826 * float(np.median(np.abs(rb))))
+        u = rb / (4.685 * s)
+        w = np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0)
+        if np.count_nonzero(w) < 5:
+            return fallback
+    return int(round(min(hi, max(lo, fallback + grid[best]))))
 
 
 def mu_from_keys(frames: FloatArray, key_frames: FloatArray, key_mu: FloatArray) -> FloatArray:

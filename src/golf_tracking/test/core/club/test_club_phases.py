@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from golf_tracking.core.club import PHASES, ClubError, PhaseConfig, PhaseDetector, mu_from_keys
-from golf_tracking.core.club.phases import still_fraction
+from golf_tracking.core.club.phases import robust_peak, robust_vertex, still_fraction
 from golf_tracking.core.paths import data_path
-from golf_tracking.core.synth.synthesis import SynthConfig, Synthesizer
+from golf_tracking.core.synth.synthesis import SWING_SPEEDS, SynthConfig, Synthesizer
 
 DATA = data_path("cmu_golf")
 SWINGS = [("64_08.bvh", "face-on"), ("variant_rig/64_05.bvh", "down-the-line")]
@@ -253,3 +253,30 @@ def test_face_on_address_under_noise() -> None:
             _, events = _run(noisy, stamps, height, PhaseConfig(still_fraction_lateral=frac))
             hits[frac] += abs({ev.phase: ev.index for ev in events}["address"] - truth["address"]) <= 1
     assert hits[cfg.still_fraction_lateral] == 10 and hits[cfg.still_fraction] <= 9, hits
+
+
+def test_robust_peak_finds_the_top_of_a_slow_rise_and_fast_fall() -> None:
+    """A reversal rising with curvature 0.4 px / frame^2 and falling with 3.6 (tempo 3) under 0.5 px
+    of noise: the free two-sided fit finds the peak's frame, one parabola's vertex lands early."""
+    x = np.arange(40, dtype=np.float64)
+    x0 = 24.3
+    y = np.where(x < x0, -0.4 * (x - x0) ** 2, -3.6 * (x - x0) ** 2)
+    y += np.random.default_rng(3).normal(0.0, 0.5, x.size)
+    for lo, hi in ((14, 34), (16, 32), (12, 36)):
+        assert robust_peak(y, lo, hi, 24, tie=0.0) == 24
+        assert robust_vertex(y, lo, hi, 24) <= 22
+    assert robust_peak(y, 14, 18, 15) == 15  # too few frames: the fallback
+
+
+@pytest.mark.parametrize("mocap, view", SWINGS, ids=[v for _, v in SWINGS])
+def test_top_at_tour_tempo(mocap: str, view: str) -> None:
+    """Re-timed to tempo 3 and a 0.28 s downswing, the top is within 1 frame; the one-parabola vertex
+    of the same hands comes 2 frames early."""
+    syn = Synthesizer(DATA / mocap, SynthConfig(view=view, width=320, height=240, fps=30, seed=0,
+                                                **SWING_SPEEDS["real"]))
+    hands = np.array([fr.club_px[0] for fr in syn.frames()])
+    truth = dict(syn.phase_frames)["top"]
+    _, events = _run(hands, syn.stamps_ns, 240)
+    assert abs({ev.phase: ev.index for ev in events}["top"] - truth) <= 1
+    _, events = _run(hands, syn.stamps_ns, 240, PhaseConfig(top_two_sided=False))
+    assert truth - {ev.phase: ev.index for ev in events}["top"] >= 2
