@@ -46,6 +46,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from golf_msgs_py import contract
 from golf_tracking.bagio import BagError, BagReader
+from golf_tracking.core.paths import data_path
 from golf_tracking.graph import (
     GRAPH_NODES,
     PLAYER,
@@ -56,6 +57,7 @@ from golf_tracking.graph import (
     pace_topics,
 )
 from golf_tracking.inputcheck import InputReport, check_input, write_repaired
+from golf_tracking.node_group import group_command
 from golf_tracking.nodes.bag_player import BagPlayerNode
 from golf_tracking.nodes.bag_recorder import BagRecorderNode
 from golf_tracking.nodes.base import EXECUTORS, make_executor
@@ -68,6 +70,13 @@ PACE_ABORT_S = 30.0
 #: Seconds the graph's endpoints must stay unchanged before the player starts (--processes): the
 #: nodes' volatile result topics match among themselves meanwhile, so no early output is lost.
 PROCESS_SETTLE_S = 1.5
+#: Images the player may run ahead of the slowest node with --processes (at least; below the motion
+#: optimizer's max_pending, 30, after which it would fit a frame without waiting for its inputs).
+PROCESS_LEAD = 12
+#: Look-ahead of the club tracker in live runs, frames (offline: its default, 3).
+LIVE_LOOKAHEAD = 1
+#: Fast DDS profile of the node processes (unless the environment names one): whole images in shared memory.
+FASTDDS_PROFILE = "fastdds_processes.xml"
 # Inputs that the result bag does not copy (the input bag has them); camera_info is small and kept.
 NOT_RECORDED = {contract.IMAGE.name, contract.BACKGROUND.name, contract.CLOCK.name}
 
@@ -247,12 +256,31 @@ def count_frames(bag: Path, start_offset: float = 0.0) -> int:
         return sum(1 for _ in r.messages([contract.IMAGE.name], start_ns=start))
 
 
+def run_live(input_bag: str | Path, out_dir: str | Path, processes: bool = False, *, rate: float = 1.0,
+             nodes: list[GraphNode] | None = None, executor: str = "single", tail_s: float = 2.0,
+             timeout_s: float = 600.0, domain_id: int | None = None) -> RunResult:
+    """Replay ``input_bag`` as a live camera: at ``rate`` x real time, images restamped when published
+    (bag_player ``restamp``), sensor-data QoS, every node live (``offline:=false``: a node that is
+    behind drops frames, nodes/live.py). Not lossless: the result holds what the graph kept up with,
+    ``extra["latency_ms"]`` the latency image stamp -> /golf/joint_states of every frame fitted and
+    ``extra["published"]`` the images played. Ends ``tail_s`` after the last message. The club tracker
+    looks ``LIVE_LOOKAHEAD`` frames ahead (unless its row sets ``lookahead``): its smoother's latency
+    is that many camera frames."""
+    rows = [GraphNode(r.module, r.cls, r.per_frame_topic, r.delay_frames,
+                      r.params + (("lookahead", LIVE_LOOKAHEAD),), r.offline)
+            if r.executable == "club_tracker" and "lookahead" not in dict(r.params) else r
+            for r in (GRAPH_NODES if nodes is None else nodes)]
+    return run_graph(input_bag, out_dir, processes, nodes=rows, executor=executor, progress=False,
+                     timeout_s=timeout_s, idle_timeout_s=tail_s, domain_id=domain_id, live_rate=rate)
+
+
 def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = False, *,
               nodes: list[GraphNode] | None = None, executor: str = "single",
               storage: str = "mcap", progress: bool = True, record_images: bool = False,
               start_offset: float = 0.0, timeout_s: float = 600.0, idle_timeout_s: float = 20.0,
-              domain_id: int | None = None) -> RunResult:
-    """Replay ``input_bag`` through the graph and record ``out_dir/result``.
+              domain_id: int | None = None, live_rate: float = 0.0) -> RunResult:
+    """Replay ``input_bag`` through the graph and record ``out_dir/result`` (``live_rate`` > 0: as a
+    live camera at that multiple of real time, see :func:`run_live`).
 
     Raises BagError for a bad input bag (:class:`~golf_tracking.inputcheck.InputError` for one the graph
     cannot run on) and PipelineError if the run failed: frames lost (nothing arrived for
@@ -274,7 +302,8 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
             input_bag = write_repaired(input_bag, staging / "input", report, start_offset)
             start_offset = 0.0
         return _run_staged(input_bag, out_dir, staging, processes, nodes, executor, storage, progress,
-                           record_images, start_offset, timeout_s, idle_timeout_s, domain_id, report)
+                           record_images, start_offset, timeout_s, idle_timeout_s, domain_id, report,
+                           live_rate)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
 
@@ -282,7 +311,7 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
 def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, nodes: list[GraphNode],
                 executor: str, storage: str, progress: bool, record_images: bool, start_offset: float,
                 timeout_s: float, idle_timeout_s: float, domain_id: int | None,
-                report: InputReport) -> RunResult:
+                report: InputReport, live_rate: float = 0.0) -> RunResult:
     frames = report.frames
     staged = staging / RESULT_DIR
     topics = _recorded_topics(nodes, record_images)
@@ -294,6 +323,11 @@ def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, 
     player = _player_params(input_bag, pace_topics(nodes), max_lead(nodes), image_subscribers,
                             start_offset)
     recorder = _recorder_params(staged, topics, expect, frames, storage, progress, idle)
+    if live_rate > 0:
+        player.update(rate=live_rate, offline=False, pace_topics=[], restamp=True, ack_every=0,
+                      pace_abort=0.0)
+        recorder.update(offline=False, expect_topics=[], expect_count=0,
+                        latency_topic=contract.JOINT_STATES.name)
     t0 = time.perf_counter()
     failure, interrupted = "", False
     counts: dict[str, int] = {}
@@ -301,12 +335,16 @@ def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, 
     try:
         if processes:
             player["settle"] = PROCESS_SETTLE_S
-            counts, extra = _run_processes(nodes, player, recorder, timeout_s, domain_id)
+            # Each hop between processes waits for a wake-up: a deeper pipeline keeps every process busy.
+            player["max_lead"] = max(player["max_lead"], PROCESS_LEAD)
+            if not player["pace_topics"]:
+                player["ack_every"] = player["max_lead"]
+            counts, extra = _run_processes(nodes, player, recorder, timeout_s, domain_id, live_rate <= 0)
             mode = "processes"
         else:
             # One participant: endpoints match at creation, and the executor delivers in order.
             player["settle"], recorder["drain"] = 0.0, 0.1
-            counts, extra = _run_in_process(nodes, player, recorder, executor, timeout_s)
+            counts, extra = _run_in_process(nodes, player, recorder, executor, timeout_s, live_rate <= 0)
             mode = f"in-process/{executor}"
     except KeyboardInterrupt:
         failure, interrupted = "interrupted", True
@@ -317,7 +355,8 @@ def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, 
         if failure:
             counts = _bag_counts(staged)
         given_up = str(extra.get("player", {}).get("failure", ""))
-        short = {t: counts.get(t, 0) for t in expect if counts.get(t, 0) < frames}
+        # live, frames the graph could not keep up with are dropped by design: not a failure
+        short = {t: counts.get(t, 0) for t in expect if counts.get(t, 0) < frames and live_rate <= 0}
         if not failure and (short or given_up):
             failure = (f"lost frames: expected {frames} on {expect}, got {short}" if short else "") + \
                 (f"{'; ' if short else ''}{given_up}" if given_up else "")
@@ -342,8 +381,17 @@ def _bag_counts(bag: Path) -> dict[str, int]:
         return {}
 
 
+def _edge_stats(pstats: dict[str, Any], rstats: dict[str, Any]) -> dict[str, Any]:
+    """What the run reports from the player's and the recorder's statistics."""
+    return {"pace_timeouts": pstats["pace_timeouts"], "player": pstats,
+            "first_publish": pstats["first_publish"], "last_message": rstats["last_message"],
+            "latency_ms": rstats.get("latency_ms", []), "recorder_cpu_s": rstats.get("cpu_s", 0.0),
+            "published": pstats["images"]}
+
+
 def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict[str, Any],
-                    executor: str, timeout_s: float) -> tuple[dict[str, int], dict[str, Any]]:
+                    executor: str, timeout_s: float, offline: bool = True
+                    ) -> tuple[dict[str, int], dict[str, Any]]:
     ctx = Context()
     saved = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"  # read by rcl at init: this context only
@@ -356,34 +404,64 @@ def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dic
             os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
         else:
             os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = saved
+    tail = 0.0 if offline else float(rec_p["idle_timeout"])
+    if not offline:  # the recorder's silence alone does not end a live run: the camera may be ahead
+        rec_p = dict(rec_p, idle_timeout=0.0)
     built: list[Any] = []
     ex = None
+    stop_camera = threading.Event()
+    camera_thread: threading.Thread | None = None
     try:
         rec = BagRecorderNode(context=ctx, parameter_overrides=_overrides(rec_p))
         built.append(rec)
         for row in nodes:
             cls = getattr(importlib.import_module(row.module), row.cls)
-            built.append(cls(context=ctx, parameter_overrides=_overrides(node_parameters(row, True))))
+            built.append(cls(context=ctx, parameter_overrides=_overrides(node_parameters(row, offline))))
         player = BagPlayerNode(context=ctx, parameter_overrides=_overrides(player_p))
         built.append(player)
         ex = make_executor(ctx, executor)
-        for n in built:
+        for n in built if offline else built[:-1]:
             ex.add_node(n)
+        if not offline:
+            # Live, the player is the camera: on a thread of its own, it publishes on time however long
+            # the nodes' callbacks take (the nodes must drop frames, the camera does not wait).
+            camera = make_executor(ctx, executor)
+            camera.add_node(player)
+            camera_thread = threading.Thread(target=_spin_until, args=(camera, player.done, stop_camera),
+                                             daemon=True)
+            camera_thread.start()
         deadline = time.monotonic() + timeout_s
+        ended: float | None = None  # when the player was seen done
         while not rec.done.done() and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
-            if player.done.done() and (rec.idle_timeout == 0 or player.exit_code):
+            if not player.done.done():
+                continue
+            ended = ended or time.monotonic()
+            # live: the graph drains for ``tail`` s of silence after the camera stopped
+            if tail and time.monotonic() - max(rec.stats()["last_message"] or 0.0, ended) < tail:
+                continue
+            if rec.idle_timeout == 0 or player.exit_code:
                 break
         stats = player.done.result() if player.done.done() else player.stats()
-        return dict(rec.counts), {"pace_timeouts": stats["pace_timeouts"], "player": stats,
-                                  "first_publish": stats["first_publish"],
-                                  "last_message": rec.stats()["last_message"]}
+        return dict(rec.counts), _edge_stats(stats, rec.stats())
     finally:
+        stop_camera.set()
+        if camera_thread is not None:
+            camera_thread.join(timeout=10)
         if ex is not None:
             ex.shutdown()
         for n in reversed(built):  # the recorder last: it closes the bag
             n.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def _spin_until(ex: Any, done: Any, stop: threading.Event) -> None:
+    """Spin ``ex`` until the future ``done`` completes or ``stop`` is set (a thread's target)."""
+    try:
+        while not done.done() and not stop.is_set():
+            ex.spin_once(timeout_sec=0.05)
+    finally:
+        ex.shutdown()
 
 
 def _ros_args(params: dict[str, Any]) -> list[str]:
@@ -408,6 +486,40 @@ def node_command(module: str, params: dict[str, Any]) -> list[str]:
     return [sys.executable, "-c", code, *_ros_args(params)]
 
 
+#: ``--processes``: the executables that share a process (one Context, one executor: messages between
+#: them stay in the process). One group per core of the 2-core target, of about equal CPU per frame at
+#: 640x480: player + recorder + masks + club, joints + fit + metrics; the images cross between processes
+#: once. An executable in no group (body_landmarks, test nodes) runs in a process of its own.
+PROCESS_GROUPS: tuple[tuple[str, ...], ...] = (
+    (RECORDER, PLAYER, "foreground_masking", "club_tracker"),
+    ("joint_tracker", "motion_optimizer", "swing_metrics"),
+)
+
+_Member = tuple[str, str, str, dict[str, Any]]  # executable, module, class name, parameters
+
+
+def _player_gave_up(stats: Path) -> bool:
+    """Whether the player's statistics file (written when it finished) names a failure."""
+    try:
+        return bool(json.loads(stats.read_text()).get("failure"))
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def process_groups(members: list[_Member]) -> list[list[_Member]]:
+    """``members`` split into the processes of ``--processes``: by PROCESS_GROUPS (in the members'
+    order within a group), then one process for each member in no group."""
+    groups: list[list[_Member]] = []
+    placed: set[int] = set()
+    for names in PROCESS_GROUPS:
+        group = [m for i, m in enumerate(members) if m[0] in names and i not in placed]
+        placed.update(i for i, m in enumerate(members) if m[0] in names)
+        if group:
+            groups.append(group)
+    groups += [[m] for i, m in enumerate(members) if i not in placed]
+    return groups
+
+
 _PR_SET_PDEATHSIG = 1
 
 
@@ -421,42 +533,47 @@ def _die_with_parent() -> None:
 
 
 def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict[str, Any],
-                   timeout_s: float, domain_id: int | None) -> tuple[dict[str, int], dict[str, Any]]:
+                   timeout_s: float, domain_id: int | None, offline: bool = True
+                   ) -> tuple[dict[str, int], dict[str, Any]]:
     env = dict(os.environ)
     if domain_id is None:
         domain_id = int(env.get("ROS_DOMAIN_ID", 70 + os.getpid() % 30))  # clear of 0..69
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    if env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") == "rmw_fastrtps_cpp" and not (
+            env.get("FASTRTPS_DEFAULT_PROFILES_FILE") or env.get("FASTDDS_DEFAULT_PROFILES_FILE")):
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(data_path(FASTDDS_PROFILE))  # images over shared memory
     env.setdefault("PYTHONUNBUFFERED", "1")
     procs: dict[str, subprocess.Popen[bytes]] = {}
     stats_dir = Path(tempfile.mkdtemp(prefix="golf-swing-stats-"))
     player_p = dict(player_p, stats_file=str(stats_dir / "player.json"))
     rec_p = dict(rec_p, stats_file=str(stats_dir / "recorder.json"))
-
-    def start(name: str, module: str, params: dict[str, Any]) -> subprocess.Popen[bytes]:
-        procs[name] = subprocess.Popen(node_command(module, params), env=env, preexec_fn=_die_with_parent)
-        return procs[name]
-
+    edge = [(RECORDER, f"golf_tracking.nodes.{RECORDER}", "BagRecorderNode", rec_p),
+            (PLAYER, f"golf_tracking.nodes.{PLAYER}", "BagPlayerNode", player_p)]
+    graph = [(row.executable, row.module, row.cls, node_parameters(row, offline)) for row in nodes]
     try:
-        rec = start(RECORDER, f"golf_tracking.nodes.{RECORDER}", rec_p)
-        for row in nodes:
-            start(row.cls, row.module, node_parameters(row, True))
-        player = start(PLAYER, f"golf_tracking.nodes.{PLAYER}", player_p)
+        for group in process_groups(edge + graph):
+            name = ", ".join(cls for _, _, cls, _ in group)
+            procs[name] = subprocess.Popen(group_command([(m, c, p) for _, m, c, p in group],
+                                                         ends=("BagRecorderNode",)), env=env,
+                                           preexec_fn=_die_with_parent)
+        # The recorder's group ends once the recording is complete; the others run until terminated.
+        rec_name = next(n for n in procs if "BagRecorderNode" in n.split(", "))
+        rec = procs[rec_name]
         deadline = time.monotonic() + timeout_s
         while rec.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
-            # Any exit but the player's clean end is a failure, a clean one included: the node's
-            # frames will not come.
-            dead = {n: p.returncode for n, p in procs.items() if n != RECORDER and p.poll() is not None
-                    and not (n == PLAYER and p.returncode == 0)}
+            # Any other exit is a failure, a clean one included: the group's frames will not come.
+            dead = {n: p.returncode for n, p in procs.items() if n != rec_name and p.poll() is not None}
+            if _player_gave_up(stats_dir / "player.json"):
+                break  # the player's statistics name the stalled topics
             if dead:
                 names = ", ".join(f"{n} (exit code {c})" for n, c in dead.items())
                 raise PipelineError(f"node process exited before the run was complete: {names}")
         if rec.poll() is None:
             raise PipelineError(f"recorder did not finish within {timeout_s:.0f} s")
         if rec.returncode != 0:
-            raise PipelineError(f"node process {RECORDER} failed (exit code {rec.returncode})")
-        player.wait(timeout=10)
+            raise PipelineError(f"node process {rec_name} failed (exit code {rec.returncode})")
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -473,8 +590,7 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
     try:
         pstats = json.loads((stats_dir / "player.json").read_text())
         rstats = json.loads((stats_dir / "recorder.json").read_text())
-        extra.update(pace_timeouts=pstats["pace_timeouts"], player=pstats,
-                     first_publish=pstats["first_publish"], last_message=rstats["last_message"])
+        extra.update(_edge_stats(pstats, rstats))
     except (OSError, ValueError, KeyError):
         pass  # a node that died leaves no statistics; the counts above still tell what arrived
     finally:

@@ -17,10 +17,11 @@ topics named in the statistics' ``failure``).
 
 Parameters: bag (path, read-only), rate (x real time; 0 = as fast as pacing allows), topics (filter,
 empty = all), loop, start_offset (s), publish_clock, pace_topics, pace_on, max_lead, pace_timeout,
-offline (reliable image QoS), wait_subscribers / wait_timeout (start once the paced topic has that
-many subscribers and every pace topic a publisher, and the endpoints on the contract topics have not
-changed for ``settle`` s), ack_every (after every n images, wait until every
-subscriber acknowledged them: flow control when nothing paces the player). Before reporting done the
+offline (reliable image QoS), restamp (live camera: each image stamped with its publish time),
+wait_subscribers / wait_timeout (start once the paced topic has that many subscribers and every pace
+topic a publisher, and the endpoints on the contract topics have not changed for ``settle`` s),
+ack_every (after every n images, wait until every subscriber acknowledged them: flow control when
+nothing paces the player). Before reporting done the
 player waits until every reliable message has been acknowledged, so a recorder in another process
 receives all of them.
 """
@@ -28,6 +29,7 @@ receives all of them.
 from __future__ import annotations
 
 import json
+import struct
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -52,6 +54,18 @@ from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_
 
 Record = tuple[str, str, int, bytes]
 ACK_TIMEOUT_S = 10.0
+
+
+def with_header_stamp(data: bytes, stamp_ns: int) -> bytes:
+    """A copy of the CDR message ``data`` (first field std_msgs/Header) with its header stamp set to
+    ``stamp_ns`` (ns), written in place of the stored one (4-byte encapsulation, then int32 sec, uint32
+    nanosec, in the encapsulation's byte order)."""
+    if len(data) < 12:
+        raise ValueError(f"a CDR message with a header has at least 12 bytes, got {len(data)}")
+    out = bytearray(data)
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    struct.pack_into("<iI" if out[1] & 1 else ">iI", out, 4, sec, nsec)
+    return bytes(out)
 
 
 def _has_header(msgtype: str) -> bool:
@@ -103,6 +117,9 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
                         "many seconds in which no pace topic delivered anything while an image was "
                         "due: a graph that stopped answering (0 = never)",
                         float_range=(0.0, 3600.0, 0.0), read_only=True),
+        "restamp": d(node, "restamp", False, "Live camera: each image's header stamp becomes the time it "
+                     "is published (the node's clock, ns), as a camera driver stamps its frames, so the "
+                     "graph's end-to-end latency and frame ages are measured against it", read_only=True),
         "burst": d(node, "burst", 1, "Messages published per executor turn (1 = fair to nodes "
                    "sharing the executor)", int_range=(1, 100000, 1)),
     }
@@ -155,6 +172,8 @@ class BagPlayerNode(GolfNode):
         self._first_pub: float | None = None
         self.ack_timeouts = 0
         self.offline: bool = p["offline"]
+        self.restamp: bool = p["restamp"]
+        self._stream_cpu0: float | None = None
 
         self._pubs: dict[str, Any] = {}
         self.latched: list[str] = []
@@ -322,6 +341,9 @@ class BagPlayerNode(GolfNode):
     def _publish(self, topic: str, stamp: int, data: bytes) -> None:
         if self._first_pub is None:
             self._first_pub = time.monotonic()
+            self._stream_cpu0 = time.process_time()
+        if self.restamp and topic == self.pace_on:
+            data = with_header_stamp(data, self.now_ns())
         if self._clock_pub is not None and stamp > self._last_clock:
             self._clock_pub.publish(Clock(clock=ns_to_stamp(stamp)))
             self._last_clock = stamp
@@ -367,7 +389,9 @@ class BagPlayerNode(GolfNode):
         return {"published": dict(self.published), "images": len(self.image_stamps),
                 "pace_timeouts": self.pace_timeouts, "ack_timeouts": self.ack_timeouts,
                 "failure": self.failure,
-                "seconds": time.monotonic() - self._started_at, "first_publish": self._first_pub}
+                "seconds": time.monotonic() - self._started_at, "first_publish": self._first_pub,
+                "stream_cpu_s": (time.process_time() - self._stream_cpu0 if self._stream_cpu0 is not None
+                                 else 0.0)}
 
     def destroy_node(self) -> None:
         self.reader.close()

@@ -11,7 +11,9 @@ topic except /clock), offline (reliable image QoS), queue_depth, stamp_source (h
 expect_topics + expect_count (``done`` completes once each of those topics has that many messages
 and then nothing arrived for ``drain`` s, so a pipeline knows when every frame is in), idle_timeout
 (``done`` also completes after that many seconds without a message once something arrived; 0 =
-never), progress (a progress line on stderr), stats_file (statistics as JSON when done).
+never), progress (a progress line on stderr), stats_file (statistics as JSON when done), latency_topic
+(receive time minus header stamp of each message on that topic, ms, in the statistics' ``latency_ms``;
+``cpu_s``: the process's CPU from the first message on).
 """
 
 from __future__ import annotations
@@ -70,6 +72,10 @@ class BagRecorderNode(GolfNode):
                                 read_only=True)
         self.stats_file: str = d(self, "stats_file", "", "Write the recording statistics (JSON) "
                                  "here when done (empty = no file)", read_only=True)
+        self.latency_topic: str = d(self, "latency_topic", "", "Keep, for every message on this topic, "
+                                    "its receive time minus its header stamp (the node's clock; "
+                                    "statistics 'latency_ms'); empty = none", read_only=True)
+        self.latency_ms: list[float] = []
         if not output:
             raise ValueError("parameter 'output' of node 'bag_recorder' must name the bag to write")
         self.topics = list(topics) if topics else list(DEFAULT_TOPICS)
@@ -83,6 +89,7 @@ class BagRecorderNode(GolfNode):
         self._t0 = time.monotonic()
         self._last_msg_t = 0.0
         self._first_msg_t: float | None = None
+        self._cpu_first = 0.0
         self._last_progress = 0.0
         self._shown = -1
         self.done: Future = Future()
@@ -115,12 +122,16 @@ class BagRecorderNode(GolfNode):
                 stamp = self._last_header_ns
             else:
                 stamp = self.get_clock().now().nanoseconds
+            if topic == self.latency_topic and has_header:
+                self.latency_ms.append((self.get_clock().now().nanoseconds - (cdr_header_stamp(data) or 0))
+                                       / 1e6)
             self.writer.write_raw(topic, msgtype, data, stamp)
             self.counts[topic] += 1
             self.last_ns[topic] = stamp
             self._last_msg_t = time.monotonic()
             if self._first_msg_t is None:
                 self._first_msg_t = self._last_msg_t
+                self._cpu_first = time.process_time()
             if self.expect_count and self._met_at is None and all(
                     self.counts[t] >= self.expect_count for t in self.expect_topics):
                 self._met_at = self._last_msg_t  # now drain what is still in flight
@@ -164,7 +175,8 @@ class BagRecorderNode(GolfNode):
         """Counts and the first / last receive times (time.monotonic(), comparable across processes
         on one machine)."""
         return {"counts": dict(self.counts), "first_message": self._first_msg_t,
-                "last_message": self._last_msg_t or None}
+                "last_message": self._last_msg_t or None, "latency_ms": list(self.latency_ms),
+                "cpu_s": time.process_time() - self._cpu_first if self._first_msg_t is not None else 0.0}
 
     @property
     def total(self) -> int:

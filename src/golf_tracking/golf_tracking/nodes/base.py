@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import signal
 import sys
 import time
@@ -190,6 +191,11 @@ class Diagnostics:
         self.message = "ok"
         self.invalid_frames = 0
         self._stamp_ns = 0
+        self.cpu_s = 0.0
+        self.cpu_frames = 0
+        self._cpu0: float | None = None
+        self._proc_first: float | None = None
+        self._proc_last = 0.0
         self._t0 = time.monotonic()
         self._last_pub = self._t0
 
@@ -213,13 +219,32 @@ class Diagnostics:
         self.status(level, f"frame {stamp_ns} invalid: {reason}")
         self.publish()
 
+    def start(self) -> None:
+        """Mark the start of one frame's processing: the next :meth:`record` also counts the CPU time
+        of this thread since then (``cpu_ms_mean``; wall time on a loaded machine is not CPU)."""
+        self._cpu0 = time.thread_time()
+
     def record(self, seconds: float, stamp_ns: int) -> None:
         """Count one frame processed in ``seconds`` (wall) with header stamp ``stamp_ns`` (ns)."""
+        if self._cpu0 is not None:
+            self.cpu_s += time.thread_time() - self._cpu0
+            self.cpu_frames += 1
+            self._cpu0 = None
+        self._proc_last = time.process_time()
+        if self._proc_first is None:
+            self._proc_first = self._proc_last
         self.count += 1
         self.total_s += seconds
         self.last_s = seconds
         self.max_s = max(self.max_s, seconds)
         self._stamp_ns = stamp_ns
+        now = time.monotonic()
+        if now - self._last_pub >= self.period_s:
+            self.publish(now)
+
+    def tick(self) -> None:
+        """Publish now if ``period_s`` has passed since the last message (values changed without a
+        frame being recorded, e.g. frames dropped)."""
         now = time.monotonic()
         if now - self._last_pub >= self.period_s:
             self.publish(now)
@@ -234,6 +259,12 @@ class Diagnostics:
             "proc_ms_last": 1e3 * self.last_s,
             "rate_hz": self.count / elapsed if elapsed > 0 else 0.0,
         }
+        if self.cpu_frames:
+            vals["cpu_ms_mean"] = 1e3 * self.cpu_s / self.cpu_frames
+        vals["pid"] = float(os.getpid())  # nodes sharing a process report the same process CPU
+        if self._proc_first is not None and self.count > 1:
+            # CPU of the whole process (every thread, transport included) per frame after the first
+            vals["process_cpu_ms"] = 1e3 * (self._proc_last - self._proc_first) / (self.count - 1)
         vals.update(self.values)
         return vals
 

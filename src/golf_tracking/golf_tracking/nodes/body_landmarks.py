@@ -103,6 +103,7 @@ class BodyLandmarksNode(GolfNode):
 
     def _process(self, frame: JoinedFrame) -> None:
         t0 = time.perf_counter()
+        self.diag.start()
         img_msg = frame.get("image")
         frame_id = img_msg.header.frame_id or contract.CAMERA_FRAME
         n = len(LANDMARK_KEYPOINTS)

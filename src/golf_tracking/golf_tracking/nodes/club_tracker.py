@@ -49,6 +49,7 @@ from golf_tracking.core.club.tracker import ClubEstimate, ClubTracker
 from golf_tracking.core.model.motion_model import load_default_model
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.nodes.base import GolfNode, declare_param, run_node
+from golf_tracking.nodes.live import LiveGate
 
 DEFAULT_FPS = 30.0
 
@@ -191,6 +192,7 @@ class ClubTrackerNode(GolfNode):
         super().__init__("club_tracker", context=context, parameter_overrides=parameter_overrides)
         p = _declare_parameters(self)
         self.offline, self.use_mask, self.use_background = p.offline, p.use_mask, p.use_background
+        self.live = LiveGate(self, offline=self.offline)
         self.flush_timeout, self.fps_param = p.flush_timeout, p.fps
         self.club_config, self.phase_config = p.club, p.phase
         mask_wait = self._mask_wait_live = p.mask_wait
@@ -246,6 +248,8 @@ class ClubTrackerNode(GolfNode):
 
     def _on_image(self, msg: Any) -> None:
         stamp = stamp_to_ns(msg.header.stamp)
+        if not self.live.admit(stamp):
+            return  # live and behind: dropped (counted)
         self._last_image = time.monotonic()
         self._flushed = False
         frame: np.ndarray | None = None
@@ -360,6 +364,7 @@ class ClubTrackerNode(GolfNode):
 
     def _process(self, joined: JoinedFrame) -> None:
         t0 = time.perf_counter()
+        self.diag.start()
         stamp = joined.stamp_ns
         p: _Image = joined.get("image")
         mask: np.ndarray | None = joined.get("mask")

@@ -48,6 +48,7 @@ from golf_tracking.core.segmentation.choice import MASK_MODES, choose_mode
 from golf_tracking.core.segmentation.foreground import ForegroundConfig, ForegroundModel
 from golf_tracking.core.segmentation.learned import PersonSegmenter, SegmenterConfig, fuse
 from golf_tracking.nodes.base import GolfNode, declare_param, run_node
+from golf_tracking.nodes.live import LiveGate
 
 
 def _pixels(msg: Any) -> np.ndarray:
@@ -64,6 +65,7 @@ class ForegroundMaskingNode(GolfNode):
         d = declare_param
         self.offline: bool = d(self, "offline", False, "Reliable QoS on the image topic (lossless offline "
                                "runs)", read_only=True)
+        self.live = LiveGate(self, offline=self.offline)
         bg_file: str = d(self, "background_file", "", "Background plate image file (any format OpenCV "
                          "reads); empty = use the latched /camera/background topic", read_only=True)
         self.requested: str = d(self, "mode", "auto", "Mask source: auto (plate if one comes, else "
@@ -135,6 +137,8 @@ class ForegroundMaskingNode(GolfNode):
             self.flush()
 
     def _on_image(self, msg: Any) -> None:
+        if not self.live.admit(stamp_to_ns(msg.header.stamp)):
+            return  # live and behind: dropped (counted), no mask for it
         self._images += 1
         self._held.append(msg)
         self._settle()
@@ -201,6 +205,7 @@ class ForegroundMaskingNode(GolfNode):
 
     def _process(self, msg: Any) -> None:
         t0 = time.perf_counter()
+        self.diag.start()
         stamp = stamp_to_ns(msg.header.stamp)
         try:
             frame = _pixels(msg)

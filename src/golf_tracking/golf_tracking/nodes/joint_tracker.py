@@ -48,6 +48,7 @@ from golf_tracking.core.joints.multi_joint import MultiJointTracker
 from golf_tracking.core.joints.wsl_config import WSLConfig
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
+from golf_tracking.nodes.live import LiveGate
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,7 @@ class JointTrackerNode(GolfNode):
         super().__init__("joint_tracker", context=context, parameter_overrides=parameter_overrides)
         self.cfg = _read_parameters(self)
         c = self.cfg
+        self.live = LiveGate(self, offline=c.offline)
         self.tracker: MultiJointTracker | None = None
         self._explicit: np.ndarray | None = None
         if c.initial_uv:
@@ -218,7 +220,10 @@ class JointTrackerNode(GolfNode):
 
     def _on_image(self, msg: Image) -> None:
         t0 = time.perf_counter()
+        self.diag.start()
         stamp = stamp_to_ns(msg.header.stamp)
+        if not self.live.admit(stamp):
+            return  # live and behind: dropped (counted)
         frame_id = msg.header.frame_id or contract.CAMERA_FRAME
         try:
             image = bgr_from_image(msg)

@@ -64,6 +64,7 @@ from golf_tracking.core.fit.solver import SolverConfig
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
+from golf_tracking.nodes.live import LiveGate
 
 INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init", "landmarks")
 _TOPIC_OF = {
@@ -163,8 +164,14 @@ class MotionOptimizerNode(GolfNode):
         # for all its inputs (max_pending newer frames release it); offline_wait_s is only a backstop for
         # an input that was lost (the run fails then anyway). Live, at most sync_wait_s.
         wait_s = max(p["sync_wait_s"], p["offline_wait_s"]) if self.offline else p["sync_wait_s"]
+        self.live = LiveGate(self, offline=self.offline)
+        if self.live.enabled and self.live.max_age_ns > 0:  # a frame older than max_age_s is not fitted
+            wait_s = min(wait_s, self.live.max_age_ns / 1e9)
         wait_ns = int(wait_s * 1e9)
-        self.joiner = FrameJoiner(JoinConfig("image", wait_for, wait_ns=wait_ns, max_behind=p["max_pending"]))
+        # Live, a complete frame overtakes older incomplete ones, and only the newest frame released is
+        # fitted (the others are dropped and counted: nodes/live.py).
+        self.joiner = FrameJoiner(JoinConfig("image", wait_for, wait_ns=wait_ns, max_behind=p["max_pending"],
+                                             overtake=not self.offline))
         self._seen_inputs: set[str] = set()  # inputs whose publisher was seen (offline: then expected)
         self._mu_cache: dict[int, float] = {}
         self._wall_first: float | None = None
@@ -238,8 +245,7 @@ class MotionOptimizerNode(GolfNode):
                 self.failures += 1
                 self.diag.invalid(stamp, "stamp not after the last frame fitted (out of order)")
                 self._publish(stamp, None)
-            for frame in self.joiner.poll(now):
-                self._process(frame)
+            self._fit_due(self.joiner.poll(now))
 
         return cb
 
@@ -254,8 +260,16 @@ class MotionOptimizerNode(GolfNode):
                 del self._mu_cache[s]
 
     def _poll(self) -> None:
-        for frame in self.joiner.poll(self.now_ns()):
-            self._process(frame)
+        self._fit_due(self.joiner.poll(self.now_ns()))
+
+    def _fit_due(self, frames: list[JoinedFrame]) -> None:
+        """Fit the released ``frames``: every one offline; live only the newest, if not too old."""
+        if self.live.enabled and len(frames) > 1:
+            self.live.supersede([f.stamp_ns for f in frames[:-1]])
+            frames = frames[-1:]
+        for frame in frames:
+            if self.live.admit(frame.stamp_ns):
+                self._process(frame)
 
     def flush(self) -> None:
         """Fit every frame still waiting (end of stream, shutdown)."""
@@ -298,6 +312,7 @@ class MotionOptimizerNode(GolfNode):
 
     def _process(self, frame: JoinedFrame) -> None:
         t0 = time.perf_counter()
+        self.diag.start()
         stamp = frame.stamp_ns
         result: FrameResult | None = None
         try:

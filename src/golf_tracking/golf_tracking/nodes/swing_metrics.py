@@ -85,6 +85,7 @@ class SwingMetricsNode(GolfNode):
 
     def _on_joints(self, msg: Any) -> None:
         t0 = time.perf_counter()
+        self.diag.start()
         stamp = stamp_to_ns(msg.header.stamp)
         try:
             pts = msg_to_points3d(msg).positions
