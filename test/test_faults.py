@@ -299,10 +299,10 @@ def test_node_processes_die_with_a_killed_parent(tmp_path: Path) -> None:
     p = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.DEVNULL)
     try:
         end = time.monotonic() + 120
-        while len(_children(p.pid)) < 3 and time.monotonic() < end:
+        while len(_children(p.pid)) < 2 and time.monotonic() < end:
             time.sleep(0.2)
         nodes = _children(p.pid)
-        assert len(nodes) == 3  # recorder, the fake node, player
+        assert len(nodes) == 2  # recorder + player (pipeline.PROCESS_GROUPS), the fake node
         p.kill()
         p.wait(timeout=10)
         end = time.monotonic() + 30

@@ -20,6 +20,7 @@ Two more keys appear only when they apply (a clean, complete run has neither)::
      "partial": str,                     # the run failed or was interrupted: why; frames missing
      "faults": {"repaired": [str],       # input repairs (stamps sorted, duplicates dropped)
                 "skipped_frames": [{"frame": int, "stamp_ns": int, "reason": str}]}
+     "dropped_frames": {node: int}       # live: frames each node dropped (nodes/live.py), if any
 
 On the real-video path (body landmarks recorded) the rows also hold ``flags`` and the summary
 ``phase_source``; head, hands and phases may come from the landmarks (golf_tracking.swing_landmarks).
@@ -49,7 +50,7 @@ from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.swing_landmarks import apply_landmarks
 
 SCHEMA_KEYS = ("source", "frames", "fps", "phases", "per_frame", "metrics")
-OPTIONAL_KEYS = ("partial", "faults")
+OPTIONAL_KEYS = ("partial", "faults", "dropped_frames")
 PER_FRAME_KEYS = ("frame", "stamp_ns", "hands_px", "club_px", "joints_px", "joints_3d")
 FRAME_TOPICS = (contract.IMAGE.name, contract.FOREGROUND_MASK.name, contract.CLUB.name,
                 contract.JOINTS_2D_TOPIC.name, contract.JOINT_STATES.name, contract.JOINTS_3D.name)
@@ -116,6 +117,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         landmarks = {kp.stamp_ns: kp for kp in map(msg_to_keypoints, per_topic(contract.BODY_LANDMARKS.name))}
         phases_raw = [msg_to_phase(m) for m in per_topic(contract.SWING_PHASE.name)]
         metrics_msgs = per_topic(contract.METRICS.name)
+        dropped = dropped_frames(per_topic(contract.DIAGNOSTICS.name))
 
     per_frame = []
     for i, s in enumerate(stamps):
@@ -153,7 +155,21 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
             "per_frame": per_frame, "metrics": metrics}
     if landmarks:  # the real-video path (golf_tracking.swing_landmarks)
         apply_landmarks(data, stamps, landmarks, club, j2d)
+    if dropped:
+        data["dropped_frames"] = dropped
     return data
+
+
+def dropped_frames(diagnostics: list[Any]) -> dict[str, int]:
+    """{node: frames dropped} from the last ``dropped_frames`` value each node put on /diagnostics
+    (DiagnosticArray messages), nodes with none left out."""
+    out: dict[str, int] = {}
+    for msg in diagnostics:
+        for st in msg.status:
+            for kv in st.values:
+                if kv.key == "dropped_frames":
+                    out[st.name.lstrip("/")] = int(float(kv.value))
+    return {k: v for k, v in sorted(out.items()) if v > 0}
 
 
 def write(result_bag: str | Path, out_path: str | Path, source: str,
