@@ -43,6 +43,9 @@ CLUB_TRACKER: list[Row] = [
     ('mask_wait_frames', 2, 2, None, (0, 100, 1), True, '',
      'Newer images after which an image is processed without its mask (live runs; offline runs'
      ' wait for every mask, up to flush_timeout_s, so results do not depend on timing)'),
+    ('max_age_s', 3, 0.5, (0.0, 60.0, 0.0), None, True, '',
+     "Live: a frame older than this (image stamp vs the node's clock) is dropped, not processed, and "
+     "counted in the diagnostics' dropped_frames; 0 = never (offline runs drop nothing)"),
     ('max_gap', 2, 20, None, (1, 1000, 1), True, '',
      'Frames bridged without a detection before the track is lost'),
     ('nominal_swing_s', 3, 2.0, (0.2, 20.0, 0.0), None, True, '',
@@ -76,6 +79,9 @@ JOINT_TRACKER: list[Row] = [
      'mono8 foreground mask topic used by the automatic initialisation'),
     ('mask_wait_s', 3, 2.0, (0.0, 60.0, 0.0), None, True, '',
      'Longest wait (wall time) for the mask of a buffered image before it is published empty'),
+    ('max_age_s', 3, 0.5, (0.0, 60.0, 0.0), None, True, '',
+     "Live: a frame older than this (image stamp vs the node's clock) is dropped, not processed, and "
+     "counted in the diagnostics' dropped_frames; 0 = never (offline runs drop nothing)"),
     ('max_pending', 2, 2, None, (1, 1000, 1), True, '',
      'Images buffered while waiting for the mask of the initialisation frame (keep below the '
      "player's max_lead)"),
@@ -113,6 +119,9 @@ MOTION_OPTIMIZER: list[Row] = [
     ('init_yaws', 2, 4, None, (1, 72, 1), False, '',
      'Orientations about the vertical tried at initialisation (4 = face-on, down-the-line and '
      'their opposites)'),
+    ('max_age_s', 3, 0.5, (0.0, 60.0, 0.0), None, True, '',
+     "Live: a frame older than this (image stamp vs the node's clock) is dropped, not processed, and "
+     "counted in the diagnostics' dropped_frames; 0 = never (offline runs drop nothing)"),
     ('max_jacobians', 2, 1, None, (1, 100, 1), False, '',
      'Jacobians (Levenberg-Marquardt steps) per window in steady state'),
     ('max_pending', 2, 30, None, (1, 1000, 1), False, '',
