@@ -15,14 +15,16 @@ stream rate, every run's rate listed):
 * the critical path: in one process every callback runs in turn (the process's CPU per frame); with
   --processes the busiest process bounds the rate, and on C cores the total CPU / C does as well.
 
-``--live FPS [FPS ...]`` adds live runs: the player publishes at the camera rate (real time, images
-restamped with the publish time like a camera driver), sensor-data QoS, nodes drop what they cannot
-keep up with. Printed: end-to-end latency image stamp -> /golf/joint_states (p50, p95, max), the
-oldest frame the optimizer fitted (age at the start of its fit), frames dropped per node.
+``--live FPS [FPS ...]`` adds live runs: the swing rendered at FPS (or ``--bag`` at FPS / 30 x real
+time), played ``--live-repeat`` times in a row at real time, images restamped with the publish time
+like a camera driver, sensor-data QoS; nodes drop what they cannot keep up with. Printed: end-to-end
+latency image stamp -> /golf/joint_states (p50, p95, max), the oldest frame the optimizer fitted (age
+at the start of its fit), frames dropped per node; "steady" = the frames fitted after the first pass
+(its start holds the nodes' initialisation).
 
 The load average is printed with every timing (the machine is shared): compare modes within one run.
 
-    python benchmarks/bench_graph.py --repeat 2 --live 30 60
+    python benchmarks/bench_graph.py --repeat 3 --live 30 60 --live-processes
 """
 
 from __future__ import annotations
@@ -102,12 +104,15 @@ def process_cpu(nodes: dict[str, dict[str, float]]) -> dict[int, float]:
     return out
 
 
-def run_live_mode(bag: Path, out: Path, fps: float, processes: bool) -> ModeRun:
+def run_live_mode(bag: Path, out: Path, fps: float, processes: bool, repeat: int, rate: float) -> ModeRun:
     load = os.getloadavg()[0]
-    res = run_live(bag, out, processes=processes, rate=fps / 30.0 if fps else 1.0)
+    res = run_live(bag, out, processes=processes, rate=rate, repeat=repeat)
     nodes = final_diagnostics(res.result_bag)
-    lat = np.array(res.extra.get("latency_ms", []), dtype=float)
-    live = {"published": res.extra.get("published", 0), "fitted": len(lat),
+    every = np.array(res.extra.get("latency_ms", []), dtype=float)
+    # steady state: the frames fitted after the first pass (its start holds the initialisation)
+    lat = every[len(every) // repeat:] if repeat > 1 else every
+    live = {"published": res.extra.get("published", 0), "fitted": len(every), "steady": len(lat),
+            "p95_all": float(np.percentile(every, 95)) if every.size else float("nan"),
             "p50": float(np.percentile(lat, 50)) if lat.size else float("nan"),
             "p95": float(np.percentile(lat, 95)) if lat.size else float("nan"),
             "max": float(lat.max()) if lat.size else float("nan"),
@@ -160,14 +165,15 @@ def _print_modes(runs: dict[str, list[ModeRun]], cores: int) -> None:
 
 
 def _print_live(runs: list[ModeRun]) -> None:
-    print("| live run | load | images published | fitted | latency p50 / p95 / max ms "
-          "| oldest frame fitted ms | dropped per node |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| live run | load | images published | fitted (steady) | steady latency p50 / p95 / max ms "
+          "| p95 all ms | oldest frame fitted ms | dropped per node |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in runs:
         lv = r.live
         drops = ", ".join(f"{k} {v}" for k, v in lv["dropped"].items() if v) or "none"
-        print(f"| {r.mode} | {r.load:.1f} | {lv['published']} | {lv['fitted']} | {lv['p50']:.0f} / "
-              f"{lv['p95']:.0f} / {lv['max']:.0f} | {lv['max_age_ms']:.0f} | {drops} |")
+        print(f"| {r.mode} | {r.load:.1f} | {lv['published']} | {lv['fitted']} ({lv['steady']}) | "
+              f"{lv['p50']:.0f} / {lv['p95']:.0f} / {lv['max']:.0f} | {lv['p95_all']:.0f} | "
+              f"{lv['max_age_ms']:.0f} | {drops} |")
 
 
 def main() -> int:
@@ -182,18 +188,21 @@ def main() -> int:
                     help="offline modes to run (none: live runs only)")
     ap.add_argument("--live", type=float, nargs="*", default=[], metavar="FPS",
                     help="camera rates of live runs (the bag is replayed at FPS / 30 x real time)")
-    ap.add_argument("--live-processes", action="store_true", help="live runs with one process per node")
+    ap.add_argument("--live-processes", action="store_true", help="live runs with --processes too")
+    ap.add_argument("--live-repeat", type=int, default=3, help="passes over the bag of each live run")
     a = ap.parse_args()
     if a.repeat < 1:
         ap.error("--repeat must be >= 1")
     if any(f <= 0 for f in a.live):
         ap.error("--live rates must be > 0")
+    if a.live_repeat < 1:
+        ap.error("--live-repeat must be >= 1")
     cores = os.cpu_count() or 1
     with tempfile.TemporaryDirectory(prefix="bench-graph-") as tmp:
         bag = a.bag
+        w, h = (int(v) for v in a.size.split("x"))
         if bag is None:
-            w, h = (int(v) for v in a.size.split("x"))
-            bag = Path(tmp) / "in"
+            bag = Path(tmp) / "in30"
             synthesize_to_bag(a.mocap, bag, view=a.view, width=w, height=h, fps=30.0, seed=a.seed)
         print(f"bag {bag if a.bag else f'{a.mocap.stem} {a.view} {a.size} @30 fps seed {a.seed}'}, "
               f"{cores} cores")
@@ -203,7 +212,15 @@ def main() -> int:
                 for m in a.modes:
                     r = run_mode(bag, Path(tmp) / f"{m}{k}", m == "processes")
                     runs.setdefault(r.mode, []).append(r)
-            live = [run_live_mode(bag, Path(tmp) / f"live{f:g}", f, a.live_processes) for f in a.live]
+            live = []
+            for f in a.live:
+                # a rendered bag per camera rate, replayed at real time; a given bag at f / 30 x
+                lbag, rate = (bag, f / 30.0) if a.bag else (Path(tmp) / f"in{f:g}", 1.0)
+                if not lbag.exists():
+                    synthesize_to_bag(a.mocap, lbag, view=a.view, width=w, height=h, fps=f, seed=a.seed)
+                for p in [False, True] if a.live_processes else [False]:
+                    out = Path(tmp) / f"live{f:g}{'p' if p else ''}"
+                    live.append(run_live_mode(lbag, out, f, p, a.live_repeat, rate))
         except PipelineError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 1

@@ -90,13 +90,13 @@ def test_live_replay_is_not_paced_and_ends_by_itself(tmp_path: Path,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.syspath_prepend(str(HERE))
     src = make_bag(tmp_path / "in", n=12)
-    res = run_live(src, tmp_path / "out", rate=2.0, nodes=FAKE, tail_s=1.0, timeout_s=120)
-    assert res.extra["published"] == 12 and res.extra["latency_ms"] == []  # no optimizer in this graph
+    res = run_live(src, tmp_path / "out", rate=2.0, repeat=2, nodes=FAKE, tail_s=1.0, timeout_s=120)
+    assert res.extra["published"] == 24 and res.extra["latency_ms"] == []  # no optimizer in this graph
     with BagReader(res.result_bag) as r:
         stamps = [s for s, _ in r.read(contract.FOREGROUND_MASK.name)]
-    assert 0 < len(stamps) <= 12
-    # restamped: the masks carry the publish times, about 1 / (rate x 30 fps) apart, not the bag's stamps
+    assert 0 < len(stamps) <= 24 and stamps == sorted(set(stamps))  # the second pass goes on in time
+    # restamped: the masks carry the due times, 1 / (rate x 30 fps) apart, not the bag's stamps
     with BagReader(src) as r:
         assert not set(stamps) & {s for s, _ in r.read(contract.IMAGE.name)}
     steps = np.diff(stamps) / 1e9
-    assert np.median(steps) == pytest.approx(1 / 60, abs=0.01)
+    assert np.median(steps) == pytest.approx(1 / 60, abs=0.002) and steps.max() < 0.5

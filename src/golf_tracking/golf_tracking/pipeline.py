@@ -2,8 +2,9 @@
 topics.
 
 In one process by default (all nodes on one executor with a private Context and automatic discovery
-OFF, so concurrent runs on the same machine cannot hear each other), or one process per node with
-``processes=True`` (real parallelism; an isolated domain with localhost-only discovery).
+OFF, so concurrent runs on the same machine cannot hear each other), or in the process groups of
+:data:`PROCESS_GROUPS` with ``processes=True`` (real parallelism; an isolated domain with localhost-only
+discovery). :func:`run_live` replays a bag as a live camera instead (not lossless: nodes drop frames).
 
 Offline runs are lossless: the player publishes images with reliable, transient-local QoS and paces
 itself on every graph node's per-frame topic (never more than ``max_lead`` images ahead), and the
@@ -73,6 +74,10 @@ PROCESS_SETTLE_S = 1.5
 #: Images the player may run ahead of the slowest node with --processes (at least; below the motion
 #: optimizer's max_pending, 30, after which it would fit a frame without waiting for its inputs).
 PROCESS_LEAD = 12
+#: Extra silence (s) a live --processes run waits for at the end (the recorder cannot see the others' work).
+PROCESS_TAIL_S = 3.0
+#: An executor turn this long (s) ran a callback: it does not count as silence at the end of a live run.
+LONG_TURN_S = 0.2
 #: Look-ahead of the club tracker in live runs, frames (offline: its default, 3).
 LIVE_LOOKAHEAD = 1
 #: Fast DDS profile of the node processes (unless the environment names one): whole images in shared memory.
@@ -257,12 +262,12 @@ def count_frames(bag: Path, start_offset: float = 0.0) -> int:
 
 
 def run_live(input_bag: str | Path, out_dir: str | Path, processes: bool = False, *, rate: float = 1.0,
-             nodes: list[GraphNode] | None = None, executor: str = "single", tail_s: float = 2.0,
-             timeout_s: float = 600.0, domain_id: int | None = None) -> RunResult:
-    """Replay ``input_bag`` as a live camera: at ``rate`` x real time, images restamped when published
-    (bag_player ``restamp``), sensor-data QoS, every node live (``offline:=false``: a node that is
-    behind drops frames, nodes/live.py). Not lossless: the result holds what the graph kept up with,
-    ``extra["latency_ms"]`` the latency image stamp -> /golf/joint_states of every frame fitted and
+             repeat: int = 1, nodes: list[GraphNode] | None = None, executor: str = "single",
+             tail_s: float = 2.0, timeout_s: float = 600.0, domain_id: int | None = None) -> RunResult:
+    """Replay ``input_bag`` ``repeat`` times as a live camera: at ``rate`` x real time, images restamped
+    when published (bag_player ``restamp``), sensor-data QoS, every node live (``offline:=false``: a
+    node that is behind drops frames, nodes/live.py). Not lossless: the result holds what the graph kept
+    up with, ``extra["latency_ms"]`` the latency image stamp -> /golf/joint_states of every frame fitted and
     ``extra["published"]`` the images played. Ends ``tail_s`` after the last message. The club tracker
     looks ``LIVE_LOOKAHEAD`` frames ahead (unless its row sets ``lookahead``): its smoother's latency
     is that many camera frames."""
@@ -270,15 +275,18 @@ def run_live(input_bag: str | Path, out_dir: str | Path, processes: bool = False
                       r.params + (("lookahead", LIVE_LOOKAHEAD),), r.offline)
             if r.executable == "club_tracker" and "lookahead" not in dict(r.params) else r
             for r in (GRAPH_NODES if nodes is None else nodes)]
+    # Across processes the recorder ends on its own silence: a long first fit elsewhere must not end it.
+    tail = tail_s + PROCESS_TAIL_S if processes else tail_s
     return run_graph(input_bag, out_dir, processes, nodes=rows, executor=executor, progress=False,
-                     timeout_s=timeout_s, idle_timeout_s=tail_s, domain_id=domain_id, live_rate=rate)
+                     timeout_s=timeout_s, idle_timeout_s=tail, domain_id=domain_id, live_rate=rate,
+                     live_repeat=repeat)
 
 
 def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = False, *,
               nodes: list[GraphNode] | None = None, executor: str = "single",
               storage: str = "mcap", progress: bool = True, record_images: bool = False,
               start_offset: float = 0.0, timeout_s: float = 600.0, idle_timeout_s: float = 20.0,
-              domain_id: int | None = None, live_rate: float = 0.0) -> RunResult:
+              domain_id: int | None = None, live_rate: float = 0.0, live_repeat: int = 1) -> RunResult:
     """Replay ``input_bag`` through the graph and record ``out_dir/result`` (``live_rate`` > 0: as a
     live camera at that multiple of real time, see :func:`run_live`).
 
@@ -303,7 +311,7 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
             start_offset = 0.0
         return _run_staged(input_bag, out_dir, staging, processes, nodes, executor, storage, progress,
                            record_images, start_offset, timeout_s, idle_timeout_s, domain_id, report,
-                           live_rate)
+                           live_rate, live_repeat)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
 
@@ -311,7 +319,7 @@ def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = Fals
 def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, nodes: list[GraphNode],
                 executor: str, storage: str, progress: bool, record_images: bool, start_offset: float,
                 timeout_s: float, idle_timeout_s: float, domain_id: int | None,
-                report: InputReport, live_rate: float = 0.0) -> RunResult:
+                report: InputReport, live_rate: float = 0.0, live_repeat: int = 1) -> RunResult:
     frames = report.frames
     staged = staging / RESULT_DIR
     topics = _recorded_topics(nodes, record_images)
@@ -325,7 +333,7 @@ def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, 
     recorder = _recorder_params(staged, topics, expect, frames, storage, progress, idle)
     if live_rate > 0:
         player.update(rate=live_rate, offline=False, pace_topics=[], restamp=True, ack_every=0,
-                      pace_abort=0.0)
+                      pace_abort=0.0, repeat=live_repeat)
         recorder.update(offline=False, expect_topics=[], expect_count=0,
                         latency_topic=contract.JOINT_STATES.name)
     t0 = time.perf_counter()
@@ -431,15 +439,20 @@ def _run_in_process(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dic
                                              daemon=True)
             camera_thread.start()
         deadline = time.monotonic() + timeout_s
-        ended: float | None = None  # when the player was seen done
+        quiet, seen = 0.0, -1  # live: s of executor turns without a new recorded message
         while not rec.done.done() and time.monotonic() < deadline:
+            t = time.monotonic()
             ex.spin_once(timeout_sec=0.1)
             if not player.done.done():
                 continue
-            ended = ended or time.monotonic()
-            # live: the graph drains for ``tail`` s of silence after the camera stopped
-            if tail and time.monotonic() - max(rec.stats()["last_message"] or 0.0, ended) < tail:
-                continue
+            if tail:
+                # The graph drains until ``tail`` s of silence after the camera stopped; a long callback
+                # (the first fit) is work, not silence: its turn does not count.
+                dt = time.monotonic() - t
+                quiet = 0.0 if rec.total != seen else quiet + (dt if dt < LONG_TURN_S else 0.0)
+                seen = rec.total
+                if quiet < tail:
+                    continue
             if rec.idle_timeout == 0 or player.exit_code:
                 break
         stats = player.done.result() if player.done.done() else player.stats()

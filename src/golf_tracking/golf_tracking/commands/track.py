@@ -3,7 +3,7 @@
 INPUT is a rosbag2 bag (directory, .mcap or .db3) or a video file (ingested to a temporary bag
 first, with the ingest options, which a bag input refuses). The graph is bag_player -> the nodes in
 golf_tracking.graph -> bag_recorder over real ROS topics: in one process on one executor by default,
-or one process per node with --processes. Offline runs are lossless and deterministic.
+or in two process groups with --processes. Offline runs are lossless and deterministic.
 
 Faults (docs/RELIABILITY.md): an input the graph cannot run on is refused at start (exit 1); bad frames
 are skipped and repaired stamps sorted, with warnings, both listed in swing.json's "faults". DIR/result
@@ -73,7 +73,8 @@ def is_bag(path: Path) -> bool:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", type=Path, help="input bag directory or video file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--processes", action="store_true", help="one process per node")
+    p.add_argument("--processes", action="store_true",
+                   help="run the nodes in two processes (pipeline.PROCESS_GROUPS) instead of one")
     p.add_argument("--executor", choices=EXECUTORS, default="single",
                    help="in-process executor: single (default) or events (rclpy's experimental "
                    "EventsExecutor: faster for replay and recording alone, but it stalls the full "

@@ -16,13 +16,13 @@ set, a graph silent that long while an image is due makes the player give up (ex
 topics named in the statistics' ``failure``).
 
 Parameters: bag (path, read-only), rate (x real time; 0 = as fast as pacing allows), topics (filter,
-empty = all), loop, start_offset (s), publish_clock, pace_topics, pace_on, max_lead, pace_timeout,
-offline (reliable image QoS), restamp (live camera: each image stamped with its publish time),
-wait_subscribers / wait_timeout (start once the paced topic has that many subscribers and every pace
-topic a publisher, and the endpoints on the contract topics have not changed for ``settle`` s),
-ack_every (after every n images, wait until every subscriber acknowledged them: flow control when
-nothing paces the player). Before reporting done the
-player waits until every reliable message has been acknowledged, so a recorder in another process
+empty = all), loop, repeat (passes over the bag), start_offset (s), publish_clock, pace_topics,
+pace_on, max_lead, pace_timeout, offline (reliable image QoS), restamp (live camera: each image
+stamped with the time it is due), wait_subscribers / wait_timeout (start once the paced topic has that
+many subscribers and every pace topic a publisher, and the endpoints on the contract topics have not
+changed for ``settle`` s), ack_every (after every n images, wait until every subscriber acknowledged
+them: flow control when nothing paces the player). Before reporting done the player waits until every
+reliable message has been acknowledged, so a recorder in another process
 receives all of them.
 """
 
@@ -85,6 +85,9 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
         "topics": d(node, "topics", [], "Topics to play; empty = every topic in the bag",
                     param_type=STRING_ARRAY, read_only=True),
         "loop": d(node, "loop", False, "Start over at the end of the bag (never finishes)"),
+        "repeat": d(node, "repeat", 1, "Play the bag this many times, then finish (a longer live "
+                    "stream from a short bag; with restamp every pass gets new stamps)",
+                    int_range=(1, 1000, 1), read_only=True),
         "start_offset": d(node, "start_offset", 0.0, "Skip this many seconds of the bag",
                           float_range=(0.0, 1e6, 0.0), read_only=True),
         "publish_clock": d(node, "publish_clock", False, "Publish bag time on /clock",
@@ -118,8 +121,9 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
                         "due: a graph that stopped answering (0 = never)",
                         float_range=(0.0, 3600.0, 0.0), read_only=True),
         "restamp": d(node, "restamp", False, "Live camera: each image's header stamp becomes the time it "
-                     "is published (the node's clock, ns), as a camera driver stamps its frames, so the "
-                     "graph's end-to-end latency and frame ages are measured against it", read_only=True),
+                     "is due (with rate > 0; else published) on the node's clock, ns, as a camera driver "
+                     "stamps exposures, so the graph's latency and frame ages are measured against it",
+                     read_only=True),
         "burst": d(node, "burst", 1, "Messages published per executor turn (1 = fair to nodes "
                    "sharing the executor)", int_range=(1, 100000, 1)),
     }
@@ -155,6 +159,7 @@ class BagPlayerNode(GolfNode):
         self.reader.check_topics(self.topics)  # UnknownTopicError naming the topic
         self.rate: float = p["rate"]
         self.loop: bool = p["loop"]
+        self.repeat: int = p["repeat"]
         self.start_ns = self.reader.start_ns + int(p["start_offset"] * 1e9)
         self.pace_on: str = p["pace_on"]
         self.max_lead: int = p["max_lead"]
@@ -212,6 +217,10 @@ class BagPlayerNode(GolfNode):
         self._wait_since: float | None = None
         self._t_wall0: float | None = None
         self._t_bag0: int | None = None
+        self._shift_ns = 0  # added to bag stamps on later passes (_play_time)
+        self._late_s = 0.0  # how late the message now published is on its due time, s
+        self._last_play: int | None = None
+        self._step_ns = 0
         self._started_at = time.monotonic()
         self._ready = self.wait_subscribers == 0
         self._seen_ready: float | None = None
@@ -231,14 +240,16 @@ class BagPlayerNode(GolfNode):
                 first_latched.add(name)
                 yield rec
                 break
+        passes = 0
         while True:
+            passes += 1
             skip = set(first_latched)
             for rec in self.reader.messages(self.topics, start_ns=self.start_ns):
                 if rec[0] in skip:  # already sent up front
                     skip.discard(rec[0])
                     continue
                 yield rec
-            if not self.loop:
+            if not self.loop and passes >= self.repeat:
                 return
             first_latched = set()
 
@@ -330,20 +341,36 @@ class BagPlayerNode(GolfNode):
                 if self._t_wall0 is None:
                     self._t_wall0, self._t_bag0 = now, stamp
                 assert self._t_bag0 is not None
+                stamp = self._play_time(stamp)
                 due = self._t_wall0 + (stamp - self._t_bag0) / (1e9 * self.rate)
                 if now < due:
                     return self._wait()
+                self._late_s = now - due
             self._publish(topic, stamp, data)
             self._pending = None
             budget -= 1
         self._kick.reset()  # yield to the other callbacks on this executor, then continue
+
+    def _play_time(self, stamp: int) -> int:
+        """Bag time ``stamp`` (ns) on the playback's own time line: a later pass over the bag (loop,
+        repeat) continues one message step after the previous pass instead of starting over."""
+        shifted = stamp + self._shift_ns
+        if self._last_play is not None and shifted < self._last_play:  # a new pass began
+            self._shift_ns += self._last_play - shifted + max(self._step_ns, 1)
+            shifted = stamp + self._shift_ns
+        if self._last_play is not None and shifted > self._last_play:
+            self._step_ns = shifted - self._last_play
+        self._last_play = shifted
+        return shifted
 
     def _publish(self, topic: str, stamp: int, data: bytes) -> None:
         if self._first_pub is None:
             self._first_pub = time.monotonic()
             self._stream_cpu0 = time.process_time()
         if self.restamp and topic == self.pace_on:
-            data = with_header_stamp(data, self.now_ns())
+            # the exposure time: when the frame was due, however late this turn came
+            data = with_header_stamp(data, self.now_ns() - int(self._late_s * 1e9))
+            self._late_s = 0.0
         if self._clock_pub is not None and stamp > self._last_clock:
             self._clock_pub.publish(Clock(clock=ns_to_stamp(stamp)))
             self._last_clock = stamp
