@@ -302,7 +302,7 @@ def test_node_processes_die_with_a_killed_parent(tmp_path: Path) -> None:
         while len(_children(p.pid)) < 2 and time.monotonic() < end:
             time.sleep(0.2)
         nodes = _children(p.pid)
-        assert len(nodes) == 2  # recorder + player (pipeline.PROCESS_GROUPS), the fake node
+        assert len(nodes) == 2  # recorder + player (node_group.PROCESS_GROUPS), the fake node
         p.kill()
         p.wait(timeout=10)
         end = time.monotonic() + 30

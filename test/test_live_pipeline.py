@@ -1,4 +1,4 @@
-"""Process groups of --processes (pipeline.process_groups, node_group), the player's restamping and a
+"""Process groups of --processes (node_group.process_groups), the player's restamping and a
 live replay: the camera is not paced, the run ends by itself and reports what it published."""
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ from golf_msgs_py import contract
 from golf_msgs_py.image import array_to_image, bgr_from_image
 from golf_tracking.bagio import BagReader, cdr_header_stamp
 from golf_tracking.graph import GRAPH_NODES, GraphNode
-from golf_tracking.node_group import group_command, parse_spec
-from golf_tracking.nodes.bag_player import with_header_stamp
-from golf_tracking.pipeline import PROCESS_GROUPS, process_groups, run_live
+from golf_tracking.node_group import PROCESS_GROUPS, group_command, parse_spec, process_groups
+from golf_tracking.nodes.bag_player import PlayClock, with_header_stamp
+from golf_tracking.pipeline import run_live
 from golf_tracking.swing_json import dropped_frames
 
 HERE = Path(__file__).resolve().parent
@@ -74,6 +74,17 @@ def test_restamp_changes_the_stamp_only() -> None:
     assert cdr_header_stamp(with_header_stamp(big, 7_000_000_008)) == 7_000_000_008
     with pytest.raises(ValueError, match="at least 12 bytes"):
         with_header_stamp(b"\x00\x01\x00\x00", 1)
+
+
+def test_play_clock_goes_on_in_time_over_passes() -> None:
+    clock = PlayClock(2.0)  # twice real time
+    t0 = 1_700_000_000_000_000_000
+    assert clock.due(t0, 100.0) == (t0, 100.0)  # the first message starts the clock
+    assert clock.due(t0 + 10**9, 100.2) == (t0 + 10**9, 100.5)
+    assert clock.due(t0 + 10**9, 100.3) == (t0 + 10**9, 100.5)  # asked again: the same
+    # the bag starts over: one step (1 s) after the last message, not back at t0
+    assert clock.due(t0, 100.6) == (t0 + 2 * 10**9, 101.0)
+    assert clock.due(t0 + 10**9, 101.0) == (t0 + 3 * 10**9, 101.5)
 
 
 def test_swing_json_reports_the_frames_each_node_dropped() -> None:

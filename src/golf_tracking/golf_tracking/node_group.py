@@ -27,9 +27,36 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
+from golf_tracking.graph import PLAYER, RECORDER
 from golf_tracking.nodes.base import make_executor
 
-__all__ = ["group_command", "main", "parse_spec"]
+__all__ = ["PROCESS_GROUPS", "group_command", "main", "parse_spec", "process_groups"]
+
+
+#: ``--processes``: the executables that share a process (one Context, one executor: messages between
+#: them stay in the process). One group per core of the 2-core target, of about equal CPU per frame at
+#: 640x480: player + recorder + masks + club, joints + fit + metrics; the images cross between processes
+#: once. An executable in no group (body_landmarks, test nodes) runs in a process of its own.
+PROCESS_GROUPS: tuple[tuple[str, ...], ...] = (
+    (RECORDER, PLAYER, "foreground_masking", "club_tracker"),
+    ("joint_tracker", "motion_optimizer", "swing_metrics"),
+)
+
+_Member = tuple[str, str, str, dict[str, Any]]  # executable, module, class name, parameters
+
+
+def process_groups(members: list[_Member]) -> list[list[_Member]]:
+    """``members`` split into the processes of ``--processes``: by PROCESS_GROUPS (in the members'
+    order within a group), then one process for each member in no group."""
+    groups: list[list[_Member]] = []
+    placed: set[int] = set()
+    for names in PROCESS_GROUPS:
+        group = [m for i, m in enumerate(members) if m[0] in names and i not in placed]
+        placed.update(i for i, m in enumerate(members) if m[0] in names)
+        if group:
+            groups.append(group)
+    groups += [[m] for i, m in enumerate(members) if i not in placed]
+    return groups
 
 
 def group_command(nodes: Sequence[tuple[str, str, dict[str, Any]]], ends: Sequence[str] = ()) -> list[str]:

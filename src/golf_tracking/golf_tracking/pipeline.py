@@ -3,8 +3,9 @@ topics.
 
 In one process by default (all nodes on one executor with a private Context and automatic discovery
 OFF, so concurrent runs on the same machine cannot hear each other), or in the process groups of
-:data:`PROCESS_GROUPS` with ``processes=True`` (real parallelism; an isolated domain with localhost-only
-discovery). :func:`run_live` replays a bag as a live camera instead (not lossless: nodes drop frames).
+:data:`golf_tracking.node_group.PROCESS_GROUPS` with ``processes=True`` (real parallelism; an isolated
+domain with localhost-only discovery). :func:`run_live` replays a bag as a live camera instead (not
+lossless: nodes drop frames).
 
 Offline runs are lossless: the player publishes images with reliable, transient-local QoS and paces
 itself on every graph node's per-frame topic (never more than ``max_lead`` images ahead), and the
@@ -58,7 +59,7 @@ from golf_tracking.graph import (
     pace_topics,
 )
 from golf_tracking.inputcheck import InputReport, check_input, write_repaired
-from golf_tracking.node_group import group_command
+from golf_tracking.node_group import group_command, process_groups
 from golf_tracking.nodes.bag_player import BagPlayerNode
 from golf_tracking.nodes.bag_recorder import BagRecorderNode
 from golf_tracking.nodes.base import EXECUTORS, make_executor
@@ -345,7 +346,7 @@ def _run_staged(input_bag: Path, out_dir: Path, staging: Path, processes: bool, 
             player["settle"] = PROCESS_SETTLE_S
             # Each hop between processes waits for a wake-up: a deeper pipeline keeps every process busy.
             player["max_lead"] = max(player["max_lead"], PROCESS_LEAD)
-            if not player["pace_topics"]:
+            if not player["pace_topics"] and player["offline"]:
                 player["ack_every"] = player["max_lead"]
             counts, extra = _run_processes(nodes, player, recorder, timeout_s, domain_id, live_rate <= 0)
             mode = "processes"
@@ -499,38 +500,12 @@ def node_command(module: str, params: dict[str, Any]) -> list[str]:
     return [sys.executable, "-c", code, *_ros_args(params)]
 
 
-#: ``--processes``: the executables that share a process (one Context, one executor: messages between
-#: them stay in the process). One group per core of the 2-core target, of about equal CPU per frame at
-#: 640x480: player + recorder + masks + club, joints + fit + metrics; the images cross between processes
-#: once. An executable in no group (body_landmarks, test nodes) runs in a process of its own.
-PROCESS_GROUPS: tuple[tuple[str, ...], ...] = (
-    (RECORDER, PLAYER, "foreground_masking", "club_tracker"),
-    ("joint_tracker", "motion_optimizer", "swing_metrics"),
-)
-
-_Member = tuple[str, str, str, dict[str, Any]]  # executable, module, class name, parameters
-
-
 def _player_gave_up(stats: Path) -> bool:
     """Whether the player's statistics file (written when it finished) names a failure."""
     try:
         return bool(json.loads(stats.read_text()).get("failure"))
     except (OSError, ValueError, AttributeError):
         return False
-
-
-def process_groups(members: list[_Member]) -> list[list[_Member]]:
-    """``members`` split into the processes of ``--processes``: by PROCESS_GROUPS (in the members'
-    order within a group), then one process for each member in no group."""
-    groups: list[list[_Member]] = []
-    placed: set[int] = set()
-    for names in PROCESS_GROUPS:
-        group = [m for i, m in enumerate(members) if m[0] in names and i not in placed]
-        placed.update(i for i, m in enumerate(members) if m[0] in names)
-        if group:
-            groups.append(group)
-    groups += [[m] for i, m in enumerate(members) if i not in placed]
-    return groups
 
 
 _PR_SET_PDEATHSIG = 1

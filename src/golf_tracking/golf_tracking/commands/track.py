@@ -74,7 +74,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", type=Path, help="input bag directory or video file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--processes", action="store_true",
-                   help="run the nodes in two processes (pipeline.PROCESS_GROUPS) instead of one")
+                   help="run the nodes in two processes (node_group.PROCESS_GROUPS) instead of one")
     p.add_argument("--executor", choices=EXECUTORS, default="single",
                    help="in-process executor: single (default) or events (rclpy's experimental "
                    "EventsExecutor: faster for replay and recording alone, but it stalls the full "

@@ -145,6 +145,46 @@ def _publish_end_of_stream(pub: Any, image_stamps: list[int], logger: Any) -> No
         logger.warning("end-of-stream marker not acknowledged")
 
 
+def _wait_acked(pubs: dict[str, Any], logger: Any) -> None:
+    """A reliable writer destroyed with unacknowledged samples loses them: wait for the acks."""
+    for name, pub in pubs.items():
+        if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE and not \
+                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+            logger.warning(f"{name}: not every message acknowledged after {ACK_TIMEOUT_S:.0f} s")
+
+
+class PlayClock:
+    """When each message of a playback at ``rate`` x real time is due. Bag stamps go on the playback's
+    own time line: a later pass over the bag (loop, repeat) continues one message step after the last
+    message of the previous pass instead of starting over. Stamps ns, times time.monotonic() s."""
+
+    def __init__(self, rate: float) -> None:
+        self.rate = rate  # > 0 for :meth:`due`
+        self._t_wall0: float | None = None
+        self._t_bag0 = 0
+        self._shift_ns = 0  # added to the bag stamps of the current pass
+        self._last: int | None = None
+        self._step_ns = 0
+
+    def play_time(self, stamp_ns: int) -> int:
+        """``stamp_ns`` on the playback's time line (the same stamp again gives the same time)."""
+        t = stamp_ns + self._shift_ns
+        if self._last is not None and t < self._last:  # a new pass began
+            self._shift_ns += self._last - t + max(self._step_ns, 1)
+            t = stamp_ns + self._shift_ns
+        if self._last is not None and t > self._last:
+            self._step_ns = t - self._last
+        self._last = t
+        return t
+
+    def due(self, stamp_ns: int, now: float) -> tuple[int, float]:
+        """(play time of ``stamp_ns``, ns; when it is due, s); the first call starts the clock at ``now``."""
+        t = self.play_time(stamp_ns)
+        if self._t_wall0 is None:
+            self._t_wall0, self._t_bag0 = now, t
+        return t, self._t_wall0 + (t - self._t_bag0) / (1e9 * self.rate)
+
+
 class BagPlayerNode(GolfNode):
     """Publishes a bag's messages; see the module docstring for the parameters."""
 
@@ -158,8 +198,7 @@ class BagPlayerNode(GolfNode):
         self.topics = list(p["topics"]) if p["topics"] else sorted(bag_topics)
         self.reader.check_topics(self.topics)  # UnknownTopicError naming the topic
         self.rate: float = p["rate"]
-        self.loop: bool = p["loop"]
-        self.repeat: int = p["repeat"]
+        self.loop, self.repeat = bool(p["loop"]), int(p["repeat"])
         self.start_ns = self.reader.start_ns + int(p["start_offset"] * 1e9)
         self.pace_on: str = p["pace_on"]
         self.max_lead: int = p["max_lead"]
@@ -215,12 +254,8 @@ class BagPlayerNode(GolfNode):
         self._stream = self._records()
         self._pending: Record | None = None
         self._wait_since: float | None = None
-        self._t_wall0: float | None = None
-        self._t_bag0: int | None = None
-        self._shift_ns = 0  # added to bag stamps on later passes (_play_time)
-        self._late_s = 0.0  # how late the message now published is on its due time, s
-        self._last_play: int | None = None
-        self._step_ns = 0
+        self._play_clock = PlayClock(self.rate)
+        self._late_s = 0.0  # how late the message now published is on its due time (the exposure), s
         self._started_at = time.monotonic()
         self._ready = self.wait_subscribers == 0
         self._seen_ready: float | None = None
@@ -338,11 +373,7 @@ class BagPlayerNode(GolfNode):
                     f"{len(self.image_stamps)}; going on ({self.pace_latest})")
             self._wait_since = None
             if self.rate > 0 and topic not in self.latched:
-                if self._t_wall0 is None:
-                    self._t_wall0, self._t_bag0 = now, stamp
-                assert self._t_bag0 is not None
-                stamp = self._play_time(stamp)
-                due = self._t_wall0 + (stamp - self._t_bag0) / (1e9 * self.rate)
+                stamp, due = self._play_clock.due(stamp, now)
                 if now < due:
                     return self._wait()
                 self._late_s = now - due
@@ -351,25 +382,12 @@ class BagPlayerNode(GolfNode):
             budget -= 1
         self._kick.reset()  # yield to the other callbacks on this executor, then continue
 
-    def _play_time(self, stamp: int) -> int:
-        """Bag time ``stamp`` (ns) on the playback's own time line: a later pass over the bag (loop,
-        repeat) continues one message step after the previous pass instead of starting over."""
-        shifted = stamp + self._shift_ns
-        if self._last_play is not None and shifted < self._last_play:  # a new pass began
-            self._shift_ns += self._last_play - shifted + max(self._step_ns, 1)
-            shifted = stamp + self._shift_ns
-        if self._last_play is not None and shifted > self._last_play:
-            self._step_ns = shifted - self._last_play
-        self._last_play = shifted
-        return shifted
-
     def _publish(self, topic: str, stamp: int, data: bytes) -> None:
         if self._first_pub is None:
             self._first_pub = time.monotonic()
             self._stream_cpu0 = time.process_time()
         if self.restamp and topic == self.pace_on:
-            # the exposure time: when the frame was due, however late this turn came
-            data = with_header_stamp(data, self.now_ns() - int(self._late_s * 1e9))
+            data = with_header_stamp(data, self.now_ns() - int(self._late_s * 1e9))  # its due time
             self._late_s = 0.0
         if self._clock_pub is not None and stamp > self._last_clock:
             self._clock_pub.publish(Clock(clock=ns_to_stamp(stamp)))
@@ -399,12 +417,7 @@ class BagPlayerNode(GolfNode):
     def _finish(self) -> None:
         self._timer.cancel()
         self._kick.cancel()
-        # A reliable writer destroyed with unacknowledged samples loses them: wait for the acks.
-        for name, pub in self._pubs.items():
-            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE and not \
-                    pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
-                self.get_logger().warning(f"{name}: not every message acknowledged after "
-                                          f"{ACK_TIMEOUT_S:.0f} s")
+        _wait_acked(self._pubs, self.get_logger())
         _publish_end_of_stream(self._diag_pub, self.image_stamps, self.get_logger())
         stats = self.stats()
         if self.stats_file:
@@ -417,8 +430,7 @@ class BagPlayerNode(GolfNode):
                 "pace_timeouts": self.pace_timeouts, "ack_timeouts": self.ack_timeouts,
                 "failure": self.failure,
                 "seconds": time.monotonic() - self._started_at, "first_publish": self._first_pub,
-                "stream_cpu_s": (time.process_time() - self._stream_cpu0 if self._stream_cpu0 is not None
-                                 else 0.0)}
+                "stream_cpu_s": time.process_time() - (self._stream_cpu0 or time.process_time())}
 
     def destroy_node(self) -> None:
         self.reader.close()

@@ -223,18 +223,16 @@ class ClubTrackerNode(GolfNode):
             self.create_publisher(msg_class(t.msgtype), t.name, qos_for(t))
             for t in (contract.CLUB, contract.SWING_PHASE, contract.MU_INIT)
         )
-        self.create_subscription(
-            msg_class(image_t.msgtype), image_t.name, self._on_image, qos_for(image_t, offline=self.offline)
-        )
+        self.create_subscription(msg_class(image_t.msgtype), image_t.name, self._on_image,
+                                 qos_for(image_t, offline=self.offline))
         if self.use_mask:
             self.create_subscription(msg_class(mask_t.msgtype), mask_t.name, self._on_mask, qos_for(mask_t))
         if self.use_background:
             self.create_subscription(msg_class(bg_t.msgtype), bg_t.name, self._on_background, qos_for(bg_t))
         if self.offline:
             diag_t = contract.DIAGNOSTICS
-            self.create_subscription(
-                msg_class(diag_t.msgtype), diag_t.name, self._on_diagnostics, qos_for(diag_t)
-            )
+            self.create_subscription(msg_class(diag_t.msgtype), diag_t.name, self._on_diagnostics,
+                                     qos_for(diag_t))
         self.create_timer(0.05, self._on_timer)
 
     # -- inputs -------------------------------------------------------------------------------------
@@ -250,8 +248,7 @@ class ClubTrackerNode(GolfNode):
         stamp = stamp_to_ns(msg.header.stamp)
         if not self.live.admit(stamp):
             return  # live and behind: dropped (counted)
-        self._last_image = time.monotonic()
-        self._flushed = False
+        self._last_image, self._flushed = time.monotonic(), False
         frame: np.ndarray | None = None
         error: str | None = None
         try:

@@ -118,19 +118,17 @@ class JointTrackerNode(GolfNode):
     def __init__(self, *, context: Context | None = None,
                  parameter_overrides: list[Parameter] | None = None) -> None:
         super().__init__("joint_tracker", context=context, parameter_overrides=parameter_overrides)
-        self.cfg = _read_parameters(self)
-        c = self.cfg
+        c = self.cfg = _read_parameters(self)
         self.live = LiveGate(self, offline=c.offline)
         self.tracker: MultiJointTracker | None = None
         self._explicit: np.ndarray | None = None
+        self._init_source = ""
         if c.initial_uv:
             self._explicit = joint_init.parse_flat(c.initial_uv, c.joints)
             self._init_source = "parameter"
         elif c.init_file:
             self._explicit = joint_init.load_yaml(c.init_file, c.joints)
             self._init_source = "file"
-        else:
-            self._init_source = ""
         self._templates: list[joint_init.AddressTemplate] | None = None
         self._focal: float | None = None
         # Image + mask by stamp until the automatic initialisation: a frame whose mask came releases
@@ -145,7 +143,6 @@ class JointTrackerNode(GolfNode):
         self._bg_pending: np.ndarray | None = None
         self._bg_applied: np.ndarray | None = None
         self.frames_published = 0
-
         self._pub = self.create_publisher(JointState, contract.JOINTS_2D_TOPIC.name,
                                           qos_for(contract.JOINTS_2D_TOPIC))
         self.diag.set("init_source", self._init_source or "waiting")
@@ -157,7 +154,6 @@ class JointTrackerNode(GolfNode):
                                  qos_for(contract.CAMERA_INFO))
         if c.auto_init:
             self.create_subscription(Image, c.mask_topic, self._on_mask, qos_for(contract.FOREGROUND_MASK))
-        if c.auto_init:
             self.create_timer(0.25, self._expire_pending)
         if c.use_background:
             self.create_subscription(Image, contract.BACKGROUND.name, self._on_background,
