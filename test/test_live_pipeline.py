@@ -38,6 +38,8 @@ def test_process_groups_split_the_graph_in_two_and_keep_strangers_apart() -> Non
     assert groups == [["bag_recorder", "bag_player", "foreground_masking", "club_tracker"],
                       ["joint_tracker", "motion_optimizer", "swing_metrics"], ["body_landmarks"]]
     assert all(len(g) == len(set(g)) for g in PROCESS_GROUPS)
+    live = [[m[0] for m in g] for g in process_groups(_members(names), alone=("bag_player",))]
+    assert live[0] == ["bag_recorder", "foreground_masking", "club_tracker"] and ["bag_player"] in live
     # a graph without the grouped nodes: one process each, in order
     assert [[m[0] for m in g] for g in process_groups(_members(["fake_a", "fake_b"]))] == [["fake_a"],
                                                                                         ["fake_b"]]

@@ -45,12 +45,14 @@ PROCESS_GROUPS: tuple[tuple[str, ...], ...] = (
 _Member = tuple[str, str, str, dict[str, Any]]  # executable, module, class name, parameters
 
 
-def process_groups(members: list[_Member]) -> list[list[_Member]]:
+def process_groups(members: list[_Member], alone: Sequence[str] = ()) -> list[list[_Member]]:
     """``members`` split into the processes of ``--processes``: by PROCESS_GROUPS (in the members'
-    order within a group), then one process for each member in no group."""
+    order within a group), then one process for each member in no group or named in ``alone`` (a
+    live camera, which must not wait for the nodes' callbacks)."""
     groups: list[list[_Member]] = []
     placed: set[int] = set()
     for names in PROCESS_GROUPS:
+        names = tuple(n for n in names if n not in alone)
         group = [m for i, m in enumerate(members) if m[0] in names and i not in placed]
         placed.update(i for i, m in enumerate(members) if m[0] in names)
         if group:

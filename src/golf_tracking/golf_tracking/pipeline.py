@@ -540,7 +540,7 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
             (PLAYER, f"golf_tracking.nodes.{PLAYER}", "BagPlayerNode", player_p)]
     graph = [(row.executable, row.module, row.cls, node_parameters(row, offline)) for row in nodes]
     try:
-        for group in process_groups(edge + graph):
+        for group in process_groups(edge + graph, alone=() if offline else (PLAYER,)):
             name = ", ".join(cls for _, _, cls, _ in group)
             procs[name] = subprocess.Popen(group_command([(m, c, p) for _, m, c, p in group],
                                                          ends=("BagRecorderNode",)), env=env,
@@ -551,8 +551,10 @@ def _run_processes(nodes: list[GraphNode], player_p: dict[str, Any], rec_p: dict
         deadline = time.monotonic() + timeout_s
         while rec.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
-            # Any other exit is a failure, a clean one included: the group's frames will not come.
-            dead = {n: p.returncode for n, p in procs.items() if n != rec_name and p.poll() is not None}
+            # Any other exit is a failure, a clean one included: the group's frames will not come (the
+            # player alone, live, ends when the bag is played).
+            dead = {n: p.returncode for n, p in procs.items() if n != rec_name and p.poll() is not None
+                    and not (n == "BagPlayerNode" and p.returncode == 0)}  # a live camera of its own
             if _player_gave_up(stats_dir / "player.json"):
                 break  # the player's statistics name the stalled topics
             if dead:
