@@ -165,11 +165,11 @@ def test_bad_frames_are_skipped_and_counted_in_swing_json(tmp_path: Path) -> Non
     assert [f["frame"] for f in data["faults"]["skipped_frames"]] == [3, 4, 5]
     assert "partial" not in data and data["frames"] == 6
     invalid = data["faults"]["invalid_frames"]  # every node answered the skipped frames invalid
-    assert {"/foreground_masking", "/club_tracker", "/joint_tracker"} <= set(invalid)
+    assert {"foreground_masking", "club_tracker", "joint_tracker"} <= set(invalid)
     for row in invalid.values():
         assert set(row["frames"]) <= {3, 4, 5} and row["count"] == len(row["frames"])
         assert sum(row["reasons"].values()) == row["count"]
-    assert list(invalid["/club_tracker"]["reasons"]) == [  # one reason, not one per stamp
+    assert list(invalid["club_tracker"]["reasons"]) == [  # one reason, not one per stamp
         "cannot convert 'yuv422' image to BGR (need bgr8, rgb8 or mono8)"]
     assert seconds < 120  # no pacing wait per bad frame
 
@@ -306,10 +306,10 @@ def test_node_processes_die_with_a_killed_parent(tmp_path: Path) -> None:
     p = subprocess.Popen([sys.executable, "-c", code], env=env, stderr=subprocess.DEVNULL)
     try:
         end = time.monotonic() + 120
-        while len(_children(p.pid)) < 3 and time.monotonic() < end:
+        while len(_children(p.pid)) < 2 and time.monotonic() < end:
             time.sleep(0.2)
         nodes = _children(p.pid)
-        assert len(nodes) == 3  # recorder, the fake node, player
+        assert len(nodes) == 2  # recorder + player (node_group.PROCESS_GROUPS), the fake node
         p.kill()
         p.wait(timeout=10)
         end = time.monotonic() + 30

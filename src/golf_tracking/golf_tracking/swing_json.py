@@ -15,15 +15,17 @@ Schema (docs/ARCHITECTURE.md, "swing.json"); every key is always present::
      "metrics": {name: float | null}}    # last /golf/swing_metrics message: the names of
                                          # core.metrics.swing.METRIC_NAMES, defined in docs/METRICS.md
 
-Two more keys appear only when they apply (a clean, complete run has neither)::
+Three more keys appear only when they apply (a clean, complete offline run has none)::
 
      "partial": str,                     # the run failed or was interrupted: why; frames missing
      "faults": {"repaired": [str],       # input repairs (stamps sorted, duplicates dropped)
                 "skipped_frames": [{"frame": int, "stamp_ns": int, "reason": str}],
                 "invalid_frames": {node: {"count": int, "frames": [int],    # frames a node answered
                                           "reasons": {reason: int}}}}       # marked invalid
-    (each of the three only when it is not empty; ``invalid_frames`` comes from the nodes' reports
-    on /diagnostics, Diagnostics.invalid)
+     "dropped_frames": {node: int}       # live: frames each node dropped (nodes/live.py), if any
+
+(each part of "faults" only when it is not empty; ``invalid_frames`` comes from the nodes' reports on
+/diagnostics, Diagnostics.invalid; node names without the leading slash)
 
 On the real-video path (body landmarks recorded) the rows also hold ``flags`` and the summary
 ``phase_source``; head, hands and phases may come from the landmarks (golf_tracking.swing_landmarks).
@@ -54,7 +56,7 @@ from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.swing_landmarks import apply_landmarks
 
 SCHEMA_KEYS = ("source", "frames", "fps", "phases", "per_frame", "metrics")
-OPTIONAL_KEYS = ("partial", "faults")
+OPTIONAL_KEYS = ("partial", "faults", "dropped_frames")
 PER_FRAME_KEYS = ("frame", "stamp_ns", "hands_px", "club_px", "joints_px", "joints_3d")
 FRAME_TOPICS = (contract.IMAGE.name, contract.FOREGROUND_MASK.name, contract.CLUB.name,
                 contract.JOINTS_2D_TOPIC.name, contract.JOINT_STATES.name, contract.JOINTS_3D.name)
@@ -122,6 +124,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         phases_raw = [msg_to_phase(m) for m in per_topic(contract.SWING_PHASE.name)]
         metrics_msgs = per_topic(contract.METRICS.name)
         invalid = invalid_frames(per_topic(contract.DIAGNOSTICS.name), stamps)
+        dropped = dropped_frames(per_topic(contract.DIAGNOSTICS.name))
 
     per_frame = []
     for i, s in enumerate(stamps):
@@ -161,6 +164,8 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         data["faults"] = {"invalid_frames": invalid}
     if landmarks:  # the real-video path (golf_tracking.swing_landmarks)
         apply_landmarks(data, stamps, landmarks, club, j2d)
+    if dropped:
+        data["dropped_frames"] = dropped
     return data
 
 
@@ -184,8 +189,8 @@ def invalid_frames(diagnostics: list[Any], stamps: list[int]) -> dict[str, dict[
                 continue
             if count in seen.setdefault(st.name, set()):
                 continue
-            seen[st.name].add(count)
-            row = out.setdefault(st.name, {"count": 0, "frames": [], "reasons": {}})
+            seen[st.name].add(count)  # (names as dropped_frames: without the leading slash)
+            row = out.setdefault(st.name.lstrip("/"), {"count": 0, "frames": [], "reasons": {}})
             row["count"] += 1
             row["frames"].append(nearest_frame(stamps, stamp))
             reason = _STAMP_PREFIX.sub("", reason)  # one reason for many frames, not one per stamp
@@ -193,6 +198,18 @@ def invalid_frames(diagnostics: list[Any], stamps: list[int]) -> dict[str, dict[
     for row in out.values():
         row["frames"].sort()
     return {name: out[name] for name in sorted(out)}
+
+
+def dropped_frames(diagnostics: list[Any]) -> dict[str, int]:
+    """{node: frames dropped} from the last ``dropped_frames`` value each node put on /diagnostics
+    (DiagnosticArray messages), nodes with none left out."""
+    out: dict[str, int] = {}
+    for msg in diagnostics:
+        for st in msg.status:
+            for kv in st.values:
+                if kv.key == "dropped_frames":
+                    out[st.name.lstrip("/")] = int(float(kv.value))
+    return {k: v for k, v in sorted(out.items()) if v > 0}
 
 
 def write(result_bag: str | Path, out_path: str | Path, source: str,

@@ -16,18 +16,20 @@ set, a graph silent that long while an image is due makes the player give up (ex
 topics named in the statistics' ``failure``).
 
 Parameters: bag (path, read-only), rate (x real time; 0 = as fast as pacing allows), topics (filter,
-empty = all), loop, start_offset (s), publish_clock, pace_topics, pace_on, max_lead, pace_timeout,
-offline (reliable image QoS), wait_subscribers / wait_timeout (start once the paced topic has that
+empty = all), loop, repeat (passes over the bag), start_offset (s), publish_clock, pace_topics,
+pace_on, max_lead, pace_timeout, offline (reliable image QoS), restamp (live camera: each image
+stamped with the time it is due), wait_subscribers / wait_timeout (start once the paced topic has that
 many subscribers and every pace topic a publisher, and the endpoints on the contract topics have not
-changed for ``settle`` s), ack_every (after every n images, wait until every
-subscriber acknowledged them: flow control when nothing paces the player). Before reporting done the
-player waits until every reliable message has been acknowledged, so a recorder in another process
+changed for ``settle`` s), ack_every (after every n images, wait until every subscriber acknowledged
+them: flow control when nothing paces the player). Before reporting done the player waits until every
+reliable message has been acknowledged, so a recorder in another process
 receives all of them.
 """
 
 from __future__ import annotations
 
 import json
+import struct
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -54,6 +56,18 @@ Record = tuple[str, str, int, bytes]
 ACK_TIMEOUT_S = 10.0
 
 
+def with_header_stamp(data: bytes, stamp_ns: int) -> bytes:
+    """A copy of the CDR message ``data`` (first field std_msgs/Header) with its header stamp set to
+    ``stamp_ns`` (ns), written in place of the stored one (4-byte encapsulation, then int32 sec, uint32
+    nanosec, in the encapsulation's byte order)."""
+    if len(data) < 12:
+        raise ValueError(f"a CDR message with a header has at least 12 bytes, got {len(data)}")
+    out = bytearray(data)
+    sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+    struct.pack_into("<iI" if out[1] & 1 else ">iI", out, 4, sec, nsec)
+    return bytes(out)
+
+
 def _has_header(msgtype: str) -> bool:
     cls = msg_class(msgtype)
     fields = list(cls.get_fields_and_field_types().items())
@@ -71,6 +85,9 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
         "topics": d(node, "topics", [], "Topics to play; empty = every topic in the bag",
                     param_type=STRING_ARRAY, read_only=True),
         "loop": d(node, "loop", False, "Start over at the end of the bag (never finishes)"),
+        "repeat": d(node, "repeat", 1, "Play the bag this many times, then finish (a longer live "
+                    "stream from a short bag; with restamp every pass gets new stamps)",
+                    int_range=(1, 1000, 1), read_only=True),
         "start_offset": d(node, "start_offset", 0.0, "Skip this many seconds of the bag",
                           float_range=(0.0, 1e6, 0.0), read_only=True),
         "publish_clock": d(node, "publish_clock", False, "Publish bag time on /clock",
@@ -103,6 +120,10 @@ def _declare_parameters(node: Node) -> dict[str, Any]:
                         "many seconds in which no pace topic delivered anything while an image was "
                         "due: a graph that stopped answering (0 = never)",
                         float_range=(0.0, 3600.0, 0.0), read_only=True),
+        "restamp": d(node, "restamp", False, "Live camera: each image's header stamp becomes the time it "
+                     "is due (with rate > 0; else published) on the node's clock, ns, as a camera driver "
+                     "stamps exposures, so the graph's latency and frame ages are measured against it",
+                     read_only=True),
         "burst": d(node, "burst", 1, "Messages published per executor turn (1 = fair to nodes "
                    "sharing the executor)", int_range=(1, 100000, 1)),
     }
@@ -124,6 +145,46 @@ def _publish_end_of_stream(pub: Any, image_stamps: list[int], logger: Any) -> No
         logger.warning("end-of-stream marker not acknowledged")
 
 
+def _wait_acked(pubs: dict[str, Any], logger: Any) -> None:
+    """A reliable writer destroyed with unacknowledged samples loses them: wait for the acks."""
+    for name, pub in pubs.items():
+        if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE and not \
+                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+            logger.warning(f"{name}: not every message acknowledged after {ACK_TIMEOUT_S:.0f} s")
+
+
+class PlayClock:
+    """When each message of a playback at ``rate`` x real time is due. Bag stamps go on the playback's
+    own time line: a later pass over the bag (loop, repeat) continues one message step after the last
+    message of the previous pass instead of starting over. Stamps ns, times time.monotonic() s."""
+
+    def __init__(self, rate: float) -> None:
+        self.rate = rate  # > 0 for :meth:`due`
+        self._t_wall0: float | None = None
+        self._t_bag0 = 0
+        self._shift_ns = 0  # added to the bag stamps of the current pass
+        self._last: int | None = None
+        self._step_ns = 0
+
+    def play_time(self, stamp_ns: int) -> int:
+        """``stamp_ns`` on the playback's time line (the same stamp again gives the same time)."""
+        t = stamp_ns + self._shift_ns
+        if self._last is not None and t < self._last:  # a new pass began
+            self._shift_ns += self._last - t + max(self._step_ns, 1)
+            t = stamp_ns + self._shift_ns
+        if self._last is not None and t > self._last:
+            self._step_ns = t - self._last
+        self._last = t
+        return t
+
+    def due(self, stamp_ns: int, now: float) -> tuple[int, float]:
+        """(play time of ``stamp_ns``, ns; when it is due, s); the first call starts the clock at ``now``."""
+        t = self.play_time(stamp_ns)
+        if self._t_wall0 is None:
+            self._t_wall0, self._t_bag0 = now, t
+        return t, self._t_wall0 + (t - self._t_bag0) / (1e9 * self.rate)
+
+
 class BagPlayerNode(GolfNode):
     """Publishes a bag's messages; see the module docstring for the parameters."""
 
@@ -137,7 +198,7 @@ class BagPlayerNode(GolfNode):
         self.topics = list(p["topics"]) if p["topics"] else sorted(bag_topics)
         self.reader.check_topics(self.topics)  # UnknownTopicError naming the topic
         self.rate: float = p["rate"]
-        self.loop: bool = p["loop"]
+        self.loop, self.repeat = bool(p["loop"]), int(p["repeat"])
         self.start_ns = self.reader.start_ns + int(p["start_offset"] * 1e9)
         self.pace_on: str = p["pace_on"]
         self.max_lead: int = p["max_lead"]
@@ -155,6 +216,8 @@ class BagPlayerNode(GolfNode):
         self._first_pub: float | None = None
         self.ack_timeouts = 0
         self.offline: bool = p["offline"]
+        self.restamp: bool = p["restamp"]
+        self._stream_cpu0: float | None = None
 
         self._pubs: dict[str, Any] = {}
         self.latched: list[str] = []
@@ -191,8 +254,8 @@ class BagPlayerNode(GolfNode):
         self._stream = self._records()
         self._pending: Record | None = None
         self._wait_since: float | None = None
-        self._t_wall0: float | None = None
-        self._t_bag0: int | None = None
+        self._play_clock = PlayClock(self.rate)
+        self._late_s = 0.0  # how late the message now published is on its due time (the exposure), s
         self._started_at = time.monotonic()
         self._ready = self.wait_subscribers == 0
         self._seen_ready: float | None = None
@@ -212,14 +275,16 @@ class BagPlayerNode(GolfNode):
                 first_latched.add(name)
                 yield rec
                 break
+        passes = 0
         while True:
+            passes += 1
             skip = set(first_latched)
             for rec in self.reader.messages(self.topics, start_ns=self.start_ns):
                 if rec[0] in skip:  # already sent up front
                     skip.discard(rec[0])
                     continue
                 yield rec
-            if not self.loop:
+            if not self.loop and passes >= self.repeat:
                 return
             first_latched = set()
 
@@ -308,12 +373,10 @@ class BagPlayerNode(GolfNode):
                     f"{len(self.image_stamps)}; going on ({self.pace_latest})")
             self._wait_since = None
             if self.rate > 0 and topic not in self.latched:
-                if self._t_wall0 is None:
-                    self._t_wall0, self._t_bag0 = now, stamp
-                assert self._t_bag0 is not None
-                due = self._t_wall0 + (stamp - self._t_bag0) / (1e9 * self.rate)
+                stamp, due = self._play_clock.due(stamp, now)
                 if now < due:
                     return self._wait()
+                self._late_s = now - due
             self._publish(topic, stamp, data)
             self._pending = None
             budget -= 1
@@ -322,6 +385,10 @@ class BagPlayerNode(GolfNode):
     def _publish(self, topic: str, stamp: int, data: bytes) -> None:
         if self._first_pub is None:
             self._first_pub = time.monotonic()
+            self._stream_cpu0 = time.process_time()
+        if self.restamp and topic == self.pace_on:
+            data = with_header_stamp(data, self.now_ns() - int(self._late_s * 1e9))  # its due time
+            self._late_s = 0.0
         if self._clock_pub is not None and stamp > self._last_clock:
             self._clock_pub.publish(Clock(clock=ns_to_stamp(stamp)))
             self._last_clock = stamp
@@ -350,12 +417,7 @@ class BagPlayerNode(GolfNode):
     def _finish(self) -> None:
         self._timer.cancel()
         self._kick.cancel()
-        # A reliable writer destroyed with unacknowledged samples loses them: wait for the acks.
-        for name, pub in self._pubs.items():
-            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE and not \
-                    pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
-                self.get_logger().warning(f"{name}: not every message acknowledged after "
-                                          f"{ACK_TIMEOUT_S:.0f} s")
+        _wait_acked(self._pubs, self.get_logger())
         _publish_end_of_stream(self._diag_pub, self.image_stamps, self.get_logger())
         stats = self.stats()
         if self.stats_file:
@@ -367,7 +429,8 @@ class BagPlayerNode(GolfNode):
         return {"published": dict(self.published), "images": len(self.image_stamps),
                 "pace_timeouts": self.pace_timeouts, "ack_timeouts": self.ack_timeouts,
                 "failure": self.failure,
-                "seconds": time.monotonic() - self._started_at, "first_publish": self._first_pub}
+                "seconds": time.monotonic() - self._started_at, "first_publish": self._first_pub,
+                "stream_cpu_s": time.process_time() - (self._stream_cpu0 or time.process_time())}
 
     def destroy_node(self) -> None:
         self.reader.close()

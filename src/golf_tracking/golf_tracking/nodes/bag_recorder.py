@@ -15,7 +15,9 @@ the last image is complete too, since nodes publish in stamp order: a frame a no
 run at once, one short, instead of after ``idle_timeout``; a last frame that never comes ends it after
 ``end_idle`` s without a message past the marker), idle_timeout
 (``done`` also completes after that many seconds without a message once something arrived; 0 =
-never), progress (a progress line on stderr), stats_file (statistics as JSON when done).
+never), progress (a progress line on stderr), stats_file (statistics as JSON when done), latency_topic
+(receive time minus header stamp of each message on that topic, ms, in the statistics' ``latency_ms``;
+``cpu_s``: the process's CPU from the first message on).
 """
 
 from __future__ import annotations
@@ -90,6 +92,10 @@ class BagRecorderNode(GolfNode):
                                 read_only=True)
         self.stats_file: str = d(self, "stats_file", "", "Write the recording statistics (JSON) "
                                  "here when done (empty = no file)", read_only=True)
+        self.latency_topic: str = d(self, "latency_topic", "", "Keep, for every message on this topic, "
+                                    "its receive time minus its header stamp (the node's clock; "
+                                    "statistics 'latency_ms'); empty = none", read_only=True)
+        self.latency_ms: list[float] = []
         if not output:
             raise ValueError("parameter 'output' of node 'bag_recorder' must name the bag to write")
         self.topics = list(topics) if topics else list(DEFAULT_TOPICS)
@@ -103,6 +109,7 @@ class BagRecorderNode(GolfNode):
         self._t0 = time.monotonic()
         self._last_msg_t = 0.0
         self._first_msg_t: float | None = None
+        self._cpu_first = 0.0
         self._last_progress = 0.0
         self._shown = -1
         self.done: Future = Future()
@@ -141,12 +148,16 @@ class BagRecorderNode(GolfNode):
                 stamp = self._last_header_ns
             else:
                 stamp = self.get_clock().now().nanoseconds
+            if topic == self.latency_topic and has_header:
+                self.latency_ms.append((self.get_clock().now().nanoseconds - (cdr_header_stamp(data) or 0))
+                                       / 1e6)
             self.writer.write_raw(topic, msgtype, data, stamp)
             self.counts[topic] += 1
             self.last_ns[topic] = stamp
             self._last_msg_t = time.monotonic()
             if self._first_msg_t is None:
                 self._first_msg_t = self._last_msg_t
+                self._cpu_first = time.process_time()
             if topic == contract.DIAGNOSTICS.name and self.expect_count and self._end_ns is None:
                 self._end_ns = end_of_stream_stamp(data)
             if self.expect_count and self._met_at is None and all(
@@ -207,7 +218,9 @@ class BagRecorderNode(GolfNode):
         on one machine) and why the recording finished: "complete" (every expected message, or every
         topic past the last image), "end_idle", "idle_timeout" ("" while it runs)."""
         return {"counts": dict(self.counts), "first_message": self._first_msg_t,
-                "last_message": self._last_msg_t or None, "finish": self.finish_reason}
+                "last_message": self._last_msg_t or None, "finish": self.finish_reason,
+                "latency_ms": list(self.latency_ms),
+                "cpu_s": time.process_time() - self._cpu_first if self._first_msg_t is not None else 0.0}
 
     @property
     def total(self) -> int:

@@ -49,6 +49,7 @@ from golf_tracking.core.club.tracker import ClubEstimate, ClubTracker
 from golf_tracking.core.model.motion_model import load_default_model
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.nodes.base import GolfNode, declare_param, run_node
+from golf_tracking.nodes.live import LiveGate
 
 DEFAULT_FPS = 30.0
 
@@ -191,6 +192,7 @@ class ClubTrackerNode(GolfNode):
         super().__init__("club_tracker", context=context, parameter_overrides=parameter_overrides)
         p = _declare_parameters(self)
         self.offline, self.use_mask, self.use_background = p.offline, p.use_mask, p.use_background
+        self.live = LiveGate(self, offline=self.offline)
         self.flush_timeout, self.fps_param = p.flush_timeout, p.fps
         self.club_config, self.phase_config = p.club, p.phase
         mask_wait = self._mask_wait_live = p.mask_wait
@@ -221,18 +223,16 @@ class ClubTrackerNode(GolfNode):
             self.create_publisher(msg_class(t.msgtype), t.name, qos_for(t))
             for t in (contract.CLUB, contract.SWING_PHASE, contract.MU_INIT)
         )
-        self.create_subscription(
-            msg_class(image_t.msgtype), image_t.name, self._on_image, qos_for(image_t, offline=self.offline)
-        )
+        self.create_subscription(msg_class(image_t.msgtype), image_t.name, self._on_image,
+                                 qos_for(image_t, offline=self.offline))
         if self.use_mask:
             self.create_subscription(msg_class(mask_t.msgtype), mask_t.name, self._on_mask, qos_for(mask_t))
         if self.use_background:
             self.create_subscription(msg_class(bg_t.msgtype), bg_t.name, self._on_background, qos_for(bg_t))
         if self.offline:
             diag_t = contract.DIAGNOSTICS
-            self.create_subscription(
-                msg_class(diag_t.msgtype), diag_t.name, self._on_diagnostics, qos_for(diag_t)
-            )
+            self.create_subscription(msg_class(diag_t.msgtype), diag_t.name, self._on_diagnostics,
+                                     qos_for(diag_t))
         self.create_timer(0.05, self._on_timer)
 
     # -- inputs -------------------------------------------------------------------------------------
@@ -246,8 +246,9 @@ class ClubTrackerNode(GolfNode):
 
     def _on_image(self, msg: Any) -> None:
         stamp = stamp_to_ns(msg.header.stamp)
-        self._last_image = time.monotonic()
-        self._flushed = False
+        if not self.live.admit(stamp):
+            return  # live and behind: dropped (counted)
+        self._last_image, self._flushed = time.monotonic(), False
         frame: np.ndarray | None = None
         error: str | None = None
         try:
@@ -360,6 +361,7 @@ class ClubTrackerNode(GolfNode):
 
     def _process(self, joined: JoinedFrame) -> None:
         t0 = time.perf_counter()
+        self.diag.start()
         stamp = joined.stamp_ns
         p: _Image = joined.get("image")
         mask: np.ndarray | None = joined.get("mask")

@@ -48,6 +48,7 @@ from golf_tracking.core.joints.multi_joint import MultiJointTracker
 from golf_tracking.core.joints.wsl_config import WSLConfig
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
+from golf_tracking.nodes.live import LiveGate
 
 
 @dataclass(frozen=True)
@@ -117,18 +118,17 @@ class JointTrackerNode(GolfNode):
     def __init__(self, *, context: Context | None = None,
                  parameter_overrides: list[Parameter] | None = None) -> None:
         super().__init__("joint_tracker", context=context, parameter_overrides=parameter_overrides)
-        self.cfg = _read_parameters(self)
-        c = self.cfg
+        c = self.cfg = _read_parameters(self)
+        self.live = LiveGate(self, offline=c.offline)
         self.tracker: MultiJointTracker | None = None
         self._explicit: np.ndarray | None = None
+        self._init_source = ""
         if c.initial_uv:
             self._explicit = joint_init.parse_flat(c.initial_uv, c.joints)
             self._init_source = "parameter"
         elif c.init_file:
             self._explicit = joint_init.load_yaml(c.init_file, c.joints)
             self._init_source = "file"
-        else:
-            self._init_source = ""
         self._templates: list[joint_init.AddressTemplate] | None = None
         self._focal: float | None = None
         # Image + mask by stamp until the automatic initialisation: a frame whose mask came releases
@@ -143,7 +143,6 @@ class JointTrackerNode(GolfNode):
         self._bg_pending: np.ndarray | None = None
         self._bg_applied: np.ndarray | None = None
         self.frames_published = 0
-
         self._pub = self.create_publisher(JointState, contract.JOINTS_2D_TOPIC.name,
                                           qos_for(contract.JOINTS_2D_TOPIC))
         self.diag.set("init_source", self._init_source or "waiting")
@@ -155,7 +154,6 @@ class JointTrackerNode(GolfNode):
                                  qos_for(contract.CAMERA_INFO))
         if c.auto_init:
             self.create_subscription(Image, c.mask_topic, self._on_mask, qos_for(contract.FOREGROUND_MASK))
-        if c.auto_init:
             self.create_timer(0.25, self._expire_pending)
         if c.use_background:
             self.create_subscription(Image, contract.BACKGROUND.name, self._on_background,
@@ -218,7 +216,10 @@ class JointTrackerNode(GolfNode):
 
     def _on_image(self, msg: Image) -> None:
         t0 = time.perf_counter()
+        self.diag.start()
         stamp = stamp_to_ns(msg.header.stamp)
+        if not self.live.admit(stamp):
+            return  # live and behind: dropped (counted)
         frame_id = msg.header.frame_id or contract.CAMERA_FRAME
         try:
             image = bgr_from_image(msg)
