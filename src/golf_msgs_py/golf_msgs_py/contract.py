@@ -130,6 +130,13 @@ RESIDUALS = Topic(
     "Named scalars: weighted residual norm per objective term (silhouette, joints, correspondences, "
     "priors, total) of the window that ended at this image.",
 )
+STROKE = Topic(
+    "/golf/stroke", "sensor_msgs/msg/JointState", QosProfile.LATCHED, CAMERA_FRAME,
+    "Named scalars: the stroke and handedness the motion optimizer chose: 'putt' (1 putt, 0 full "
+    "swing), 'left_handed' (1 left, 0 right), then the evidence: 'cost/<kind>/<handedness>' (mean fitted "
+    "cost of each model tried at the key postures), 'hand_rise' (hands above address, shaft lengths), "
+    "'forced' (1 when set by parameter). Stamp = the image whose processing decided it.",
+)
 METRICS = Topic(
     "/golf/swing_metrics", "sensor_msgs/msg/JointState", QosProfile.RESULT, GOLFER_FRAME,
     "Named scalars: swing metrics (e.g. tempo ratio, hand speed), SI units.",
@@ -199,7 +206,7 @@ GT_MODEL_STATE = Topic(
 ALL_TOPICS: tuple[Topic, ...] = (
     IMAGE, CAMERA_INFO, BACKGROUND, FOREGROUND_MASK, CLUB, SWING_PHASE, MU_INIT, JOINTS_2D_TOPIC,
     BODY_LANDMARKS, JOINTS_2D_INIT, JOINT_STATES, ROOT_POSE, JOINTS_3D, MARKERS, MODEL_STATE, RESIDUALS,
-    METRICS,
+    STROKE, METRICS,
     DIAGNOSTICS, CLOCK,
     GT_JOINTS_3D, GT_JOINT_STATES, GT_ROOT_POSE, GT_JOINTS_2D, GT_CLUB, GT_MASK, GT_PHASES,
     GT_CAMERA_INFO, GT_CAMERA_POSE, GT_SYNTH, GT_MODEL_STATE,

@@ -16,8 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["CLI_SCRIPT", "EXECUTABLES", "GRAPH_NODES", "LANDMARKS_NODE", "PLAYER", "RECORDER", "GraphNode",
-           "console_scripts", "max_lead", "node_parameters", "pace_topics", "video_graph"]
+__all__ = ["CLI_SCRIPT", "DECISION_FRAMES", "EXECUTABLES", "GRAPH_NODES", "LANDMARKS_NODE", "PLAYER",
+           "RECORDER", "GraphNode", "console_scripts", "max_lead", "node_parameters", "pace_topics",
+           "video_graph"]
 
 #: The nodes that feed the graph a bag and record its outputs (executables as well).
 PLAYER, RECORDER = "bag_player", "bag_recorder"
@@ -49,11 +50,17 @@ class GraphNode:
         return self.module.rsplit(".", 1)[-1]
 
 
+#: Frames the motion optimizer may hold back for its model choice (its ``decision_frames`` default).
+DECISION_FRAMES = 90
+
 GRAPH_NODES: list[GraphNode] = [
     GraphNode("golf_tracking.nodes.foreground_masking", "ForegroundMaskingNode", "/golf/foreground_mask"),
     GraphNode("golf_tracking.nodes.club_tracker", "ClubTrackerNode", "/golf/club", delay_frames=3),
     GraphNode("golf_tracking.nodes.joint_tracker", "JointTrackerNode", "/golf/joints_2d"),
-    GraphNode("golf_tracking.nodes.motion_optimizer", "MotionOptimizerNode", "/golf/joint_states"),
+    # With handedness / stroke 'auto' the optimizer holds frames back until its model choice (at most
+    # decision_frames, the node's default); max_pending keeps the joiner from releasing them early.
+    GraphNode("golf_tracking.nodes.motion_optimizer", "MotionOptimizerNode", "/golf/joint_states",
+              delay_frames=DECISION_FRAMES, params=(("max_pending", DECISION_FRAMES + 30),)),
     GraphNode("golf_tracking.nodes.swing_metrics", "SwingMetricsNode", "/golf/swing_metrics", offline=False),
 ]
 

@@ -247,6 +247,29 @@ def count_frames(bag: Path, start_offset: float = 0.0) -> int:
         return sum(1 for _ in r.messages([contract.IMAGE.name], start_ns=start))
 
 
+def with_choice(nodes: list[GraphNode] | None, handedness: str = "auto", stroke: str = "auto"
+                ) -> list[GraphNode]:
+    """The graph rows (default GRAPH_NODES) with the golfer's handedness ('auto' | 'right' | 'left') and
+    stroke ('auto' | 'swing' | 'putt') given to the nodes that take them: the club tracker's phase rules
+    (``stroke``) and the motion optimizer's model (``handedness``, ``stroke``). With neither 'auto' the
+    optimizer fits from the first frame, so its row holds no frames back (``delay_frames`` 0)."""
+    if handedness not in ("auto", "right", "left"):
+        raise ValueError(f"handedness must be auto, right or left, got {handedness!r}")
+    if stroke not in ("auto", "swing", "putt"):
+        raise ValueError(f"stroke must be auto, swing or putt, got {stroke!r}")
+    fixed = "auto" not in (handedness, stroke)
+    rows = []
+    for r in GRAPH_NODES if nodes is None else nodes:
+        if r.executable == "club_tracker":
+            r = GraphNode(r.module, r.cls, r.per_frame_topic, r.delay_frames,
+                          r.params + (("stroke", stroke),), r.offline)
+        elif r.executable == "motion_optimizer":
+            r = GraphNode(r.module, r.cls, r.per_frame_topic, 0 if fixed else r.delay_frames,
+                          r.params + (("handedness", handedness), ("stroke", stroke)), r.offline)
+        rows.append(r)
+    return rows
+
+
 def run_graph(input_bag: str | Path, out_dir: str | Path, processes: bool = False, *,
               nodes: list[GraphNode] | None = None, executor: str = "single",
               storage: str = "mcap", progress: bool = True, record_images: bool = False,

@@ -5,6 +5,11 @@ Schema (docs/ARCHITECTURE.md, "swing.json"); every key is always present::
     {"source": str,                      # input bag or video given to `golf-swing track`
      "frames": int,                      # number of input images
      "fps": float,                       # from the image stamps (0 if fewer than 2 frames)
+     "handedness": "right"|"left"|null,  # /golf/stroke: the motion model's handedness
+     "stroke": "swing"|"putt"|null,      # /golf/stroke: full swing or putt
+     "choice": {"costs": {"<kind>/<handedness>": float},  # mean fitted cost of each model tried
+                "hand_rise": float|null, # hands above address, shaft lengths (the stroke cue)
+                "forced": bool} | null,  # true when set by --handedness / --stroke
      "phases": {"address"|"top"|"impact"|"finish": {"frame": int, "stamp_ns": int}},  # detected only
      "per_frame": [{"frame": int,        # 0-based index in the input
                     "stamp_ns": int,     # image header stamp
@@ -48,7 +53,7 @@ from golf_tracking.bagio import BagReader, cdr_header_stamp
 from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.swing_landmarks import apply_landmarks
 
-SCHEMA_KEYS = ("source", "frames", "fps", "phases", "per_frame", "metrics")
+SCHEMA_KEYS = ("source", "frames", "fps", "handedness", "stroke", "choice", "phases", "per_frame", "metrics")
 OPTIONAL_KEYS = ("partial", "faults")
 PER_FRAME_KEYS = ("frame", "stamp_ns", "hands_px", "club_px", "joints_px", "joints_3d")
 FRAME_TOPICS = (contract.IMAGE.name, contract.FOREGROUND_MASK.name, contract.CLUB.name,
@@ -97,6 +102,22 @@ def nearest_frame(stamps: list[int], stamp_ns: int) -> int:
     return i
 
 
+def _choice(msgs: list[Any]) -> dict[str, Any]:
+    """swing.json's handedness, stroke and choice from the last /golf/stroke message (nulls without)."""
+    if not msgs:
+        return {"handedness": None, "stroke": None, "choice": None}
+    v = msg_to_scalars(msgs[-1]).as_dict()
+
+    def num(x: float) -> float | None:
+        return round(x, 6) if math.isfinite(x) else None
+
+    costs = {k.split("/", 1)[1]: num(x) for k, x in v.items() if k.startswith("cost/")}
+    return {"handedness": "left" if v.get("left_handed", 0.0) > 0.5 else "right",
+            "stroke": "putt" if v.get("putt", 0.0) > 0.5 else "swing",
+            "choice": {"costs": costs, "hand_rise": num(v.get("hand_rise", math.nan)),
+                       "forced": bool(v.get("forced", 0.0) > 0.5)}}
+
+
 def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) -> dict[str, Any]:
     """The swing.json dictionary for a result bag; ``stamps`` = input image stamps (else derived)."""
     with BagReader(result_bag) as r:
@@ -116,6 +137,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         landmarks = {kp.stamp_ns: kp for kp in map(msg_to_keypoints, per_topic(contract.BODY_LANDMARKS.name))}
         phases_raw = [msg_to_phase(m) for m in per_topic(contract.SWING_PHASE.name)]
         metrics_msgs = per_topic(contract.METRICS.name)
+        stroke_msgs = per_topic(contract.STROKE.name)
 
     per_frame = []
     for i, s in enumerate(stamps):
@@ -149,7 +171,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
     fps = 0.0
     if len(stamps) >= 2 and stamps[-1] > stamps[0]:
         fps = round((len(stamps) - 1) * 1e9 / (stamps[-1] - stamps[0]), 3)
-    data = {"source": source, "frames": len(stamps), "fps": fps, "phases": phases,
+    data = {"source": source, "frames": len(stamps), "fps": fps, **_choice(stroke_msgs), "phases": phases,
             "per_frame": per_frame, "metrics": metrics}
     if landmarks:  # the real-video path (golf_tracking.swing_landmarks)
         apply_landmarks(data, stamps, landmarks, club, j2d)

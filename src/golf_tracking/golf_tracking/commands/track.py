@@ -35,7 +35,7 @@ from golf_tracking.commands.real_video import (
 )
 from golf_tracking.graph import GRAPH_NODES
 from golf_tracking.nodes.base import EXECUTORS
-from golf_tracking.pipeline import RESULT_DIR, PipelineError, run_graph
+from golf_tracking.pipeline import RESULT_DIR, PipelineError, run_graph, with_choice
 from golf_tracking.report.run import ReportError
 from golf_tracking.report.swing_report import ReportFiles, write_report
 
@@ -85,6 +85,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--timeout", type=float, default=1800.0, help="give up after this many s")
     p.add_argument("--idle-timeout", type=float, default=20.0,
                    help="frames still missing after this many s without any message are lost")
+    p.add_argument("--handedness", choices=("auto", "right", "left"), default="auto",
+                   help="the golfer's handedness: auto (default: the motion model, captured or mirrored, "
+                   "that explains the key postures better) or right / left")
+    p.add_argument("--stroke", choices=("auto", "swing", "putt"), default="auto",
+                   help="the stroke: auto (default: from the hands' rise and the models' costs), swing "
+                   "(full-swing model and phase rules) or putt")
     g = p.add_argument_group("video input (ingest options)")
     add_video_options(g)  # type: ignore[arg-type]  # a group takes the same add_argument calls
     add_track_options(g)  # type: ignore[arg-type]  # the same
@@ -158,7 +164,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"ingested {src}: {info['frames']} frames at {info['fps']:.3f} fps",
                   file=sys.stderr)
         try:
-            graph, path = graph_for(bag, args.height, GRAPH_NODES)
+            rows = with_choice(GRAPH_NODES, args.handedness, args.stroke)
+            graph, path = graph_for(bag, args.height, rows)
+            graph = rows if graph is None else graph
             print(f"graph: {path}", file=sys.stderr)
             copy_frame_map(bag, args.out)
             res = run_graph(bag, args.out, args.processes, nodes=graph, executor=args.executor,
@@ -186,6 +194,8 @@ def run(args: argparse.Namespace) -> int:
           f"= {res.fps:.1f} frames/s{stream} [{res.mode}]")
     print(f"graph nodes: {nodes}")
     phases = {p: v["frame"] for p, v in data["phases"].items()}
+    print(f"stroke: {data['stroke'] or 'unknown'}, {data['handedness'] or 'unknown'}-handed"
+          + (" (as given)" if data["choice"] and data["choice"]["forced"] else ""))
     print(f"phases (frame): {phases or 'none detected'}")
     unseen = no_golfer_frames(data)
     if unseen:

@@ -10,6 +10,11 @@ stamped with the source image's stamp:
   time_ref = stamp of the image at the posture, header.stamp = image whose processing decided it);
 * ``/golf/mu_init``: named scalar ``mu`` per image (see :mod:`golf_tracking.core.club.phases`).
 
+Phase rules by stroke (parameter ``stroke``): a full swing's (:class:`PhaseDetector`) or a putt's
+(:class:`golf_tracking.core.club.stroke.PuttDetector`); ``auto`` runs both and publishes the events of
+the putt rules while the hands stay low, those of the swing rules once they rise like a full swing's
+(:class:`golf_tracking.core.club.stroke.StrokePhases`).
+
 Latency contract: the club estimate of image k is published once image k + ``lookahead`` has been
 processed (the tracker's fixed-lag smoother, default 3 frames), or at the end of the stream, when every
 pending image is finalised. The end of the stream is, live, ``flush_timeout_s`` of wall-clock silence
@@ -44,7 +49,8 @@ from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints, NamedScalars, PhaseEvent
 from golf_msgs_py.typestore import msg_class
 from golf_tracking.core.club.config import ClubConfig
-from golf_tracking.core.club.phases import DEFAULT_KEY_TIMES, PhaseConfig, PhaseDetection, PhaseDetector
+from golf_tracking.core.club.phases import DEFAULT_KEY_TIMES, PhaseConfig, PhaseDetection
+from golf_tracking.core.club.stroke import STROKE_CHOICES, StrokePhases
 from golf_tracking.core.club.tracker import ClubEstimate, ClubTracker
 from golf_tracking.core.model.motion_model import load_default_model
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
@@ -123,6 +129,7 @@ class _Params:
     fps: float
     club: ClubConfig
     phase: PhaseConfig
+    stroke: str
 
 
 def _declare_parameters(node: GolfNode) -> _Params:
@@ -168,6 +175,15 @@ def _declare_parameters(node: GolfNode) -> _Params:
         float_range=(0.0, 1000.0, 0.0),
         read_only=True,
     )
+    stroke: str = d(
+        node,
+        "stroke",
+        "auto",
+        "Stroke whose phase rules are used: swing, putt, or auto (putt while the hands stay under "
+        "PuttConfig.swing_rise shaft lengths above address, core.club.stroke)",
+        choices=STROKE_CHOICES,
+        read_only=True,
+    )
     club = node.declare_config(ClubConfig)
     # key_times: empty (the node's default) = the shipped motion model's
     phase_values = node.declare_settings(PhaseConfig, defaults={"key_times": ()})
@@ -179,7 +195,7 @@ def _declare_parameters(node: GolfNode) -> _Params:
         phase = PhaseConfig(key_times=key_times, **phase_values)  # type: ignore[arg-type]  # 4 checked above
     except ValueError as exc:
         raise ValueError(f"club_tracker parameters: {exc}") from None
-    return _Params(offline, use_mask, use_background, mask_wait, flush_timeout, fps, club, phase)
+    return _Params(offline, use_mask, use_background, mask_wait, flush_timeout, fps, club, phase, stroke)
 
 
 class ClubTrackerNode(GolfNode):
@@ -196,7 +212,8 @@ class ClubTrackerNode(GolfNode):
         mask_wait = self._mask_wait_live = p.mask_wait
         self._no_plate = False
         self.tracker = ClubTracker(self.club_config)
-        self.phases: PhaseDetector | None = None
+        self.phases: StrokePhases | None = None
+        self.stroke_param = p.stroke
         # Image + mask by stamp. Live, an image waits for its mask until mask_wait_frames newer images
         # have arrived; offline it waits for every mask (until _stop_waiting gives up on them).
         self._join = FrameJoiner(JoinConfig("image", ("mask",), max_orphans=200,
@@ -405,10 +422,11 @@ class ClubTrackerNode(GolfNode):
             )
             self.published += 1
             if self.phases is None:
-                self.phases = PhaseDetector(self._fps(), self._height, self.phase_config)
+                self.phases = StrokePhases(self._fps(), self._height, self.phase_config, self.stroke_param)
             hands = uv[0] if not bad else np.full(2, np.nan)
+            head = uv[1] if not bad else np.full(2, np.nan)
             angle = est.angle if not bad else float("nan")
-            self._publish_phases(self.phases.update(est.index, est.stamp_ns, hands, angle))
+            self._publish_phases(self.phases.update(est.index, est.stamp_ns, hands, head, angle))
             mu = self.phases.mu_for(est.index)
             self._pub_mu.publish(
                 scalars_to_msg(NamedScalars(est.stamp_ns, frame_id, ("mu",), np.array([mu])))

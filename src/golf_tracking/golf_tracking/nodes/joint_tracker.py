@@ -44,6 +44,7 @@ from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints
 from golf_tracking.core.joints import address_init as joint_init
 from golf_tracking.core.joints.filters import FilterBankConfig
+from golf_tracking.core.joints.handed_init import fit_address_handed
 from golf_tracking.core.joints.multi_joint import MultiJointTracker
 from golf_tracking.core.joints.wsl_config import WSLConfig
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
@@ -67,6 +68,7 @@ class JointTrackerConfig:
     scale_with_image: bool
     report_hidden: bool
     wsl: WSLConfig
+    handedness: str = "auto"
 
 
 def _read_parameters(node: GolfNode) -> JointTrackerConfig:
@@ -106,9 +108,12 @@ def _read_parameters(node: GolfNode) -> JointTrackerConfig:
     hidden = d(node, "report_hidden", False, "After an automatic initialisation, publish "
                "confidence 0 for joints hidden behind a nearer one at address while their patch "
                "still coincides with the nearer joint's", read_only=True)
+    handedness = d(node, "handedness", "auto", "Golfer handedness of the automatic initialisation's "
+                   "templates: right, left, or auto (both; core.joints.handed_init)",
+                   choices=("auto", "right", "left"), read_only=True)
     wsl = node.declare_config(WSLConfig, filters=node.declare_config(FilterBankConfig))
     return JointTrackerConfig(joints, initial_t, init_file, auto, mask_topic, min_iou, offline,
-                              use_bg, pending, mask_wait, scale, hidden, wsl)
+                              use_bg, pending, mask_wait, scale, hidden, wsl, handedness)
 
 
 class JointTrackerNode(GolfNode):
@@ -129,7 +134,7 @@ class JointTrackerNode(GolfNode):
             self._init_source = "file"
         else:
             self._init_source = ""
-        self._templates: list[joint_init.AddressTemplate] | None = None
+        self._templates: dict[str, list[joint_init.AddressTemplate]] | None = None
         self._focal: float | None = None
         # Image + mask by stamp until the automatic initialisation: a frame whose mask came releases
         # the older ones (overtake). Live, each waits for at most max_pending newer images / mask_wait_s;
@@ -339,9 +344,13 @@ class JointTrackerNode(GolfNode):
         try:
             if self._templates is None:
                 h, w = image.shape[:2]
-                self._templates = joint_init.address_templates(self.cfg.joints, width=w, height=h,
-                                                               focal_px=self._focal)
-            fit = joint_init.fit_address(mask, self._templates)
+                hands = ("right", "left") if self.cfg.handedness == "auto" else (self.cfg.handedness,)
+                self._templates = {hd: joint_init.address_templates(self.cfg.joints, width=w, height=h,
+                                                                    focal_px=self._focal, handedness=hd)
+                                   for hd in hands}
+            handed = fit_address_handed(mask, self._templates)
+            fit = handed.fit
+            self.diag.set("init_handedness", handed.handedness)
         except (ValueError, FileNotFoundError) as exc:
             self.get_logger().warning(f"automatic initialisation at {stamp} failed: {exc}")
             fit = None

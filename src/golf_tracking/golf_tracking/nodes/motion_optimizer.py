@@ -38,6 +38,7 @@ from golf_msgs_py.convert import (
     markers_from_body,
     msg_to_intrinsics,
     msg_to_keypoints,
+    msg_to_phase,
     msg_to_scalars,
     points3d_to_msg,
     pose_to_msg,
@@ -54,15 +55,16 @@ from golf_tracking.core.fit import (
     FrameInput,
     FrameResult,
     MotionFitter,
-    default_poser,
     default_table,
 )
+from golf_tracking.core.fit.choice import ModelChooser
 from golf_tracking.core.fit.correspondences import MatchConfig
 from golf_tracking.core.fit.landmark_terms import LANDMARK_PREFIX, with_landmarks
 from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
+from golf_tracking.graph import DECISION_FRAMES
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
 INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init", "landmarks")
@@ -85,9 +87,27 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     handedness = d(
         node,
         "handedness",
-        "right",
-        "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model",
-        choices=("right", "left"),
+        "auto",
+        "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model; 'auto' "
+        "chooses by the models' costs at the key postures (core.fit.choice)",
+        choices=("auto", "right", "left"),
+        read_only=True,
+    )
+    stroke = d(
+        node,
+        "stroke",
+        "auto",
+        "The stroke: 'swing' (full-swing model), 'putt' (putt model) or 'auto' (chosen like handedness)",
+        choices=("auto", "swing", "putt"),
+        read_only=True,
+    )
+    decision_frames = d(
+        node,
+        "decision_frames",
+        DECISION_FRAMES,
+        "With handedness or stroke 'auto': most frames held back until the address and top postures "
+        "are known (then the choice is made on what arrived)",
+        int_range=(1, 1000, 1),
         read_only=True,
     )
     wait_for = d(
@@ -132,6 +152,8 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     return {
         "offline": offline,
         "handedness": handedness,
+        "stroke": stroke,
+        "decision_frames": decision_frames,
         "fit": fit,
         "wait_for": wait_for,
         "sync_wait_s": sync_wait,
@@ -152,7 +174,8 @@ class MotionOptimizerNode(GolfNode):
         p = _declare_parameters(self)
         self.fit_config = p["fit"]
         self.offline: bool = p["offline"]
-        self.poser = default_poser(p["handedness"])
+        self.chooser = ModelChooser(p["handedness"], p["stroke"], p["decision_frames"])
+        self.poser = self.chooser.poser
         self.table = default_table(self.poser)
         self.use_landmarks: bool = p["use_landmarks"]
         self.fitter: MotionFitter | None = None
@@ -177,6 +200,13 @@ class MotionOptimizerNode(GolfNode):
         self._pub_markers = self._pub(contract.MARKERS)
         self._pub_state = self._pub(contract.MODEL_STATE)
         self._pub_res = self._pub(contract.RESIDUALS)
+        self._pub_stroke = self._pub(contract.STROKE)
+        self._stroke_published = False
+        self.create_subscription(msg_class(contract.SWING_PHASE.msgtype), contract.SWING_PHASE.name,
+                                 self._phase_cb, qos_for(contract.SWING_PHASE))
+        if self.offline:
+            self.create_subscription(msg_class(contract.DIAGNOSTICS.msgtype), contract.DIAGNOSTICS.name,
+                                     self._diagnostics_cb, qos_for(contract.DIAGNOSTICS))
         for key, topic in _TOPIC_OF.items():
             self.create_subscription(
                 msg_class(topic.msgtype),
@@ -243,6 +273,51 @@ class MotionOptimizerNode(GolfNode):
 
         return cb
 
+    def _phase_cb(self, msg: Any) -> None:
+        ev = msg_to_phase(msg)
+        self.chooser.phase(ev.phase, ev.event_stamp_ns)
+        self._decide_if_ready()
+
+    def _diagnostics_cb(self, msg: Any) -> None:
+        for st in msg.status:
+            if st.name == contract.END_OF_STREAM:
+                values = {kv.key: kv.value for kv in st.values}
+                try:
+                    self.chooser.end_of_stream(int(values.get("last_image_stamp_ns", "")))
+                except ValueError:
+                    continue
+                self._decide_if_ready()
+
+    def _decide_if_ready(self, force: bool = False) -> None:
+        """Choose the model once the chooser can (or ``force``: now), then fit the frames held back."""
+        if not self.chooser.ready(force):
+            return
+        held = self.chooser.take_held()
+        inputs: list[FrameInput] = []
+        if self.camera is not None:
+            for frame in held:
+                try:
+                    inputs.append(self._frame_input(frame, self.camera))
+                except ValueError:
+                    continue
+        choice = self.chooser.decide(inputs, self.camera, self.fit_config, self.table)
+        self.poser = self.chooser.poser
+        self.table = default_table(self.poser)
+        self.fitter = None
+        self._publish_stroke(held[-1].stamp_ns if held else 0)
+        self.get_logger().info(f"stroke {choice.stroke}, {choice.handedness}-handed "
+                               f"(costs {self.chooser.costs_text()})")
+        for frame in held:
+            self._fit(frame)
+
+    def _publish_stroke(self, stamp: int) -> None:
+        """The model choice on /golf/stroke (contract.STROKE), once."""
+        if self._stroke_published:
+            return
+        self._stroke_published = True
+        names, values = self.chooser.evidence()
+        self._pub_stroke.publish(scalars_to_msg(NamedScalars(stamp, contract.CAMERA_FRAME, names, values)))
+
     def _store_mu(self, stamp: int, msg: Any) -> None:
         try:
             mu = msg_to_scalars(msg).as_dict().get("mu", float("nan"))
@@ -261,6 +336,7 @@ class MotionOptimizerNode(GolfNode):
         """Fit every frame still waiting (end of stream, shutdown)."""
         for frame in self.joiner.flush():
             self._process(frame)
+        self._decide_if_ready(force=True)
 
     # -- per frame --------------------------------------------------------------------------------
     def _frame_input(self, frame: JoinedFrame, camera: PinholeCamera) -> FrameInput:
@@ -297,6 +373,13 @@ class MotionOptimizerNode(GolfNode):
         return FrameInput(stamp, image, mask, uv, conf, club_px, self._mu_cache.get(stamp, float("nan")))
 
     def _process(self, frame: JoinedFrame) -> None:
+        if self.chooser.hold(frame):
+            self._decide_if_ready()
+            return
+        self._publish_stroke(frame.stamp_ns)  # fixed by parameter: said with the first frame
+        self._fit(frame)
+
+    def _fit(self, frame: JoinedFrame) -> None:
         t0 = time.perf_counter()
         stamp = frame.stamp_ns
         result: FrameResult | None = None
