@@ -132,6 +132,10 @@ def test_track_and_eval_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str
     good = make_bag(tmp_path / "good", n=2)
     assert main(["eval", str(good), "--truth", str(tmp_path / "nope")]) == 1
     assert "truth bag" in capsys.readouterr().err
+    for flag, bad in (("--handedness", "both"), ("--stroke", "chip")):
+        with pytest.raises(SystemExit) as exc:
+            main(["track", str(good), "--out", str(tmp_path / "o3"), flag, bad])
+        assert exc.value.code == 2 and f"invalid choice: '{bad}'" in capsys.readouterr().err
 
 
 def test_runner_merges_and_checks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

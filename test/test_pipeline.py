@@ -140,6 +140,9 @@ def test_swing_json_from_all_topics(tmp_path: Path) -> None:
         w.write(contract.SWING_PHASE.name, phase_to_msg(PhaseEvent(s[2], "address", s[0])), s[2])
         w.write(contract.METRICS.name, scalars_to_msg(
             NamedScalars(s[2], contract.GOLFER_FRAME, ("tempo", "bad"), np.array([3.0, np.nan]))), s[2])
+        w.write(contract.STROKE.name, scalars_to_msg(NamedScalars(
+            s[2], cam, ("putt", "left_handed", "hand_rise", "forced", "cost/full_swing/right",
+                        "cost/full_swing/left"), np.array([0.0, 1.0, 0.7123456, 0.0, 12.5, np.nan]))), s[2])
     data = swing_json.write(tmp_path / "r", tmp_path / "swing.json", "src")
     assert json.loads((tmp_path / "swing.json").read_text()) == data
     assert list(data) == list(swing_json.SCHEMA_KEYS)
@@ -153,6 +156,9 @@ def test_swing_json_from_all_topics(tmp_path: Path) -> None:
     assert f0["joints_px"] == {"head": [1.0, 2.0]}  # the lost knee is left out
     assert f0["joints_3d"] is None and list(f1["joints_3d"].values()) == [[0.1, 0.2, 3.0]]
     assert data["metrics"] == {"tempo": 3.0, "bad": None}
+    assert data["handedness"] == "left" and data["stroke"] == "swing"
+    assert data["choice"] == {"costs": {"full_swing/right": 12.5, "full_swing/left": None},
+                              "hand_rise": 0.712346, "forced": False}
 
 
 class StallFreeClock:

@@ -55,11 +55,11 @@ def _metrics_line(metrics: dict[str, float | None]) -> str:
     shown = [f"{label} {fmt.format(metrics[k])}" for k, label, fmt in _SHOWN if metrics.get(k) is not None]
     return ", ".join(shown) or "none (no 3-D fit or no phases)"
 
-def _report(out: Path, bag: Path) -> ReportFiles | None:
-    """DIR/report.html and the overlay video; a report that cannot be drawn is a warning, the tracking
-    result stands."""
+def _report(out: Path, bag: Path, handedness: str | None = None) -> ReportFiles | None:
+    """DIR/report.html and the overlay video (lead side by the run's handedness); a report that cannot
+    be drawn is a warning, the tracking result stands."""
     try:
-        return write_report(out, bag)
+        return write_report(out, bag, handedness=handedness or "right")
     except (ReportError, BagError, OSError) as exc:
         print(f"golf-swing: warning: no report: {exc}", file=sys.stderr)
         return None
@@ -177,7 +177,8 @@ def run(args: argparse.Namespace) -> int:
             data = swing_json.write(res.result_bag, args.out / "swing.json", str(src),
                                     _stamps(bag, res), faults=faults)
             (args.out / "swing.partial.json").unlink(missing_ok=True)  # its result.partial is gone too
-            report = None if args.no_report else _report(args.out, bag)  # while a temporary bag exists
+            # while a temporary bag exists
+            report = None if args.no_report else _report(args.out, bag, data["handedness"])
         except PipelineError as exc:
             # Keep what was computed: summarise the partial result, then report the failure.
             _summarise(exc, args, src, bag)

@@ -7,6 +7,9 @@ message, with its stamp, NaN for what is not known yet. The last message of a sw
 the whole swing's tempo, hand speeds and turns (swing.json's ``metrics``). The algorithm is
 :func:`golf_tracking.core.metrics.swing.compute_metrics`, evaluated on the history so far.
 
+Lead and trail sides follow the golfer's handedness on the latched ``/golf/stroke`` (the motion
+optimizer's choice; right-handed until it comes).
+
 A new address event after a finish starts a new swing: the history and phases before it are dropped,
 so a live camera watching several swings reports each on its own. ``max_frames`` bounds the history.
 A joints_3d message that is malformed or older than the last one is reported and answered with the
@@ -28,7 +31,7 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
-from golf_msgs_py.convert import msg_to_phase, msg_to_points3d, scalars_to_msg, stamp_to_ns
+from golf_msgs_py.convert import msg_to_phase, msg_to_points3d, msg_to_scalars, scalars_to_msg, stamp_to_ns
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import NamedScalars
 from golf_msgs_py.typestore import msg_class
@@ -50,11 +53,22 @@ class SwingMetricsNode(GolfNode):
         self._joints: deque[np.ndarray] = deque(maxlen=self.max_frames)
         self._phases: dict[str, int] = {}
         self._metrics = dict.fromkeys(METRIC_NAMES, float("nan"))
+        self.handedness = "right"  # lead / trail sides: /golf/stroke's choice once published
         out = contract.METRICS
         self._pub = self.create_publisher(msg_class(out.msgtype), out.name, qos_for(out))
         for topic, cb in ((contract.JOINTS_3D, self._on_joints), (contract.SWING_PHASE, self._on_phase),
-                          (contract.JOINT_STATES, self._on_joint_states)):
+                          (contract.JOINT_STATES, self._on_joint_states),
+                          (contract.STROKE, self._on_stroke)):
             self.create_subscription(msg_class(topic.msgtype), topic.name, cb, qos_for(topic))
+
+    def _on_stroke(self, msg: Any) -> None:
+        """The motion optimizer's choice: its handedness sets the lead side of the metrics."""
+        try:
+            left = msg_to_scalars(msg).as_dict().get("left_handed", 0.0)
+        except ValueError as exc:
+            self.get_logger().error(f"{contract.STROKE.name} ignored: {exc}")
+            return
+        self.handedness = "left" if left > 0.5 else "right"
 
     @property
     def phases(self) -> dict[str, int]:
@@ -99,7 +113,8 @@ class SwingMetricsNode(GolfNode):
             self._stamps.append(stamp)
             self._joints.append(pts)
             self._metrics = compute_metrics(np.fromiter(self._stamps, np.int64, len(self._stamps)),
-                                            np.stack(self._joints), self._phases)
+                                            np.stack(self._joints), self._phases,
+                                            handedness=self.handedness)
         self._publish(stamp)
         self.diag.record(time.perf_counter() - t0, stamp)
 

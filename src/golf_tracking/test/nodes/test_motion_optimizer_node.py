@@ -13,7 +13,7 @@ from geometry_msgs.msg import PoseArray
 from node_harness import NodeHarness, private_context, run_node
 from rclpy.context import Context
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import CameraInfo, Image, JointState
+from sensor_msgs.msg import CameraInfo, Image, JointState, TimeReference
 from visualization_msgs.msg import MarkerArray
 
 from golf_msgs_py import contract
@@ -23,11 +23,12 @@ from golf_msgs_py.convert import (
     msg_to_joint_angles,
     msg_to_points3d,
     msg_to_scalars,
+    phase_to_msg,
     scalars_to_msg,
 )
 from golf_msgs_py.image import array_to_image
 from golf_msgs_py.qos import qos_for
-from golf_msgs_py.types import CameraIntrinsics, Keypoints, NamedScalars
+from golf_msgs_py.types import CameraIntrinsics, Keypoints, NamedScalars, PhaseEvent
 from golf_tracking.core.metrics import pose3d as m3
 from golf_tracking.core.mocap.skeleton import JOINT_INDEX
 from golf_tracking.core.paths import data_path
@@ -134,7 +135,9 @@ def test_one_joint_state_per_image_and_accurate_joints(video: tuple[Synthesizer,
         assert len(h.got["markers"]) == len(frames) and len(h.got["markers"][0].markers) > 20
         assert h.node.joiner.stats.released_incomplete == 1
 
-    _run(61, {"sync_wait_s": 0.3, "offline_wait_s": 0.3, "wait_for": ["mask", "joints_2d", "club"]}, body)
+    # the golfer is given: this test is about the join and the per-image output, not the model choice
+    _run(61, {"sync_wait_s": 0.3, "offline_wait_s": 0.3, "wait_for": ["mask", "joints_2d", "club"],
+              "handedness": "right", "stroke": "swing"}, body)
 
 
 def test_image_without_camera_info_gives_nan_joint_state(video: tuple[Synthesizer, list]) -> None:
@@ -147,7 +150,8 @@ def test_image_without_camera_info_gives_nan_joint_state(video: tuple[Synthesize
         assert h.got["js"][0].stamp_ns == f.stamp_ns and np.isnan(h.got["js"][0].positions).all()
         assert h.node.failures == 1
 
-    _run(62, {"wait_for": ["club"], "sync_wait_s": 0.2, "offline_wait_s": 0.2}, body)
+    _run(62, {"wait_for": ["club"], "sync_wait_s": 0.2, "offline_wait_s": 0.2, "handedness": "right",
+              "stroke": "swing"}, body)
 
 
 def test_bad_parameters_are_named() -> None:
@@ -167,3 +171,50 @@ def test_bad_parameters_are_named() -> None:
             assert node.poser.model.handedness == "left" and node.poser.club.handedness == "left"
         finally:
             node.destroy_node()
+
+
+def test_auto_holds_frames_until_the_choice_then_fits_the_left_handed_model() -> None:
+    """handedness auto: frames wait (no joint_states) until decision_frames are held, then the choice is
+    published on /golf/stroke and every held frame is fitted with the chosen model; a left-handed
+    golfer at address (the address event given) gets the mirrored full-swing model."""
+    syn = Synthesizer(MOCAP, SynthConfig(width=320, height=240, seed=2, focal_error=0.0, handedness="left"))
+    frames = list(itertools.islice(syn.frames(), 8, 14))
+    address = syn.phase_frames["address"]
+    cam = syn.nominal_camera
+    strokes: list[NamedScalars] = []
+
+    def body(h: _Harness) -> None:
+        h.io.create_subscription(JointState, contract.STROKE.name,
+                                 lambda m: strokes.append(msg_to_scalars(m)), qos_for(contract.STROKE))
+        pub_phase = h.io.create_publisher(TimeReference, contract.SWING_PHASE.name,
+                                          qos_for(contract.SWING_PHASE))
+        h.pub_info.publish(
+            intrinsics_to_msg(CameraIntrinsics(cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy, CAM))
+        )
+        for _ in range(5):
+            h.ex.spin_once(timeout_sec=0.02)
+        a = next(f for f in frames if f.index == address)
+        pub_phase.publish(phase_to_msg(PhaseEvent(a.stamp_ns, "address", a.stamp_ns)))
+        for k, f in enumerate(frames):
+            joints, club = _observations(f)
+            h.pub_joints.publish(keypoints_to_msg(joints))
+            h.pub_img.publish(array_to_image(f.image, "bgr8", f.stamp_ns, CAM))
+            h.pub_mask.publish(array_to_image((f.mask * 255).astype(np.uint8), "mono8", f.stamp_ns, CAM))
+            h.pub_club.publish(keypoints_to_msg(club))
+            if k < 3:  # held back
+                for _ in range(20):
+                    h.ex.spin_once(timeout_sec=0.02)
+                assert not h.got["js"] and not strokes
+            else:
+                h.spin_until(k + 1)
+        assert [m.stamp_ns for m in h.got["js"]] == [f.stamp_ns for f in frames]
+        h.spin_for_count(lambda: len(h.got["j3"]), len(frames), 10.0, 0.02, "joints_3d")
+        assert len(strokes) == 1
+        v = strokes[0].as_dict()
+        assert v["left_handed"] == 1.0 and v["putt"] == 0.0 and v["forced"] == 0.0
+        assert v["cost/full_swing/right"] > 3 * v["cost/full_swing/left"]  # measured 14 vs 1.9
+        assert h.node.poser.model.handedness == "left" and h.node.poser.model.kind == "full_swing"
+        pred = np.array([m.positions for m in h.got["j3"]])
+        assert m3.mpjpe(pred, np.array([f.joints_cam for f in frames])) < 0.06
+
+    _run(63, {"wait_for": ["mask", "joints_2d", "club"], "decision_frames": 4, "stroke": "swing"}, body)

@@ -49,6 +49,9 @@ CLUB_TRACKER: list[Row] = [
      'Nominal address-to-finish duration, s (mu before the next key posture is seen)'),
     ('offline', 1, False, None, None, True, '',
      'Reliable QoS on the image topic (lossless offline runs)'),
+    ('stroke', 4, 'auto', None, None, True, 'one of: auto, swing, putt',
+     'Stroke whose phase rules are used: swing, putt, or auto (putt while the hands stay under '
+     'PuttConfig.swing_rise shaft lengths above address, core.club.stroke)'),
     ('use_background', 1, True, None, None, True, '',
      'Use the background plate for shaft evidence when it is published'),
     ('use_mask', 1, True, None, None, True, '',
@@ -60,6 +63,9 @@ JOINT_TRACKER: list[Row] = [
      'Without explicit initial positions, fit the mean address posture to the foreground mask'),
     ('forgetting', 3, 0.05, (0.001, 0.5, 0.0), None, True, '',
      'Online EM forgetting factor alpha per frame'),
+    ('handedness', 4, 'auto', None, None, True, 'one of: auto, right, left',
+     "Golfer handedness of the automatic initialisation's templates: right, left, or auto (both; "
+     'core.joints.handed_init)'),
     ('init_file', 4, '', None, None, True, '',
      "YAML file {joints: {name: [u, v]}} of initial positions px ('' = none)"),
     ('init_min_iou', 3, 0.6, (0.0, 1.0, 0.0), None, False, '',
@@ -106,10 +112,14 @@ JOINT_TRACKER: list[Row] = [
 MOTION_OPTIMIZER: list[Row] = [
     ('correspondence_points', 2, 16, None, (0, 500, 1), False, '',
      'Most point correspondences per frame pair (0 = off)'),
+    ('decision_frames', 2, 90, None, (1, 1000, 1), True, '',
+     "With handedness or stroke 'auto': most frames held back until the address and top postures are "
+     'known (then the choice is made on what arrived)'),
     ('default_mu', 3, 0.0, (0.0, 1.0, 0.0), None, False, '',
      'Normalised time of the first frame when no mu_init arrived'),
-    ('handedness', 4, 'right', None, None, True, 'one of: right, left',
-     "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model"),
+    ('handedness', 4, 'auto', None, None, True, 'one of: auto, right, left',
+     "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model; 'auto' "
+     "chooses by the models' costs at the key postures (core.fit.choice)"),
     ('init_yaws', 2, 4, None, (1, 72, 1), False, '',
      'Orientations about the vertical tried at initialisation (4 = face-on, down-the-line and '
      'their opposites)'),
@@ -134,6 +144,8 @@ MOTION_OPTIMIZER: list[Row] = [
      'Body size relative to the model skeleton (1.70 m)'),
     ('silhouette_samples', 2, 80, None, (0, 2000, 1), False, '',
      'Foreground samples per frame for the silhouette term'),
+    ('stroke', 4, 'auto', None, None, True, 'one of: auto, swing, putt',
+     "The stroke: 'swing' (full-swing model), 'putt' (putt model) or 'auto' (chosen like handedness)"),
     ('sync_wait_s', 3, 2.0, (0.0, 60.0, 0.0), None, False, '',
      "Longest wait for a frame's inputs, s"),
     ('use_landmarks', 1, True, None, None, True, '',

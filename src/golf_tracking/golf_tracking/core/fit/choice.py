@@ -4,7 +4,8 @@ Each candidate of the library (the full-swing and putt models, each as captured 
 ``MotionModel.mirrored``) is fitted by the sequential fitter to a few frames from each known key
 posture (address, top), starting at the model's own key time there; the candidate of lowest cost wins,
 the cost being the geometric mean over the postures of the mean per-frame cost (each posture counts
-alike: at the top, where the club is hard to see, costs run ten times the address's).
+alike: at the top, where the club is hard to see, costs run ten times the address's), a left-handed
+model's taken :data:`LEFT_PRIOR` times (left-handed golfers are the few).
 
 What tells the handedness apart: a left-handed golfer seen from azimuth a and a right-handed one seen
 from a + 180 deg cast nearly the same silhouette, with left and right joints on opposite sides, so
@@ -15,7 +16,7 @@ the arms move toward the camera for one and away for the other, which the addres
 
 The stroke cue of the club track (:class:`golf_tracking.core.club.stroke.StrokeCue`, the hands' rise in
 shaft lengths) decides the kind when it is clear: above ``PuttConfig.swing_rise`` only the full-swing
-models are tried, below ``putt_rise`` only the putt models, in between both.
+models are tried, below :data:`PUTT_RISE` once the top is known only the putt models, else both.
 
 ``model_costs(posers, inputs, starts, camera, config)`` -> {candidate: cost}; ``choose(costs)`` ->
 :class:`ModelChoice`; :class:`ModelChooser` holds the frames of a stream until the key postures are
@@ -41,8 +42,8 @@ from golf_tracking.core.fit.poser import ModelPoser, ObservationTable, default_t
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.model.motion_model import MotionModel, load_default_model
 
-__all__ = ["CANDIDATES", "HANDEDNESS", "KEY_FRAMES", "PUTT_RISE", "STROKES", "ModelChoice", "ModelChooser",
-           "candidate_name", "choose", "model_costs"]
+__all__ = ["CANDIDATES", "HANDEDNESS", "KEY_FRAMES", "LEFT_PRIOR", "PUTT_RISE", "STROKES", "ModelChoice",
+           "ModelChooser", "candidate_name", "choose", "model_costs"]
 
 #: Stroke kinds (swing.json ``stroke``) and the motion-model kind of each.
 STROKES: dict[str, str] = {"swing": "full_swing", "putt": "putt"}
@@ -54,6 +55,10 @@ CANDIDATES: tuple[tuple[str, str], ...] = tuple((k, h) for k in STROKES.values()
 KEY_FRAMES = 3
 #: Hands' rise (shaft lengths) under which only the putt models are tried.
 PUTT_RISE = 0.1
+#: Factor by which a left-handed model's cost must beat the right-handed one's: about one golfer in ten
+#: is left-handed, and down the line (perspective the only cue) the right-handed golfers' costs came
+#: within 0.97-1.7x of the mirrored model's, the left-handed golfers' 1.9-2.3x (bench_strokes.py).
+LEFT_PRIOR = 1.25
 
 
 def candidate_name(kind: str, handedness: str) -> str:
@@ -112,10 +117,13 @@ def model_costs(
     return out
 
 
-def choose(costs: Mapping[str, float]) -> ModelChoice:
-    """The candidate of lowest cost (a non-finite cost never wins; ties go to the first name given).
-    Raises FitError when no candidate has a finite cost."""
-    finite = {k: v for k, v in costs.items() if np.isfinite(v)}
+def choose(costs: Mapping[str, float], left_prior: float = LEFT_PRIOR) -> ModelChoice:
+    """The candidate of lowest cost, a left-handed one's multiplied by ``left_prior`` (a non-finite cost
+    never wins; ties go to the first name given). Raises FitError when no candidate has a finite
+    cost or the prior is not positive."""
+    if not (np.isfinite(left_prior) and left_prior > 0):
+        raise FitError(f"choose: left_prior must be positive, got {left_prior}")
+    finite = {k: v * (left_prior if k.endswith("/left") else 1.0) for k, v in costs.items() if np.isfinite(v)}
     if not finite:
         raise FitError("choose: no candidate has a finite cost")
     best = min(finite, key=lambda k: finite[k])
@@ -216,7 +224,7 @@ class ModelChooser:
         if len(strokes) > 1 and np.isfinite(cue.rise):  # a clear cue decides the kind
             if cue.rise >= PuttConfig().swing_rise:
                 strokes = ["swing"]
-            elif cue.rise < PUTT_RISE:
+            elif cue.rise < PUTT_RISE and "top" in self._phases:  # the stroke is over, hands stayed low
                 strokes = ["putt"]
         names = {candidate_name(STROKES[s], h): (STROKES[s], h) for s in strokes for h in hands}
         starts: dict[int, str] = {}
