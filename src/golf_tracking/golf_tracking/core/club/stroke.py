@@ -10,14 +10,14 @@ back) and, while streaming, ``confirm_s`` of rest after its finish (speeds under
 the peak).
 
 Putt key postures (:func:`putt_keys`), the image version of :mod:`golf_tracking.core.mocap.keyposes`'s
-putt rules: on s(t), the displacement of the club head (it travels two to three times as far as the
-hands) along the principal direction of its image path (face-on horizontal, down the line mostly
-vertical: the head moves along the line of sight and perspective shows it), oriented so that the
-largest one-second rise is the forward stroke, after a running median (0.15 s) and ~50 ms smoothing:
-the forward stroke's fastest frame, top = lowest s in the 1.5 s before it, address = the last frame
-before the top where the backstroke's speed is under ``still_fraction`` of its peak, impact = where s
-comes back to its address value (interpolated), finish = the first frame after impact where the forward
-speed falls under ``finish_fraction`` of its peak.
+putt rules: on s(t), the displacement of a point of the shaft (``head_weight``: halfway from the grip
+to the head; the hands alone barely move in the image down the line, the head lags them face-on) along
+the principal direction of its image path (face-on horizontal, down the line mostly vertical: the
+putter moves along the line of sight and perspective shows it), after a running median (0.15 s) and
+~50 ms smoothing: the forward stroke = the largest rise of s within a second (which fixes the sign),
+top = lowest s before it, address = the last frame before the backstroke's fastest whose speed is under
+``still_fraction`` of that peak, impact = where s comes back to its address value, finish = the first
+frame after the forward stroke's fastest whose speed is under ``finish_fraction`` of its peak.
 
 :class:`PuttDetector` streams them with the interface of :class:`golf_tracking.core.club.phases.
 PhaseDetector` (``update``, ``finish_stream``, ``mu_for``, ``keys``, ``history``): the four postures
@@ -59,7 +59,8 @@ class PuttConfig:
     speed_s: float = 0.1
     still_fraction: float = 0.05
     finish_fraction: float = 0.1
-    min_travel: float = 0.02  # club-head travel (image heights) below which nothing is a stroke
+    min_travel: float = 0.01  # travel (image heights) below which nothing is a stroke
+    head_weight: float = 0.5  # the point followed: grip + head_weight x (head - grip)
     confirm_s: float = 0.3
     rest_fraction: float = 0.25  # speeds after the finish stay under this fraction of the peak
     swing_rise: float = 0.3  # hands' rise, shaft lengths, that makes a full swing
@@ -70,7 +71,8 @@ class PuttConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ClubError(f"{name} must be finite and >= 0, got {v}")
-        for name in ("still_fraction", "finish_fraction", "min_travel", "swing_rise", "rest_fraction"):
+        for name in ("still_fraction", "finish_fraction", "min_travel", "swing_rise", "rest_fraction",
+                 "head_weight"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ClubError(f"{name} must be finite and > 0, got {v}")
@@ -204,10 +206,12 @@ class PuttDetector:
 
     def update(self, index: int, stamp_ns: int, hands: FloatArray, angle: float = float("nan"),
                head: FloatArray | None = None) -> list[PhaseDetection]:
-        """Add frame ``index``'s final hands and club head ((2,) px, NaN if unknown; the head is
-        followed, the hands stand in without one); returns the new events (all four at once)."""
+        """Add frame ``index``'s final hands and club head ((2,) px, NaN if unknown; the point
+        ``head_weight`` of the way from the grip to the head is followed, the hands without a head);
+        returns the new events (all four at once)."""
         del angle
-        pt = np.asarray(hands if head is None else head, dtype=np.float64).reshape(2)
+        h = np.asarray(hands, dtype=np.float64).reshape(2)
+        pt = h if head is None else h + self.config.head_weight * (np.asarray(head, dtype=np.float64) - h)
         self._idx.append(int(index))
         self._stamp.append(int(stamp_ns))
         self._points.append(pt)

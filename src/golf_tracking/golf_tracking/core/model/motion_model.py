@@ -58,6 +58,7 @@ __all__ = [
     "NUM_ROT",
     "ROOT_POSITION_SCALE",
     "SAMPLE_DIM",
+    "PUTTER",
     "MotionModel",
     "build_model",
     "leave_one_out_mpjpe",
@@ -189,12 +190,19 @@ class MotionModel:
             raise ModelError(f"m={m} > {self.num_components} components")
         return np.asarray((np.asarray(psi, dtype=np.float64) - self.mean) @ self.components[:m].T)
 
-    def club(self, length: float = 1.1) -> ClubModel:
+    def club(self, length: float | None = None) -> ClubModel:
         """The club for this model's golfer: the measured per-phase shaft direction when the model has
-        one (pass ``mu`` to ``body.club_points``), else the default address direction."""
+        one (pass ``mu`` to ``body.club_points``), else the default address direction; a putt model's
+        club is a putter (:data:`PUTTER`: shorter, in line with the lead forearm, the wrists do not
+        hinge). ``length``: m (default: a driver's 1.1, a putter's 0.86)."""
         if self.club_direction is None:
-            base = ClubModel(length=length)
+            if self.kind == "putt":
+                base = ClubModel(PUTTER.length if length is None else length, PUTTER.grip_local,
+                                 PUTTER.direction_local)
+            else:
+                base = ClubModel(length=1.1 if length is None else length)
             return base if self.handedness == "right" else base.mirrored()
+        length = 1.1 if length is None else length
         d = self.club_direction[0]
         return ClubModel(length, (0.0, 0.0, 0.0), (float(d[0]), float(d[1]), float(d[2])),
                          self.club_direction, self.handedness)
@@ -358,6 +366,10 @@ def measured_club_direction(swings: Sequence[Swing], key_times: FloatArray, n: i
 
 # -------------------------------------------------------------------- library
 
+
+
+#: The putter of a putt model without a measured club: 0.86 m (34 in), the shaft along the lead forearm.
+PUTTER = ClubModel(length=0.86, direction_local=(0.0, 0.0, 1.0))
 
 
 @functools.lru_cache(maxsize=8)

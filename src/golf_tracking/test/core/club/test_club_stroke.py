@@ -35,13 +35,14 @@ def _stream(club: np.ndarray, stroke: str = "auto") -> tuple[StrokePhases, list]
 @pytest.mark.parametrize("view", ["face-on", "down-the-line"])
 def test_putt_key_postures_on_the_true_club(view: str) -> None:
     club, truth = _club("64_13.bvh", view)
-    keys = putt_keys(club[:, 1], 30.0, H)
+    keys = putt_keys(club[:, 0] + 0.5 * (club[:, 1] - club[:, 0]), 30.0, H)
     assert keys is not None
     got = dict(zip(("address", "top", "impact", "finish"), keys))
-    for phase in ("address", "top", "impact"):
-        assert abs(got[phase] - truth[phase]) <= 1, (phase, got, truth)
-    # the finish (the forward stroke at rest) comes 5-6 frames from the truth's speed rule (measured)
-    assert abs(got["finish"] - truth["finish"]) <= 6
+    assert abs(got["top"] - truth["top"]) <= 1, (got, truth)
+    # measured on the true club: face-on impact +2, finish +3 frames (the truth follows the hands, the
+    # putter's shaft lags them), down the line address +2 (the takeaway runs along the line of sight)
+    for phase, tol in (("address", 2), ("impact", 2), ("finish", 3)):
+        assert abs(got[phase] - truth[phase]) <= tol, (phase, got, truth)
     assert keys == tuple(sorted(keys))
 
 
