@@ -16,7 +16,8 @@ the arms move toward the camera for one and away for the other, which the addres
 
 The stroke cue of the club track (:class:`golf_tracking.core.club.stroke.StrokeCue`, the hands' rise in
 shaft lengths) decides the kind when it is clear: above ``PuttConfig.swing_rise`` only the full-swing
-models are tried, below :data:`PUTT_RISE` once the top is known only the putt models, else both.
+models are tried, below :data:`PUTT_RISE` once the top is known (or the stream has ended: a full swing
+always lifts the hands) only the putt models, else both.
 
 ``model_costs(posers, inputs, starts, camera, config)`` -> {candidate: cost}; ``choose(costs)`` ->
 :class:`ModelChoice`; :class:`ModelChooser` holds the frames of a stream until the key postures are
@@ -55,10 +56,12 @@ CANDIDATES: tuple[tuple[str, str], ...] = tuple((k, h) for k in STROKES.values()
 KEY_FRAMES = 3
 #: Hands' rise (shaft lengths) under which only the putt models are tried.
 PUTT_RISE = 0.1
-#: Factor by which a left-handed model's cost must beat the right-handed one's: about one golfer in ten
-#: is left-handed, and down the line (perspective the only cue) the right-handed golfers' costs came
-#: within 0.97-1.7x of the mirrored model's, the left-handed golfers' 1.9-2.3x (bench_strokes.py).
-LEFT_PRIOR = 1.25
+#: Factor by which a left-handed model's cost must beat the right-handed one's, by model kind: about
+#: one golfer in ten is left-handed, and down the line (perspective the only cue) the right-handed
+#: golfers' cost with the mirrored model came down to 0.92x their own model's, the left-handed golfers'
+#: to 1.41x (48 full swings of bench_strokes.py); a putt, whose stance is nearly symmetric, to 0.74x
+#: and 1.6x (6 putts down the line). The factors are set between those, on those cases.
+LEFT_PRIOR: dict[str, float] = {"full_swing": 1.25, "putt": 1.5}
 
 
 def candidate_name(kind: str, handedness: str) -> str:
@@ -117,13 +120,15 @@ def model_costs(
     return out
 
 
-def choose(costs: Mapping[str, float], left_prior: float = LEFT_PRIOR) -> ModelChoice:
-    """The candidate of lowest cost, a left-handed one's multiplied by ``left_prior`` (a non-finite cost
-    never wins; ties go to the first name given). Raises FitError when no candidate has a finite
-    cost or the prior is not positive."""
-    if not (np.isfinite(left_prior) and left_prior > 0):
-        raise FitError(f"choose: left_prior must be positive, got {left_prior}")
-    finite = {k: v * (left_prior if k.endswith("/left") else 1.0) for k, v in costs.items() if np.isfinite(v)}
+def choose(costs: Mapping[str, float], left_prior: Mapping[str, float] | None = None) -> ModelChoice:
+    """The candidate of lowest cost, a left-handed one's multiplied by ``left_prior[kind]`` (default
+    :data:`LEFT_PRIOR`; a non-finite cost never wins; ties go to the first name given). Raises FitError
+    when no candidate has a finite cost or a prior is not positive."""
+    prior = LEFT_PRIOR if left_prior is None else left_prior
+    if not all(np.isfinite(v) and v > 0 for v in prior.values()):
+        raise FitError(f"choose: left_prior must be positive, got {dict(prior)}")
+    finite = {k: v * (prior.get(k.split("/")[0], 1.0) if k.endswith("/left") else 1.0)
+              for k, v in costs.items() if np.isfinite(v)}
     if not finite:
         raise FitError("choose: no candidate has a finite cost")
     best = min(finite, key=lambda k: finite[k])
@@ -164,7 +169,7 @@ class ModelChooser:
         self._held: list[Any] = []
         self._phases: dict[str, int] = {}
         self._last_stamp: int | None = None
-        self._published = False
+        self._final = False  # the choice is made at the end of the stream (or forced)
 
     def _poser(self, kind: str, handedness: str) -> ModelPoser:
         name = candidate_name(kind, handedness)
@@ -196,10 +201,14 @@ class ModelChooser:
         """Whether the choice can be made now (``force``: whenever anything is pending)."""
         if not self.pending or (not self._held and not force):
             return False
-        if force or len(self._held) >= self.decision_frames:
+        if force:
+            self._final = True
+            return True
+        if len(self._held) >= self.decision_frames:
             return True
         stamps = [f.stamp_ns for f in self._held]
         if self._last_stamp is not None and stamps[-1] >= self._last_stamp:
+            self._final = True
             return True
         top = self._phases.get("top")
         return "address" in self._phases and top is not None and sum(s >= top for s in stamps) >= KEY_FRAMES
@@ -224,8 +233,8 @@ class ModelChooser:
         if len(strokes) > 1 and np.isfinite(cue.rise):  # a clear cue decides the kind
             if cue.rise >= PuttConfig().swing_rise:
                 strokes = ["swing"]
-            elif cue.rise < PUTT_RISE and "top" in self._phases:  # the stroke is over, hands stayed low
-                strokes = ["putt"]
+            elif cue.rise < PUTT_RISE and ("top" in self._phases or self._final):
+                strokes = ["putt"]  # the stroke is over (or the stream), and the hands stayed low
         names = {candidate_name(STROKES[s], h): (STROKES[s], h) for s in strokes for h in hands}
         starts: dict[int, str] = {}
         stamps = [fin.stamp_ns for fin in inputs]

@@ -58,11 +58,12 @@ def test_the_golfers_own_handedness_costs_least(handedness: str, view: str) -> N
 def test_choose_takes_the_least_finite_cost() -> None:
     c = choose({"putt/right": float("nan"), "full_swing/left": 2.0, "full_swing/right": 3.0})
     assert (c.stroke, c.handedness) == ("swing", "left") and np.isnan(c.costs["putt/right"])
-    assert choose({"putt/left": 1.0, "putt/right": 1.0}, left_prior=1.0).handedness == "left"  # a tie: first
-    assert choose({"putt/left": 1.0, "putt/right": 1.2}).handedness == "right"  # within the prior
-    assert choose({"putt/left": 1.0, "putt/right": 1.3}).handedness == "left"
+    assert choose({"putt/left": 1.0, "putt/right": 1.0}, left_prior={}).handedness == "left"  # a tie: first
+    assert choose({"full_swing/left": 1.0, "full_swing/right": 1.2}).handedness == "right"  # within 1.25
+    assert choose({"full_swing/left": 1.0, "full_swing/right": 1.3}).handedness == "left"
+    assert choose({"putt/left": 1.0, "putt/right": 1.4}).handedness == "right"  # within 1.5
     with pytest.raises(FitError, match="left_prior"):
-        choose({"putt/left": 1.0}, left_prior=0.0)
+        choose({"putt/left": 1.0}, left_prior={"putt": 0.0})
     with pytest.raises(FitError, match="finite"):
         choose({"full_swing/right": float("inf")})
     syn, inputs, _ = _video("right", "face-on")
