@@ -250,7 +250,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--swings", nargs="*", default=["64_04", "64_05", "64_07", "64_08"])
     ap.add_argument("--putts", nargs="*", default=["64_11", "64_13"])
-    ap.add_argument("--views", nargs="+", default=["face-on", "down-the-line"])
+    ap.add_argument("--views", nargs="*", default=["face-on", "down-the-line"])
     ap.add_argument("--azimuths", nargs="*", type=float, default=[], help="extra views, deg")
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     ap.add_argument("--hands", nargs="+", default=["left", "right"], choices=("left", "right"))

@@ -7,7 +7,8 @@ or more within its backswing, a putt by a few percent. ``rise >= swing_rise`` de
 it happens; a putt is decided when the putt's key postures are found with the hands still low.
 A stroke needs a backstroke and a forward stroke of at least ``min_travel`` image heights (half of it
 back) and, while streaming, ``confirm_s`` of rest after its finish (speeds under ``rest_fraction`` of
-the peak).
+the peak) and a forward stroke of ``stream_travel`` image heights (a smaller one waits for the end of
+the stream).
 
 Putt key postures (:func:`putt_keys`), the image version of :mod:`golf_tracking.core.mocap.keyposes`'s
 putt rules: on s(t), the displacement of a point of the shaft (``head_weight``: halfway from the grip
@@ -63,6 +64,7 @@ class PuttConfig:
     head_weight: float = 0.5  # the point followed: grip + head_weight x (head - grip)
     confirm_s: float = 0.3
     rest_fraction: float = 0.25  # speeds after the finish stay under this fraction of the peak
+    stream_travel: float = 0.04  # forward travel (image heights) a putt decided before the end needs
     swing_rise: float = 0.3  # hands' rise, shaft lengths, that makes a full swing
     key_times: tuple[float, float, float, float] = DEFAULT_KEY_TIMES
 
@@ -72,7 +74,7 @@ class PuttConfig:
             if not (math.isfinite(v) and v >= 0):
                 raise ClubError(f"{name} must be finite and >= 0, got {v}")
         for name in ("still_fraction", "finish_fraction", "min_travel", "swing_rise", "rest_fraction",
-                 "head_weight"):
+                 "head_weight", "stream_travel"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ClubError(f"{name} must be finite and > 0, got {v}")
@@ -151,6 +153,8 @@ def putt_keys(points: FloatArray, fps: float, image_height: int, config: PuttCon
         after = s[peak:]
         if len(after) <= sec(cfg.confirm_s) or after.min() < s[peak] - cfg.rest_fraction * rise:
             return None  # not at rest yet, or moving back (a full swing's takeaway looks like this)
+        if rise < cfg.stream_travel * image_height:
+            return None  # while streaming a small wiggle is not taken for the stroke: wait for the end
     return address, top, impact, finish
 
 
@@ -158,11 +162,12 @@ class StrokeCue:
     """The hands' rise above address in shaft lengths, as the track comes (module docstring).
 
     ``update(hands (2,), head (2,))`` px (NaN = unknown); ``rise``: the largest so far of the running
-    median over ``median_frames`` valid frames (one mistaken frame does not make a swing; NaN before a
-    reference); ``address_frames``: valid frames that make the address reference (their median).
+    median over ``median_frames`` valid frames (a few mistaken frames do not make a swing, whose hands
+    stay high for about a second; NaN before a reference); ``address_frames``: valid frames that make the
+    address reference (their median).
     """
 
-    def __init__(self, address_frames: int = 5, median_frames: int = 5) -> None:
+    def __init__(self, address_frames: int = 5, median_frames: int = 9) -> None:
         if address_frames < 1 or median_frames < 1:
             raise ClubError(f"address_frames and median_frames must be >= 1, got {address_frames}, "
                             f"{median_frames}")
