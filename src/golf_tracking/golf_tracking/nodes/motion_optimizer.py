@@ -373,10 +373,12 @@ class MotionOptimizerNode(GolfNode):
         return FrameInput(stamp, image, mask, uv, conf, club_px, self._mu_cache.get(stamp, float("nan")))
 
     def _process(self, frame: JoinedFrame) -> None:
-        if self.chooser.hold(frame):
+        # frames wait for the model choice only while they can be fitted at all (a camera_info came)
+        if self.camera is not None and self.chooser.hold(frame):
             self._decide_if_ready()
             return
-        self._publish_stroke(frame.stamp_ns)  # fixed by parameter: said with the first frame
+        if not self.chooser.pending:
+            self._publish_stroke(frame.stamp_ns)  # fixed by parameter: said with the first frame
         self._fit(frame)
 
     def _fit(self, frame: JoinedFrame) -> None:
