@@ -208,12 +208,11 @@ class ClubTrackerNode(GolfNode):
         p = _declare_parameters(self)
         self.offline, self.use_mask, self.use_background = p.offline, p.use_mask, p.use_background
         self.flush_timeout, self.fps_param = p.flush_timeout, p.fps
-        self.club_config, self.phase_config = p.club, p.phase
+        self.club_config, self.phase_config, self.stroke_param = p.club, p.phase, p.stroke
         mask_wait = self._mask_wait_live = p.mask_wait
         self._no_plate = False
         self.tracker = ClubTracker(self.club_config)
         self.phases: StrokePhases | None = None
-        self.stroke_param = p.stroke
         # Image + mask by stamp. Live, an image waits for its mask until mask_wait_frames newer images
         # have arrived; offline it waits for every mask (until _stop_waiting gives up on them).
         self._join = FrameJoiner(JoinConfig("image", ("mask",), max_orphans=200,

@@ -116,6 +116,15 @@ def _read_parameters(node: GolfNode) -> JointTrackerConfig:
                               use_bg, pending, mask_wait, scale, hidden, wsl, handedness)
 
 
+def _templates(cfg: JointTrackerConfig, width: int, height: int, focal: float | None
+               ) -> dict[str, list[joint_init.AddressTemplate]]:
+    """The address templates of the handedness setting ('auto': both golfers'), for images of this size
+    px and focal length (None = the default guess)."""
+    hands = ("right", "left") if cfg.handedness == "auto" else (cfg.handedness,)
+    return {hd: joint_init.address_templates(cfg.joints, width=width, height=height, focal_px=focal,
+                                             handedness=hd) for hd in hands}
+
+
 class JointTrackerNode(GolfNode):
     """See the module docstring."""
 
@@ -343,11 +352,7 @@ class JointTrackerNode(GolfNode):
     def _try_auto_init(self, image: np.ndarray, mask: np.ndarray, stamp: int, frame_id: str) -> None:
         try:
             if self._templates is None:
-                h, w = image.shape[:2]
-                hands = ("right", "left") if self.cfg.handedness == "auto" else (self.cfg.handedness,)
-                self._templates = {hd: joint_init.address_templates(self.cfg.joints, width=w, height=h,
-                                                                    focal_px=self._focal, handedness=hd)
-                                   for hd in hands}
+                self._templates = _templates(self.cfg, image.shape[1], image.shape[0], self._focal)
             handed = fit_address_handed(mask, self._templates)
             fit = handed.fit
             self.diag.set("init_handedness", handed.handedness)

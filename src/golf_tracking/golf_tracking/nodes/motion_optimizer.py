@@ -54,7 +54,9 @@ from golf_tracking.core.fit import (
     FitConfig,
     FrameInput,
     FrameResult,
+    ModelPoser,
     MotionFitter,
+    ObservationTable,
     default_table,
 )
 from golf_tracking.core.fit.choice import ModelChooser
@@ -163,7 +165,74 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     }
 
 
-class MotionOptimizerNode(GolfNode):
+class _ModelChoice:
+    """The motion optimizer's part of the model choice (:class:`ModelChooser`): key postures and the
+    end of the stream in, the choice out on /golf/stroke, the held frames fitted with its model."""
+
+    chooser: ModelChooser
+    camera: PinholeCamera | None
+    fit_config: FitConfig
+    poser: ModelPoser
+    table: ObservationTable
+    fitter: MotionFitter | None
+    _stroke_published: bool
+    _pub_stroke: Any
+
+    def _info(self, text: str) -> None:  # the node's
+        raise NotImplementedError
+
+    def _frame_input(self, frame: JoinedFrame, camera: PinholeCamera) -> FrameInput:  # the node's
+        raise NotImplementedError
+
+    def _fit(self, frame: JoinedFrame) -> None:  # the node's
+        raise NotImplementedError
+
+    def _phase_cb(self, msg: Any) -> None:
+        ev = msg_to_phase(msg)
+        self.chooser.phase(ev.phase, ev.event_stamp_ns)
+        self._decide_if_ready()
+
+    def _diagnostics_cb(self, msg: Any) -> None:
+        for st in msg.status:
+            if st.name == contract.END_OF_STREAM:
+                values = {kv.key: kv.value for kv in st.values}
+                try:
+                    self.chooser.end_of_stream(int(values.get("last_image_stamp_ns", "")))
+                except ValueError:
+                    continue
+                self._decide_if_ready()
+
+    def _decide_if_ready(self, force: bool = False) -> None:
+        """Choose the model once the chooser can (or ``force``: now), then fit the frames held back."""
+        if not self.chooser.ready(force):
+            return
+        held = self.chooser.take_held()
+        inputs: list[FrameInput] = []
+        if self.camera is not None:
+            for frame in held:
+                try:
+                    inputs.append(self._frame_input(frame, self.camera))
+                except ValueError:
+                    continue
+        choice = self.chooser.decide(inputs, self.camera, self.fit_config, self.table)
+        self.poser = self.chooser.poser
+        self.table = default_table(self.poser)
+        self.fitter = None
+        self._publish_stroke(held[-1].stamp_ns if held else 0)
+        self._info(f"stroke {choice.stroke}, {choice.handedness}-handed (costs {self.chooser.costs_text()})")
+        for frame in held:
+            self._fit(frame)
+
+    def _publish_stroke(self, stamp: int) -> None:
+        """The model choice on /golf/stroke (contract.STROKE), once."""
+        if self._stroke_published:
+            return
+        self._stroke_published = True
+        names, values = self.chooser.evidence()
+        self._pub_stroke.publish(scalars_to_msg(NamedScalars(stamp, contract.CAMERA_FRAME, names, values)))
+
+
+class MotionOptimizerNode(GolfNode, _ModelChoice):
     """Thin ROS wrapper around :class:`MotionFitter`; see the module docstring."""
 
     def __init__(
@@ -200,8 +269,7 @@ class MotionOptimizerNode(GolfNode):
         self._pub_markers = self._pub(contract.MARKERS)
         self._pub_state = self._pub(contract.MODEL_STATE)
         self._pub_res = self._pub(contract.RESIDUALS)
-        self._pub_stroke = self._pub(contract.STROKE)
-        self._stroke_published = False
+        self._pub_stroke, self._stroke_published = self._pub(contract.STROKE), False
         self.create_subscription(msg_class(contract.SWING_PHASE.msgtype), contract.SWING_PHASE.name,
                                  self._phase_cb, qos_for(contract.SWING_PHASE))
         if self.offline:
@@ -221,6 +289,9 @@ class MotionOptimizerNode(GolfNode):
             qos_for(contract.CAMERA_INFO),
         )
         self.create_timer(0.02, self._poll)
+
+    def _info(self, text: str) -> None:
+        self.get_logger().info(text)
 
     def _pub(self, topic: contract.Topic) -> Any:
         return self.create_publisher(msg_class(topic.msgtype), topic.name, qos_for(topic))
@@ -272,51 +343,6 @@ class MotionOptimizerNode(GolfNode):
                 self._process(frame)
 
         return cb
-
-    def _phase_cb(self, msg: Any) -> None:
-        ev = msg_to_phase(msg)
-        self.chooser.phase(ev.phase, ev.event_stamp_ns)
-        self._decide_if_ready()
-
-    def _diagnostics_cb(self, msg: Any) -> None:
-        for st in msg.status:
-            if st.name == contract.END_OF_STREAM:
-                values = {kv.key: kv.value for kv in st.values}
-                try:
-                    self.chooser.end_of_stream(int(values.get("last_image_stamp_ns", "")))
-                except ValueError:
-                    continue
-                self._decide_if_ready()
-
-    def _decide_if_ready(self, force: bool = False) -> None:
-        """Choose the model once the chooser can (or ``force``: now), then fit the frames held back."""
-        if not self.chooser.ready(force):
-            return
-        held = self.chooser.take_held()
-        inputs: list[FrameInput] = []
-        if self.camera is not None:
-            for frame in held:
-                try:
-                    inputs.append(self._frame_input(frame, self.camera))
-                except ValueError:
-                    continue
-        choice = self.chooser.decide(inputs, self.camera, self.fit_config, self.table)
-        self.poser = self.chooser.poser
-        self.table = default_table(self.poser)
-        self.fitter = None
-        self._publish_stroke(held[-1].stamp_ns if held else 0)
-        self.get_logger().info(f"stroke {choice.stroke}, {choice.handedness}-handed "
-                               f"(costs {self.chooser.costs_text()})")
-        for frame in held:
-            self._fit(frame)
-
-    def _publish_stroke(self, stamp: int) -> None:
-        """The model choice on /golf/stroke (contract.STROKE), once."""
-        if self._stroke_published:
-            return
-        self._stroke_published = True
-        names, values = self.chooser.evidence()
-        self._pub_stroke.publish(scalars_to_msg(NamedScalars(stamp, contract.CAMERA_FRAME, names, values)))
 
     def _store_mu(self, stamp: int, msg: Any) -> None:
         try:

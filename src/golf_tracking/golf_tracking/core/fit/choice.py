@@ -198,8 +198,8 @@ class ModelChooser:
         self._last_stamp = int(last_stamp_ns)
 
     def ready(self, force: bool = False) -> bool:
-        """Whether the choice can be made now (``force``: whenever anything is pending)."""
-        if not self.pending or (not self._held and not force):
+        """Whether the choice can be made now (``force``: whenever frames are held)."""
+        if not self.pending or not self._held:
             return False
         if force:
             self._final = True
