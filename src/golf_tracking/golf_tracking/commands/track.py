@@ -164,9 +164,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"ingested {src}: {info['frames']} frames at {info['fps']:.3f} fps",
                   file=sys.stderr)
         try:
-            rows = with_choice(GRAPH_NODES, args.handedness, args.stroke)
+            # the nodes' defaults are auto: only a given handedness or stroke changes the rows
+            given = (args.handedness, args.stroke) != ("auto", "auto")
+            rows = with_choice(GRAPH_NODES, args.handedness, args.stroke) if given else GRAPH_NODES
             graph, path = graph_for(bag, args.height, rows)
-            graph = rows if graph is None else graph
+            graph = rows if graph is None and given else graph
             print(f"graph: {path}", file=sys.stderr)
             copy_frame_map(bag, args.out)
             res = run_graph(bag, args.out, args.processes, nodes=graph, executor=args.executor,
