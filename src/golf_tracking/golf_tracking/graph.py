@@ -16,8 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["CLI_SCRIPT", "EXECUTABLES", "GRAPH_NODES", "LANDMARKS_NODE", "PLAYER", "RECORDER", "GraphNode",
-           "console_scripts", "max_lead", "node_parameters", "pace_topics", "video_graph"]
+__all__ = ["CLI_SCRIPT", "DECISION_FRAMES", "EXECUTABLES", "GRAPH_NODES", "LANDMARKS_NODE", "PLAYER",
+           "RECORDER", "GraphNode", "console_scripts", "max_lead", "node_parameters", "pace_topics",
+           "video_graph", "with_choice"]
 
 #: The nodes that feed the graph a bag and record its outputs (executables as well).
 PLAYER, RECORDER = "bag_player", "bag_recorder"
@@ -49,11 +50,17 @@ class GraphNode:
         return self.module.rsplit(".", 1)[-1]
 
 
+#: Frames the motion optimizer may hold back for its model choice (its ``decision_frames`` default).
+DECISION_FRAMES = 90
+
 GRAPH_NODES: list[GraphNode] = [
     GraphNode("golf_tracking.nodes.foreground_masking", "ForegroundMaskingNode", "/golf/foreground_mask"),
     GraphNode("golf_tracking.nodes.club_tracker", "ClubTrackerNode", "/golf/club", delay_frames=3),
     GraphNode("golf_tracking.nodes.joint_tracker", "JointTrackerNode", "/golf/joints_2d"),
-    GraphNode("golf_tracking.nodes.motion_optimizer", "MotionOptimizerNode", "/golf/joint_states"),
+    # With handedness / stroke 'auto' the optimizer holds frames back until its model choice (at most
+    # decision_frames, the node's default); max_pending keeps the joiner from releasing them early.
+    GraphNode("golf_tracking.nodes.motion_optimizer", "MotionOptimizerNode", "/golf/joint_states",
+              delay_frames=DECISION_FRAMES, params=(("max_pending", DECISION_FRAMES + 30),)),
     GraphNode("golf_tracking.nodes.swing_metrics", "SwingMetricsNode", "/golf/swing_metrics", offline=False),
 ]
 
@@ -102,3 +109,26 @@ def node_parameters(row: GraphNode, offline: Any = True) -> dict[str, Any]:
     the node takes it, then the row's own ``params``."""
     base: dict[str, Any] = {"offline": offline} if row.offline else {}
     return {**base, **dict(row.params)}
+
+
+def with_choice(nodes: list[GraphNode] | None, handedness: str = "auto", stroke: str = "auto"
+                ) -> list[GraphNode]:
+    """The graph rows (default GRAPH_NODES) with the golfer's handedness ('auto' | 'right' | 'left') and
+    stroke ('auto' | 'swing' | 'putt') given to the nodes that take them: the club tracker's phase rules
+    (``stroke``) and the motion optimizer's model (``handedness``, ``stroke``). With neither 'auto' the
+    optimizer fits from the first frame, so its row holds no frames back (``delay_frames`` 0)."""
+    if handedness not in ("auto", "right", "left"):
+        raise ValueError(f"handedness must be auto, right or left, got {handedness!r}")
+    if stroke not in ("auto", "swing", "putt"):
+        raise ValueError(f"stroke must be auto, swing or putt, got {stroke!r}")
+    fixed = "auto" not in (handedness, stroke)
+    rows = []
+    for r in GRAPH_NODES if nodes is None else nodes:
+        if r.executable == "club_tracker":
+            r = GraphNode(r.module, r.cls, r.per_frame_topic, r.delay_frames,
+                          r.params + (("stroke", stroke),), r.offline)
+        elif r.executable == "motion_optimizer":
+            r = GraphNode(r.module, r.cls, r.per_frame_topic, 0 if fixed else r.delay_frames,
+                          r.params + (("handedness", handedness), ("stroke", stroke)), r.offline)
+        rows.append(r)
+    return rows

@@ -33,7 +33,7 @@ from golf_tracking.commands.real_video import (
     graph_for,
     no_golfer_frames,
 )
-from golf_tracking.graph import GRAPH_NODES
+from golf_tracking.graph import GRAPH_NODES, with_choice
 from golf_tracking.nodes.base import EXECUTORS
 from golf_tracking.pipeline import RESULT_DIR, PipelineError, run_graph
 from golf_tracking.report.run import ReportError
@@ -55,11 +55,11 @@ def _metrics_line(metrics: dict[str, float | None]) -> str:
     shown = [f"{label} {fmt.format(metrics[k])}" for k, label, fmt in _SHOWN if metrics.get(k) is not None]
     return ", ".join(shown) or "none (no 3-D fit or no phases)"
 
-def _report(out: Path, bag: Path) -> ReportFiles | None:
-    """DIR/report.html and the overlay video; a report that cannot be drawn is a warning, the tracking
-    result stands."""
+def _report(out: Path, bag: Path, handedness: str | None = None) -> ReportFiles | None:
+    """DIR/report.html and the overlay video (lead side by the run's handedness); a report that cannot
+    be drawn is a warning, the tracking result stands."""
     try:
-        return write_report(out, bag)
+        return write_report(out, bag, handedness=handedness or "right")
     except (ReportError, BagError, OSError) as exc:
         print(f"golf-swing: warning: no report: {exc}", file=sys.stderr)
         return None
@@ -86,6 +86,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--timeout", type=float, default=1800.0, help="give up after this many s")
     p.add_argument("--idle-timeout", type=float, default=20.0,
                    help="frames still missing after this many s without any message are lost")
+    p.add_argument("--handedness", choices=("auto", "right", "left"), default="auto",
+                   help="the golfer's handedness: auto (default: the motion model, captured or mirrored, "
+                   "that explains the key postures better) or right / left")
+    p.add_argument("--stroke", choices=("auto", "swing", "putt"), default="auto",
+                   help="the stroke: auto (default: from the hands' rise and the models' costs), swing "
+                   "(full-swing model and phase rules) or putt")
     g = p.add_argument_group("video input (ingest options)")
     add_video_options(g)  # type: ignore[arg-type]  # a group takes the same add_argument calls
     add_track_options(g)  # type: ignore[arg-type]  # the same
@@ -159,7 +165,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"ingested {src}: {info['frames']} frames at {info['fps']:.3f} fps",
                   file=sys.stderr)
         try:
-            graph, path = graph_for(bag, args.height, GRAPH_NODES)
+            # the nodes' defaults are auto: only a given handedness or stroke changes the rows
+            given = (args.handedness, args.stroke) != ("auto", "auto")
+            rows = with_choice(GRAPH_NODES, args.handedness, args.stroke) if given else GRAPH_NODES
+            graph, path = graph_for(bag, args.height, rows)
+            graph = rows if graph is None and given else graph
             print(f"graph: {path}", file=sys.stderr)
             copy_frame_map(bag, args.out)
             res = run_graph(bag, args.out, args.processes, nodes=graph, executor=args.executor,
@@ -170,7 +180,8 @@ def run(args: argparse.Namespace) -> int:
             data = swing_json.write(res.result_bag, args.out / "swing.json", str(src),
                                     _stamps(bag, res), faults=faults)
             (args.out / "swing.partial.json").unlink(missing_ok=True)  # its result.partial is gone too
-            report = None if args.no_report else _report(args.out, bag)  # while a temporary bag exists
+            # while a temporary bag exists
+            report = None if args.no_report else _report(args.out, bag, data["handedness"])
         except PipelineError as exc:
             # Keep what was computed: summarise the partial result, then report the failure.
             _summarise(exc, args, src, bag)
@@ -187,6 +198,8 @@ def run(args: argparse.Namespace) -> int:
           f"= {res.fps:.1f} frames/s{stream} [{res.mode}]")
     print(f"graph nodes: {nodes}")
     phases = {p: v["frame"] for p, v in data["phases"].items()}
+    print(f"stroke: {data['stroke'] or 'unknown'}, {data['handedness'] or 'unknown'}-handed"
+          + (" (as given)" if data["choice"] and data["choice"]["forced"] else ""))
     print(f"phases (frame): {phases or 'none detected'}")
     unseen = no_golfer_frames(data)
     if unseen:

@@ -44,6 +44,7 @@ from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints
 from golf_tracking.core.joints import address_init as joint_init
 from golf_tracking.core.joints.filters import FilterBankConfig
+from golf_tracking.core.joints.handed_init import fit_address_handed
 from golf_tracking.core.joints.multi_joint import MultiJointTracker
 from golf_tracking.core.joints.wsl_config import WSLConfig
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
@@ -68,6 +69,7 @@ class JointTrackerConfig:
     scale_with_image: bool
     report_hidden: bool
     wsl: WSLConfig
+    handedness: str = "auto"
 
 
 def _read_parameters(node: GolfNode) -> JointTrackerConfig:
@@ -107,9 +109,21 @@ def _read_parameters(node: GolfNode) -> JointTrackerConfig:
     hidden = d(node, "report_hidden", False, "After an automatic initialisation, publish "
                "confidence 0 for joints hidden behind a nearer one at address while their patch "
                "still coincides with the nearer joint's", read_only=True)
+    handedness = d(node, "handedness", "auto", "Golfer handedness of the automatic initialisation's "
+                   "templates: right, left, or auto (both; core.joints.handed_init)",
+                   choices=("auto", "right", "left"), read_only=True)
     wsl = node.declare_config(WSLConfig, filters=node.declare_config(FilterBankConfig))
     return JointTrackerConfig(joints, initial_t, init_file, auto, mask_topic, min_iou, offline,
-                              use_bg, pending, mask_wait, scale, hidden, wsl)
+                              use_bg, pending, mask_wait, scale, hidden, wsl, handedness)
+
+
+def _templates(cfg: JointTrackerConfig, width: int, height: int, focal: float | None
+               ) -> dict[str, list[joint_init.AddressTemplate]]:
+    """The address templates of the handedness setting ('auto': both golfers'), for images of this size
+    px and focal length (None = the default guess)."""
+    hands = ("right", "left") if cfg.handedness == "auto" else (cfg.handedness,)
+    return {hd: joint_init.address_templates(cfg.joints, width=width, height=height, focal_px=focal,
+                                             handedness=hd) for hd in hands}
 
 
 class JointTrackerNode(GolfNode):
@@ -129,7 +143,9 @@ class JointTrackerNode(GolfNode):
         elif c.init_file:
             self._explicit = joint_init.load_yaml(c.init_file, c.joints)
             self._init_source = "file"
-        self._templates: list[joint_init.AddressTemplate] | None = None
+        else:
+            self._init_source = ""
+        self._templates: dict[str, list[joint_init.AddressTemplate]] | None = None
         self._focal: float | None = None
         # Image + mask by stamp until the automatic initialisation: a frame whose mask came releases
         # the older ones (overtake). Live, each waits for at most max_pending newer images / mask_wait_s;
@@ -339,10 +355,10 @@ class JointTrackerNode(GolfNode):
     def _try_auto_init(self, image: np.ndarray, mask: np.ndarray, stamp: int, frame_id: str) -> None:
         try:
             if self._templates is None:
-                h, w = image.shape[:2]
-                self._templates = joint_init.address_templates(self.cfg.joints, width=w, height=h,
-                                                               focal_px=self._focal)
-            fit = joint_init.fit_address(mask, self._templates)
+                self._templates = _templates(self.cfg, image.shape[1], image.shape[0], self._focal)
+            handed = fit_address_handed(mask, self._templates)
+            fit = handed.fit
+            self.diag.set("init_handedness", handed.handedness)
         except (ValueError, FileNotFoundError) as exc:
             self.get_logger().warning(f"automatic initialisation at {stamp} failed: {exc}")
             fit = None

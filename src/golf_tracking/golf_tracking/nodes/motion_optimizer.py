@@ -38,6 +38,7 @@ from golf_msgs_py.convert import (
     markers_from_body,
     msg_to_intrinsics,
     msg_to_keypoints,
+    msg_to_phase,
     msg_to_scalars,
     points3d_to_msg,
     pose_to_msg,
@@ -53,16 +54,19 @@ from golf_tracking.core.fit import (
     FitConfig,
     FrameInput,
     FrameResult,
+    ModelPoser,
     MotionFitter,
-    default_poser,
+    ObservationTable,
     default_table,
 )
+from golf_tracking.core.fit.choice import ModelChooser
 from golf_tracking.core.fit.correspondences import MatchConfig
 from golf_tracking.core.fit.landmark_terms import LANDMARK_PREFIX, with_landmarks
 from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
+from golf_tracking.graph import DECISION_FRAMES
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 from golf_tracking.nodes.live import LiveGate
 
@@ -86,9 +90,27 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     handedness = d(
         node,
         "handedness",
-        "right",
-        "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model",
-        choices=("right", "left"),
+        "auto",
+        "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model; 'auto' "
+        "chooses by the models' costs at the key postures (core.fit.choice)",
+        choices=("auto", "right", "left"),
+        read_only=True,
+    )
+    stroke = d(
+        node,
+        "stroke",
+        "auto",
+        "The stroke: 'swing' (full-swing model), 'putt' (putt model) or 'auto' (chosen like handedness)",
+        choices=("auto", "swing", "putt"),
+        read_only=True,
+    )
+    decision_frames = d(
+        node,
+        "decision_frames",
+        DECISION_FRAMES,
+        "With handedness or stroke 'auto': most frames held back until the address and top postures "
+        "are known (then the choice is made on what arrived)",
+        int_range=(1, 1000, 1),
         read_only=True,
     )
     wait_for = d(
@@ -133,6 +155,8 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     return {
         "offline": offline,
         "handedness": handedness,
+        "stroke": stroke,
+        "decision_frames": decision_frames,
         "fit": fit,
         "wait_for": wait_for,
         "sync_wait_s": sync_wait,
@@ -142,7 +166,74 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     }
 
 
-class MotionOptimizerNode(GolfNode):
+class _ModelChoice:
+    """The motion optimizer's part of the model choice (:class:`ModelChooser`): key postures and the
+    end of the stream in, the choice out on /golf/stroke, the held frames fitted with its model."""
+
+    chooser: ModelChooser
+    camera: PinholeCamera | None
+    fit_config: FitConfig
+    poser: ModelPoser
+    table: ObservationTable
+    fitter: MotionFitter | None
+    _stroke_published: bool
+    _pub_stroke: Any
+
+    def _info(self, text: str) -> None:  # the node's
+        raise NotImplementedError
+
+    def _frame_input(self, frame: JoinedFrame, camera: PinholeCamera) -> FrameInput:  # the node's
+        raise NotImplementedError
+
+    def _fit(self, frame: JoinedFrame) -> None:  # the node's
+        raise NotImplementedError
+
+    def _phase_cb(self, msg: Any) -> None:
+        ev = msg_to_phase(msg)
+        self.chooser.phase(ev.phase, ev.event_stamp_ns)
+        self._decide_if_ready()
+
+    def _diagnostics_cb(self, msg: Any) -> None:
+        for st in msg.status:
+            if st.name == contract.END_OF_STREAM:
+                values = {kv.key: kv.value for kv in st.values}
+                try:
+                    self.chooser.end_of_stream(int(values.get("last_image_stamp_ns", "")))
+                except ValueError:
+                    continue
+                self._decide_if_ready()
+
+    def _decide_if_ready(self, force: bool = False) -> None:
+        """Choose the model once the chooser can (or ``force``: now), then fit the frames held back."""
+        if not self.chooser.ready(force):
+            return
+        held = self.chooser.take_held()
+        inputs: list[FrameInput] = []
+        if self.camera is not None:
+            for frame in held:
+                try:
+                    inputs.append(self._frame_input(frame, self.camera))
+                except ValueError:
+                    continue
+        choice = self.chooser.decide(inputs, self.camera, self.fit_config, self.table)
+        self.poser = self.chooser.poser
+        self.table = default_table(self.poser)
+        self.fitter = None
+        self._publish_stroke(held[-1].stamp_ns if held else 0)
+        self._info(f"stroke {choice.stroke}, {choice.handedness}-handed (costs {self.chooser.costs_text()})")
+        for frame in held:
+            self._fit(frame)
+
+    def _publish_stroke(self, stamp: int) -> None:
+        """The model choice on /golf/stroke (contract.STROKE), once."""
+        if self._stroke_published:
+            return
+        self._stroke_published = True
+        names, values = self.chooser.evidence()
+        self._pub_stroke.publish(scalars_to_msg(NamedScalars(stamp, contract.CAMERA_FRAME, names, values)))
+
+
+class MotionOptimizerNode(GolfNode, _ModelChoice):
     """Thin ROS wrapper around :class:`MotionFitter`; see the module docstring."""
 
     def __init__(
@@ -153,7 +244,8 @@ class MotionOptimizerNode(GolfNode):
         p = _declare_parameters(self)
         self.fit_config = p["fit"]
         self.offline: bool = p["offline"]
-        self.poser = default_poser(p["handedness"])
+        self.chooser = ModelChooser(p["handedness"], p["stroke"], p["decision_frames"])
+        self.poser = self.chooser.poser
         self.table = default_table(self.poser)
         self.use_landmarks: bool = p["use_landmarks"]
         self.fitter: MotionFitter | None = None
@@ -184,6 +276,12 @@ class MotionOptimizerNode(GolfNode):
         self._pub_markers = self._pub(contract.MARKERS)
         self._pub_state = self._pub(contract.MODEL_STATE)
         self._pub_res = self._pub(contract.RESIDUALS)
+        self._pub_stroke, self._stroke_published = self._pub(contract.STROKE), False
+        self.create_subscription(msg_class(contract.SWING_PHASE.msgtype), contract.SWING_PHASE.name,
+                                 self._phase_cb, qos_for(contract.SWING_PHASE))
+        if self.offline:
+            self.create_subscription(msg_class(contract.DIAGNOSTICS.msgtype), contract.DIAGNOSTICS.name,
+                                     self._diagnostics_cb, qos_for(contract.DIAGNOSTICS))
         for key, topic in _TOPIC_OF.items():
             self.create_subscription(
                 msg_class(topic.msgtype),
@@ -198,6 +296,9 @@ class MotionOptimizerNode(GolfNode):
             qos_for(contract.CAMERA_INFO),
         )
         self.create_timer(0.02, self._poll)
+
+    def _info(self, text: str) -> None:
+        self.get_logger().info(text)
 
     def _pub(self, topic: contract.Topic) -> Any:
         return self.create_publisher(msg_class(topic.msgtype), topic.name, qos_for(topic))
@@ -275,6 +376,7 @@ class MotionOptimizerNode(GolfNode):
         """Fit every frame still waiting (end of stream, shutdown)."""
         for frame in self.joiner.flush():
             self._process(frame)
+        self._decide_if_ready(force=True)
 
     # -- per frame --------------------------------------------------------------------------------
     def _frame_input(self, frame: JoinedFrame, camera: PinholeCamera) -> FrameInput:
@@ -311,6 +413,15 @@ class MotionOptimizerNode(GolfNode):
         return FrameInput(stamp, image, mask, uv, conf, club_px, self._mu_cache.get(stamp, float("nan")))
 
     def _process(self, frame: JoinedFrame) -> None:
+        # frames wait for the model choice only while they can be fitted at all (a camera_info came)
+        if self.camera is not None and self.chooser.hold(frame):
+            self._decide_if_ready()
+            return
+        if not self.chooser.pending:
+            self._publish_stroke(frame.stamp_ns)  # fixed by parameter: said with the first frame
+        self._fit(frame)
+
+    def _fit(self, frame: JoinedFrame) -> None:
         t0 = time.perf_counter()
         self.diag.start()
         stamp = frame.stamp_ns
