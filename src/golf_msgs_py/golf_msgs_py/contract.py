@@ -130,6 +130,13 @@ RESIDUALS = Topic(
     "Named scalars: weighted residual norm per objective term (silhouette, joints, correspondences, "
     "priors, total) of the window that ended at this image.",
 )
+CAMERA_PLACEMENT = Topic(
+    "/golf/camera_placement", "sensor_msgs/msg/JointState", QosProfile.RESULT, CAMERA_FRAME,
+    "Named scalars: where the camera stands relative to the golfer, from the fit of this image (the "
+    "model's golfer frame in the camera): 'azimuth_deg' (0 face-on, 90 down the line, 180 behind), "
+    "'height_m' (above the ground), 'tilt_deg' (pitch of the optical axis, positive = up), "
+    "'distance_m' (horizontal, to the point between the feet).",
+)
 METRICS = Topic(
     "/golf/swing_metrics", "sensor_msgs/msg/JointState", QosProfile.RESULT, GOLFER_FRAME,
     "Named scalars: swing metrics (e.g. tempo ratio, hand speed), SI units.",
@@ -189,7 +196,7 @@ GT_CAMERA_POSE = Topic(
 GT_SYNTH = Topic(
     "/ground_truth/synth", "sensor_msgs/msg/JointState", QosProfile.LATCHED, CAMERA_FRAME,
     "Named scalars: generator settings (body_scale, focal_px, nominal_focal_px, fps, azimuth_deg, "
-    "distance_m, camera_height_m, noise, seed).",
+    "distance_m, camera_height_m, tilt_deg, noise, seed).",
 )
 GT_MODEL_STATE = Topic(
     "/ground_truth/model_state", "sensor_msgs/msg/JointState", QosProfile.RESULT, CAMERA_FRAME,
@@ -199,7 +206,7 @@ GT_MODEL_STATE = Topic(
 ALL_TOPICS: tuple[Topic, ...] = (
     IMAGE, CAMERA_INFO, BACKGROUND, FOREGROUND_MASK, CLUB, SWING_PHASE, MU_INIT, JOINTS_2D_TOPIC,
     BODY_LANDMARKS, JOINTS_2D_INIT, JOINT_STATES, ROOT_POSE, JOINTS_3D, MARKERS, MODEL_STATE, RESIDUALS,
-    METRICS,
+    CAMERA_PLACEMENT, METRICS,
     DIAGNOSTICS, CLOCK,
     GT_JOINTS_3D, GT_JOINT_STATES, GT_ROOT_POSE, GT_JOINTS_2D, GT_CLUB, GT_MASK, GT_PHASES,
     GT_CAMERA_INFO, GT_CAMERA_POSE, GT_SYNTH, GT_MODEL_STATE,

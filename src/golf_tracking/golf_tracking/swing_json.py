@@ -12,8 +12,12 @@ Schema (docs/ARCHITECTURE.md, "swing.json"); every key is always present::
                     "club_px": [[u, v], [u, v]] | null,     # /golf/club hands -> club_head
                     "joints_px": {name: [u, v]},            # /golf/joints_2d, observed joints only
                     "joints_3d": {name: [x, y, z]} | null}],  # /golf/joints_3d, camera_optical, m
-     "metrics": {name: float | null}}    # last /golf/swing_metrics message: the names of
+     "metrics": {name: float | null},    # last /golf/swing_metrics message: the names of
                                          # core.metrics.swing.METRIC_NAMES, defined in docs/METRICS.md
+     "camera": {"azimuth_deg": float,    # where the camera stood relative to the golfer (0 face-on,
+                "height_m": float,       # 90 down the line), its height, the optical axis' pitch
+                "tilt_deg": float,       # (positive = up) and horizontal distance: the median of
+                "distance_m": float} | null}  # /golf/camera_placement over the fitted frames
 
 Two more keys appear only when they apply (a clean, complete run has neither)::
 
@@ -45,10 +49,11 @@ from golf_msgs_py.convert import (
 )
 from golf_msgs_py.types import Keypoints
 from golf_tracking.bagio import BagReader, cdr_header_stamp
+from golf_tracking.core.geometry.camera import median_placement
 from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.swing_landmarks import apply_landmarks
 
-SCHEMA_KEYS = ("source", "frames", "fps", "phases", "per_frame", "metrics")
+SCHEMA_KEYS = ("source", "frames", "fps", "phases", "per_frame", "metrics", "camera")
 OPTIONAL_KEYS = ("partial", "faults")
 PER_FRAME_KEYS = ("frame", "stamp_ns", "hands_px", "club_px", "joints_px", "joints_3d")
 FRAME_TOPICS = (contract.IMAGE.name, contract.FOREGROUND_MASK.name, contract.CLUB.name,
@@ -97,6 +102,13 @@ def nearest_frame(stamps: list[int], stamp_ns: int) -> int:
     return i
 
 
+def _camera(placements: list[dict[str, float]]) -> dict[str, float] | None:
+    """swing.json "camera": the median placement of the fitted frames (None when none was fitted)."""
+    keys = ("azimuth_deg", "height_m", "tilt_deg", "distance_m")
+    med = median_placement([[p.get(k, math.nan) for k in keys] for p in placements])
+    return None if med is None else {k: round(v, 3) for k, v in zip(keys, med, strict=True)}
+
+
 def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) -> dict[str, Any]:
     """The swing.json dictionary for a result bag; ``stamps`` = input image stamps (else derived)."""
     with BagReader(result_bag) as r:
@@ -116,6 +128,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         landmarks = {kp.stamp_ns: kp for kp in map(msg_to_keypoints, per_topic(contract.BODY_LANDMARKS.name))}
         phases_raw = [msg_to_phase(m) for m in per_topic(contract.SWING_PHASE.name)]
         metrics_msgs = per_topic(contract.METRICS.name)
+        placements = [msg_to_scalars(m).as_dict() for m in per_topic(contract.CAMERA_PLACEMENT.name)]
 
     per_frame = []
     for i, s in enumerate(stamps):
@@ -150,7 +163,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
     if len(stamps) >= 2 and stamps[-1] > stamps[0]:
         fps = round((len(stamps) - 1) * 1e9 / (stamps[-1] - stamps[0]), 3)
     data = {"source": source, "frames": len(stamps), "fps": fps, "phases": phases,
-            "per_frame": per_frame, "metrics": metrics}
+            "per_frame": per_frame, "metrics": metrics, "camera": _camera(placements)}
     if landmarks:  # the real-video path (golf_tracking.swing_landmarks)
         apply_landmarks(data, stamps, landmarks, club, j2d)
     return data

@@ -12,7 +12,7 @@ intrinsics: the true focal times 1 + focal_error), /camera/background (clean pla
 synthetic-only ground-truth topics: /ground_truth/camera_info (TRUE intrinsics, once),
 /ground_truth/camera_pose (the golfer -> camera_optical transform: position = translation, orientation
 = rotation, once), /ground_truth/synth (named scalars: body_scale, focal_px, nominal_focal_px, fps,
-azimuth_deg, distance_m, camera_height_m, noise, seed, exposure_s, and the rendered swing's timing
+azimuth_deg, distance_m, camera_height_m, tilt_deg, noise, seed, exposure_s, and the rendered swing's timing
 tempo, backswing_s, downswing_s, follow_s; once) and /ground_truth/model_state (named
 scalars per frame: 'mu', the true normalised swing time).
 """
@@ -49,7 +49,7 @@ from golf_msgs_py.types import (
     Pose,
 )
 from golf_tracking.bagio import BagWriter
-from golf_tracking.core.geometry.camera import PinholeCamera, view_azimuth
+from golf_tracking.core.geometry.camera import PinholeCamera, placement_of, view_azimuth
 from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.core.mocap.swings import Swing
 from golf_tracking.core.model.timewarp import SwingTiming
@@ -147,6 +147,7 @@ def synthesize_to_bag(
             "azimuth_deg": view_azimuth(cfg.view),
             "distance_m": cfg.distance,
             "camera_height_m": cfg.camera_height,
+            "tilt_deg": placement_of(syn.pose)[2],
             "noise": cfg.noise,
             "seed": float(cfg.seed),
             "exposure_s": min(cfg.exposure, 1.0 / cfg.fps),
@@ -235,6 +236,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="camera distance, m (default %(default)s)",
     )
     parser.add_argument(
+        "--camera-height",
+        type=float,
+        default=d.camera_height,
+        metavar="M",
+        help="camera height above the ground, m (default %(default)s)",
+    )
+    parser.add_argument(
+        "--tilt",
+        type=float,
+        metavar="DEG",
+        help="pitch of the optical axis above the horizontal, degrees, positive = up (default: aimed "
+        "at the golfer's hips)",
+    )
+    parser.add_argument(
         "--margin",
         type=float,
         default=d.margin,
@@ -298,6 +313,8 @@ def config_from_args(args: argparse.Namespace) -> SynthConfig:
         seed=args.seed,
         noise=args.noise,
         distance=args.distance,
+        camera_height=args.camera_height,
+        tilt=args.tilt,
         margin=args.margin,
         handedness=args.handedness,
         frames_range=parse_range(args.frames_range) if args.frames_range else None,

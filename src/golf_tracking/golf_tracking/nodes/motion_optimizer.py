@@ -1,6 +1,7 @@
 """motion_optimizer: sliding-window least-squares fit of the PCA motion model to each frame.
 
-Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /golf/foreground_mask,
+Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /camera/background (its horizon
+gives the camera's tilt, :mod:`golf_tracking.core.geometry.horizon`), /golf/foreground_mask,
 /golf/joints_2d, /golf/club, /golf/mu_init, /golf/body_landmarks. Inputs of one frame are joined by
 exact header stamp (:mod:`golf_tracking.core.streams.joiner`); a frame waits at most ``sync_wait_s``
 for those inputs named in ``wait_for`` that have a publisher, and is then fitted with what arrived (a
@@ -17,7 +18,8 @@ frame could not be fitted -- no usable camera_info, whose rejection is then the 
 image, a stamp older than a frame already fitted -- and reported on /diagnostics), /golf/root_pose,
 /golf/joints_3d (camera_optical, skeleton joint order), /golf/markers (skeleton, ellipsoids, club;
 camera_optical), /golf/model_state (alpha_i, mu, scale, focal_px), /golf/residuals (weighted residual
-norm per term), and /diagnostics.
+norm per term), /golf/camera_placement (the camera's azimuth, height, tilt and distance relative to the
+golfer, from the fitted golfer frame), and /diagnostics.
 
 The fit itself is :class:`golf_tracking.core.fit.fitter.MotionFitter`; this node only converts.
 """
@@ -25,6 +27,7 @@ The fit itself is :class:`golf_tracking.core.fit.fitter.MotionFitter`; this node
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -61,10 +64,13 @@ from golf_tracking.core.fit.correspondences import MatchConfig
 from golf_tracking.core.fit.landmark_terms import LANDMARK_PREFIX, with_landmarks
 from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
-from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera, placement_of
+from golf_tracking.core.geometry.horizon import horizon_row, tilt_from_horizon
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
+#: Named scalars of /golf/camera_placement, in the order of core.geometry.camera.placement_of.
+PLACEMENT_NAMES = ("azimuth_deg", "height_m", "tilt_deg", "distance_m")
 INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init", "landmarks")
 _TOPIC_OF = {
     "image": contract.IMAGE,
@@ -158,6 +164,7 @@ class MotionOptimizerNode(GolfNode):
         self.fitter: MotionFitter | None = None
         self.camera: PinholeCamera | None = None
         self.camera_error = ""  # why the last camera_info was rejected ("" = none was)
+        self.horizon_row: float | None = None  # the background plate's horizon, px (None = not seen)
         wait_for = tuple(p["wait_for"])
         # Offline (bag) runs are lossless: every input comes, however loaded the machine, so a frame waits
         # for all its inputs (max_pending newer frames release it); offline_wait_s is only a backstop for
@@ -177,6 +184,7 @@ class MotionOptimizerNode(GolfNode):
         self._pub_markers = self._pub(contract.MARKERS)
         self._pub_state = self._pub(contract.MODEL_STATE)
         self._pub_res = self._pub(contract.RESIDUALS)
+        self._pub_place = self._pub(contract.CAMERA_PLACEMENT)
         for key, topic in _TOPIC_OF.items():
             self.create_subscription(
                 msg_class(topic.msgtype),
@@ -189,6 +197,12 @@ class MotionOptimizerNode(GolfNode):
             contract.CAMERA_INFO.name,
             self._camera_cb,
             qos_for(contract.CAMERA_INFO),
+        )
+        self.create_subscription(
+            msg_class(contract.BACKGROUND.msgtype),
+            contract.BACKGROUND.name,
+            self._background_cb,
+            qos_for(contract.BACKGROUND),
         )
         self.create_timer(0.02, self._poll)
 
@@ -210,12 +224,27 @@ class MotionOptimizerNode(GolfNode):
             self.camera = cam
             self.fitter = None  # made for the next frame, with the inputs published then
 
+    def _background_cb(self, msg: Any) -> None:
+        try:
+            row = horizon_row(bgr_from_image(msg))
+        except ValueError as exc:
+            self.get_logger().warning(f"{contract.BACKGROUND.name}: no horizon ({exc})")
+            return
+        self.horizon_row = row  # used when the fitter is next made (the plate comes before the images)
+
     def _make_fitter(self, camera: PinholeCamera) -> MotionFitter:
-        """The fitter, with the landmark rows when they are used and published (module docstring)."""
+        """The fitter, with the landmark rows when they are used and published (module docstring) and
+        the camera's tilt when the plate shows the horizon."""
         if self.use_landmarks and "landmarks" in self.joiner.expected:
             self.table = with_landmarks(default_table(self.poser))
             self.get_logger().info("body landmarks are fitted as joint-projection terms")
-        return MotionFitter(self.poser, camera, self.table, self.fit_config)
+        config = self.fit_config
+        if self.horizon_row is not None and config.camera_tilt is None:
+            tilt = tilt_from_horizon(camera, self.horizon_row)
+            if abs(tilt) < 1.2:
+                config = replace(config, camera_tilt=tilt)
+                self.get_logger().info(f"camera tilt {np.degrees(tilt):+.1f} deg (the plate's horizon)")
+        return MotionFitter(self.poser, camera, self.table, config)
 
     def _input_cb(self, key: str) -> Any:
         def cb(msg: Any) -> None:
@@ -364,6 +393,10 @@ class MotionOptimizerNode(GolfNode):
             scalars_to_msg(
                 NamedScalars(stamp, cam, state_names, np.concatenate([r.alpha, [r.mu, r.scale, r.focal_px]]))
             )
+        )
+        placement = placement_of(CameraPose(r.g_rotation, r.g_position))
+        self._pub_place.publish(
+            scalars_to_msg(NamedScalars(stamp, cam, PLACEMENT_NAMES, np.array(placement, dtype=np.float64)))
         )
         res_names = TERMS + ("total",)
         self._pub_res.publish(

@@ -10,8 +10,10 @@ hand-speed, head and segment-speed curves; the metrics table (units and meanings
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -73,6 +75,25 @@ def confidence_rows(view: RunView) -> list[list[str]]:
     return rows
 
 
+def camera_line(camera: dict[str, Any] | None) -> str:
+    """One line on where the camera stood (swing.json "camera"), or '' when the fit gave none."""
+    if not camera:
+        return ""
+    az = float(camera["azimuth_deg"])
+    near = min(((abs((az - a + 180.0) % 360.0 - 180.0), n) for a, n in _VIEWS), key=lambda x: x[0])
+    view = near[1] if near[0] <= 15.0 else f"between {_between(az)}"
+    return (f"camera: azimuth {az:.0f} deg ({view}), {float(camera['height_m']):.2f} m high, tilt "
+            f"{float(camera['tilt_deg']):+.1f} deg, {float(camera['distance_m']):.1f} m away")
+
+
+_VIEWS = ((0.0, "face-on"), (90.0, "down the line"), (180.0, "from behind"), (270.0, "from the target side"))
+
+
+def _between(az: float) -> str:
+    k = int(az // 90.0) % 4
+    return f"{_VIEWS[k][1]} and {_VIEWS[(k + 1) % 4][1]}"
+
+
 def _video(overlay: Overlay, out_dir: Path) -> str:
     if overlay.path is None:
         return note("No overlay video: the run's images were not found (record them with "
@@ -118,6 +139,8 @@ def write_report(run_dir: str | Path, input_bag: str | Path | None = None, *, ha
     overlay = write_overlay(view, bag, out, keep=tuple(view.phases.values()), video=video)
     phases = ", ".join(f"{p} {f}" for p, f in view.phases.items()) or "none detected"
     sub = f"{view.source}: {view.frames} frames at {view.fps:.2f} fps; key postures (frame): {phases}"
+    cam = camera_line(json.loads((out / "swing.json").read_text(encoding="utf-8")).get("camera"))
+    sub += f"; {cam}" if cam else ""
     parts = ([section("Overlay video", _video(overlay, out))] if video else []) + report_sections(
         view, overlay.kept, handedness)
     path = out / "report.html"

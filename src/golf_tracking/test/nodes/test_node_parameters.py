@@ -110,9 +110,9 @@ MOTION_OPTIMIZER: list[Row] = [
      'Normalised time of the first frame when no mu_init arrived'),
     ('handedness', 4, 'right', None, None, True, 'one of: right, left',
      "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model"),
-    ('init_yaws', 2, 4, None, (1, 72, 1), False, '',
-     'Orientations about the vertical tried at initialisation (4 = face-on, down-the-line and '
-     'their opposites)'),
+    ('init_yaws', 2, 8, None, (1, 72, 1), False, '',
+     'Orientations about the vertical tried at initialisation (8 = every 45 deg from face-on: the '
+     'textbook views, their opposites and the views between)'),
     ('max_jacobians', 2, 1, None, (1, 100, 1), False, '',
      'Jacobians (Levenberg-Marquardt steps) per window in steady state'),
     ('max_pending', 2, 30, None, (1, 1000, 1), False, '',

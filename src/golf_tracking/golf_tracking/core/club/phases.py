@@ -92,6 +92,7 @@ class PhaseConfig:
     finish_window_s: tuple[float, float] = (0.25, 0.9)
     takeaway_speed: float = 0.2  # image heights / s: hands faster than this have left address
     min_drop: float = 0.12  # image heights the hands rise to the top and fall from it to impact
+    start_s: float = 0.2  # the swing's starting height: median over this much of its first frames
     peak_window_s: float = 0.2  # address: the peak speed is taken within this of the hands' impact
     finish_tolerance: float = 0.04  # finish: first frame this fraction of the peak above the slowest
     rise_confirm: float = 0.04  # image heights the hands rise after impact before it is decided
@@ -119,6 +120,7 @@ class PhaseConfig:
             "impact_angle_s",
             "peak_window_s",
             "address_angle_s",
+            "start_s",
         ):
             if not getattr(self, name) > 0:
                 raise ClubError(f"PhaseConfig.{name} must be > 0, got {getattr(self, name)}")
@@ -252,7 +254,9 @@ class PhaseDetector:
             # address: takeaway onset, the last still frame before the backswing's fastest hands
             lo = max(0, impact - self._sec(cfg.top_window_s))
             thr = still_fraction(hs[lo : top + 1], cfg) * self._peak(v, impact, cfg.peak_window_s)
-            i_back = lo + int(np.argmax(v[lo:top])) if top > lo else top
+            # (after the start window: the tracker's first frames may jump while it locks on)
+            b0 = max(lo, min(self._sec(cfg.start_s), top - 1))
+            i_back = b0 + int(np.argmax(v[b0:top])) if top > b0 else top
             still = np.nonzero(v[:i_back] < thr)[0]
             address = int(still[-1]) if still.size else 0
             # the finish window stays anchored on the hands' impact (the rule the truth uses)
@@ -299,7 +303,10 @@ class PhaseDetector:
         n = len(height)
         # the top: highest hands so far that are clearly above where the swing started
         top = int(np.argmax(height))
-        if height[top] - height[0] < cfg.min_drop * self.height or top >= n - 2:
+        # where the swing started: the median over its first frames (the club tracker's first frames
+        # can be off while it locks on; a lone first frame would set the bar)
+        start = float(np.median(height[: self._sec(cfg.start_s)]))
+        if height[top] - start < cfg.min_drop * self.height or top >= n - 2:
             return None
         low = top + int(np.argmin(height[top:]))
         if height[top] - height[low] < cfg.min_drop * self.height:

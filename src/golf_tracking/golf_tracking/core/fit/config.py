@@ -49,9 +49,12 @@ class FitConfig:
     Solvers: ``solver`` per window, ``early_solver`` for the first ``refine_windows``,
     ``init_probe_solver`` / ``init_solver`` for the orientation candidates / the chosen one.
     root_override: (6,) G to start from (the model world frame's pose in the camera: translation m,
-    rotation vector rad) instead of the silhouette guess, or None. view_prior: keep G's rotation about
-    the vertical near the standard view (multiple of 360/init_yaws degrees) chosen at initialisation
-    (``ObjectiveWeights.view_yaw_sigma_rad``). x scales: typical per-iteration changes used for
+    rotation vector rad) instead of the silhouette guess, or None. view_prior: keep G's rotation near
+    the camera placement fitted at initialisation: about the vertical (any azimuth, found from the
+    ``init_yaws`` guesses) and in tilt (``ObjectiveWeights.view_yaw_sigma_rad``, ``view_tilt_sigma_rad``).
+    camera_tilt: the camera's pitch (rad, positive = looking up) when the scene tells it (the plate's
+    horizon, :mod:`golf_tracking.core.geometry.horizon`), or None: the orientation guesses start level
+    and the tilt fitted at initialisation is kept. x scales: typical per-iteration changes used for
     finite-difference steps and trust-region scaling.
     """
 
@@ -78,9 +81,9 @@ class FitConfig:
         1.0, "Body size relative to the model skeleton (1.70 m)", lo=0.5, hi=2.0, read_only=False
     )
     init_yaws: int = setting(
-        4,
+        8,
         "Orientations about the vertical tried at initialisation "
-        "(4 = face-on, down-the-line and their opposites)",
+        "(8 = every 45 deg from face-on: the textbook views, their opposites and the views between)",
         lo=1,
         hi=72,
         read_only=False,
@@ -103,6 +106,8 @@ class FitConfig:
         read_only=False,
     )
     view_prior: bool = True
+    camera_tilt: float | None = None
+    init_yaw_looseness: float = 3.0  # the first fit's pull toward its azimuth guess: sigma x this
     alpha_bound: float = 3.0
     weights: ObjectiveWeights = field(default_factory=ObjectiveWeights)
     solver: SolverConfig = field(default_factory=lambda: SolverConfig(max_njev=1))
@@ -137,6 +142,9 @@ class FitConfig:
             )
         if not (0.0 <= self.default_mu <= 1.0):
             raise FitError(f"FitConfig.default_mu must be in [0, 1], got {self.default_mu}")
+        tilt = self.camera_tilt
+        if tilt is not None and not (np.isfinite(tilt) and abs(tilt) < 1.2):
+            raise FitError(f"FitConfig.camera_tilt must be finite and within +-1.2 rad, got {tilt}")
         if self.root_override is not None and len(self.root_override) != 6:
             raise FitError(f"FitConfig.root_override must have 6 values, got {len(self.root_override)}")
 

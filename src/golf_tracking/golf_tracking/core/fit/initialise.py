@@ -1,6 +1,7 @@
 """Where the track starts: candidate poses of the model's world frame for the first frame.
 
-Without clicks: orientations of a level camera at ``init_yaws`` azimuths about the model's vertical, each
+Without clicks: orientations of a camera at ``init_yaws`` azimuths about the model's vertical (level, or
+pitched by ``camera_tilt`` when the scene gave it; :func:`camera_rotation`), each
 placed so that the model's image (alpha = 0, at the first mu) covers the silhouette (or the 2-D joints):
 depth from the model's image height vs the silhouette's, image position re-centred. ``root_override``
 replaces the guesses when given. G is the pose of the model's world (``golfer``) frame in
@@ -18,7 +19,7 @@ from golf_tracking.core.fit.window import FrameObservation
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.geometry.so3 import exp_so3
 
-__all__ = ["LEVEL_FACE_ON", "place_root", "root_guesses", "rot_z"]
+__all__ = ["LEVEL_FACE_ON", "camera_rotation", "camera_yaw", "place_root", "root_guesses", "rot_z", "tilt_of"]
 
 #: Camera-from-golfer rotation of a level face-on camera (looking along golfer +y); a camera at azimuth
 #: theta (see core.geometry.camera: 90 deg = down-the-line) is ``LEVEL_FACE_ON @ rot_z(theta)``.
@@ -29,6 +30,26 @@ def rot_z(yaw: float) -> FloatArray:
     """(3, 3) rotation by ``yaw`` rad about z."""
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def camera_rotation(yaw: float, tilt: float = 0.0) -> FloatArray:
+    """(3, 3) golfer -> camera rotation of a camera without roll at azimuth ``yaw`` rad (0 = face-on,
+    pi/2 = down the line) whose optical axis is pitched ``tilt`` rad above the horizontal."""
+    c, s = np.cos(tilt), np.sin(tilt)
+    pitch = np.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])
+    return pitch @ LEVEL_FACE_ON @ rot_z(yaw)
+
+
+def camera_yaw(rotation: FloatArray) -> float:
+    """Azimuth (rad, :func:`camera_rotation`'s ``yaw``) of the optical axis of a golfer -> camera
+    rotation (3, 3): the heading of its horizontal part."""
+    axis = np.asarray(rotation, dtype=np.float64)[2]
+    return float(np.arctan2(axis[0], axis[1]))
+
+
+def tilt_of(config: FitConfig) -> float:
+    """The camera's pitch (rad) the fit assumes: the scene's (``camera_tilt``), else level."""
+    return 0.0 if config.camera_tilt is None else float(config.camera_tilt)
 
 
 def root_guesses(
@@ -42,7 +63,7 @@ def root_guesses(
         return [(g[:3], exp_so3(g[3:]))]
     out = []
     for k in range(c.init_yaws):
-        rot = LEVEL_FACE_ON @ rot_z(2 * np.pi * k / c.init_yaws)
+        rot = camera_rotation(2 * np.pi * k / c.init_yaws, tilt_of(c))
         out.append((place_root(poser, obs, mu, rot, camera, log_scale), rot))
     return out
 

@@ -35,6 +35,8 @@ class PriorContext:
     view: optional (w_view (3,), axis (3,)): the standard camera view chosen at initialisation as a
         rotation vector in this window's parameterisation, and the model's vertical axis in the camera;
         the prior pulls the rotation about that axis toward it (see ``view_yaw_sigma_rad``).
+    view_yaw_scale: the sigma of the pull about the vertical is ``view_yaw_sigma_rad`` times this (a
+        loose pull while the first frame's azimuth settles between the orientation guesses).
     """
 
     alpha_prev: FloatArray | None
@@ -43,6 +45,7 @@ class PriorContext:
     log_scale_prior: float = 0.0
     log_focal_prior: float = 0.0
     view: tuple[FloatArray, FloatArray] | None = None
+    view_yaw_scale: float = 1.0
 
 @dataclass(frozen=True, eq=False)
 class LinearPriors:
@@ -129,16 +132,16 @@ class LinearPriors:
             if np.isfinite(fr.mu_init):
                 add({lay.mu.start + t: 1.0}, fr.mu_init, w.mu_init_sigma, "prior_mu")
         if p.view is not None:
-            # Golf cameras stand level, face-on or down-the-line: the rotation of the model's world frame
-            # stays near the view chosen at initialisation -- about the vertical (the least observable
-            # direction face-on) and in tilt (leaning toward / away from the camera, also depth).
+            # The rotation of the model's world frame stays near the camera's placement found at
+            # initialisation -- about the vertical (the least observable direction face-on) and in tilt
+            # (leaning toward / away from the camera, also depth; the scene's horizon fixes it).
             w_view, up = p.view
             u = up / np.linalg.norm(up)
             e1 = cross(u, np.array([1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0]))
             e1 /= np.linalg.norm(e1)
             e2 = cross(u, e1)
             tilt = w.view_tilt_sigma_rad
-            for axis, sigma in ((u, w.view_yaw_sigma_rad), (e1, tilt), (e2, tilt)):
+            for axis, sigma in ((u, w.view_yaw_sigma_rad * p.view_yaw_scale), (e1, tilt), (e2, tilt)):
                 for t in range(f):
                     g = lay.g(t).start + 3
                     add({g + c: float(axis[c]) for c in range(3)}, float(axis @ w_view), sigma, "prior_root")

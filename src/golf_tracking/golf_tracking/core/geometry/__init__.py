@@ -11,6 +11,7 @@ from golf_tracking.core.geometry.camera import (
     CameraPose,
     PinholeCamera,
     look_at,
+    placement_of,
     standard_view,
     view_azimuth,
 )
@@ -52,6 +53,7 @@ __all__ = [
     "log_so3",
     "look_at",
     "matrix_to_quaternion",
+    "placement_of",
     "quaternion_to_matrix",
     "render",
     "slerp",

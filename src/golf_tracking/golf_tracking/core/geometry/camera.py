@@ -12,6 +12,8 @@ Conventions (see docs/ARCHITECTURE.md, "Camera and synthetic scenes"):
 * View azimuth (degrees, about world +z): 0 = face-on (camera at -y, looking at the golfer's chest);
   90 = down-the-line (camera at -x, behind the golfer, looking along the target line toward +x).
   In general the camera sits at ``target + d * (-sin az, -cos az, 0) + height``.
+* Tilt (degrees): pitch of the optical axis above the horizontal (positive = looking up, negative =
+  looking down); by default the axis goes through the target point.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ __all__ = [
     "CameraPose",
     "PinholeCamera",
     "look_at",
+    "median_placement",
+    "placement_of",
     "standard_view",
     "view_azimuth",
 ]
@@ -251,16 +255,60 @@ def standard_view(
     distance: float = 3.5,
     height: float = 1.0,
     target: ArrayLike = (0.0, 0.0, 0.95),
+    tilt_deg: float | None = None,
 ) -> CameraPose:
     """Camera pose for a standard golf view.
 
     ``view``: 'face-on', 'down-the-line' or an azimuth in degrees (module docstring);
     ``distance``: horizontal distance from the target point (m); ``height``: camera height above the
     ground (m); ``target``: world point the optical axis goes through (default: about the golfer's hips).
+    ``tilt_deg``: pitch of the optical axis above the horizontal, degrees in (-90, 90) (positive = up);
+    given, the axis is aimed horizontally at the target's vertical and then pitched, so it no longer
+    goes through the target unless the tilt matches its elevation. The image is never rolled.
     """
     az = math.radians(view_azimuth(view))
     if not distance > 0:
         raise GeometryError(f"camera distance must be positive, got {distance}")
     g = np.asarray(target, dtype=np.float64)
     eye = np.array([g[0] - distance * math.sin(az), g[1] - distance * math.cos(az), height])
-    return look_at(eye, g)
+    if tilt_deg is None:
+        return look_at(eye, g)
+    if not (math.isfinite(tilt_deg) and -90.0 < tilt_deg < 90.0):
+        raise GeometryError(f"tilt must be in (-90, 90) degrees, got {tilt_deg}")
+    pitch = math.radians(tilt_deg)
+    fwd = np.array([math.sin(az) * math.cos(pitch), math.cos(az) * math.cos(pitch), math.sin(pitch)])
+    return look_at(eye, eye + fwd)
+
+
+def placement_of(pose: CameraPose, target: ArrayLike = (0.0, 0.0, 0.0)) -> tuple[float, float, float, float]:
+    """Where a camera stands relative to the golfer, the inverse of :func:`standard_view`:
+    (azimuth deg in [0, 360) of the camera around the target, camera height above the ground m, tilt deg
+    (pitch of the optical axis above the horizontal), horizontal distance m from the target).
+
+    ``pose`` maps the ``golfer`` world (z up) to ``camera_optical``; ``target`` (3,) world m (only its
+    x, y matter). The azimuth comes from the camera centre's direction from the target (0 = face-on,
+    90 = down-the-line), so it is defined even for a camera that looks past the golfer.
+    """
+    c = pose.center
+    g = np.asarray(target, dtype=np.float64)
+    dx, dy = float(c[0] - g[0]), float(c[1] - g[1])
+    az = math.degrees(math.atan2(-dx, -dy)) % 360.0
+    axis = pose.rotation[2]  # optical axis in world coordinates
+    tilt = math.degrees(math.asin(float(np.clip(axis[2], -1.0, 1.0))))
+    return az, float(c[2]), tilt, math.hypot(dx, dy)
+
+
+def median_placement(placements: ArrayLike) -> tuple[float, float, float, float] | None:
+    """The median of per-frame placements (N, 4) (azimuth deg, height m, tilt deg, distance m, as
+    :func:`placement_of` gives them; rows with a NaN are skipped): the azimuth's median is taken on the
+    circle (unwrapped around the circular mean), so 359 and 1 give 0, not 180. None without a finite row."""
+    p = np.asarray(placements, dtype=np.float64).reshape(-1, 4)
+    p = p[np.isfinite(p).all(axis=1)]
+    if p.shape[0] == 0:
+        return None
+    az = np.radians(p[:, 0])
+    mean = math.atan2(float(np.sin(az).sum()), float(np.cos(az).sum()))
+    rel = (az - mean + np.pi) % (2 * np.pi) - np.pi
+    azimuth = math.degrees(mean + float(np.median(rel))) % 360.0
+    h, t, d = np.median(p[:, 1:], axis=0)
+    return azimuth, float(h), float(t), float(d)

@@ -78,7 +78,9 @@ class SynthConfig:
         together; the club keeps its length).
     seed: scene, texture and noise seed. noise: sensor noise std, grey levels.
     distance: camera distance from the aim point, m (horizontal). camera_height: m.
-    aim_height: height of the aim point above the ground, m.
+    aim_height: height of the aim point above the ground, m (scaled with the golfer).
+    tilt: pitch of the optical axis above the horizontal, degrees (positive = up), or None: the axis
+        goes through the aim point (see :func:`~golf_tracking.core.geometry.camera.standard_view`).
     margin: s of video before address and after finish (default crop).
     frames_range: (start, stop) mocap frames to render instead of the default crop.
     exposure: shutter time, s (motion blur of the club; clamped to the frame interval). Bright
@@ -106,6 +108,7 @@ class SynthConfig:
     distance: float = 4.0
     camera_height: float = 1.1
     aim_height: float = 1.1
+    tilt: float | None = None
     margin: float = 0.3
     frames_range: tuple[int, int] | None = None
     exposure: float = 0.004
@@ -135,6 +138,10 @@ class SynthConfig:
             raise SynthError(f"body scale must be in [0.5, 1.5], got {self.body_scale}")
         if not (self.distance > 0.5 and math.isfinite(self.distance)):
             raise SynthError(f"camera distance must be > 0.5 m, got {self.distance}")
+        if not (math.isfinite(self.camera_height) and 0.1 <= self.camera_height <= 5.0):
+            raise SynthError(f"camera height must be in [0.1, 5] m, got {self.camera_height}")
+        if self.tilt is not None and not (math.isfinite(self.tilt) and -45.0 <= self.tilt <= 45.0):
+            raise SynthError(f"camera tilt must be in [-45, 45] degrees, got {self.tilt}")
         if not (0.0 <= self.margin <= 5.0):
             raise SynthError(f"margin must be in [0, 5] s, got {self.margin}")
         if self.frames_range is not None:
@@ -431,7 +438,11 @@ class Synthesizer:
         self.camera = PinholeCamera.centered(cfg.width, cfg.height, cfg.true_focal)
         self.nominal_camera = self.camera.scaled_focal(1.0 + cfg.focal_error)
         self.pose = standard_view(
-            cfg.view, cfg.distance, cfg.camera_height, (0.0, 0.0, cfg.aim_height * cfg.body_scale)
+            cfg.view,
+            cfg.distance,
+            cfg.camera_height,
+            (0.0, 0.0, cfg.aim_height * cfg.body_scale),
+            tilt_deg=cfg.tilt,
         )
         self.scene = Scene(
             self.camera,
@@ -492,6 +503,20 @@ class Synthesizer:
         pos = pos * self.config.body_scale
         p, fr = forward_kinematics(self.skeleton, pos, rr, jr)
         return pos, rr, jr, p, fr
+
+    def world_points(self) -> FloatArray:
+        """(N, J + 2, 3) float64 m, golfer frame: every video frame's joints, then grip and club head."""
+        _, _, _, pw, _ = self._world_pose(self.times)
+        return np.concatenate([pw, self._club_at(self.times, pw)], axis=1)
+
+    def framing_margin(self) -> float:
+        """Smallest distance (px) from any joint, grip or club head of the video to the image border
+        (negative: some point leaves the image or is behind the camera)."""
+        uv = self.camera.project(self.pose.world_to_camera(self.world_points())).reshape(-1, 2)
+        if not np.isfinite(uv).all():
+            return -math.inf
+        w, h = self.camera.size
+        return float(min(uv.min(), w - 1 - uv[:, 0].max(), h - 1 - uv[:, 1].max()))
 
     def geometry(self, t: float) -> FrameGeometry:
         """Camera-frame body and club of video time ``t`` (s), with the club's motion-blur sub-frames

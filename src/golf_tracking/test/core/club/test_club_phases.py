@@ -253,3 +253,17 @@ def test_face_on_address_under_noise() -> None:
             _, events = _run(noisy, stamps, height, PhaseConfig(still_fraction_lateral=frac))
             hits[frac] += abs({ev.phase: ev.index for ev in events}["address"] - truth["address"]) <= 1
     assert hits[cfg.still_fraction_lateral] == 10 and hits[cfg.still_fraction] <= 9, hits
+
+
+def test_first_frames_off_while_the_tracker_locks_on() -> None:
+    """The club tracker's first two frames high above the hands (its start on a shaft-like edge): the
+    swing's starting height is their median with the next frames, so the rise to the top still counts
+    and every key posture is found within a frame."""
+    hands, stamps, truth, height = _rendered("64_08.bvh", "face-on")
+    off = hands.copy()
+    off[:2, 1] -= np.array([0.14, 0.10]) * height
+    _, events = _run(off, stamps, height)
+    got = {ev.phase: ev.index for ev in events}
+    assert set(got) == set(PHASES)
+    for ph in PHASES:
+        assert abs(got[ph] - truth[ph]) <= 1, (ph, got[ph], truth[ph])
