@@ -16,7 +16,9 @@ five shipped swings, as in bench_optimizer.py), so that the fitted swing is one 
 The placement the run estimated (swing.json "camera") is printed against the truth.
 
 Summary: the share of phase events within 1 frame, the median of the hands' medians, the worst MPJPE
-(named), all cases and the views from behind the golfer (azimuth 135..225) separately.
+(named), all cases, the views from behind the golfer (azimuth 135..225) and the others separately, and
+the cameras pitched toward the golfer (0.8 m looking up, 1.6 m looking down) apart from those pitched
+past it (which stand 5.5-7 m away to keep the swing in the image, so the golfer is ~130 px tall).
 
     python benchmarks/bench_placement.py [--azimuths 0 45 ...] [--placements 0.8:10 1.6:-10 ...]
         [--swings 64_04 ...] [--textbook] [--keep DIR] [--json FILE]
@@ -143,7 +145,8 @@ def run_placement(p: Placement, work: Path) -> dict[str, Any]:
     track_s = time.perf_counter() - t0
     m = evaluate(RunData(out), TruthData(bag))
     fit = loo_fit(out, bag, p.swing)
-    row: dict[str, Any] = {"case": p.name, "azimuth": p.azimuth, "track_s": track_s}
+    row: dict[str, Any] = {"case": p.name, "azimuth": p.azimuth, "height": p.height, "tilt": p.tilt,
+                           "distance": p.distance, "track_s": track_s}
     for ph in PHASES:
         v = m.get(f"phase_err_frames_{ph}")
         row[ph] = math.inf if v is None else float(v)
@@ -180,6 +183,13 @@ def summary(rows: list[dict[str, Any]], label: str) -> str:
             f"PA-MPJPE mean {np.nanmean([r['pa_mpjpe_mm'] for r in rows]):.1f} mm, worst "
             f"{worst['mpjpe_mm']:.1f} mm ({worst['case']}), {over} case(s) over 50 mm; camera az error "
             f"median |{np.nanmedian(np.abs([r['cam_az_err'] for r in rows])):.1f}| deg")
+
+
+def toward(row: dict[str, Any]) -> bool:
+    """A camera pitched toward the golfer: below the hips looking up, or above them looking down (or
+    aimed at them); the others need a long distance to keep the swing in the image."""
+    h, t = row.get("height"), row.get("tilt")
+    return h is None or t is None or (h - 1.1) * t <= 0.0
 
 
 def cases(args: argparse.Namespace) -> list[Placement]:
@@ -220,6 +230,8 @@ def main(argv: list[str] | None = None) -> int:
     print(summary(rows, "all"))
     print(summary([r for r in rows if BEHIND[0] <= r["azimuth"] <= BEHIND[1]], "from behind (135-225)"))
     print(summary([r for r in rows if not BEHIND[0] <= r["azimuth"] <= BEHIND[1]], "the others"))
+    print(summary([r for r in rows if toward(r)], "aimed at the golfer (low looking up, high looking down)"))
+    print(summary([r for r in rows if not toward(r)], "aimed past the golfer (far away to frame the swing)"))
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=1) + "\n")
     return 0

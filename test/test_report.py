@@ -83,6 +83,10 @@ def test_track_writes_report_and_overlay(run: tuple[Path, Path]) -> None:
         first = next(m for _, m in r.read("/camera/image_raw"))
     assert frames[0].shape == (first.height, first.width, 3)
     assert f'src="{videos[0].name}"' in html
+    # the estimated camera placement, one line (the face-on fixture: azimuth near 0)
+    cam = swing["camera"]
+    assert abs((cam["azimuth_deg"] + 180.0) % 360.0 - 180.0) < 15.0 and 0.5 < cam["height_m"] < 2.0
+    assert f"camera: azimuth {cam['azimuth_deg']:.0f} deg (face-on)" in html
 
 
 def test_report_and_compare_commands(run: tuple[Path, Path], tmp_path: Path,

@@ -350,6 +350,10 @@ class MotionFitter:
         out = self._commit(best, 1)
         # the view prior: the camera's azimuth as fitted here (any azimuth, not the nearest guess), with
         # the scene's tilt when known, else the tilt fitted here
-        rot = camera_rotation(camera_yaw(self.history.frames[-1].root_rotation), tilt_of(c))
+        yaw = camera_yaw(self.history.frames[-1].root_rotation)
+        guess = camera_yaw(view)
+        if abs((yaw - guess + np.pi) % (2 * np.pi) - np.pi) <= c.init_yaw_snap:
+            yaw = guess  # a tripod square to the line: the single frame's azimuth is noisier than that
+        rot = camera_rotation(yaw, tilt_of(c))
         self._view, self._view_yaw = (rot if c.root_override is None else None), 1.0
         return out

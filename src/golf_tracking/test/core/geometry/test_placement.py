@@ -87,3 +87,4 @@ def test_bad_plate_and_row_are_refused() -> None:
         horizon_row(np.zeros((10, 10), np.uint8))
     with pytest.raises(GeometryError, match="finite"):
         tilt_from_horizon(PinholeCamera.centered(160, 120, 150.0), math.nan)
+
