@@ -107,7 +107,6 @@ class FitConfig:
     )
     view_prior: bool = True
     camera_tilt: float | None = None
-    init_yaw_looseness: float = 2.0  # the first fit's pull toward its azimuth guess: sigma x this
     init_yaw_snap: float = 0.0873  # a fitted azimuth within this (rad, 5 deg) of its guess is the guess
     alpha_bound: float = 3.0
     weights: ObjectiveWeights = field(default_factory=ObjectiveWeights)

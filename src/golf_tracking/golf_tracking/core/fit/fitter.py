@@ -137,7 +137,6 @@ class MotionFitter:
         self.log_focal = 0.0
         self._last_body: BodyBatch | None = None
         self._view: FloatArray | None = None  # G's rotation as fitted at initialisation (the view prior)
-        self._view_yaw = 1.0  # the view prior's sigma about the vertical, in view_yaw_sigma_rad
         self._recent_costs: list[float] = []
 
     @property
@@ -207,7 +206,7 @@ class MotionFitter:
         view = (w_all[-1], r_ref[:, 2]) if with_view else None
         priors = PriorContext(
             alpha_prev, mu_h, g_h, log_scale_prior=float(np.log(c.scale_guess)), log_focal_prior=0.0,
-            view=view, view_yaw_scale=self._view_yaw,
+            view=view,
         )
         x0 = layout.pack(alpha0, mu0, g0, self.log_scale, self.log_focal)
         if hist:  # a mu_init far from the warm start is a wrong phase detection, not evidence
@@ -335,9 +334,8 @@ class MotionFitter:
             if best is None or sol.cost < best.cost:
                 best, view = sol, rot
         assert best is not None
-        # the chosen guess (its azimuth, the scene's tilt or level) is the view prior of the first fit,
-        # loosely about the vertical: the azimuth settles between the guesses
-        self._view, self._view_yaw = (view if c.root_override is None else None), c.init_yaw_looseness
+        # the chosen guess (its azimuth, the scene's tilt or level) is the view prior of the first fit
+        self._view = view if c.root_override is None else None
         x, objective = best.x, best.objective
         _, mu1, g1, ls1, _ = objective.layout.unpack(x[None], self.log_scale, self.log_focal)
         self.log_scale = float(ls1[0])
@@ -349,11 +347,11 @@ class MotionFitter:
         self._windows = 0
         out = self._commit(best, 1)
         # the view prior: the camera's azimuth as fitted here (any azimuth, not the nearest guess), with
-        # the scene's tilt when known, else the tilt fitted here
+        # the scene's tilt when known, else level
         yaw = camera_yaw(self.history.frames[-1].root_rotation)
         guess = camera_yaw(view)
         if abs((yaw - guess + np.pi) % (2 * np.pi) - np.pi) <= c.init_yaw_snap:
             yaw = guess  # a tripod square to the line: the single frame's azimuth is noisier than that
         rot = camera_rotation(yaw, tilt_of(c))
-        self._view, self._view_yaw = (rot if c.root_override is None else None), 1.0
+        self._view = rot if c.root_override is None else None
         return out

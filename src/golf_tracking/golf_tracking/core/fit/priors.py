@@ -32,11 +32,9 @@ class PriorContext:
     g_hist: (H, 6) their root poses in this window's local parameterisation (translation m, rotvec rad
         relative to ``r_ref``).
     log_scale_prior, log_focal_prior: means of the global priors.
-    view: optional (w_view (3,), axis (3,)): the standard camera view chosen at initialisation as a
+    view: optional (w_view (3,), axis (3,)): the camera placement found at initialisation as a
         rotation vector in this window's parameterisation, and the model's vertical axis in the camera;
         the prior pulls the rotation about that axis toward it (see ``view_yaw_sigma_rad``).
-    view_yaw_scale: the sigma of the pull about the vertical is ``view_yaw_sigma_rad`` times this (a
-        loose pull while the first frame's azimuth settles between the orientation guesses).
     """
 
     alpha_prev: FloatArray | None
@@ -45,7 +43,6 @@ class PriorContext:
     log_scale_prior: float = 0.0
     log_focal_prior: float = 0.0
     view: tuple[FloatArray, FloatArray] | None = None
-    view_yaw_scale: float = 1.0
 
 @dataclass(frozen=True, eq=False)
 class LinearPriors:
@@ -141,7 +138,7 @@ class LinearPriors:
             e1 /= np.linalg.norm(e1)
             e2 = cross(u, e1)
             tilt = w.view_tilt_sigma_rad
-            for axis, sigma in ((u, w.view_yaw_sigma_rad * p.view_yaw_scale), (e1, tilt), (e2, tilt)):
+            for axis, sigma in ((u, w.view_yaw_sigma_rad), (e1, tilt), (e2, tilt)):
                 for t in range(f):
                     g = lay.g(t).start + 3
                     add({g + c: float(axis[c]) for c in range(3)}, float(axis @ w_view), sigma, "prior_root")
