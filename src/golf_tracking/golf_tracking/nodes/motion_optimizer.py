@@ -82,6 +82,24 @@ _TOPIC_OF = {
 }
 
 
+def plate_horizon(msg: Any) -> float | None:
+    """Image row (px) of the horizon in a /camera/background message, None when it shows none or the
+    message is not an image (:func:`golf_tracking.core.geometry.horizon.horizon_row`)."""
+    try:
+        return horizon_row(bgr_from_image(msg))
+    except ValueError:
+        return None
+
+
+def with_scene_tilt(config: FitConfig, camera: PinholeCamera, row: float | None) -> FitConfig:
+    """``config`` with the camera's tilt from the plate's horizon at image row ``row`` (px; None = no
+    horizon seen) unless it sets one already (:mod:`golf_tracking.core.geometry.horizon`)."""
+    if row is None or config.camera_tilt is not None:
+        return config
+    tilt = tilt_from_horizon(camera, row)
+    return replace(config, camera_tilt=tilt) if abs(tilt) < 1.2 else config
+
+
 def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     """Declare the motion optimizer's parameters on ``node``; returns their validated values by name."""
     d = declare_param
@@ -225,12 +243,8 @@ class MotionOptimizerNode(GolfNode):
             self.fitter = None  # made for the next frame, with the inputs published then
 
     def _background_cb(self, msg: Any) -> None:
-        try:
-            row = horizon_row(bgr_from_image(msg))
-        except ValueError as exc:
-            self.get_logger().warning(f"{contract.BACKGROUND.name}: no horizon ({exc})")
-            return
-        self.horizon_row = row  # used when the fitter is next made (the plate comes before the images)
+        # used when the fitter is next made (a latched plate comes before the images)
+        self.horizon_row = plate_horizon(msg)
 
     def _make_fitter(self, camera: PinholeCamera) -> MotionFitter:
         """The fitter, with the landmark rows when they are used and published (module docstring) and
@@ -238,12 +252,9 @@ class MotionOptimizerNode(GolfNode):
         if self.use_landmarks and "landmarks" in self.joiner.expected:
             self.table = with_landmarks(default_table(self.poser))
             self.get_logger().info("body landmarks are fitted as joint-projection terms")
-        config = self.fit_config
-        if self.horizon_row is not None and config.camera_tilt is None:
-            tilt = tilt_from_horizon(camera, self.horizon_row)
-            if abs(tilt) < 1.2:
-                config = replace(config, camera_tilt=tilt)
-                self.get_logger().info(f"camera tilt {np.degrees(tilt):+.1f} deg (the plate's horizon)")
+        config = with_scene_tilt(self.fit_config, camera, self.horizon_row)
+        if config.camera_tilt is not None:
+            self.get_logger().info(f"camera tilt {np.degrees(config.camera_tilt):+.1f} deg (plate's horizon)")
         return MotionFitter(self.poser, camera, self.table, config)
 
     def _input_cb(self, key: str) -> Any:

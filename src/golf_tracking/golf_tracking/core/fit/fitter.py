@@ -29,7 +29,7 @@ from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.fit.config import FitConfig
 from golf_tracking.core.fit.errors import FitError
 from golf_tracking.core.fit.hypotheses import TimeHypotheses, pick
-from golf_tracking.core.fit.initialise import camera_rotation, camera_yaw, root_guesses, tilt_of
+from golf_tracking.core.fit.initialise import root_guesses, view_reference
 from golf_tracking.core.fit.objective import TERMS, WindowFit, WindowObjective
 from golf_tracking.core.fit.observations import FrameInput, ObservationBuilder
 from golf_tracking.core.fit.poser import BodyBatch, ObservationTable, Poser
@@ -346,12 +346,6 @@ class MotionFitter:
         )
         self._windows = 0
         out = self._commit(best, 1)
-        # the view prior: the camera's azimuth as fitted here (any azimuth, not the nearest guess), with
-        # the scene's tilt when known, else level
-        yaw = camera_yaw(self.history.frames[-1].root_rotation)
-        guess = camera_yaw(view)
-        if abs((yaw - guess + np.pi) % (2 * np.pi) - np.pi) <= c.init_yaw_snap:
-            yaw = guess  # a tripod square to the line: the single frame's azimuth is noisier than that
-        rot = camera_rotation(yaw, tilt_of(c))
-        self._view = rot if c.root_override is None else None
+        ref = view_reference(self.history.frames[-1].root_rotation, view, c)
+        self._view = ref if c.root_override is None else None
         return out

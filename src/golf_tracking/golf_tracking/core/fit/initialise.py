@@ -19,7 +19,16 @@ from golf_tracking.core.fit.window import FrameObservation
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.geometry.so3 import exp_so3
 
-__all__ = ["LEVEL_FACE_ON", "camera_rotation", "camera_yaw", "place_root", "root_guesses", "rot_z", "tilt_of"]
+__all__ = [
+    "LEVEL_FACE_ON",
+    "camera_rotation",
+    "camera_yaw",
+    "place_root",
+    "root_guesses",
+    "rot_z",
+    "tilt_of",
+    "view_reference",
+]
 
 #: Camera-from-golfer rotation of a level face-on camera (looking along golfer +y); a camera at azimuth
 #: theta (see core.geometry.camera: 90 deg = down-the-line) is ``LEVEL_FACE_ON @ rot_z(theta)``.
@@ -50,6 +59,17 @@ def camera_yaw(rotation: FloatArray) -> float:
 def tilt_of(config: FitConfig) -> float:
     """The camera's pitch (rad) the fit assumes: the scene's (``camera_tilt``), else level."""
     return 0.0 if config.camera_tilt is None else float(config.camera_tilt)
+
+
+def view_reference(fitted: FloatArray, guess: FloatArray, config: FitConfig) -> FloatArray:
+    """(3, 3) G rotation the view prior holds after initialisation: the azimuth of the first frame's fit
+    ``fitted`` (any azimuth, not the nearest guess; the guess's own when within ``init_yaw_snap`` of it,
+    a tripod square to the line, since one frame's azimuth is noisier than that), without roll, pitched
+    by the scene's tilt (:func:`tilt_of`)."""
+    yaw, near = camera_yaw(fitted), camera_yaw(guess)
+    if abs((yaw - near + np.pi) % (2 * np.pi) - np.pi) <= config.init_yaw_snap:
+        yaw = near
+    return camera_rotation(yaw, tilt_of(config))
 
 
 def root_guesses(

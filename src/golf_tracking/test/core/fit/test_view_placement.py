@@ -9,7 +9,13 @@ import pytest
 
 from golf_tracking.core.fit import FitConfig
 from golf_tracking.core.fit.errors import FitError
-from golf_tracking.core.fit.initialise import LEVEL_FACE_ON, camera_rotation, camera_yaw, tilt_of
+from golf_tracking.core.fit.initialise import (
+    LEVEL_FACE_ON,
+    camera_rotation,
+    camera_yaw,
+    tilt_of,
+    view_reference,
+)
 from golf_tracking.core.geometry.camera import standard_view
 
 
@@ -32,3 +38,18 @@ def test_level_face_on_is_the_default() -> None:
 def test_bad_camera_tilt_is_refused(tilt: float) -> None:
     with pytest.raises(FitError, match="camera_tilt"):
         FitConfig(camera_tilt=tilt)
+
+
+def test_view_reference_keeps_the_fitted_azimuth_and_the_scenes_tilt() -> None:
+    cfg = FitConfig(camera_tilt=math.radians(-10.0))
+    guess = camera_rotation(math.radians(45.0), cfg.camera_tilt or 0.0)
+    # fitted 12 deg off the guess, rolled and pitched a little: azimuth kept, tilt the scene's, no roll
+    fitted = camera_rotation(math.radians(57.0), math.radians(-4.0))
+    ref = view_reference(fitted, guess, cfg)
+    np.testing.assert_allclose(ref, camera_rotation(math.radians(57.0), math.radians(-10.0)), atol=1e-12)
+    # within 5 deg of the guess: the guess's azimuth (a tripod square to the line)
+    near = view_reference(camera_rotation(math.radians(48.0)), guess, cfg)
+    np.testing.assert_allclose(near, guess, atol=1e-12)
+    # across 0 / 360 too, and level without a scene tilt
+    wrap = view_reference(camera_rotation(math.radians(-3.0)), camera_rotation(0.0), FitConfig())
+    np.testing.assert_allclose(wrap, camera_rotation(0.0), atol=1e-12)
