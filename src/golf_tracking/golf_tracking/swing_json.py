@@ -17,8 +17,12 @@ Schema (docs/ARCHITECTURE.md, "swing.json"); every key is always present::
                     "club_px": [[u, v], [u, v]] | null,     # /golf/club hands -> club_head
                     "joints_px": {name: [u, v]},            # /golf/joints_2d, observed joints only
                     "joints_3d": {name: [x, y, z]} | null}],  # /golf/joints_3d, camera_optical, m
-     "metrics": {name: float | null}}    # last /golf/swing_metrics message: the names of
+     "metrics": {name: float | null},    # last /golf/swing_metrics message: the names of
                                          # core.metrics.swing.METRIC_NAMES, defined in docs/METRICS.md
+     "camera": {"azimuth_deg": float,    # where the camera stood relative to the golfer (0 face-on,
+                "height_m": float,       # 90 down the line), its height, the optical axis' pitch
+                "tilt_deg": float,       # (positive = up) and horizontal distance: the median of
+                "distance_m": float} | null}  # /golf/camera_placement over the fitted frames
 
 Three more keys appear only when they apply (a clean, complete offline run has none)::
 
@@ -57,10 +61,12 @@ from golf_msgs_py.convert import (
 )
 from golf_msgs_py.types import Keypoints
 from golf_tracking.bagio import BagReader, cdr_header_stamp
+from golf_tracking.core.geometry.camera import median_placement
 from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.swing_landmarks import apply_landmarks
 
-SCHEMA_KEYS = ("source", "frames", "fps", "handedness", "stroke", "choice", "phases", "per_frame", "metrics")
+SCHEMA_KEYS = ("source", "frames", "fps", "handedness", "stroke", "choice", "phases", "per_frame", "metrics",
+               "camera")
 OPTIONAL_KEYS = ("partial", "faults", "dropped_frames")
 PER_FRAME_KEYS = ("frame", "stamp_ns", "hands_px", "club_px", "joints_px", "joints_3d")
 FRAME_TOPICS = (contract.IMAGE.name, contract.FOREGROUND_MASK.name, contract.CLUB.name,
@@ -125,6 +131,13 @@ def _choice(msgs: list[Any]) -> dict[str, Any]:
                        "forced": bool(v.get("forced", 0.0) > 0.5)}}
 
 
+def _camera(placements: list[dict[str, float]]) -> dict[str, float] | None:
+    """swing.json "camera": the median placement of the fitted frames (None when none was fitted)."""
+    keys = ("azimuth_deg", "height_m", "tilt_deg", "distance_m")
+    med = median_placement([[p.get(k, math.nan) for k in keys] for p in placements])
+    return None if med is None else {k: round(v, 3) for k, v in zip(keys, med, strict=True)}
+
+
 def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) -> dict[str, Any]:
     """The swing.json dictionary for a result bag; ``stamps`` = input image stamps (else derived)."""
     with BagReader(result_bag) as r:
@@ -147,6 +160,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         invalid = invalid_frames(per_topic(contract.DIAGNOSTICS.name), stamps)
         dropped = dropped_frames(per_topic(contract.DIAGNOSTICS.name))
         stroke_msgs = per_topic(contract.STROKE.name)
+        placements = [msg_to_scalars(m).as_dict() for m in per_topic(contract.CAMERA_PLACEMENT.name)]
 
     per_frame = []
     for i, s in enumerate(stamps):
@@ -181,7 +195,7 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
     if len(stamps) >= 2 and stamps[-1] > stamps[0]:
         fps = round((len(stamps) - 1) * 1e9 / (stamps[-1] - stamps[0]), 3)
     data = {"source": source, "frames": len(stamps), "fps": fps, **_choice(stroke_msgs), "phases": phases,
-            "per_frame": per_frame, "metrics": metrics}
+            "per_frame": per_frame, "metrics": metrics, "camera": _camera(placements)}
     if invalid:
         data["faults"] = {"invalid_frames": invalid}
     if landmarks:  # the real-video path (golf_tracking.swing_landmarks)

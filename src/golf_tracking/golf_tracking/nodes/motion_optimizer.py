@@ -1,6 +1,7 @@
 """motion_optimizer: sliding-window least-squares fit of the PCA motion model to each frame.
 
-Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /golf/foreground_mask,
+Subscribes (contract topics): /camera/image_raw, /camera/camera_info, /camera/background (its horizon
+gives the camera's tilt, :mod:`golf_tracking.core.geometry.horizon`), /golf/foreground_mask,
 /golf/joints_2d, /golf/club, /golf/mu_init, /golf/body_landmarks. Inputs of one frame are joined by
 exact header stamp (:mod:`golf_tracking.core.streams.joiner`); a frame waits at most ``sync_wait_s``
 for those inputs named in ``wait_for`` that have a publisher, and is then fitted with what arrived (a
@@ -17,7 +18,8 @@ frame could not be fitted -- no usable camera_info, whose rejection is then the 
 image, a stamp older than a frame already fitted -- and reported on /diagnostics), /golf/root_pose,
 /golf/joints_3d (camera_optical, skeleton joint order), /golf/markers (skeleton, ellipsoids, club;
 camera_optical), /golf/model_state (alpha_i, mu, scale, focal_px), /golf/residuals (weighted residual
-norm per term), and /diagnostics.
+norm per term), /golf/camera_placement (the camera's azimuth, height, tilt and distance relative to the
+golfer, from the fitted golfer frame), and /diagnostics.
 
 The fit itself is :class:`golf_tracking.core.fit.fitter.MotionFitter`; this node only converts.
 """
@@ -25,6 +27,7 @@ The fit itself is :class:`golf_tracking.core.fit.fitter.MotionFitter`; this node
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -64,12 +67,15 @@ from golf_tracking.core.fit.correspondences import MatchConfig
 from golf_tracking.core.fit.landmark_terms import LANDMARK_PREFIX, with_landmarks
 from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
-from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera, placement_of
+from golf_tracking.core.geometry.horizon import horizon_row, tilt_from_horizon
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.graph import DECISION_FRAMES
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 from golf_tracking.nodes.live import LiveGate
 
+#: Named scalars of /golf/camera_placement, in the order of core.geometry.camera.placement_of.
+PLACEMENT_NAMES = ("azimuth_deg", "height_m", "tilt_deg", "distance_m")
 INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init", "landmarks")
 _TOPIC_OF = {
     "image": contract.IMAGE,
@@ -79,6 +85,24 @@ _TOPIC_OF = {
     "mu_init": contract.MU_INIT,
     "landmarks": contract.BODY_LANDMARKS,
 }
+
+
+def plate_horizon(msg: Any) -> float | None:
+    """Image row (px) of the horizon in a /camera/background message, None when it shows none or the
+    message is not an image (:func:`golf_tracking.core.geometry.horizon.horizon_row`)."""
+    try:
+        return horizon_row(bgr_from_image(msg))
+    except ValueError:
+        return None
+
+
+def with_scene_tilt(config: FitConfig, camera: PinholeCamera, row: float | None) -> FitConfig:
+    """``config`` with the camera's tilt from the plate's horizon at image row ``row`` (px; None = no
+    horizon seen) unless it sets one already (:mod:`golf_tracking.core.geometry.horizon`)."""
+    if row is None or config.camera_tilt is not None:
+        return config
+    tilt = tilt_from_horizon(camera, row)
+    return replace(config, camera_tilt=tilt) if abs(tilt) < 1.2 else config
 
 
 def _declare_parameters(node: GolfNode) -> dict[str, Any]:
@@ -251,6 +275,7 @@ class MotionOptimizerNode(GolfNode, _ModelChoice):
         self.fitter: MotionFitter | None = None
         self.camera: PinholeCamera | None = None
         self.camera_error = ""  # why the last camera_info was rejected ("" = none was)
+        self.horizon_row: float | None = None  # the background plate's horizon, px (None = not seen)
         wait_for = tuple(p["wait_for"])
         # Offline (bag) runs are lossless: every input comes, however loaded the machine, so a frame waits
         # for all its inputs (max_pending newer frames release it); offline_wait_s is only a backstop for
@@ -282,6 +307,7 @@ class MotionOptimizerNode(GolfNode, _ModelChoice):
         if self.offline:
             self.create_subscription(msg_class(contract.DIAGNOSTICS.msgtype), contract.DIAGNOSTICS.name,
                                      self._diagnostics_cb, qos_for(contract.DIAGNOSTICS))
+        self._pub_place = self._pub(contract.CAMERA_PLACEMENT)
         for key, topic in _TOPIC_OF.items():
             self.create_subscription(
                 msg_class(topic.msgtype),
@@ -294,6 +320,12 @@ class MotionOptimizerNode(GolfNode, _ModelChoice):
             contract.CAMERA_INFO.name,
             self._camera_cb,
             qos_for(contract.CAMERA_INFO),
+        )
+        self.create_subscription(
+            msg_class(contract.BACKGROUND.msgtype),
+            contract.BACKGROUND.name,
+            self._background_cb,
+            qos_for(contract.BACKGROUND),
         )
         self.create_timer(0.02, self._poll)
 
@@ -318,12 +350,20 @@ class MotionOptimizerNode(GolfNode, _ModelChoice):
             self.camera = cam
             self.fitter = None  # made for the next frame, with the inputs published then
 
+    def _background_cb(self, msg: Any) -> None:
+        # used when the fitter is next made (a latched plate comes before the images)
+        self.horizon_row = plate_horizon(msg)
+
     def _make_fitter(self, camera: PinholeCamera) -> MotionFitter:
-        """The fitter, with the landmark rows when they are used and published (module docstring)."""
+        """The fitter, with the landmark rows when they are used and published (module docstring) and
+        the camera's tilt when the plate shows the horizon."""
         if self.use_landmarks and "landmarks" in self.joiner.expected:
             self.table = with_landmarks(default_table(self.poser))
             self.get_logger().info("body landmarks are fitted as joint-projection terms")
-        return MotionFitter(self.poser, camera, self.table, self.fit_config)
+        config = with_scene_tilt(self.fit_config, camera, self.horizon_row)
+        if config.camera_tilt is not None:
+            self.get_logger().info(f"camera tilt {np.degrees(config.camera_tilt):+.1f} deg (plate's horizon)")
+        return MotionFitter(self.poser, camera, self.table, config)
 
     def _input_cb(self, key: str) -> Any:
         def cb(msg: Any) -> None:
@@ -490,6 +530,10 @@ class MotionOptimizerNode(GolfNode, _ModelChoice):
             scalars_to_msg(
                 NamedScalars(stamp, cam, state_names, np.concatenate([r.alpha, [r.mu, r.scale, r.focal_px]]))
             )
+        )
+        placement = placement_of(CameraPose(r.g_rotation, r.g_position))
+        self._pub_place.publish(
+            scalars_to_msg(NamedScalars(stamp, cam, PLACEMENT_NAMES, np.array(placement, dtype=np.float64)))
         )
         res_names = TERMS + ("total",)
         self._pub_res.publish(

@@ -126,9 +126,9 @@ MOTION_OPTIMIZER: list[Row] = [
     ('handedness', 4, 'auto', None, None, True, 'one of: auto, right, left',
      "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model; 'auto' "
      "chooses by the models' costs at the key postures (core.fit.choice)"),
-    ('init_yaws', 2, 4, None, (1, 72, 1), False, '',
-     'Orientations about the vertical tried at initialisation (4 = face-on, down-the-line and '
-     'their opposites)'),
+    ('init_yaws', 2, 8, None, (1, 72, 1), False, '',
+     'Orientations about the vertical tried at initialisation (8 = every 45 deg from face-on: the '
+     'textbook views, their opposites and the views between)'),
     ('max_age_s', 3, 0.5, (0.0, 60.0, 0.0), None, True, '',
      "Live: a frame older than this (image stamp vs the node's clock) is dropped, not processed, and "
      "counted in the diagnostics' dropped_frames; 0 = never (offline runs drop nothing)"),

@@ -29,7 +29,7 @@ from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.fit.config import FitConfig
 from golf_tracking.core.fit.errors import FitError
 from golf_tracking.core.fit.hypotheses import TimeHypotheses, pick
-from golf_tracking.core.fit.initialise import root_guesses
+from golf_tracking.core.fit.initialise import root_guesses, view_reference
 from golf_tracking.core.fit.objective import TERMS, WindowFit, WindowObjective
 from golf_tracking.core.fit.observations import FrameInput, ObservationBuilder
 from golf_tracking.core.fit.poser import BodyBatch, ObservationTable, Poser
@@ -136,7 +136,7 @@ class MotionFitter:
         self.log_scale = float(np.log(config.scale_guess))
         self.log_focal = 0.0
         self._last_body: BodyBatch | None = None
-        self._view: FloatArray | None = None  # the standard view (G rotation) chosen at initialisation
+        self._view: FloatArray | None = None  # G's rotation as fitted at initialisation (the view prior)
         self._recent_costs: list[float] = []
 
     @property
@@ -334,6 +334,7 @@ class MotionFitter:
             if best is None or sol.cost < best.cost:
                 best, view = sol, rot
         assert best is not None
+        # the chosen guess (its azimuth, the scene's tilt or level) is the view prior of the first fit
         self._view = view if c.root_override is None else None
         x, objective = best.x, best.objective
         _, mu1, g1, ls1, _ = objective.layout.unpack(x[None], self.log_scale, self.log_focal)
@@ -344,4 +345,7 @@ class MotionFitter:
             c.init_solver, self.init_minimiser,
         )
         self._windows = 0
-        return self._commit(best, 1)
+        out = self._commit(best, 1)
+        ref = view_reference(self.history.frames[-1].root_rotation, view, c)
+        self._view = ref if c.root_override is None else None
+        return out

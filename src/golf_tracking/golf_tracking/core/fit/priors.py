@@ -32,7 +32,7 @@ class PriorContext:
     g_hist: (H, 6) their root poses in this window's local parameterisation (translation m, rotvec rad
         relative to ``r_ref``).
     log_scale_prior, log_focal_prior: means of the global priors.
-    view: optional (w_view (3,), axis (3,)): the standard camera view chosen at initialisation as a
+    view: optional (w_view (3,), axis (3,)): the camera placement found at initialisation as a
         rotation vector in this window's parameterisation, and the model's vertical axis in the camera;
         the prior pulls the rotation about that axis toward it (see ``view_yaw_sigma_rad``).
     """
@@ -129,9 +129,9 @@ class LinearPriors:
             if np.isfinite(fr.mu_init):
                 add({lay.mu.start + t: 1.0}, fr.mu_init, w.mu_init_sigma, "prior_mu")
         if p.view is not None:
-            # Golf cameras stand level, face-on or down-the-line: the rotation of the model's world frame
-            # stays near the view chosen at initialisation -- about the vertical (the least observable
-            # direction face-on) and in tilt (leaning toward / away from the camera, also depth).
+            # The rotation of the model's world frame stays near the camera's placement found at
+            # initialisation -- about the vertical (the least observable direction face-on) and in tilt
+            # (leaning toward / away from the camera, also depth; the scene's horizon fixes it).
             w_view, up = p.view
             u = up / np.linalg.norm(up)
             e1 = cross(u, np.array([1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0]))
