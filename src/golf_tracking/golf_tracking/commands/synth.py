@@ -50,6 +50,7 @@ from golf_msgs_py.types import (
 )
 from golf_tracking.bagio import BagWriter
 from golf_tracking.core.geometry.camera import PinholeCamera, view_azimuth
+from golf_tracking.core.mocap.proportions import SEGMENTS, parse_proportions
 from golf_tracking.core.mocap.skeleton import JOINT_NAMES
 from golf_tracking.core.mocap.swings import Swing
 from golf_tracking.core.model.timewarp import SwingTiming
@@ -218,6 +219,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="golfer size relative to the mocap performer (default %(default)s)",
     )
     parser.add_argument(
+        "--height",
+        type=float,
+        metavar="M",
+        help="golfer's standing height, m (1.0-2.3; sets the body scale, overriding --body-scale)",
+    )
+    parser.add_argument(
+        "--proportions",
+        default="",
+        metavar="SPEC",
+        help="per-segment length factors, e.g. forearm=1.1,thigh=0.95 (segments: "
+        + ", ".join(SEGMENTS)
+        + "), or random:SEED (each segment log-normal, sd 4 %% of its length)",
+    )
+    parser.add_argument(
         "--seed", type=int, default=d.seed, metavar="N", help="scene / noise seed (default %(default)s)"
     )
     parser.add_argument(
@@ -295,6 +310,8 @@ def config_from_args(args: argparse.Namespace) -> SynthConfig:
         focal=args.focal,
         focal_error=args.focal_error,
         body_scale=args.body_scale,
+        golfer_height=args.height,
+        proportions=tuple(parse_proportions(args.proportions).items()),
         seed=args.seed,
         noise=args.noise,
         distance=args.distance,

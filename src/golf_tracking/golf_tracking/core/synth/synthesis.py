@@ -32,14 +32,22 @@ from numpy.typing import NDArray
 from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera, standard_view, view_azimuth
 from golf_tracking.core.geometry.render import Appearance, ClubPose, Ellipsoids, Lighting, Renderer
-from golf_tracking.core.geometry.so3 import matrix_to_quaternion, quaternion_to_matrix, slerp
+from golf_tracking.core.mocap.errors import MocapError
 from golf_tracking.core.mocap.keyposes import KEY_POSTURES
-from golf_tracking.core.mocap.skeleton import JOINT_NAMES, MotionClip, forward_kinematics, mirror_clip
+from golf_tracking.core.mocap.proportions import leg_length, standing_height, with_proportions
+from golf_tracking.core.mocap.skeleton import (
+    JOINT_INDEX,
+    JOINT_NAMES,
+    Skeleton,
+    forward_kinematics,
+    mirror_clip,
+)
 from golf_tracking.core.mocap.swings import Swing, load_swing
 from golf_tracking.core.model.body import ClubModel, body_model, club_points, ellipsoids
 from golf_tracking.core.model.motion_model import MotionModel, load_default_model
 from golf_tracking.core.model.timewarp import SwingTiming, TimeWarp, mean_key_times, mu_of_frames
 from golf_tracking.core.synth.errors import SynthError
+from golf_tracking.core.synth.sampling import ClipSampler, fill_gaps, sample_clip
 from golf_tracking.core.synth.scene import SUN_DIRECTION, Scene, SceneConfig
 
 __all__ = [
@@ -76,6 +84,12 @@ class SynthConfig:
     focal_error: relative error of the nominal focal written to CameraInfo (true * (1 + focal_error)).
     body_scale: golfer size relative to the mocap performer (skeleton, body and root path scale
         together; the club keeps its length).
+    golfer_height: standing height, m (:func:`~golf_tracking.core.mocap.proportions.standing_height`
+        of the rendered skeleton), or None; when given it sets the body scale and ``body_scale`` is
+        ignored.
+    proportions: ((segment, length factor), ...) of the build (segments of
+        :data:`~golf_tracking.core.mocap.proportions.SEGMENTS`; () = the performer's own). The root
+        path scales with the legs and the feet stay on the ground at address.
     seed: scene, texture and noise seed. noise: sensor noise std, grey levels.
     distance: camera distance from the aim point, m (horizontal). camera_height: m.
     aim_height: height of the aim point above the ground, m.
@@ -101,6 +115,8 @@ class SynthConfig:
     focal: float | None = None
     focal_error: float = 0.05
     body_scale: float = 1.0
+    golfer_height: float | None = None
+    proportions: tuple[tuple[str, float], ...] = ()
     seed: int = 0
     noise: float = 2.0
     distance: float = 4.0
@@ -133,6 +149,14 @@ class SynthConfig:
             raise SynthError(f"focal_error must be in (-0.5, 0.5), got {self.focal_error}")
         if not (math.isfinite(self.body_scale) and 0.5 <= self.body_scale <= 1.5):
             raise SynthError(f"body scale must be in [0.5, 1.5], got {self.body_scale}")
+        if self.golfer_height is not None and not (
+            math.isfinite(self.golfer_height) and 1.0 <= self.golfer_height <= 2.3
+        ):
+            raise SynthError(f"golfer height must be in [1.0, 2.3] m, got {self.golfer_height}")
+        try:
+            with_proportions(Skeleton(), dict(self.proportions))
+        except MocapError as exc:
+            raise SynthError(str(exc)) from None
         if not (self.distance > 0.5 and math.isfinite(self.distance)):
             raise SynthError(f"camera distance must be > 0.5 m, got {self.distance}")
         if not (0.0 <= self.margin <= 5.0):
@@ -202,52 +226,6 @@ def _shipped_model(kind: str, handedness: str) -> MotionModel | None:
         return load_default_model(kind, handedness)
     except (OSError, ValueError, KeyError):
         return None
-
-
-def _fill_gaps(track: FloatArray) -> FloatArray | None:
-    """(F, ...) trajectory with NaN samples filled by linear interpolation over time (constant at the
-    ends); None when a coordinate is never observed."""
-    x = np.asarray(track, dtype=np.float64).reshape(track.shape[0], -1).copy()
-    t = np.arange(x.shape[0], dtype=np.float64)
-    for c in range(x.shape[1]):
-        ok = np.isfinite(x[:, c])
-        if not ok.any():
-            return None
-        if not ok.all():
-            x[~ok, c] = np.interp(t[~ok], t[ok], x[ok, c])
-    return x.reshape(track.shape)
-
-
-# -- motion resampling ---------------------------------------------------------------------------
-
-
-class ClipSampler:
-    """Pose of a clip at arbitrary times (s from its first frame, clamped to the clip): root position
-    linearly, root and joint rotations by quaternion slerp between the two nearest mocap frames.
-    The clip's rotations are converted to quaternions once."""
-
-    def __init__(self, clip: MotionClip) -> None:
-        self.clip = clip
-        self._root_q = matrix_to_quaternion(clip.root_rotations)  # (F, 4)
-        self._joint_q = matrix_to_quaternion(clip.joint_rotations)  # (F, J, 4)
-
-    def __call__(self, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Root positions (N, 3) m, root rotations (N, 3, 3), joint rotations (N, J, 3, 3)."""
-        clip = self.clip
-        t = np.asarray(times, dtype=np.float64).reshape(-1)
-        f = np.clip(t * clip.frame_rate, 0.0, clip.num_frames - 1.0)
-        i0 = np.minimum(np.floor(f).astype(np.int64), max(clip.num_frames - 2, 0))
-        i1 = np.minimum(i0 + 1, clip.num_frames - 1)
-        a = (f - i0)[:, None]
-        pos = clip.root_positions[i0] * (1 - a) + clip.root_positions[i1] * a
-        root = quaternion_to_matrix(slerp(self._root_q[i0], self._root_q[i1], a))
-        joints = quaternion_to_matrix(slerp(self._joint_q[i0], self._joint_q[i1], a[:, :, None]))
-        return pos, root, joints
-
-
-def sample_clip(clip: MotionClip, times: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Pose at arbitrary times (s from the clip's first frame; clamped): see :class:`ClipSampler`."""
-    return ClipSampler(clip)(times)
 
 
 # -- body and appearance ---------------------------------------------------------------------------
@@ -424,14 +402,24 @@ class Synthesizer:
             else mean_key_times([swing.keys])
         )
         self._sampler = ClipSampler(clip)
-        self._measured_club = _fill_gaps(clip.club) if clip.club is not None else None
-        # body scale: the performer scaled about the golfer-frame origin on the ground
-        self.skeleton = clip.skeleton.scaled(cfg.body_scale)
+        self._measured_club = fill_gaps(clip.club) if clip.club is not None else None
+        # build: the performer's segments re-proportioned, then scaled about the golfer-frame origin
+        # on the ground (to the standing height when given)
+        build = with_proportions(clip.skeleton, dict(cfg.proportions))
+        self.body_scale = (
+            cfg.golfer_height / standing_height(build) if cfg.golfer_height is not None else cfg.body_scale
+        )
+        self.skeleton = build.scaled(self.body_scale)
+        self.golfer_height = standing_height(self.skeleton)
+        self._root_scale = self.body_scale * leg_length(build) / leg_length(clip.skeleton)
+        self._root_shift = np.zeros(3)
+        if cfg.proportions:
+            self._root_shift = self._ground_shift(float(keys[0]) / clip.frame_rate)
         # cameras
         self.camera = PinholeCamera.centered(cfg.width, cfg.height, cfg.true_focal)
         self.nominal_camera = self.camera.scaled_focal(1.0 + cfg.focal_error)
         self.pose = standard_view(
-            cfg.view, cfg.distance, cfg.camera_height, (0.0, 0.0, cfg.aim_height * cfg.body_scale)
+            cfg.view, cfg.distance, cfg.camera_height, (0.0, 0.0, cfg.aim_height * self.body_scale)
         )
         self.scene = Scene(
             self.camera,
@@ -480,7 +468,13 @@ class Synthesizer:
         a = (f - i0)[:, None, None]
         club = measured[i0] * (1 - a) + measured[i1] * a
         # the grip moves with the (scaled) body; the club keeps its length and direction
-        shift = club[:, :1] * (self.config.body_scale - 1.0)
+        if not self.config.proportions:
+            shift = club[:, :1] * (self.body_scale - 1.0)
+        else:  # the grip moves with the lead hand of the new build
+            pos, rr, jr = self._sampler(self.source_time(video_times))
+            hand = JOINT_INDEX["left_hand" if self.swing.clip.handedness == "right" else "right_hand"]
+            orig = forward_kinematics(clip.skeleton, pos, rr, jr)[0][:, hand]
+            shift = (positions[:, hand] - orig)[:, None]
         return np.asarray(club + shift)
 
     def _world_pose(
@@ -489,9 +483,24 @@ class Synthesizer:
         """Scaled pose at video times: root pos (N,3), root rot (N,3,3), joint rots (N,J,3,3),
         joint positions (N,J,3), joint frames (N,J,3,3), golfer frame."""
         pos, rr, jr = self._sampler(self.source_time(video_times))
-        pos = pos * self.config.body_scale
+        pos = pos * self._root_scale + self._root_shift
         p, fr = forward_kinematics(self.skeleton, pos, rr, jr)
         return pos, rr, jr, p, fr
+
+    def _ground_shift(self, address_s: float) -> FloatArray:
+        """(3,) m root shift that keeps the golfer frame's definition for the new build: at address
+        (source time ``address_s``) the ankles' midpoint over the origin and the lowest toe tip on the
+        ground, where the scaled performer has them."""
+        pos, rr, jr = self._sampler(np.array([address_s]))
+
+        def anchor(skeleton: Skeleton, root: FloatArray) -> FloatArray:
+            p = forward_kinematics(skeleton, root, rr, jr)[0][0]
+            ankles = 0.5 * (p[JOINT_INDEX["left_ankle"]] + p[JOINT_INDEX["right_ankle"]])
+            toes = min(p[JOINT_INDEX["left_toe_tip"], 2], p[JOINT_INDEX["right_toe_tip"], 2])
+            return np.array([ankles[0], ankles[1], toes])
+
+        target = anchor(self.swing.clip.skeleton, pos) * self.body_scale
+        return np.asarray(target - anchor(self.skeleton, pos * self._root_scale))
 
     def geometry(self, t: float) -> FrameGeometry:
         """Camera-frame body and club of video time ``t`` (s), with the club's motion-blur sub-frames
@@ -512,7 +521,7 @@ class Synthesizer:
         centers, rots, radii = ellipsoids(self.body, pw[0], fw[0])
         return FrameGeometry(
             ellipsoids=Ellipsoids(pose.world_to_camera(centers), pose.rotate_to_camera(rots), radii),
-            club=ClubPose(club_c[1:, 0], club_c[1:, 1], shaft_radius=0.007 * cfg.body_scale),
+            club=ClubPose(club_c[1:, 0], club_c[1:, 1], shaft_radius=0.007 * self.body_scale),
             joints_world=pw[0],
             frames_world=fw[0],
             joint_rotations=jrot[0],
