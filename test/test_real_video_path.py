@@ -28,11 +28,12 @@ def test_the_plate_decides_the_graph(tmp_path: Path) -> None:
     assert [r for r in rows if r != LANDMARKS_NODE] == GRAPH_NODES
 
 
-def test_height_sets_the_starting_body_scale(tmp_path: Path) -> None:
+def test_height_is_the_motion_optimizers_size_prior(tmp_path: Path) -> None:
     rows, _ = graph_for(make_bag(tmp_path / "plate", n=3), 1.87)
     assert rows is not None
     opt = next(r for r in rows if r.executable == "motion_optimizer")
-    assert dict(opt.params)["scale_guess"] == pytest.approx(1.87 / MODEL_HEIGHT_M)
+    assert dict(opt.params)["height"] == pytest.approx(1.87)
+    assert 1.50 < MODEL_HEIGHT_M < 1.53  # CMU subject 64 standing
     assert check_height(1.87) is None and "--height" in str(check_height(4.0))
 
 

@@ -5,9 +5,10 @@ runs :func:`golf_tracking.graph.video_graph`: the foreground node falls back to 
 segmentation by itself (its ``mode`` auto), and the body landmarks node feeds the fit and the summary.
 An input with a plate (the synthetic bags, a tripod clip with ``--background``) runs the plain graph.
 
-``--height`` (m) sets the motion optimizer's ``scale_guess`` (body size relative to the model
-skeleton's 1.70 m), the starting value of the global body scale the fit still refines over its first
-windows (``refine_scale``); it is recorded in the bag's ``frame_map.json`` as ``golfer_height_m`` too.
+``--height`` (m) sets the motion optimizer's ``height``: the golfer's standing height, a strong prior
+on the global body scale the fit refines over its first windows (``refine_scale``; the scale is the
+height over the model skeleton's standing height); it is recorded in the bag's ``frame_map.json`` as
+``golfer_height_m`` too.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from typing import Any
 from golf_msgs_py import contract
 from golf_tracking.bagio import BagReader
 from golf_tracking.commands.ingest import LETTERBOX_MODES
+from golf_tracking.core.mocap.proportions import standing_height
+from golf_tracking.core.mocap.skeleton import Skeleton
 from golf_tracking.core.video import FRAME_MAP_FILE
 from golf_tracking.graph import GRAPH_NODES, GraphNode, video_graph
 
@@ -27,21 +30,24 @@ __all__ = ["MODEL_HEIGHT_M", "add_track_options", "check_height", "copy_frame_ma
            "no_golfer_frames"]
 
 #: Standing height of the model skeleton, m (FitConfig.scale_guess = 1 at this height).
-MODEL_HEIGHT_M = 1.70
+MODEL_HEIGHT_M = standing_height(Skeleton())
+#: Standing heights ``--height`` accepts, m (FitConfig.height's range).
+HEIGHT_RANGE_M = (1.0, 2.5)
 
 
 def add_track_options(p: argparse.ArgumentParser) -> None:
     """``--height`` and ``--letterbox`` (the ingest options for real footage)."""
-    p.add_argument("--height", type=float, help="golfer's standing height, m (a video input: the fit's "
-                   "starting body scale; recorded in frame_map.json)")
+    p.add_argument("--height", type=float, help="golfer's standing height, m (1.0-2.5): a strong prior on "
+                   "the fitted body size (recorded in frame_map.json for a video input)")
     p.add_argument("--letterbox", choices=LETTERBOX_MODES, default="auto",
                    help="video input: crop black letterbox / pillarbox bars: auto (default) or off")
 
 
 def check_height(height: float | None) -> str | None:
-    """The error message for a height out of range (the fit's scale_guess range), else None."""
-    if height is not None and not 0.5 * MODEL_HEIGHT_M <= height <= 2.0 * MODEL_HEIGHT_M:
-        return f"--height must be in [{0.5 * MODEL_HEIGHT_M:.2f}, {2.0 * MODEL_HEIGHT_M:.2f}] m, got {height}"
+    """The error message for a height out of range (FitConfig.height's), else None."""
+    lo, hi = HEIGHT_RANGE_M
+    if height is not None and not lo <= height <= hi:
+        return f"--height must be in [{lo:.2f}, {hi:.2f}] m, got {height}"
     return None
 
 
@@ -58,7 +64,7 @@ def graph_for(bag: Path, height: float | None, base: list[GraphNode] | None = No
     plain = GRAPH_NODES if base is None else base
     params: dict[str, tuple[tuple[str, object], ...]] = {}
     if height is not None:
-        params["motion_optimizer"] = (("scale_guess", height / MODEL_HEIGHT_M),)
+        params["motion_optimizer"] = (("height", float(height)),)
     if has_plate(bag):
         if not params:
             return None, "background plate: plate segmentation"

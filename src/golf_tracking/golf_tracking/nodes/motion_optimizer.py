@@ -25,6 +25,7 @@ The fit itself is :class:`golf_tracking.core.fit.fitter.MotionFitter`; this node
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -53,6 +54,7 @@ from golf_tracking.core.fit import (
     FitConfig,
     FrameInput,
     FrameResult,
+    ModelPoser,
     MotionFitter,
     default_poser,
     default_table,
@@ -62,6 +64,7 @@ from golf_tracking.core.fit.landmark_terms import LANDMARK_PREFIX, with_landmark
 from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
 from golf_tracking.core.geometry.camera import PinholeCamera
+from golf_tracking.core.model.motion_model import MotionModel
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
@@ -109,6 +112,10 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
         float_range=(0.0, 600.0, 0.0),
     )
     max_pending = d(node, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
+    model_file = d(node, "model_file", "", "Motion model file (.npz of `golf-swing model build`) fitted "
+                   "instead of the shipped full-swing model; empty = the shipped one", read_only=True)
+    if model_file and not Path(model_file).is_file():
+        raise ValueError(f"parameter 'model_file': {model_file} does not exist")
     landmarks = d(node, "use_landmarks", True, "Fit the learned body landmarks (/golf/body_landmarks, "
                   "when published) as joint-projection terms", read_only=True)
     bad = [k for k in wait_for if k not in INPUT_KEYS]
@@ -138,7 +145,16 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
         "offline_wait_s": offline_wait,
         "max_pending": max_pending,
         "use_landmarks": landmarks,
+        "model_file": model_file,
     }
+
+
+def _poser(handedness: str, model_file: str) -> ModelPoser:
+    """The shipped model's poser, or that of the model in ``model_file`` (mirrored for the other hand)."""
+    if not model_file:
+        return default_poser(handedness)
+    model = MotionModel.load(model_file)
+    return ModelPoser(model if model.handedness == handedness else model.mirrored())
 
 
 class MotionOptimizerNode(GolfNode):
@@ -152,7 +168,7 @@ class MotionOptimizerNode(GolfNode):
         p = _declare_parameters(self)
         self.fit_config = p["fit"]
         self.offline: bool = p["offline"]
-        self.poser = default_poser(p["handedness"])
+        self.poser = _poser(p["handedness"], p["model_file"])
         self.table = default_table(self.poser)
         self.use_landmarks: bool = p["use_landmarks"]
         self.fitter: MotionFitter | None = None

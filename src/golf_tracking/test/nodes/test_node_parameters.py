@@ -110,6 +110,8 @@ MOTION_OPTIMIZER: list[Row] = [
      'Normalised time of the first frame when no mu_init arrived'),
     ('handedness', 4, 'right', None, None, True, 'one of: right, left',
      "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model"),
+    ('height', 3, 0.0, (0.0, 2.5, 0.0), None, False, '',
+     "Golfer's standing height, m: a strong prior on the body scale (0 = unknown)"),
     ('init_yaws', 2, 4, None, (1, 72, 1), False, '',
      'Orientations about the vertical tried at initialisation (4 = face-on, down-the-line and '
      'their opposites)'),
@@ -117,6 +119,9 @@ MOTION_OPTIMIZER: list[Row] = [
      'Jacobians (Levenberg-Marquardt steps) per window in steady state'),
     ('max_pending', 2, 30, None, (1, 1000, 1), False, '',
      'Most frames waiting for inputs'),
+    ('model_file', 4, '', None, None, True, '',
+     'Motion model file (.npz of `golf-swing model build`) fitted instead of the shipped full-swing model; '
+     'empty = the shipped one'),
     ('offline', 1, False, None, None, True, '',
      'Reliable QoS on the image topic (lossless offline runs)'),
     ('offline_wait_s', 3, 30.0, (0.0, 600.0, 0.0), None, False, '',
@@ -131,7 +136,7 @@ MOTION_OPTIMIZER: list[Row] = [
      "Initial pose of the model's golfer frame in camera_optical [x, y, z (m), rx, ry, rz "
      '(rad, rotation vector)] instead of the silhouette guess; empty = automatic'),
     ('scale_guess', 3, 1.0, (0.5, 2.0, 0.0), None, False, '',
-     'Body size relative to the model skeleton (1.70 m)'),
+     'Body size relative to the model skeleton (1.52 m standing)'),
     ('silhouette_samples', 2, 80, None, (0, 2000, 1), False, '',
      'Foreground samples per frame for the silhouette term'),
     ('sync_wait_s', 3, 2.0, (0.0, 60.0, 0.0), None, False, '',

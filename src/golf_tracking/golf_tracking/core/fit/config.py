@@ -30,6 +30,9 @@ class FitConfig:
     pixels closer than this to the observed club shaft are not silhouette samples (the body model has
     no club). refine_scale / refine_focal: estimate a global body scale / focal factor over the first
     ``refine_windows`` windows, then freeze them. scale_guess: body size relative to the model skeleton.
+    height: the golfer's standing height, m, when known (0 = unknown): the body scale's prior is then
+    height / the model skeleton's standing height with ``height_sigma`` (log scale) instead of
+    scale_guess with ``ObjectiveWeights.log_scale_sigma``.
     init_yaws: number of orientations of the model's world frame tried about the vertical at
     initialisation (0 = face-on first). default_mu: mu used when no mu_init arrived for the first frame.
     mu_init_gate: after initialisation, a mu_init further than this from the window's warm start is
@@ -75,8 +78,13 @@ class FitConfig:
         12, "Windows over which scale/focal are refined", lo=0, hi=10000, read_only=False
     )
     scale_guess: float = setting(
-        1.0, "Body size relative to the model skeleton (1.70 m)", lo=0.5, hi=2.0, read_only=False
+        1.0, "Body size relative to the model skeleton (1.52 m standing)", lo=0.5, hi=2.0, read_only=False
     )
+    height: float = setting(
+        0.0, "Golfer's standing height, m: a strong prior on the body scale (0 = unknown)",
+        lo=0.0, hi=2.5, read_only=False,
+    )
+    height_sigma: float = 0.015
     init_yaws: int = setting(
         4,
         "Orientations about the vertical tried at initialisation "
@@ -123,6 +131,8 @@ class FitConfig:
             raise FitError("FitConfig: silhouette_samples must be >= 0 and sample_stride >= 1")
         if self.init_yaws < 1 or self.refine_windows < 0:
             raise FitError("FitConfig: init_yaws must be >= 1 and refine_windows >= 0")
+        if self.height != 0.0 and not (1.0 <= self.height <= 2.5) or not self.height_sigma > 0:
+            raise FitError(f"FitConfig.height must be 0 (unknown) or in [1, 2.5] m, got {self.height}")
         if not (0.3 < self.scale_guess < 3.0):
             raise FitError(f"FitConfig.scale_guess must be in (0.3, 3), got {self.scale_guess}")
         if not (0.0 <= self.mu_init_tol <= self.mu_init_gate):

@@ -32,12 +32,14 @@ from golf_tracking.core.fit.hypotheses import TimeHypotheses, pick
 from golf_tracking.core.fit.initialise import root_guesses
 from golf_tracking.core.fit.objective import TERMS, WindowFit, WindowObjective
 from golf_tracking.core.fit.observations import FrameInput, ObservationBuilder
-from golf_tracking.core.fit.poser import BodyBatch, ObservationTable, Poser
-from golf_tracking.core.fit.priors import PriorContext
+from golf_tracking.core.fit.poser import BodyBatch, ModelPoser, ObservationTable, Poser
+from golf_tracking.core.fit.priors import PriorContext, size_prior
 from golf_tracking.core.fit.solver import Minimiser, SolverConfig, solve
 from golf_tracking.core.fit.window import FrameEstimate, FrameObservation, History, StateLayout
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.geometry.so3 import exp_so3, log_so3
+from golf_tracking.core.mocap.proportions import standing_height
+from golf_tracking.core.mocap.skeleton import Skeleton
 
 __all__ = ["FrameResult", "MotionFitter"]
 
@@ -129,11 +131,15 @@ class MotionFitter:
         self.minimiser = minimiser
         self.init_minimiser = init_minimiser
         self.history = History(keep=config.window + 2)
-        self.observations = ObservationBuilder(camera, config)
+        self.observations = ObservationBuilder(
+            camera, config, table.names.index("club_head") if "club_head" in table.names else None
+        )
         self.hypotheses = TimeHypotheses(config, table)
         self._obs: list[FrameObservation] = []  # observations of the history frames still in a window
         self._windows = 0
-        self.log_scale = float(np.log(config.scale_guess))
+        model_height = standing_height(poser.skeleton if isinstance(poser, ModelPoser) else Skeleton())
+        self._size = size_prior(config.scale_guess, config.height, model_height, config.height_sigma)
+        self.log_scale = self._size[0]
         self.log_focal = 0.0
         self._last_body: BodyBatch | None = None
         self._view: FloatArray | None = None  # the standard view (G rotation) chosen at initialisation
@@ -205,8 +211,8 @@ class MotionFitter:
         ).reshape(-1, 6)
         view = (w_all[-1], r_ref[:, 2]) if with_view else None
         priors = PriorContext(
-            alpha_prev, mu_h, g_h, log_scale_prior=float(np.log(c.scale_guess)), log_focal_prior=0.0,
-            view=view,
+            alpha_prev, mu_h, g_h, log_scale_prior=self._size[0], log_focal_prior=0.0,
+            view=view, log_scale_sigma=self._size[1],
         )
         x0 = layout.pack(alpha0, mu0, g0, self.log_scale, self.log_focal)
         if hist:  # a mu_init far from the warm start is a wrong phase detection, not evidence

@@ -22,7 +22,7 @@ from golf_tracking.core.fit.poser import BodyBatch
 from golf_tracking.core.fit.window import FrameObservation
 from golf_tracking.core.geometry.camera import PinholeCamera
 
-__all__ = ["FrameInput", "ObservationBuilder", "main_silhouette"]
+__all__ = ["FrameInput", "ObservationBuilder", "main_silhouette", "on_body"]
 
 
 def main_silhouette(
@@ -45,6 +45,20 @@ def main_silhouette(
     u0, u1 = max(x - pad, 0), min(x + w + pad, full.shape[1])
     roi = np.ascontiguousarray(full[v0:v1, u0:u1])
     return _silhouette_roi(roi, min_fraction, opening_px), (v0, u0)
+
+
+def on_body(body: NDArray[np.bool_], origin: tuple[int, int], uv: FloatArray, margin_px: int = 2) -> bool:
+    """Whether image point ``uv`` (2,) px lies on the body mask ``body`` (region with top-left pixel
+    ``origin`` (row, column), as :func:`main_silhouette` returns it) at least ``margin_px`` inside it
+    (the point and its 4 neighbours that far away all on the body). False for a non-finite point."""
+    if not np.isfinite(uv).all():
+        return False
+    v = int(round(float(uv[1]))) - origin[0] + np.array([0, -margin_px, margin_px, 0, 0])
+    u = int(round(float(uv[0]))) - origin[1] + np.array([0, 0, 0, -margin_px, margin_px])
+    h, w = body.shape
+    if (v < 0).any() or (u < 0).any() or (v >= h).any() or (u >= w).any():
+        return False
+    return bool(body[v, u].all())
 
 
 def _silhouette_roi(m8: NDArray[np.uint8], min_fraction: float, opening_px: int) -> NDArray[np.bool_]:
@@ -97,9 +111,10 @@ class ObservationBuilder:
     """Builds each frame's :class:`FrameObservation`, remembering the previous image and mask for the
     correspondences; feed frames in stamp order."""
 
-    def __init__(self, camera: PinholeCamera, config: FitConfig) -> None:
+    def __init__(self, camera: PinholeCamera, config: FitConfig, club_head_row: int | None = None) -> None:
         self.camera = camera
         self.config = config
+        self.club_head_row = club_head_row  # the club head's row of joint_uv (None: not observed)
         self._prev_gray: NDArray[np.uint8] | None = None
         self._prev_mask: NDArray[np.bool_] | None = None
 
@@ -138,10 +153,17 @@ class ObservationBuilder:
         leading dims (); None = none) with the camera's focal length scaled by exp(log_focal)."""
         sil = np.zeros((0, 2))
         outside = None
+        conf = fin.joint_conf
         if fin.mask is not None and fin.mask.any():
             full = fin.mask.astype(bool)
             body, origin = main_silhouette(full, self.config.min_blob_fraction, self.config.thin_opening_px)
             sil = self._samples(body, origin, fin.club_px)
+            row = self.club_head_row
+            if row is not None and conf[row] > 0 and on_body(body, origin, fin.joint_uv[row]):
+                # A shaft crossing the body ends, for the club tracker, where it meets the body: its
+                # head there says nothing of the club's length, which sizes the golfer.
+                conf = conf.copy()
+                conf[row] = 0.0
             st = self.config.outside_step
             small = full[::st, ::st]
             outside = np.asarray(cv2.distanceTransform((~small).astype(np.uint8), cv2.DIST_L2, 3), np.float32)
@@ -170,7 +192,7 @@ class ObservationBuilder:
         return FrameObservation(
             fin.stamp_ns,
             fin.joint_uv,
-            fin.joint_conf,
+            conf,
             sil,
             outside,
             self.config.outside_step,

@@ -17,7 +17,7 @@ from golf_tracking.core.arrays import FloatArray
 from golf_tracking.core.fit.weights import ObjectiveWeights
 from golf_tracking.core.fit.window import FrameObservation, StateLayout, cross
 
-__all__ = ["PRIOR_TERMS", "LinearPriors", "PriorContext"]
+__all__ = ["PRIOR_TERMS", "LinearPriors", "PriorContext", "size_prior"]
 
 #: The prior terms, in the order of their rows.
 PRIOR_TERMS: tuple[str, ...] = ("prior_alpha", "prior_mu", "prior_root", "prior_global")
@@ -31,7 +31,8 @@ class PriorContext:
     mu_hist: (H,) mu of the fitted frames just before the window (oldest first, H <= 2).
     g_hist: (H, 6) their root poses in this window's local parameterisation (translation m, rotvec rad
         relative to ``r_ref``).
-    log_scale_prior, log_focal_prior: means of the global priors.
+    log_scale_prior, log_focal_prior: means of the global priors. log_scale_sigma: the scale prior's
+        sigma (log), 0 = ``ObjectiveWeights.log_scale_sigma`` (see :func:`size_prior`).
     view: optional (w_view (3,), axis (3,)): the standard camera view chosen at initialisation as a
         rotation vector in this window's parameterisation, and the model's vertical axis in the camera;
         the prior pulls the rotation about that axis toward it (see ``view_yaw_sigma_rad``).
@@ -43,6 +44,17 @@ class PriorContext:
     log_scale_prior: float = 0.0
     log_focal_prior: float = 0.0
     view: tuple[FloatArray, FloatArray] | None = None
+    log_scale_sigma: float = 0.0
+
+
+def size_prior(scale_guess: float, height_m: float, model_height_m: float, height_sigma: float
+               ) -> tuple[float, float]:
+    """(mean, sigma) of the prior on the log body scale: a given standing height ``height_m`` (> 0) over
+    the model skeleton's ``model_height_m`` with ``height_sigma`` (a measured height is known to a
+    couple of cm), else ``scale_guess`` with the weights' sigma (returned as 0)."""
+    if height_m > 0:
+        return float(np.log(height_m / model_height_m)), float(height_sigma)
+    return float(np.log(scale_guess)), 0.0
 
 @dataclass(frozen=True, eq=False)
 class LinearPriors:
@@ -143,7 +155,8 @@ class LinearPriors:
                     g = lay.g(t).start + 3
                     add({g + c: float(axis[c]) for c in range(3)}, float(axis @ w_view), sigma, "prior_root")
         if lay.scale_index is not None:
-            add({lay.scale_index: 1.0}, p.log_scale_prior, w.log_scale_sigma, "prior_global")
+            add({lay.scale_index: 1.0}, p.log_scale_prior, p.log_scale_sigma or w.log_scale_sigma,
+                "prior_global")
         if lay.focal_index is not None:
             add({lay.focal_index: 1.0}, p.log_focal_prior, w.log_focal_sigma, "prior_global")
         a = np.array(rows_a) if rows_a else np.zeros((0, n))
