@@ -206,7 +206,8 @@ def body_silhouette(mask: npt.NDArray[np.generic], shaft_px: int | None = None) 
     opening with a ``shaft_px`` disc, then the largest connected component.
 
     ``shaft_px`` None: 3 % of the height of the largest component after a 3 px opening (the shaft is
-    about 2.5 % of the golfer's height wide near the ground in a face-on view), at least 5 px.
+    about 2.5 % of the golfer's height wide near the ground in a face-on view), at least 3 px (a smaller
+    golfer's legs are only a few px wide).
     """
     if mask.ndim != 2:
         raise ValueError(f"mask must be (H, W), got shape {mask.shape}")
@@ -215,7 +216,7 @@ def body_silhouette(mask: npt.NDArray[np.generic], shaft_px: int | None = None) 
         rough = _box(body_silhouette(m, 3))
         if rough is None:
             return np.zeros(mask.shape, bool)
-        shaft_px = max(5, int(round(0.03 * (rough[3] - rough[1] + 1))) | 1)
+        shaft_px = max(3, int(round(0.03 * (rough[3] - rough[1] + 1))) | 1)
     if shaft_px > 1:
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (shaft_px, shaft_px))
         m = np.asarray(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), np.uint8)
@@ -238,6 +239,7 @@ def fit_address(
     heights: Sequence[float] = (0.82, 0.86, 0.9, 0.94, 0.97, 1.0, 1.03),
     part_stretches: Sequence[float] = (0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15),
     part_margin_px: int = 0,
+    cut_heights: Sequence[float] = (1.05, 1.1, 1.15, 1.2, 1.25, 1.3, 1.35, 1.4, 1.5, 1.6),
 ) -> AddressFit:
     """Fit the address templates to a foreground mask (H, W); see the module docstring.
 
@@ -249,6 +251,11 @@ def fit_address(
     stretch ``part_stretches``; the legs with ``part_margin_px`` of vertical slack) and move the joints
     inside them. Raises ValueError when there is no usable silhouette (smaller than ``min_height_px``) or no
     template.
+
+    A silhouette cut by the bottom of the image (feet or legs outside it: zoomed in, a low camera) is
+    not the body's height: the templates are then also tried taller than the box by ``cut_heights``,
+    hanging from the box's top and scored on the rows inside the image only. Joints that fall outside
+    the image are NaN in ``uv`` (reported as not seen, never guessed at the border).
     """
     if not templates:
         raise ValueError("fit_address needs at least one template")
@@ -269,17 +276,22 @@ def fit_address(
     cx = x0 - ox  # image column of crop column 0
     cy = y0 - oy
     total = float(body.sum())
+    cut = y1 >= body.shape[0] - 2  # the body leaves the image at the bottom
+    visible = crop.shape[0] - oy  # rows from the box top to the crop's (the image's) bottom
 
-    Fit = tuple[float, AddressTemplate, npt.NDArray[np.float32], int, int]
+    # (IoU, template, placed silhouette, column, row, its height before the cut)
+    Fit = tuple[float, AddressTemplate, npt.NDArray[np.float32], int, int, int]
 
     def fit(t: AddressTemplate, hh: int) -> Fit | None:
         th, tw = t.silhouette.shape
         size = (max(int(round(tw * hh / th)), 1), hh)
         base = np.asarray(cv2.resize(t.silhouette.astype(np.float32), size, interpolation=cv2.INTER_AREA),
                           np.float32)
+        if cut:  # only the template's rows that can lie inside the image are compared
+            base = base[:visible]
         # Golfers differ in build and stance width more than in height: stretch horizontally.
         found = _place(crop, base, stretches, total)
-        return None if found is None else (found[0], t, found[1], found[2], found[3])
+        return None if found is None else (found[0], t, found[1], found[2], found[3], hh)
 
     # Every azimuth at the box height, then the best few also at other heights: a club head or a
     # shadow joined to the feet makes the box taller than the body.
@@ -288,16 +300,15 @@ def fit_address(
         raise ValueError("no template fits the silhouette's size")
     best = first[0]
     for cand in first[:3]:
-        for hs in heights:
+        for hs in tuple(heights) + (tuple(cut_heights) if cut else ()):
             hh = int(round(hs * h))
             if hh == h or hh < 8:
                 continue
             f = fit(cand[1], hh)
             if f is not None and f[0] > best[0]:
                 best = f
-    score, t, tm, ix, iy = best
+    score, t, tm, ix, iy, h = best
     th, tw = t.silhouette.shape
-    h = tm.shape[0]
     uv_t = (t.joints + 0.5) * [tm.shape[1] / tw, h / th] - 0.5  # joints in the fitted template
     uv = uv_t + [cx + ix, cy + iy]
     # Refine the head and the legs on their own bands: the mean posture's stance width and head
@@ -311,12 +322,15 @@ def fit_address(
         a, b = int(lo * h), int(round(hi * h))
         r0 = max(iy + a - m, 0)
         band = crop[r0:iy + b + m]
-        part = _place(band, tm[a:b], part_stretches, float(band.sum()))
+        part = _place(band, tm[a:b][: band.shape[0]], part_stretches, float(band.sum()))
         if part is None:
             continue
         _, ptm, px, py = part
         k = ptm.shape[1] / tm.shape[1]
         uv[sel] = (uv_t[sel] - [0.0, a] + 0.5) * [k, 1.0] - 0.5 + [cx + px, cy + r0 + py]
+    rows, cols = body.shape
+    outside = (uv[:, 0] < -0.5) | (uv[:, 0] > cols - 0.5) | (uv[:, 1] < -0.5) | (uv[:, 1] > rows - 0.5)
+    uv[outside] = np.nan
     return AddressFit(uv, t.azimuth_deg, score, box, t.depth.copy())
 
 
