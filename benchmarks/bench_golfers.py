@@ -4,11 +4,14 @@ Each case renders a shipped full swing (``golf-swing synth``'s :func:`synthesize
 height of the grid (1.55 / 1.75 / 1.95 m, cycled), with a random build (``random:SEED``, seeds 1-3
 cycled: every segment log-normal, sd 4 %) for the CMU swings -- the GEARS golfer keeps his own build --,
 a nominal focal off by -20 / 0 / +20 % (cycled, not told: CameraInfo carries the wrong focal), face-on
-and down the line; and runs the graph of ``golf-swing track`` on it (:func:`golf_tracking.pipeline.
-run_graph`, in one process) twice: height unknown, and height given (motion_optimizer ``height``, what
-``golf-swing track --height`` sets). Leave-one-swing-out: the motion optimizer fits a model rebuilt
-from the OTHER five swings (its ``model_file`` parameter). Scored by ``golf-swing eval``'s evaluators
-against the bag's ground truth.
+and down the line, from a level camera 4 m away at 1.1 m (aimed at its own height: the synthesizer's
+default aim, 1.1 m x the body scale, tilts the camera up to 5 deg for a tall golfer, and the fit's
+view prior assumes a level camera -- a question of camera placement, not of size). The graph of
+``golf-swing track`` runs on it (:func:`golf_tracking.pipeline.run_graph`, in one process) twice:
+height unknown, and height given (motion_optimizer ``height``, what ``golf-swing track --height``
+sets). Leave-one-swing-out: the motion optimizer fits a model rebuilt from the OTHER five swings (its
+``model_file`` parameter; the trackers keep the shipped model). Scored by ``golf-swing eval``'s
+evaluators against the bag's ground truth.
 
 Printed per case: MPJPE and PA-MPJPE (mm, root-aligned, all frames), the fitted height (the fit's
 final body scale times the model skeleton's standing height) against the true one, and the automatic
@@ -36,7 +39,11 @@ import numpy as np  # noqa: E402
 
 from golf_msgs_py import contract  # noqa: E402
 from golf_tracking.commands.synth import synthesize_to_bag  # noqa: E402
-from golf_tracking.core.mocap.proportions import random_proportions, standing_height  # noqa: E402
+from golf_tracking.core.mocap.proportions import (  # noqa: E402
+    random_proportions,
+    standing_height,
+    with_proportions,
+)
 from golf_tracking.core.mocap.skeleton import Skeleton  # noqa: E402
 from golf_tracking.core.mocap.swings import load_swing  # noqa: E402
 from golf_tracking.core.model.motion_model import build_model  # noqa: E402
@@ -60,6 +67,7 @@ SEEDS = (1, 2, 3)
 FOCAL_ERRORS = (-0.2, 0.0, 0.2)
 TRACKED = ("head", "left_knee", "right_knee", "left_ankle", "right_ankle")
 MODEL_HEIGHT = standing_height(Skeleton())
+CAMERA_HEIGHT = 1.1
 
 
 @dataclass(frozen=True)
@@ -135,8 +143,11 @@ def run_case(case: Case, size: tuple[int, int], work: Path) -> dict[str, dict[st
     build = tuple(random_proportions(case.seed).items()) if case.seed is not None else ()
     bag = work / f"case{case.index}"
     if not bag.exists():
+        clip = load_swing(data_path(*SWINGS[case.swing])).clip
+        scale = case.height / standing_height(with_proportions(clip.skeleton, dict(build)))
         cfg = SynthConfig(view=case.view, width=size[0], height=size[1], golfer_height=case.height,
-                          proportions=build, focal_error=case.focal_error, seed=10 + case.index)
+                          proportions=build, focal_error=case.focal_error, seed=10 + case.index,
+                          camera_height=CAMERA_HEIGHT, aim_height=CAMERA_HEIGHT / scale)
         synthesize_to_bag(data_path(*SWINGS[case.swing]), bag, cfg)
     model = loo_model(case.swing, work)
     out: dict[str, dict[str, float]] = {}

@@ -69,6 +69,11 @@ from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFra
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
 
 INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init", "landmarks")
+#: What the club tracker's club_head is (FitConfig defaults for its /golf/club): the far end of the thin
+#: shaft bar it follows, 0.81-0.85 of the way from the grip to the head's end at address on the
+#: renders (the head, 10 % of a club, is no bar); so placed out along the shaft, it measures the
+#: club's image length -- the one length in the image that sizes the golfer -- to 10 px.
+CLUB_TRACKER: dict[str, float] = {"club_head_reach": 0.83, "club_head_sigma_px": 10.0}
 _TOPIC_OF = {
     "image": contract.IMAGE,
     "mask": contract.FOREGROUND_MASK,
@@ -122,7 +127,7 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
     if bad:
         raise ValueError(f"parameter 'wait_for': unknown inputs {bad}; allowed {INPUT_KEYS}")
     # root_override: empty (the node's default) = automatic (None in FitConfig)
-    values = node.declare_settings(FitConfig, defaults={"root_override": ()},
+    values = node.declare_settings(FitConfig, defaults={"root_override": (), **CLUB_TRACKER},
                                    types={"root_override": ParameterType.PARAMETER_DOUBLE_ARRAY})
     root = values.pop("root_override")
     if len(root) not in (0, 6):

@@ -5,6 +5,7 @@ table a ROS user sees (``ros2 param describe``). A change here changes the nodes
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import replace
 from typing import Any
 
 import pytest
@@ -15,6 +16,7 @@ from golf_tracking.core.club.config import ClubConfig
 from golf_tracking.core.club.phases import PhaseConfig
 from golf_tracking.core.fit.config import FitConfig
 from golf_tracking.core.joints.wsl_config import WSLConfig
+from golf_tracking.nodes import motion_optimizer
 from golf_tracking.nodes.base import GolfNode
 from golf_tracking.nodes.club_tracker import ClubTrackerNode, model_key_times
 from golf_tracking.nodes.joint_tracker import JointTrackerNode
@@ -104,6 +106,10 @@ JOINT_TRACKER: list[Row] = [
 ]
 
 MOTION_OPTIMIZER: list[Row] = [
+    ('club_head_reach', 3, 0.83, (0.5, 1.0, 0.0), None, False, '',
+     "Fraction of the club's length (grip to head) at which the observed club head lies"),
+    ('club_head_sigma_px', 3, 10.0, (0.0, 100.0, 0.0), None, False, '',
+     "Club head observation sigma while the body scale is refined, px (0 = the table's)"),
     ('correspondence_points', 2, 16, None, (0, 500, 1), False, '',
      'Most point correspondences per frame pair (0 = off)'),
     ('default_mu', 3, 0.0, (0.0, 1.0, 0.0), None, False, '',
@@ -206,7 +212,11 @@ def test_default_configs(ctx: Context) -> None:
         assert club.club_config == ClubConfig()
         assert club.phase_config == PhaseConfig(key_times=model_key_times())
         assert joints.cfg.wsl == WSLConfig()
-        assert fit.fit_config == FitConfig()
+        # the configs' defaults, but for what the club tracker's club head is (the fit's default is the
+        # ground truth's club head)
+        tracker = motion_optimizer.CLUB_TRACKER
+        assert fit.fit_config == replace(FitConfig(), club_head_reach=tracker["club_head_reach"],
+                                         club_head_sigma_px=tracker["club_head_sigma_px"])
         assert fit.fit_config.solver.max_njev == 1 and fit.fit_config.matching.max_points == 16
     finally:
         for n in (club, joints, fit):

@@ -30,6 +30,12 @@ class FitConfig:
     pixels closer than this to the observed club shaft are not silhouette samples (the body model has
     no club). refine_scale / refine_focal: estimate a global body scale / focal factor over the first
     ``refine_windows`` windows, then freeze them. scale_guess: body size relative to the model skeleton.
+    club_head_reach: where along the club (fraction of grip -> head) the observed club head lies (1 =
+    the head's end, as in the ground truth; the club tracker's point, the far end of the thin shaft bar,
+    lies short of it): in the frames that refine the body scale (about address, where the club is still)
+    the observation is moved out along the observed shaft to the head's end.
+    club_head_sigma_px: the club head observation's sigma, px, in the windows that refine the body scale
+    (0 = the observation table's; later windows use the table's).
     height: the golfer's standing height, m, when known (0 = unknown): the body scale's prior is then
     height / the model skeleton's standing height with ``height_sigma`` (log scale) instead of
     scale_guess with ``ObjectiveWeights.log_scale_sigma``.
@@ -85,6 +91,15 @@ class FitConfig:
         lo=0.0, hi=2.5, read_only=False,
     )
     height_sigma: float = 0.015
+    club_head_reach: float = setting(
+        1.0, "Fraction of the club's length (grip to head) at which the observed club head lies",
+        lo=0.5, hi=1.0, read_only=False,
+    )
+    club_head_sigma_px: float = setting(
+        0.0, "Club head observation sigma while the body scale is refined, px (0 = the table's)",
+        lo=0.0, hi=100.0,
+        read_only=False,
+    )
     init_yaws: int = setting(
         4,
         "Orientations about the vertical tried at initialisation "

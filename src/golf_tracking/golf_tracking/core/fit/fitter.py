@@ -127,12 +127,19 @@ class MotionFitter:
         self.poser = poser
         self.camera = camera
         self.table = table
+        # while the body scale is refined, the club head (the image's one length) may weigh more
+        self._sizing_table = table
+        if config.club_head_sigma_px > 0 and "club_head" in table.names:
+            sigmas = [config.club_head_sigma_px if n == "club_head" else s
+                      for n, s in zip(table.names, table.sigma_px, strict=True)]
+            self._sizing_table = replace(table, sigma_px=tuple(sigmas))
         self.config = config
         self.minimiser = minimiser
         self.init_minimiser = init_minimiser
         self.history = History(keep=config.window + 2)
         self.observations = ObservationBuilder(
-            camera, config, table.names.index("club_head") if "club_head" in table.names else None
+            camera, config, table.names.index("club_head") if "club_head" in table.names else None,
+            table.names.index("hands") if "hands" in table.names else None,
         )
         self.hypotheses = TimeHypotheses(config, table)
         self._obs: list[FrameObservation] = []  # observations of the history frames still in a window
@@ -173,7 +180,8 @@ class MotionFitter:
                 f"table {q} ({', '.join(self.table.names)})"
             )
         prev_body = self._last_body if len(self.history) else None
-        obs = self.observations.observe(fin, prev_body, self.log_focal)
+        sizing = self.config.refine_scale and self._windows < self.config.refine_windows
+        obs = self.observations.observe(fin, prev_body, self.log_focal, sizing)
         initialised = not len(self.history)
         result = self._initialise(obs) if initialised else self._fit_window(obs)
         return FrameResult(**{**result, "cpu_s": time.process_time() - t0, "initialised": initialised})
@@ -222,8 +230,9 @@ class MotionFitter:
                 else replace(o, mu_init=float("nan"))
                 for o, m in zip(obs, mu0)
             ]
+        table = self._sizing_table if layout.scale_index is not None else self.table
         objective = WindowObjective(
-            self.poser, self.camera, self.table, c.weights, layout, obs, r_ref, priors,
+            self.poser, self.camera, table, c.weights, layout, obs, r_ref, priors,
             self.log_scale, self.log_focal, x0=x0, candidates=c.silhouette_candidates,
         )
         lo, hi = c.bounds(layout)

@@ -111,10 +111,12 @@ class ObservationBuilder:
     """Builds each frame's :class:`FrameObservation`, remembering the previous image and mask for the
     correspondences; feed frames in stamp order."""
 
-    def __init__(self, camera: PinholeCamera, config: FitConfig, club_head_row: int | None = None) -> None:
+    def __init__(self, camera: PinholeCamera, config: FitConfig, club_head_row: int | None = None,
+                 hands_row: int | None = None) -> None:
         self.camera = camera
         self.config = config
         self.club_head_row = club_head_row  # the club head's row of joint_uv (None: not observed)
+        self.hands_row = hands_row  # the grip's row (moves the head out by 1 / club_head_reach)
         self._prev_gray: NDArray[np.uint8] | None = None
         self._prev_mask: NDArray[np.bool_] | None = None
 
@@ -122,6 +124,16 @@ class ObservationBuilder:
         """Forget the previous frame (no correspondences into the next one)."""
         self._prev_gray = None
         self._prev_mask = None
+
+    def _reach(self, joint_uv: FloatArray) -> FloatArray:
+        """(Q, 2) observations with the club head moved out along the observed shaft (grip -> head) by
+        1 / ``club_head_reach``: the club's end, where the model's club head is."""
+        k, h, g = self.config.club_head_reach, self.club_head_row, self.hands_row
+        if k == 1.0 or h is None or g is None or not np.isfinite(joint_uv[[h, g]]).all():
+            return joint_uv
+        out = joint_uv.copy()
+        out[h] = joint_uv[g] + (joint_uv[h] - joint_uv[g]) / k
+        return out
 
     def _samples(
         self, mask: NDArray[np.bool_], origin: tuple[int, int], club_px: FloatArray | None
@@ -147,19 +159,23 @@ class ObservationBuilder:
             px = px[idx]
         return px
 
-    def observe(self, fin: FrameInput, corr_body: BodyBatch | None, log_focal: float) -> FrameObservation:
+    def observe(self, fin: FrameInput, corr_body: BodyBatch | None, log_focal: float,
+                sizing: bool = False) -> FrameObservation:
         """The observation of one frame: silhouette samples and distance map from the mask, and
         correspondences from the previous frame matched on ``corr_body`` (the previous fit's posed body,
-        leading dims (); None = none) with the camera's focal length scaled by exp(log_focal)."""
+        leading dims (); None = none) with the camera's focal length scaled by exp(log_focal).
+        ``sizing``: a frame of the windows that refine the body scale (the club still near address,
+        where ``club_head_reach`` holds): its club head is moved out to the club's end."""
         sil = np.zeros((0, 2))
         outside = None
         conf = fin.joint_conf
+        uv = self._reach(fin.joint_uv) if sizing else fin.joint_uv
         if fin.mask is not None and fin.mask.any():
             full = fin.mask.astype(bool)
             body, origin = main_silhouette(full, self.config.min_blob_fraction, self.config.thin_opening_px)
             sil = self._samples(body, origin, fin.club_px)
             row = self.club_head_row
-            if row is not None and conf[row] > 0 and on_body(body, origin, fin.joint_uv[row]):
+            if row is not None and conf[row] > 0 and on_body(body, origin, uv[row]):
                 # A shaft crossing the body ends, for the club tracker, where it meets the body: its
                 # head there says nothing of the club's length, which sizes the golfer.
                 conf = conf.copy()
@@ -191,7 +207,7 @@ class ObservationBuilder:
         kwargs = {} if corr is None else {"corr": corr}
         return FrameObservation(
             fin.stamp_ns,
-            fin.joint_uv,
+            uv,
             conf,
             sil,
             outside,

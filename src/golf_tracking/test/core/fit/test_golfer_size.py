@@ -90,3 +90,21 @@ def test_a_club_head_ending_on_the_body_is_not_observed() -> None:
     uv[row] = [80.0, 90.0]
     obs = ObservationBuilder(cam, FitConfig()).observe(FrameInput(0, None, mask, uv, conf), None, 0.0)
     assert obs.joint_conf[row] == 1.0
+
+
+def test_the_club_head_moves_out_to_the_clubs_end_while_sizing() -> None:
+    cam = PinholeCamera.centered(160, 120, 150.0)
+    table = default_table(default_poser())
+    head, hands = table.names.index("club_head"), table.names.index("hands")
+    uv = np.full((len(table.names), 2), 30.0)
+    uv[hands], uv[head] = [80.0, 40.0], [60.0, 100.0]
+    conf = np.ones(len(table.names))
+    builder = ObservationBuilder(cam, FitConfig(club_head_reach=0.8), head, hands)
+    sized = builder.observe(FrameInput(0, None, None, uv.copy(), conf), None, 0.0, sizing=True)
+    np.testing.assert_allclose(sized.joint_uv[head], [55.0, 115.0])  # grip + (head - grip) / 0.8
+    np.testing.assert_array_equal(np.delete(sized.joint_uv, head, 0), np.delete(uv, head, 0))
+    later = builder.observe(FrameInput(1, None, None, uv.copy(), conf), None, 0.0, sizing=False)
+    np.testing.assert_array_equal(later.joint_uv, uv)
+    uv[hands] = np.nan  # no grip: nothing to measure the shaft from
+    lost = builder.observe(FrameInput(2, None, None, uv.copy(), conf), None, 0.0, sizing=True)
+    np.testing.assert_array_equal(lost.joint_uv[head], [60.0, 100.0])
