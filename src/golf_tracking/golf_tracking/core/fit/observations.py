@@ -61,13 +61,14 @@ def on_body(body: NDArray[np.bool_], origin: tuple[int, int], uv: FloatArray, ma
     return bool(body[v, u].all())
 
 
-def _at_the_feet(body: NDArray[np.bool_], origin: tuple[int, int], uv: FloatArray) -> bool:
-    """Whether ``uv`` (2,) px lies in the bottom 12 % of the body mask's height (the feet)."""
+def _at_the_feet(body: NDArray[np.bool_], origin: tuple[int, int], uv: FloatArray, image_rows: int) -> bool:
+    """Whether ``uv`` (2,) px lies in the bottom 12 % of the body mask's height (the feet); never when
+    the body reaches the image's bottom rows (the feet are outside the image)."""
     rows = np.flatnonzero(body.any(axis=1))
     if not len(rows):
         return False
     top, bottom = rows[0] + origin[0], rows[-1] + origin[0]
-    return bool(uv[1] >= bottom - 0.12 * (bottom - top + 1))
+    return bottom < image_rows - 2 and bool(uv[1] >= bottom - 0.12 * (bottom - top + 1))
 
 
 def _silhouette_roi(m8: NDArray[np.uint8], min_fraction: float, opening_px: int) -> NDArray[np.bool_]:
@@ -185,10 +186,11 @@ class ObservationBuilder:
             sil = self._samples(body, origin, fin.club_px)
             row = self.club_head_row
             if row is not None and conf[row] > 0 and on_body(body, origin, uv[row]) \
-                    and not _at_the_feet(body, origin, uv[row]):
+                    and not _at_the_feet(body, origin, uv[row], self.camera.height):
                 # A shaft crossing the body ends, for the club tracker, where it meets the body: its
                 # head there says nothing of the club's length, which sizes the golfer. (At address
-                # the head rests beside the feet, on the silhouette's bottom: that one is the club's.)
+                # the head rests beside the feet, on the silhouette's bottom: that one is the club's,
+                # unless the image cuts the feet off.)
                 conf = conf.copy()
                 conf[row] = 0.0
             st = self.config.outside_step

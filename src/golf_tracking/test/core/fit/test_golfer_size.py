@@ -84,6 +84,15 @@ def test_a_club_head_ending_on_the_body_is_not_observed() -> None:
         obs = builder.observe(FrameInput(0, None, mask, uv.copy(), conf.copy()), None, 0.0)
         assert (obs.joint_conf[row] > 0) == seen
         assert obs.joint_conf[np.arange(len(conf)) != row].min() == 1.0
+    # beside the feet (the silhouette's bottom 12 %) the head is the club's end at address: kept, unless
+    # the image cuts the feet off (then the body's bottom is the image's)
+    uv[row] = [80.0, 105.0]
+    obs = builder.observe(FrameInput(0, None, mask, uv.copy(), conf.copy()), None, 0.0)
+    assert obs.joint_conf[row] == 1.0
+    cut = mask.copy()
+    cut[100:120, 60:100] = True
+    obs = builder.observe(FrameInput(0, None, cut, uv.copy(), conf.copy()), None, 0.0)
+    assert obs.joint_conf[row] == 0.0
     body, _ = main_silhouette(mask, 0.15, 3)
     assert body.any()
     # without the row (an observation table without a club head) nothing is dropped
