@@ -41,7 +41,7 @@ from golf_tracking.core.geometry.so3 import exp_so3, log_so3
 from golf_tracking.core.mocap.proportions import standing_height
 from golf_tracking.core.mocap.skeleton import Skeleton
 
-__all__ = ["FrameResult", "MotionFitter"]
+__all__ = ["FrameResult", "MotionFitter", "sizing_table"]
 
 @dataclass(frozen=True, eq=False)
 class FrameResult:
@@ -106,6 +106,16 @@ def _frame_result(
     }
 
 
+def sizing_table(table: ObservationTable, club_head_sigma_px: float) -> ObservationTable:
+    """The observation table of the windows that refine the body scale: the club head (the image's one
+    length) with sigma ``club_head_sigma_px`` (0: the table as it is)."""
+    if club_head_sigma_px <= 0 or "club_head" not in table.names:
+        return table
+    sigmas = [club_head_sigma_px if n == "club_head" else s
+              for n, s in zip(table.names, table.sigma_px, strict=True)]
+    return replace(table, sigma_px=tuple(sigmas))
+
+
 class MotionFitter:
     """Sequential sliding-window fitter; feed frames in stamp order with :meth:`process`.
 
@@ -127,20 +137,13 @@ class MotionFitter:
         self.poser = poser
         self.camera = camera
         self.table = table
-        # while the body scale is refined, the club head (the image's one length) may weigh more
-        self._sizing_table = table
-        if config.club_head_sigma_px > 0 and "club_head" in table.names:
-            sigmas = [config.club_head_sigma_px if n == "club_head" else s
-                      for n, s in zip(table.names, table.sigma_px, strict=True)]
-            self._sizing_table = replace(table, sigma_px=tuple(sigmas))
+        self._sizing_table = sizing_table(table, config.club_head_sigma_px)
         self.config = config
         self.minimiser = minimiser
         self.init_minimiser = init_minimiser
         self.history = History(keep=config.window + 2)
-        self.observations = ObservationBuilder(
-            camera, config, table.names.index("club_head") if "club_head" in table.names else None,
-            table.names.index("hands") if "hands" in table.names else None,
-        )
+        rows = [table.names.index(n) if n in table.names else None for n in ("club_head", "hands")]
+        self.observations = ObservationBuilder(camera, config, *rows)
         self.hypotheses = TimeHypotheses(config, table)
         self._obs: list[FrameObservation] = []  # observations of the history frames still in a window
         self._windows = 0
