@@ -27,7 +27,9 @@ The fit itself is :class:`golf_tracking.core.fit.fitter.MotionFitter`; this node
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -69,6 +71,7 @@ from golf_tracking.core.fit.objective import TERMS, ObjectiveWeights
 from golf_tracking.core.fit.solver import SolverConfig
 from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera, placement_of
 from golf_tracking.core.geometry.horizon import horizon_row, tilt_from_horizon
+from golf_tracking.core.model.motion_model import MotionModel, load_default_model
 from golf_tracking.core.streams.joiner import FrameJoiner, JoinConfig, JoinedFrame
 from golf_tracking.graph import DECISION_FRAMES
 from golf_tracking.nodes.base import STRING_ARRAY, GolfNode, declare_param, run_node
@@ -77,6 +80,11 @@ from golf_tracking.nodes.live import LiveGate
 #: Named scalars of /golf/camera_placement, in the order of core.geometry.camera.placement_of.
 PLACEMENT_NAMES = ("azimuth_deg", "height_m", "tilt_deg", "distance_m")
 INPUT_KEYS = ("mask", "joints_2d", "club", "mu_init", "landmarks")
+#: What the club tracker's club_head is (FitConfig defaults for its /golf/club): the far end of the thin
+#: shaft bar it follows, 0.81-0.85 of the way from the grip to the head's end at address on the
+#: renders (the head, 10 % of a club, is no bar); so placed out along the shaft, it measures the
+#: club's image length -- the one length in the image that sizes the golfer -- to 10 px.
+CLUB_TRACKER: dict[str, float] = {"club_head_reach": 0.83, "club_head_sigma_px": 10.0}
 _TOPIC_OF = {
     "image": contract.IMAGE,
     "mask": contract.FOREGROUND_MASK,
@@ -156,13 +164,17 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
         float_range=(0.0, 600.0, 0.0),
     )
     max_pending = d(node, "max_pending", 30, "Most frames waiting for inputs", int_range=(1, 1000, 1))
+    model_file = d(node, "model_file", "", "Motion model file (.npz of `golf-swing model build`) fitted "
+                   "instead of the shipped full-swing model; empty = the shipped one", read_only=True)
+    if model_file and not Path(model_file).is_file():
+        raise ValueError(f"parameter 'model_file': {model_file} does not exist")
     landmarks = d(node, "use_landmarks", True, "Fit the learned body landmarks (/golf/body_landmarks, "
                   "when published) as joint-projection terms", read_only=True)
     bad = [k for k in wait_for if k not in INPUT_KEYS]
     if bad:
         raise ValueError(f"parameter 'wait_for': unknown inputs {bad}; allowed {INPUT_KEYS}")
     # root_override: empty (the node's default) = automatic (None in FitConfig)
-    values = node.declare_settings(FitConfig, defaults={"root_override": ()},
+    values = node.declare_settings(FitConfig, defaults={"root_override": (), **CLUB_TRACKER},
                                    types={"root_override": ParameterType.PARAMETER_DOUBLE_ARRAY})
     root = values.pop("root_override")
     if len(root) not in (0, 6):
@@ -187,7 +199,22 @@ def _declare_parameters(node: GolfNode) -> dict[str, Any]:
         "offline_wait_s": offline_wait,
         "max_pending": max_pending,
         "use_landmarks": landmarks,
+        "model_file": model_file,
     }
+
+
+def _model_source(model_file: str) -> Callable[[str, str], MotionModel]:
+    """The motion models the choice draws on: the shipped ones, or for the full swing the model in
+    ``model_file`` (mirrored for the other hand; leave-one-out benchmarks through the product graph)."""
+    if not model_file:
+        return load_default_model
+    swing = MotionModel.load(model_file)
+
+    def model_of(kind: str, handedness: str) -> MotionModel:
+        if kind != swing.kind:
+            return load_default_model(kind, handedness)
+        return swing if swing.handedness == handedness else swing.mirrored()
+    return model_of
 
 
 class _ModelChoice:
@@ -268,7 +295,8 @@ class MotionOptimizerNode(GolfNode, _ModelChoice):
         p = _declare_parameters(self)
         self.fit_config = p["fit"]
         self.offline: bool = p["offline"]
-        self.chooser = ModelChooser(p["handedness"], p["stroke"], p["decision_frames"])
+        self.chooser = ModelChooser(p["handedness"], p["stroke"], p["decision_frames"],
+                                    model_of=_model_source(p["model_file"]))
         self.poser = self.chooser.poser
         self.table = default_table(self.poser)
         self.use_landmarks: bool = p["use_landmarks"]

@@ -5,6 +5,7 @@ table a ROS user sees (``ros2 param describe``). A change here changes the nodes
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import replace
 from typing import Any
 
 import pytest
@@ -15,6 +16,7 @@ from golf_tracking.core.club.config import ClubConfig
 from golf_tracking.core.club.phases import PhaseConfig
 from golf_tracking.core.fit.config import FitConfig
 from golf_tracking.core.joints.wsl_config import WSLConfig
+from golf_tracking.nodes import motion_optimizer
 from golf_tracking.nodes.base import GolfNode
 from golf_tracking.nodes.club_tracker import ClubTrackerNode, model_key_times
 from golf_tracking.nodes.joint_tracker import JointTrackerNode
@@ -116,6 +118,10 @@ JOINT_TRACKER: list[Row] = [
 ]
 
 MOTION_OPTIMIZER: list[Row] = [
+    ('club_head_reach', 3, 0.83, (0.5, 1.0, 0.0), None, False, '',
+     "Fraction of the club's length (grip to head) at which the observed club head lies"),
+    ('club_head_sigma_px', 3, 10.0, (0.0, 100.0, 0.0), None, False, '',
+     "Club head observation sigma while the body scale is refined, px (0 = the table's)"),
     ('correspondence_points', 2, 16, None, (0, 500, 1), False, '',
      'Most point correspondences per frame pair (0 = off)'),
     ('decision_frames', 2, 90, None, (1, 1000, 1), True, '',
@@ -126,6 +132,8 @@ MOTION_OPTIMIZER: list[Row] = [
     ('handedness', 4, 'auto', None, None, True, 'one of: auto, right, left',
      "The golfer's handedness: 'left' fits the mirror image of the right-handed motion model; 'auto' "
      "chooses by the models' costs at the key postures (core.fit.choice)"),
+    ('height', 3, 0.0, (0.0, 2.5, 0.0), None, False, '',
+     "Golfer's standing height, m: a strong prior on the body scale (0 = unknown)"),
     ('init_yaws', 2, 8, None, (1, 72, 1), False, '',
      'Orientations about the vertical tried at initialisation (8 = every 45 deg from face-on: the '
      'textbook views, their opposites and the views between)'),
@@ -136,6 +144,9 @@ MOTION_OPTIMIZER: list[Row] = [
      'Jacobians (Levenberg-Marquardt steps) per window in steady state'),
     ('max_pending', 2, 30, None, (1, 1000, 1), False, '',
      'Most frames waiting for inputs'),
+    ('model_file', 4, '', None, None, True, '',
+     'Motion model file (.npz of `golf-swing model build`) fitted instead of the shipped full-swing model; '
+     'empty = the shipped one'),
     ('offline', 1, False, None, None, True, '',
      'Reliable QoS on the image topic (lossless offline runs)'),
     ('offline_wait_s', 3, 30.0, (0.0, 600.0, 0.0), None, False, '',
@@ -150,7 +161,7 @@ MOTION_OPTIMIZER: list[Row] = [
      "Initial pose of the model's golfer frame in camera_optical [x, y, z (m), rx, ry, rz "
      '(rad, rotation vector)] instead of the silhouette guess; empty = automatic'),
     ('scale_guess', 3, 1.0, (0.5, 2.0, 0.0), None, False, '',
-     'Body size relative to the model skeleton (1.70 m)'),
+     'Body size relative to the model skeleton (1.52 m standing)'),
     ('silhouette_samples', 2, 80, None, (0, 2000, 1), False, '',
      'Foreground samples per frame for the silhouette term'),
     ('stroke', 4, 'auto', None, None, True, 'one of: auto, swing, putt',
@@ -222,7 +233,11 @@ def test_default_configs(ctx: Context) -> None:
         assert club.club_config == ClubConfig()
         assert club.phase_config == PhaseConfig(key_times=model_key_times())
         assert joints.cfg.wsl == WSLConfig()
-        assert fit.fit_config == FitConfig()
+        # the configs' defaults, but for what the club tracker's club head is (the fit's default is the
+        # ground truth's club head)
+        tracker = motion_optimizer.CLUB_TRACKER
+        assert fit.fit_config == replace(FitConfig(), club_head_reach=tracker["club_head_reach"],
+                                         club_head_sigma_px=tracker["club_head_sigma_px"])
         assert fit.fit_config.solver.max_njev == 1 and fit.fit_config.matching.max_points == 16
     finally:
         for n in (club, joints, fit):

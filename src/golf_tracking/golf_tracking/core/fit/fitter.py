@@ -32,14 +32,16 @@ from golf_tracking.core.fit.hypotheses import TimeHypotheses, pick
 from golf_tracking.core.fit.initialise import root_guesses, view_reference
 from golf_tracking.core.fit.objective import TERMS, WindowFit, WindowObjective
 from golf_tracking.core.fit.observations import FrameInput, ObservationBuilder
-from golf_tracking.core.fit.poser import BodyBatch, ObservationTable, Poser
-from golf_tracking.core.fit.priors import PriorContext
+from golf_tracking.core.fit.poser import BodyBatch, ModelPoser, ObservationTable, Poser
+from golf_tracking.core.fit.priors import PriorContext, size_prior
 from golf_tracking.core.fit.solver import Minimiser, SolverConfig, solve
 from golf_tracking.core.fit.window import FrameEstimate, FrameObservation, History, StateLayout
 from golf_tracking.core.geometry.camera import PinholeCamera
 from golf_tracking.core.geometry.so3 import exp_so3, log_so3
+from golf_tracking.core.mocap.proportions import standing_height
+from golf_tracking.core.mocap.skeleton import Skeleton
 
-__all__ = ["FrameResult", "MotionFitter"]
+__all__ = ["FrameResult", "MotionFitter", "sizing_table"]
 
 @dataclass(frozen=True, eq=False)
 class FrameResult:
@@ -104,6 +106,16 @@ def _frame_result(
     }
 
 
+def sizing_table(table: ObservationTable, club_head_sigma_px: float) -> ObservationTable:
+    """The observation table of the windows that refine the body scale: the club head (the image's one
+    length) with sigma ``club_head_sigma_px`` (0: the table as it is)."""
+    if club_head_sigma_px <= 0 or "club_head" not in table.names:
+        return table
+    sigmas = [club_head_sigma_px if n == "club_head" else s
+              for n, s in zip(table.names, table.sigma_px, strict=True)]
+    return replace(table, sigma_px=tuple(sigmas))
+
+
 class MotionFitter:
     """Sequential sliding-window fitter; feed frames in stamp order with :meth:`process`.
 
@@ -125,15 +137,19 @@ class MotionFitter:
         self.poser = poser
         self.camera = camera
         self.table = table
+        self._sizing_table = sizing_table(table, config.club_head_sigma_px)
         self.config = config
         self.minimiser = minimiser
         self.init_minimiser = init_minimiser
         self.history = History(keep=config.window + 2)
-        self.observations = ObservationBuilder(camera, config)
+        rows = [table.names.index(n) if n in table.names else None for n in ("club_head", "hands")]
+        self.observations = ObservationBuilder(camera, config, *rows)
         self.hypotheses = TimeHypotheses(config, table)
         self._obs: list[FrameObservation] = []  # observations of the history frames still in a window
         self._windows = 0
-        self.log_scale = float(np.log(config.scale_guess))
+        model_height = standing_height(poser.skeleton if isinstance(poser, ModelPoser) else Skeleton())
+        self._size = size_prior(config.scale_guess, config.height, model_height, config.height_sigma)
+        self.log_scale = self._size[0]
         self.log_focal = 0.0
         self._last_body: BodyBatch | None = None
         self._view: FloatArray | None = None  # G's rotation as fitted at initialisation (the view prior)
@@ -167,7 +183,8 @@ class MotionFitter:
                 f"table {q} ({', '.join(self.table.names)})"
             )
         prev_body = self._last_body if len(self.history) else None
-        obs = self.observations.observe(fin, prev_body, self.log_focal)
+        sizing = self.config.refine_scale and self._windows < self.config.refine_windows
+        obs = self.observations.observe(fin, prev_body, self.log_focal, sizing)
         initialised = not len(self.history)
         result = self._initialise(obs) if initialised else self._fit_window(obs)
         return FrameResult(**{**result, "cpu_s": time.process_time() - t0, "initialised": initialised})
@@ -205,8 +222,8 @@ class MotionFitter:
         ).reshape(-1, 6)
         view = (w_all[-1], r_ref[:, 2]) if with_view else None
         priors = PriorContext(
-            alpha_prev, mu_h, g_h, log_scale_prior=float(np.log(c.scale_guess)), log_focal_prior=0.0,
-            view=view,
+            alpha_prev, mu_h, g_h, log_scale_prior=self._size[0], log_focal_prior=0.0,
+            view=view, log_scale_sigma=self._size[1],
         )
         x0 = layout.pack(alpha0, mu0, g0, self.log_scale, self.log_focal)
         if hist:  # a mu_init far from the warm start is a wrong phase detection, not evidence
@@ -216,8 +233,9 @@ class MotionFitter:
                 else replace(o, mu_init=float("nan"))
                 for o, m in zip(obs, mu0)
             ]
+        table = self._sizing_table if layout.scale_index is not None else self.table
         objective = WindowObjective(
-            self.poser, self.camera, self.table, c.weights, layout, obs, r_ref, priors,
+            self.poser, self.camera, table, c.weights, layout, obs, r_ref, priors,
             self.log_scale, self.log_focal, x0=x0, candidates=c.silhouette_candidates,
         )
         lo, hi = c.bounds(layout)

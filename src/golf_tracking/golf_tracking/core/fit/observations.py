@@ -22,7 +22,7 @@ from golf_tracking.core.fit.poser import BodyBatch
 from golf_tracking.core.fit.window import FrameObservation
 from golf_tracking.core.geometry.camera import PinholeCamera
 
-__all__ = ["FrameInput", "ObservationBuilder", "main_silhouette"]
+__all__ = ["FrameInput", "ObservationBuilder", "main_silhouette", "on_body"]
 
 
 def main_silhouette(
@@ -45,6 +45,30 @@ def main_silhouette(
     u0, u1 = max(x - pad, 0), min(x + w + pad, full.shape[1])
     roi = np.ascontiguousarray(full[v0:v1, u0:u1])
     return _silhouette_roi(roi, min_fraction, opening_px), (v0, u0)
+
+
+def on_body(body: NDArray[np.bool_], origin: tuple[int, int], uv: FloatArray, margin_px: int = 2) -> bool:
+    """Whether image point ``uv`` (2,) px lies on the body mask ``body`` (region with top-left pixel
+    ``origin`` (row, column), as :func:`main_silhouette` returns it) at least ``margin_px`` inside it
+    (the point and its 4 neighbours that far away all on the body). False for a non-finite point."""
+    if not np.isfinite(uv).all():
+        return False
+    v = int(round(float(uv[1]))) - origin[0] + np.array([0, -margin_px, margin_px, 0, 0])
+    u = int(round(float(uv[0]))) - origin[1] + np.array([0, 0, 0, -margin_px, margin_px])
+    h, w = body.shape
+    if (v < 0).any() or (u < 0).any() or (v >= h).any() or (u >= w).any():
+        return False
+    return bool(body[v, u].all())
+
+
+def _at_the_feet(body: NDArray[np.bool_], origin: tuple[int, int], uv: FloatArray, image_rows: int) -> bool:
+    """Whether ``uv`` (2,) px lies in the bottom 12 % of the body mask's height (the feet); never when
+    the body reaches the image's bottom rows (the feet are outside the image)."""
+    rows = np.flatnonzero(body.any(axis=1))
+    if not len(rows):
+        return False
+    top, bottom = rows[0] + origin[0], rows[-1] + origin[0]
+    return bottom < image_rows - 2 and bool(uv[1] >= bottom - 0.12 * (bottom - top + 1))
 
 
 def _silhouette_roi(m8: NDArray[np.uint8], min_fraction: float, opening_px: int) -> NDArray[np.bool_]:
@@ -97,9 +121,12 @@ class ObservationBuilder:
     """Builds each frame's :class:`FrameObservation`, remembering the previous image and mask for the
     correspondences; feed frames in stamp order."""
 
-    def __init__(self, camera: PinholeCamera, config: FitConfig) -> None:
+    def __init__(self, camera: PinholeCamera, config: FitConfig, club_head_row: int | None = None,
+                 hands_row: int | None = None) -> None:
         self.camera = camera
         self.config = config
+        self.club_head_row = club_head_row  # the club head's row of joint_uv (None: not observed)
+        self.hands_row = hands_row  # the grip's row (moves the head out by 1 / club_head_reach)
         self._prev_gray: NDArray[np.uint8] | None = None
         self._prev_mask: NDArray[np.bool_] | None = None
 
@@ -107,6 +134,16 @@ class ObservationBuilder:
         """Forget the previous frame (no correspondences into the next one)."""
         self._prev_gray = None
         self._prev_mask = None
+
+    def _reach(self, joint_uv: FloatArray) -> FloatArray:
+        """(Q, 2) observations with the club head moved out along the observed shaft (grip -> head) by
+        1 / ``club_head_reach``: the club's end, where the model's club head is."""
+        k, h, g = self.config.club_head_reach, self.club_head_row, self.hands_row
+        if k == 1.0 or h is None or g is None or not np.isfinite(joint_uv[[h, g]]).all():
+            return joint_uv
+        out = joint_uv.copy()
+        out[h] = joint_uv[g] + (joint_uv[h] - joint_uv[g]) / k
+        return out
 
     def _samples(
         self, mask: NDArray[np.bool_], origin: tuple[int, int], club_px: FloatArray | None
@@ -132,16 +169,30 @@ class ObservationBuilder:
             px = px[idx]
         return px
 
-    def observe(self, fin: FrameInput, corr_body: BodyBatch | None, log_focal: float) -> FrameObservation:
+    def observe(self, fin: FrameInput, corr_body: BodyBatch | None, log_focal: float,
+                sizing: bool = False) -> FrameObservation:
         """The observation of one frame: silhouette samples and distance map from the mask, and
         correspondences from the previous frame matched on ``corr_body`` (the previous fit's posed body,
-        leading dims (); None = none) with the camera's focal length scaled by exp(log_focal)."""
+        leading dims (); None = none) with the camera's focal length scaled by exp(log_focal).
+        ``sizing``: a frame of the windows that refine the body scale (the club still near address,
+        where ``club_head_reach`` holds): its club head is moved out to the club's end."""
         sil = np.zeros((0, 2))
         outside = None
+        conf = fin.joint_conf
+        uv = self._reach(fin.joint_uv) if sizing else fin.joint_uv
         if fin.mask is not None and fin.mask.any():
             full = fin.mask.astype(bool)
             body, origin = main_silhouette(full, self.config.min_blob_fraction, self.config.thin_opening_px)
             sil = self._samples(body, origin, fin.club_px)
+            row = self.club_head_row
+            if row is not None and conf[row] > 0 and on_body(body, origin, uv[row]) \
+                    and not _at_the_feet(body, origin, uv[row], self.camera.height):
+                # A shaft crossing the body ends, for the club tracker, where it meets the body: its
+                # head there says nothing of the club's length, which sizes the golfer. (At address
+                # the head rests beside the feet, on the silhouette's bottom: that one is the club's,
+                # unless the image cuts the feet off.)
+                conf = conf.copy()
+                conf[row] = 0.0
             st = self.config.outside_step
             small = full[::st, ::st]
             outside = np.asarray(cv2.distanceTransform((~small).astype(np.uint8), cv2.DIST_L2, 3), np.float32)
@@ -169,8 +220,8 @@ class ObservationBuilder:
         kwargs = {} if corr is None else {"corr": corr}
         return FrameObservation(
             fin.stamp_ns,
-            fin.joint_uv,
-            fin.joint_conf,
+            uv,
+            conf,
             sil,
             outside,
             self.config.outside_step,

@@ -6,7 +6,7 @@ raises :class:`SynthError`.
 """
 
 from golf_tracking.core.synth.errors import SynthError
-from golf_tracking.core.synth.scene import SUN_DIRECTION, Scene, SceneConfig
+from golf_tracking.core.synth.scene import SUN_DIRECTION, Scene, SceneConfig, golfer_appearance
 from golf_tracking.core.synth.synthesis import (
     STAMP_BASE_NS,
     SWING_SPEEDS,
@@ -16,7 +16,6 @@ from golf_tracking.core.synth.synthesis import (
     Synthesizer,
     SynthFrame,
     SynthResult,
-    golfer_appearance,
     parse_range,
     parse_size,
     sample_clip,

@@ -30,7 +30,7 @@ from golf_tracking.core.geometry.camera import CameraPose, PinholeCamera
 from golf_tracking.core.geometry.render import Appearance, Ellipsoids, Lighting, Renderer
 from golf_tracking.core.synth.errors import SynthError
 
-__all__ = ["SUN_DIRECTION", "Scene", "SceneConfig"]
+__all__ = ["SUN_DIRECTION", "Scene", "SceneConfig", "golfer_appearance"]
 
 
 @dataclass(frozen=True)
@@ -259,3 +259,36 @@ class Scene:
 #: Sun direction in the world (toward the light): high, from behind the face-on camera's left.
 _SUN = np.array([-0.35, -0.55, 0.76]) / np.linalg.norm([-0.35, -0.55, 0.76])
 SUN_DIRECTION: FloatArray = _SUN
+
+
+# BGR colours per body region; textures give the WSL tracker something to hold on to
+_REGION_STYLE: dict[str, tuple[tuple[float, float, float], float, float]] = {
+    "skin": ((120.0, 155.0, 205.0), 0.03, 0.0),
+    "shirt": ((170.0, 95.0, 45.0), 0.10, 9.0),
+    "trousers": ((70.0, 70.0, 80.0), 0.10, 0.0),
+    "shoe": ((235.0, 235.0, 235.0), 0.05, 0.0),
+}
+
+
+def _region(name: str) -> str:
+    n = name.lower()
+    if "head" in n or "neck" in n or "hand" in n or "wrist" in n or "forearm" in n or "elbow" in n:
+        return "skin"
+    if "toe" in n or "foot" in n or "ankle" in n:
+        return "shoe"
+    if "knee" in n or "hip" in n or "thigh" in n or "shin" in n or "pelvis" in n or "leg" in n:
+        return "trousers"
+    return "shirt"
+
+
+def golfer_appearance(part_names: tuple[str, ...], seed: int) -> Appearance:
+    """Appearance for named body parts (colour by region, seeded slight colour jitter)."""
+    rng = np.random.default_rng([seed, 5])
+    jitter = rng.uniform(0.85, 1.15, 3)
+    colors, tex, stripes = [], [], []
+    for n in part_names:
+        c, t, s = _REGION_STYLE[_region(n)]
+        colors.append(np.asarray(c) * (jitter if _region(n) in ("shirt", "trousers") else 1.0))
+        tex.append(t)
+        stripes.append(s)
+    return Appearance(np.clip(np.array(colors), 0, 255), np.array(tex), np.array(stripes), seed=seed)
