@@ -135,9 +135,10 @@ def test_one_joint_state_per_image_and_accurate_joints(video: tuple[Synthesizer,
         assert len(h.got["markers"]) == len(frames) and len(h.got["markers"][0].markers) > 20
         assert h.node.joiner.stats.released_incomplete == 1
 
-    # the golfer is given: this test is about the join and the per-image output, not the model choice
+    # the golfer is given: this test is about the join and the per-image output, not the model choice;
+    # the club heads fed are the true ones, not the club tracker's short ones (club_head_reach 1)
     _run(61, {"sync_wait_s": 0.3, "offline_wait_s": 0.3, "wait_for": ["mask", "joints_2d", "club"],
-              "handedness": "right", "stroke": "swing"}, body)
+              "handedness": "right", "stroke": "swing", "club_head_reach": 1.0}, body)
 
 
 def test_image_without_camera_info_gives_nan_joint_state(video: tuple[Synthesizer, list]) -> None:
