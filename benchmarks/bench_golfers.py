@@ -36,6 +36,7 @@ from typing import Any
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from bench_optimizer import SWINGS  # noqa: E402  (this directory is on sys.path when run)
 
 from golf_msgs_py import contract  # noqa: E402
 from golf_tracking.commands.synth import synthesize_to_bag  # noqa: E402
@@ -54,14 +55,6 @@ from golf_tracking.evaluation.runner import evaluate  # noqa: E402
 from golf_tracking.graph import GRAPH_NODES, GraphNode  # noqa: E402
 from golf_tracking.pipeline import run_graph  # noqa: E402
 
-SWINGS = {
-    "64_08": ("cmu_golf", "64_08.bvh"),
-    "64_04": ("cmu_golf", "variant_rig", "64_04.bvh"),
-    "64_05": ("cmu_golf", "variant_rig", "64_05.bvh"),
-    "64_07": ("cmu_golf", "variant_rig", "64_07.bvh"),
-    "gears_driver": ("gears", "C3D_TA_Driver.c3d"),
-    "gears_iron": ("gears", "C3D_TA_Iron.c3d"),
-}
 HEIGHTS = (1.55, 1.75, 1.95)
 SEEDS = (1, 2, 3)
 FOCAL_ERRORS = (-0.2, 0.0, 0.2)

@@ -58,6 +58,7 @@ __all__ = [
     "PhaseConfig",
     "PhaseDetection",
     "PhaseDetector",
+    "fill_gaps",
     "mu_from_keys",
     "robust_peak",
     "robust_vertex",
@@ -168,15 +169,15 @@ class PhaseDetection:
     detected_stamp_ns: int
 
 
-def _fill_gaps(x: FloatArray) -> FloatArray:
-    """Linear interpolation over NaN rows of (N, D); edges held."""
-    out = x.copy()
-    ok = np.all(np.isfinite(x), axis=1)
+def fill_gaps(x: FloatArray) -> FloatArray:
+    """Linear interpolation over the NaN rows of (N, D) float64; edges held; all-NaN stays NaN."""
+    out = np.array(x, dtype=np.float64)
+    ok = np.all(np.isfinite(out), axis=1)
     if not ok.any():
         return out
-    idx = np.arange(len(x))
-    for d in range(x.shape[1]):
-        out[:, d] = np.interp(idx, idx[ok], x[ok, d])
+    idx = np.arange(len(out))
+    for d in range(out.shape[1]):
+        out[:, d] = np.interp(idx, idx[ok], out[ok, d])
     return out
 
 
@@ -223,7 +224,7 @@ class PhaseDetector:
         return self._decide(final=True)
 
     def _series(self) -> tuple[FloatArray, FloatArray]:
-        h = _fill_gaps(np.array(self._hands[self._start :]))
+        h = fill_gaps(np.array(self._hands[self._start :]))
         if self.config.median_s > 0 and len(h) >= 3:
             # a tracked point has outliers (a frame where the shaft was mistaken): running median first
             k = max(3, int(round(self.config.median_s * self.fps)) | 1)

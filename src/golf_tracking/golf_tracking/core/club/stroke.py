@@ -41,6 +41,7 @@ from golf_tracking.core.club.phases import (
     PhaseConfig,
     PhaseDetection,
     PhaseDetector,
+    fill_gaps,
     mu_from_keys,
 )
 from golf_tracking.core.mocap.keyposes import moving_average
@@ -80,18 +81,6 @@ class PuttConfig:
                 raise ClubError(f"{name} must be finite and > 0, got {v}")
 
 
-def _filled(x: FloatArray) -> FloatArray:
-    """Linear interpolation over the NaN rows of (N, D); edges held; all-NaN stays NaN."""
-    out = np.array(x, dtype=np.float64)
-    ok = np.all(np.isfinite(out), axis=1)
-    if not ok.any():
-        return out
-    idx = np.arange(len(out))
-    for d in range(out.shape[1]):
-        out[:, d] = np.interp(idx, idx[ok], out[ok, d])
-    return out
-
-
 def putt_keys(points: FloatArray, fps: float, image_height: int, config: PuttConfig | None = None,
               final: bool = True) -> tuple[int, int, int, int] | None:
     """(address, top, impact, finish) frame positions of a putt from a tracked point's image path.
@@ -101,7 +90,7 @@ def putt_keys(points: FloatArray, fps: float, image_height: int, config: PuttCon
     found (too short, the point travels less than ``min_travel`` image heights, no rest after it).
     """
     cfg = config or PuttConfig()
-    p = _filled(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+    p = fill_gaps(np.asarray(points, dtype=np.float64).reshape(-1, 2))
     f = len(p)
 
     def sec(t: float) -> int:
