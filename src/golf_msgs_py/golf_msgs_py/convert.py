@@ -25,6 +25,7 @@ from sensor_msgs.msg import CameraInfo, JointState, TimeReference
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from golf_msgs_py.contract import END_OF_STREAM
 from golf_msgs_py.types import (
     CameraIntrinsics,
     JointAngles,
@@ -293,3 +294,13 @@ def diagnostics_msg(stamp_ns: int, node_name: str, level: int, message: str,
     st.values = [KeyValue(key=str(k), value=(f"{v:.6g}" if isinstance(v, float) else str(v)))
                  for k, v in values.items()]
     return DiagnosticArray(header=header(stamp_ns, ""), status=[st])
+
+
+def end_of_stream_values(msg: DiagnosticArray) -> dict[str, str] | None:
+    """The values (key -> string) of bag_player's end-of-stream marker, the status named
+    ``contract.END_OF_STREAM``, in a /diagnostics message; None when the message carries none.
+    Its keys: 'images' (count) and 'last_image_stamp_ns'; each reader decides what a bad value means."""
+    for st in msg.status:
+        if st.name == END_OF_STREAM:
+            return {kv.key: kv.value for kv in st.values}
+    return None

@@ -10,6 +10,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker
 
+from golf_msgs_py import contract
 from golf_msgs_py import convert as cv
 from golf_msgs_py.types import (
     CameraIntrinsics,
@@ -203,3 +204,11 @@ def test_diagnostics_msg() -> None:
                                                        "mode": "x"}
     with pytest.raises(ValueError, match="got 7"):
         cv.diagnostics_msg(0, "n", 7, "", {})
+
+
+def test_end_of_stream_values() -> None:
+    marker = _wire(cv.diagnostics_msg(STAMP, contract.END_OF_STREAM, 0, "end of stream",
+                                      {"images": 78, "last_image_stamp_ns": str(STAMP)}))
+    assert cv.end_of_stream_values(marker) == {"images": "78", "last_image_stamp_ns": str(STAMP)}
+    other = _wire(cv.diagnostics_msg(STAMP, "club_tracker", 0, "ok", {"images": 78}))
+    assert cv.end_of_stream_values(other) is None

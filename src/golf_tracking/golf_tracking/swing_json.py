@@ -157,8 +157,9 @@ def build(result_bag: str | Path, source: str, stamps: list[int] | None = None) 
         landmarks = {kp.stamp_ns: kp for kp in map(msg_to_keypoints, per_topic(contract.BODY_LANDMARKS.name))}
         phases_raw = [msg_to_phase(m) for m in per_topic(contract.SWING_PHASE.name)]
         metrics_msgs = per_topic(contract.METRICS.name)
-        invalid = invalid_frames(per_topic(contract.DIAGNOSTICS.name), stamps)
-        dropped = dropped_frames(per_topic(contract.DIAGNOSTICS.name))
+        diagnostics = per_topic(contract.DIAGNOSTICS.name)  # read once for both summaries
+        invalid = invalid_frames(diagnostics, stamps)
+        dropped = dropped_frames(diagnostics)
         stroke_msgs = per_topic(contract.STROKE.name)
         placements = [msg_to_scalars(m).as_dict() for m in per_topic(contract.CAMERA_PLACEMENT.name)]
 

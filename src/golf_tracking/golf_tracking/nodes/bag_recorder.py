@@ -37,6 +37,7 @@ from rclpy.task import Future
 
 from golf_msgs_py import contract
 from golf_msgs_py.contract import QosProfile
+from golf_msgs_py.convert import end_of_stream_values
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.typestore import msg_class
 from golf_tracking.bagio import STORAGES, BagWriter, cdr_header_stamp
@@ -49,15 +50,13 @@ DEFAULT_TOPICS: tuple[str, ...] = tuple(t.name for t in contract.ALL_TOPICS if t
 def end_of_stream_stamp(data: bytes) -> int | None:
     """The last image stamp (ns) announced by a /diagnostics message (CDR ``data``) carrying
     bag_player's end-of-stream marker (status ``contract.END_OF_STREAM``); None for any other."""
-    msg = deserialize_message(data, DiagnosticArray)
-    for st in msg.status:
-        if st.name == contract.END_OF_STREAM:
-            values = {kv.key: kv.value for kv in st.values}
-            try:
-                return int(values.get("last_image_stamp_ns", ""))
-            except ValueError:
-                return None
-    return None
+    values = end_of_stream_values(deserialize_message(data, DiagnosticArray))
+    if values is None:
+        return None
+    try:
+        return int(values.get("last_image_stamp_ns", ""))
+    except ValueError:
+        return None
 
 
 class BagRecorderNode(GolfNode):

@@ -43,7 +43,13 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
-from golf_msgs_py.convert import keypoints_to_msg, phase_to_msg, scalars_to_msg, stamp_to_ns
+from golf_msgs_py.convert import (
+    end_of_stream_values,
+    keypoints_to_msg,
+    phase_to_msg,
+    scalars_to_msg,
+    stamp_to_ns,
+)
 from golf_msgs_py.image import bgr_from_image, image_to_array
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.types import Keypoints, NamedScalars, PhaseEvent
@@ -82,9 +88,8 @@ def stamp_rate(stamps: list[int]) -> float:
     return DEFAULT_FPS
 
 
-def _announced_images(status: Any, logger: Any) -> int:
-    """Image count of bag_player's end-of-stream marker (a DiagnosticStatus); 0, logged, if bad."""
-    values = {kv.key: kv.value for kv in status.values}
+def _announced_images(values: dict[str, str], logger: Any) -> int:
+    """Image count of bag_player's end-of-stream marker (its values); 0, logged, if bad."""
     try:
         return int(values.get("images", "0"))
     except ValueError:
@@ -300,10 +305,9 @@ class ClubTrackerNode(GolfNode):
             self._check_end_of_stream()
 
     def _on_diagnostics(self, msg: Any) -> None:
-        for st in msg.status:
-            if st.name != contract.END_OF_STREAM:
-                continue
-            self._eos_images = _announced_images(st, self.get_logger())
+        values = end_of_stream_values(msg)
+        if values is not None:
+            self._eos_images = _announced_images(values, self.get_logger())
             self._check_end_of_stream()
 
     def _check_end_of_stream(self) -> None:

@@ -40,7 +40,7 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
-from golf_msgs_py.convert import stamp_to_ns
+from golf_msgs_py.convert import end_of_stream_values, stamp_to_ns
 from golf_msgs_py.image import array_to_image, bgr_from_image
 from golf_msgs_py.qos import qos_for
 from golf_msgs_py.typestore import msg_class
@@ -123,11 +123,10 @@ class ForegroundMaskingNode(GolfNode):
         self._drain()
 
     def _on_diagnostics(self, msg: Any) -> None:
-        for st in msg.status:
-            if st.name == contract.END_OF_STREAM:
-                values = {kv.key: kv.value for kv in st.values}
-                self._eos_images = int(values.get("images", "0")) if values.get("images", "").isdigit() else 0
-                self._check_end_of_stream()
+        values = end_of_stream_values(msg)
+        if values is not None:
+            self._eos_images = int(values.get("images", "0")) if values.get("images", "").isdigit() else 0
+            self._check_end_of_stream()
 
     def _check_end_of_stream(self) -> None:
         """Offline, once the player's last image is in: nothing more will come, so what is held is

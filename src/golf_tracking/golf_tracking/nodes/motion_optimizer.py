@@ -39,6 +39,7 @@ from rclpy.parameter import Parameter
 
 from golf_msgs_py import contract
 from golf_msgs_py.convert import (
+    end_of_stream_values,
     joint_angles_to_msg,
     markers_from_body,
     msg_to_intrinsics,
@@ -245,14 +246,14 @@ class _ModelChoice:
         self._decide_if_ready()
 
     def _diagnostics_cb(self, msg: Any) -> None:
-        for st in msg.status:
-            if st.name == contract.END_OF_STREAM:
-                values = {kv.key: kv.value for kv in st.values}
-                try:
-                    self.chooser.end_of_stream(int(values.get("last_image_stamp_ns", "")))
-                except ValueError:
-                    continue
-                self._decide_if_ready()
+        values = end_of_stream_values(msg)
+        if values is None:
+            return
+        try:
+            self.chooser.end_of_stream(int(values.get("last_image_stamp_ns", "")))
+        except ValueError:
+            return
+        self._decide_if_ready()
 
     def _decide_if_ready(self, force: bool = False) -> None:
         """Choose the model once the chooser can (or ``force``: now), then fit the frames held back."""

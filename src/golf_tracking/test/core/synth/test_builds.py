@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from synth_configs import quiet
 
 from golf_tracking.commands import synth as cmd
 from golf_tracking.core.mocap.errors import MocapError
@@ -32,11 +33,6 @@ SWING_FILE = data_path("cmu_golf", "64_08.bvh")
 def swing() -> Swing:
     return load_swing(SWING_FILE)
 
-
-def quiet(**kw: object) -> SynthConfig:
-    base: dict[str, object] = dict(width=160, height=120, noise=0.0, drift=0.0, distractors=False, seed=1)
-    base.update(kw)
-    return SynthConfig(**base)  # type: ignore[arg-type]  # SynthConfig checks its fields
 
 
 def test_standing_height_and_segment_factors() -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from synth_configs import quiet
 
 from golf_msgs_py import contract
 from golf_msgs_py.convert import msg_to_phase, msg_to_scalars
@@ -27,11 +28,6 @@ TOUR: dict[str, float] = dict(tempo=3.0, downswing_s=0.28)
 def swing() -> Swing:
     return load_swing(SWING_FILE)
 
-
-def quiet(**kw: object) -> SynthConfig:
-    base: dict[str, object] = dict(width=160, height=120, noise=0.0, drift=0.0, distractors=False, seed=1)
-    base.update(kw)
-    return SynthConfig(**base)  # type: ignore[arg-type]
 
 
 def key_video_times(syn: Synthesizer) -> np.ndarray:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
+import synth_configs
 from scipy.spatial.transform import Rotation
 
 from golf_tracking.core.geometry.camera import PinholeCamera
@@ -34,10 +36,7 @@ def swing() -> Swing:
     return load_swing(SWING_FILE)
 
 
-def quiet(**kw: object) -> SynthConfig:
-    base: dict[str, object] = dict(width=320, height=240, noise=0.0, drift=0.0, distractors=False, seed=1)
-    base.update(kw)
-    return SynthConfig(**base)  # type: ignore[arg-type]  # SynthConfig checks its fields
+quiet = partial(synth_configs.quiet, width=320, height=240)
 
 
 def test_sample_clip_hits_frames_and_slerps(swing: Swing) -> None:
